@@ -1,0 +1,80 @@
+"""One exception family for cooppin.
+
+Every error cooppin raises on purpose derives from :class:`CoopPinError`, so a
+user catches one thing. Messages are one line and name the cause: the file,
+the frame, the time or the value that was wrong. The command-line entry points
+print ``cooppin: error: <message>`` and exit with :attr:`CoopPinError.exit_code`.
+"""
+
+from __future__ import annotations
+
+
+class CoopPinError(Exception):
+    """Base class of every cooppin error."""
+
+    #: Process exit code used by the command-line entry points.
+    exit_code = 1
+
+
+class InputError(CoopPinError):
+    """Something the user gave (a file, an option, a value) is not usable."""
+
+    exit_code = 2
+
+
+class URDFError(InputError):
+    """A URDF file is missing, malformed, unsafe or does not describe a usable arm."""
+
+    def __init__(self, path: object, cause: str):
+        self.path = str(path)
+        self.cause = cause
+        super().__init__(f"{self.path}: {cause}")
+
+
+class FrameNotFound(URDFError):
+    """The requested end-effector frame is not reachable from the root link."""
+
+    def __init__(self, path: object, frame: str, available: list[str]):
+        self.frame = frame
+        self.available = list(available)
+        shown = ", ".join(self.available[:40])
+        more = "" if len(self.available) <= 40 else f", ... ({len(self.available)} in all)"
+        super().__init__(path, f"no frame named {frame!r}; frames that exist: {shown}{more}")
+
+
+class DOFMismatch(URDFError):
+    """The arm's DOF differs from the task dimension (the paper's Assumption 1)."""
+
+
+class RobotNotFound(InputError):
+    """A robot name that neither is a file nor names an example-robot-data robot."""
+
+
+class ScenarioError(InputError):
+    """A scenario file or value is invalid (unknown key, wrong shape, bad unit...)."""
+
+
+class OptionError(InputError):
+    """A command-line option or a parameter value is out of its domain."""
+
+
+class KinematicsError(CoopPinError):
+    """Inverse kinematics failed: the pose is out of reach or did not converge."""
+
+    exit_code = 3
+
+
+class SingularityError(KinematicsError):
+    """A Jacobian (J_e or J_o^T J_o) is singular or too ill-conditioned to invert."""
+
+
+class SimulationError(CoopPinError):
+    """A run had to stop (non-finite state, singular configuration, IK failure)."""
+
+    exit_code = 3
+
+
+class MissingOptionalDependency(CoopPinError):
+    """An optional package (meshcat, matplotlib) is needed but not installed."""
+
+    exit_code = 2

@@ -1,0 +1,475 @@
+"""One serial arm on Pinocchio: D_i, C_i, G_i, J_ei, dJ_ei/dt and inverse kinematics.
+
+An :class:`Arm` is built from a URDF (a path, a shipped URDF's name, or an
+example-robot-data robot), a base placement in the world, an end-effector frame
+and a task space. The URDF is checked first (:mod:`cooppin.model.urdf_intake`);
+Pinocchio then builds the model, which is reduced to the joints on the path
+from the root to the end-effector frame (other joints, e.g. a gripper's
+fingers, are locked at their neutral value) and appended onto an empty model at
+the base placement, so frames and visuals follow the base. Every joint and
+frame name is prefixed with the arm's name, so two copies of one URDF coexist.
+
+For a joint state it gives the terms of the paper's eq. (1),
+``D_i(q) ddq + C_i(q, dq) dq + J_ei^T F_ei + G_i(q) = tau_i + tau_di``:
+
+- ``D`` from ``pin.crba`` (symmetric positive definite, [kg m^2]);
+- ``C`` from ``pin.computeCoriolisMatrix`` (so that dD/dt - 2C is skew);
+- ``G`` from ``pin.computeGeneralizedGravity`` [N m];
+- ``J`` the task rows of the end-effector frame Jacobian in world-aligned axes
+  (``pin.LOCAL_WORLD_ALIGNED``), so ``dx_e = J dq`` (19); and ``dJ`` its time
+  derivative, so ``ddx_e = J ddq + dJ dq``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from cooppin.errors import KinematicsError, OptionError, URDFError
+from cooppin.model.robots import RobotSource, resolve_robot
+from cooppin.model.task_space import PLANAR, TaskSpace, task_space
+from cooppin.model.urdf_intake import ChainInfo, read_urdf
+
+#: Standard gravity [m/s^2] (the paper's g).
+STANDARD_GRAVITY = 9.81
+#: Default gravity vector in the world [m/s^2] per task space: planar arms move in
+#: the x-y plane with gravity along -y (the paper's G_o = [0, m_o g, 0]); spatial
+#: arms stand on the x-y plane with gravity along -z.
+DEFAULT_GRAVITY = {"planar": (0.0, -STANDARD_GRAVITY, 0.0), "spatial": (0.0, 0.0, -STANDARD_GRAVITY)}
+#: Tolerance on "this axis is the world z axis" for planar arms [-].
+_AXIS_TOL = 1e-9
+#: Elbow branches of the closed-form planar 3R IK, by name.
+BRANCHES = {"positive": 1, "+": 1, "+1": 1, "ccw": 1, "negative": -1, "-": -1, "-1": -1, "cw": -1}
+
+
+def placement(xyz: Sequence[float] = (0.0, 0.0, 0.0), rpy: Sequence[float] = (0.0, 0.0, 0.0)) -> pin.SE3:
+    """A ``pin.SE3`` from a position [m] and roll-pitch-yaw angles [rad] (URDF convention)."""
+    xyz = np.asarray(xyz, dtype=float).reshape(3)
+    rpy = np.asarray(rpy, dtype=float).reshape(3)
+    if not (np.all(np.isfinite(xyz)) and np.all(np.isfinite(rpy))):
+        raise OptionError(f"base placement has non-finite values: xyz={xyz.tolist()}, rpy={rpy.tolist()}")
+    return pin.SE3(pin.rpy.rpyToMatrix(rpy), xyz)
+
+
+def _branch_sign(branch: int | str) -> int:
+    """+1 or -1 from a branch given as a number or a name of :data:`BRANCHES`."""
+    if isinstance(branch, str):
+        sign = BRANCHES.get(branch.strip().lower())
+    else:
+        sign = int(branch) if branch in (1, -1) else None
+    if sign is None:
+        raise OptionError(f"unknown elbow branch {branch!r}; use +1/-1 or positive/negative")
+    return sign
+
+
+@dataclass(frozen=True)
+class ArmTerms:
+    """Everything eq. (1) needs for one arm at one state (fresh arrays).
+
+    Attributes:
+        D: Inertia matrix D_i(q) [n_i x n_i].
+        C: Coriolis matrix C_i(q, dq) [n_i x n_i].
+        G: Gravity vector G_i(q) [n_i].
+        J: Task Jacobian J_ei(q) [n x n_i], world-aligned.
+        dJ: Its time derivative dJ_ei/dt [n x n_i].
+        pose: End-effector pose in task coordinates (see the task space).
+    """
+
+    D: np.ndarray
+    C: np.ndarray
+    G: np.ndarray
+    J: np.ndarray
+    dJ: np.ndarray
+    pose: object
+
+
+@dataclass(frozen=True)
+class _Planar3R:
+    """Geometry of a planar 3R chain for closed-form IK, measured at q = 0.
+
+    Absolute link angles are ``alpha_k = phi[k] + sum_{j<=k} s[j] q[j]``;
+    joint k+1 sits at ``o_k + l[k] (cos alpha_k, sin alpha_k)``.
+    """
+
+    origin: np.ndarray  # first joint's position in the world x-y plane [m]
+    lengths: np.ndarray  # l1, l2, l3 [m]
+    phi: np.ndarray  # link angles at q = 0 [rad]
+    signs: np.ndarray  # +1 if a joint turns about +z in the world, -1 about -z
+
+
+class Arm:
+    """A non-redundant serial arm whose end effector works in a task space.
+
+    Args:
+        robot: A URDF path, the name of a shipped URDF (``"planar_3r"``) or of an
+            example-robot-data robot (``"ur5"``).
+        ee_frame: End-effector frame (a link or fixed joint of the URDF); when
+            omitted, the known robot's default, else the URDF's only tip link.
+        task: ``"planar"`` (x, y, rotation about z) or ``"spatial"`` (6-D), or a
+            :class:`~cooppin.model.task_space.TaskSpace`.
+        base: Placement of the URDF's root link in the world.
+        name: Prefix of every joint, frame and geometry name (``"arm1"``).
+        gravity: Gravity vector in the world [m/s^2]; :data:`DEFAULT_GRAVITY`
+            of the task space when omitted.
+        robots_dir: Override of example-robot-data's ``robots`` folder.
+
+    Raises:
+        URDFError: If the URDF is missing, malformed, unsafe, or does not
+            describe a non-redundant arm for the task space.
+    """
+
+    def __init__(
+        self,
+        robot: str | Path,
+        ee_frame: str | None = None,
+        task: str | TaskSpace = PLANAR,
+        base: pin.SE3 | None = None,
+        name: str = "arm",
+        gravity: Sequence[float] | None = None,
+        robots_dir: str | Path | None = None,
+    ):
+        self.task: TaskSpace = task_space(task)
+        self.source: RobotSource = resolve_robot(robot, robots_dir)
+        frame = ee_frame if ee_frame is not None else self.source.default_ee_frame
+        self.info: ChainInfo = read_urdf(self.source.urdf, frame, self.task.dim)
+        frame = self.info.ee_frame
+        self.name = str(name)
+        self.prefix = f"{self.name}:"
+        self.base = pin.SE3.Identity() if base is None else pin.SE3(base)
+        self._full_model, self._locked = self._build_full()
+        self.model = self._place(self._reduce(self._full_model))
+        g = DEFAULT_GRAVITY[self.task.name] if gravity is None else gravity
+        self.gravity_vector = np.asarray(g, dtype=float).reshape(3)
+        if not np.all(np.isfinite(self.gravity_vector)):
+            raise OptionError(f"gravity {self.gravity_vector.tolist()} is not finite")
+        self.model.gravity = pin.Motion(self.gravity_vector, np.zeros(3))
+        self.data = self.model.createData()
+        self.ee_frame = frame
+        self.ee_frame_id = self.model.getFrameId(self.prefix + frame)
+        self.dof = self.model.nv
+        if self.model.nq != self.model.nv or self.dof != self.task.dim:
+            raise URDFError(
+                self.source.urdf,
+                f"Pinocchio built nq={self.model.nq}, nv={self.model.nv} for the chain; "
+                f"expected {self.task.dim} one-DOF joints",
+            )
+        self.joint_names = [self.model.names[i] for i in range(1, self.model.njoints)]
+        self.lower = np.array(self.model.lowerPositionLimit, dtype=float)
+        self.upper = np.array(self.model.upperPositionLimit, dtype=float)
+        self._rows = list(self.task.rows)
+        self._planar_a: np.ndarray | None = None
+        self._planar_theta0 = 0.0
+        self._p3r: _Planar3R | None = None
+        if self.task is PLANAR:
+            self._check_planar()
+        self._check_mass_matrix()
+
+    # ------------------------------------------------------------------ build
+    def _build_full(self) -> tuple[pin.Model, list[int]]:
+        try:
+            full = pin.buildModelFromUrdf(str(self.source.urdf))
+        except Exception as exc:  # Pinocchio raises RuntimeError/ValueError variants
+            raise URDFError(self.source.urdf, f"Pinocchio could not build the model: {exc}") from None
+        chain = {j.name for j in self.info.actuated_joints}
+        locked = [i for i in range(1, full.njoints) if full.names[i] not in chain]
+        return full, locked
+
+    def _reduce(self, full: pin.Model) -> pin.Model:
+        if not self._locked:
+            return full
+        return pin.buildReducedModel(full, self._locked, pin.neutral(full))
+
+    def _place(self, model: pin.Model) -> pin.Model:
+        for i in range(1, model.njoints):
+            model.names[i] = self.prefix + model.names[i]
+        for i in range(len(model.frames)):
+            frame = model.frames[i]
+            if frame.name != "universe":
+                frame.name = self.prefix + frame.name
+                model.frames[i] = frame
+        return pin.appendModel(pin.Model(), model, 0, self.base)
+
+    def visual_model(self) -> pin.GeometryModel:
+        """The URDF's visual geometry, reduced and placed like :attr:`model`.
+
+        Built on demand (meshes load slowly); geometry names carry the prefix.
+        """
+        dirs = [str(p) for p in self.source.package_dirs]
+        full = pin.buildModelFromUrdf(str(self.source.urdf))
+        geom = pin.buildGeomFromUrdf(full, str(self.source.urdf), pin.VISUAL, package_dirs=dirs)
+        if self._locked:
+            full, geom = pin.buildReducedModel(full, geom, self._locked, pin.neutral(full))
+        for i in range(1, full.njoints):
+            full.names[i] = self.prefix + full.names[i]
+        for i in range(len(full.frames)):
+            frame = full.frames[i]
+            if frame.name != "universe":
+                frame.name = self.prefix + frame.name
+                full.frames[i] = frame
+        for obj in geom.geometryObjects:
+            obj.name = self.prefix + obj.name
+        _, placed = pin.appendModel(pin.Model(), full, pin.GeometryModel(), geom, 0, self.base)
+        return placed
+
+    def _check_planar(self) -> None:
+        q0 = np.zeros(self.dof)
+        pin.forwardKinematics(self.model, self.data, q0)
+        pin.updateFramePlacements(self.model, self.data)
+        for k in range(1, self.model.njoints):
+            joint = self.info.actuated_joints[k - 1]
+            axis_world = self.data.oMi[k].rotation @ np.asarray(joint.axis)
+            if joint.type == "revolute" and abs(abs(axis_world[2]) - 1.0) > _AXIS_TOL:
+                raise URDFError(
+                    self.source.urdf,
+                    f"joint {joint.name!r} turns about {np.round(axis_world, 6).tolist()} in the "
+                    "world, not about z: the arm is not planar in the x-y plane",
+                )
+            if joint.type == "prismatic" and abs(axis_world[2]) > _AXIS_TOL:
+                raise URDFError(
+                    self.source.urdf,
+                    f"prismatic joint {joint.name!r} slides out of the x-y plane",
+                )
+        rot = self.data.oMf[self.ee_frame_id].rotation
+        if abs(abs(rot[2, 2]) - 1.0) > _AXIS_TOL:
+            raise URDFError(
+                self.source.urdf,
+                f"end-effector frame {self.ee_frame!r} is tilted out of the x-y plane",
+            )
+        pin.computeJointJacobians(self.model, self.data, q0)
+        J6 = pin.getFrameJacobian(self.model, self.data, self.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
+        # For a planar chain the angular z row is constant: theta(q) = theta0 + a q.
+        self._planar_a = np.array(J6[5], dtype=float)
+        self._planar_theta0 = float(np.arctan2(rot[1, 0], rot[0, 0]))
+        types = [j.type for j in self.info.actuated_joints]
+        if self.dof == 3 and types == ["revolute"] * 3:
+            o = [self.data.oMi[k].translation[:2].copy() for k in range(1, 4)]
+            o.append(self.data.oMf[self.ee_frame_id].translation[:2].copy())
+            vec = [o[k + 1] - o[k] for k in range(3)]
+            lengths = np.array([np.hypot(*v) for v in vec])
+            if np.all(lengths > 1e-9):
+                self._p3r = _Planar3R(
+                    origin=o[0],
+                    lengths=lengths,
+                    phi=np.array([np.arctan2(v[1], v[0]) for v in vec]),
+                    signs=np.sign(self._planar_a),
+                )
+
+    def _check_mass_matrix(self) -> None:
+        q = 0.5 * (np.clip(self.lower, -np.pi, np.pi) + np.clip(self.upper, -np.pi, np.pi))
+        D = pin.crba(self.model, self.data, q)
+        eig = np.linalg.eigvalsh(0.5 * (D + D.T))
+        if not np.all(np.isfinite(eig)) or eig[0] <= 1e-12 * max(1.0, eig[-1]):
+            raise URDFError(
+                self.source.urdf,
+                f"the chain's mass matrix is not positive definite (smallest eigenvalue {eig[0]:.3g}): "
+                "some moving link has no mass or inertia",
+            )
+
+    # -------------------------------------------------------------- dynamics
+    def _check_state(self, q, dq=None) -> tuple[np.ndarray, np.ndarray | None]:
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.dof,):
+            raise OptionError(f"{self.name}: q has shape {q.shape}, expected ({self.dof},)")
+        if dq is not None:
+            dq = np.asarray(dq, dtype=float)
+            if dq.shape != (self.dof,):
+                raise OptionError(f"{self.name}: dq has shape {dq.shape}, expected ({self.dof},)")
+        return q, dq
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """D_i(q) of eq. (1) [kg m^2, kg], from ``pin.crba`` (full symmetric)."""
+        q, _ = self._check_state(q)
+        return pin.crba(self.model, self.data, q).copy()
+
+    def coriolis_matrix(self, q, dq) -> np.ndarray:
+        """C_i(q, dq) of eq. (1), Pinocchio's Coriolis matrix (dD/dt - 2C skew)."""
+        q, dq = self._check_state(q, dq)
+        return pin.computeCoriolisMatrix(self.model, self.data, q, dq).copy()
+
+    def gravity(self, q) -> np.ndarray:
+        """G_i(q) of eq. (1) [N m, N], the gradient of the potential energy."""
+        q, _ = self._check_state(q)
+        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+
+    def jacobian(self, q) -> np.ndarray:
+        """J_ei(q) of eq. (19): task rows of the world-aligned frame Jacobian."""
+        q, _ = self._check_state(q)
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        J6 = pin.getFrameJacobian(self.model, self.data, self.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
+        return J6[self._rows]
+
+    def jacobian_dot(self, q, dq) -> np.ndarray:
+        """dJ_ei/dt at (q, dq), so that ddx_e = J ddq + dJ dq."""
+        return self.terms(q, dq).dJ
+
+    def pose(self, q):
+        """End-effector pose in task coordinates.
+
+        Planar: ``[x, y, theta]`` [m, m, rad] with theta continuous in q.
+        Spatial: a ``pin.SE3`` (world placement of the end-effector frame).
+        """
+        q, _ = self._check_state(q)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self._pose_from_data(q)
+
+    def _pose_from_data(self, q: np.ndarray):
+        oMf = self.data.oMf[self.ee_frame_id]
+        if self._planar_a is not None:
+            p = oMf.translation
+            return np.array([p[0], p[1], self._planar_theta0 + self._planar_a @ q])
+        return pin.SE3(oMf)
+
+    def placement_of_ee(self, q) -> pin.SE3:
+        """World placement of the end-effector frame."""
+        q, _ = self._check_state(q)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return pin.SE3(self.data.oMf[self.ee_frame_id])
+
+    def terms(self, q, dq) -> ArmTerms:
+        """D, C, G, J, dJ/dt and the pose at one state, in one pass."""
+        q, dq = self._check_state(q, dq)
+        model, data = self.model, self.data
+        D = pin.crba(model, data, q).copy()
+        C = pin.computeCoriolisMatrix(model, data, q, dq).copy()
+        G = pin.computeGeneralizedGravity(model, data, q).copy()
+        pin.computeJointJacobiansTimeVariation(model, data, q, dq)
+        pin.updateFramePlacements(model, data)
+        fid, ref = self.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
+        J = pin.getFrameJacobian(model, data, fid, ref)[self._rows]
+        dJ = pin.getFrameJacobianTimeVariation(model, data, fid, ref)[self._rows]
+        return ArmTerms(D=D, C=C, G=G, J=J, dJ=dJ, pose=self._pose_from_data(q))
+
+    def kinetic_energy(self, q, dq) -> float:
+        """Kinetic energy 1/2 dq^T D dq [J]."""
+        q, dq = self._check_state(q, dq)
+        return float(pin.computeKineticEnergy(self.model, self.data, q, dq))
+
+    def potential_energy(self, q) -> float:
+        """Gravitational potential energy [J] (zero at the world origin's height)."""
+        q, _ = self._check_state(q)
+        return float(pin.computePotentialEnergy(self.model, self.data, q))
+
+    # ------------------------------------------------------------------- IK
+    @property
+    def has_closed_form_ik(self) -> bool:
+        """True for a planar 3R chain (solved in closed form)."""
+        return self._p3r is not None
+
+    def elbow_branch(self, q) -> int:
+        """Elbow branch of a planar 3R state: +1 if link 2 turns counter-clockwise from link 1."""
+        if self._p3r is None:
+            raise OptionError(f"{self.name}: elbow branches exist only for planar 3R arms")
+        q, _ = self._check_state(q)
+        beta = self._p3r.signs[1] * q[1] + self._p3r.phi[1] - self._p3r.phi[0]
+        return 1 if np.sin(beta) >= 0.0 else -1
+
+    def ik(self, pose, seed=None, branch: int | str | None = None, tol: float = 1e-10,
+           max_iter: int = 200) -> np.ndarray:
+        """Joint angles that put the end effector at ``pose``.
+
+        A planar 3R is solved in closed form, on the elbow ``branch`` (+1 /
+        ``"positive"``: link 2 turns counter-clockwise from link 1; -1 /
+        ``"negative"``), or, without a branch, on the solution nearest ``seed``.
+        Angles are shifted by whole turns to lie nearest ``seed`` (continuity
+        along a run), or in (-pi, pi] without one. Other arms use damped least
+        squares from ``seed`` (default: mid-range of the joint limits).
+
+        Raises:
+            KinematicsError: If the pose is out of reach or DLS does not converge
+                to ``tol`` (norm of the task-space error) in ``max_iter`` steps.
+        """
+        seed_arr = None if seed is None else self._check_state(seed)[0]
+        if self._p3r is not None:
+            q = self._ik_planar_3r(np.asarray(pose, dtype=float).reshape(3), seed_arr, branch)
+        else:
+            if branch is not None:
+                raise OptionError(f"{self.name}: an IK branch is only defined for planar 3R arms; give a seed")
+            q = self._ik_dls(pose, seed_arr, tol, max_iter)
+        residual = np.linalg.norm(self.task.difference(pose, self.pose(q)))
+        if not residual <= max(tol, 1e-9) * 10:
+            raise KinematicsError(f"{self.name}: IK residual {residual:.3g} after solving for {self._fmt(pose)}")
+        return q
+
+    def _fmt(self, pose) -> str:
+        return np.array2string(self.task.to_vector(pose), precision=4)
+
+    def _ik_planar_3r(self, pose: np.ndarray, seed, branch) -> np.ndarray:
+        g = self._p3r
+        s = g.signs
+        total = pose[2] - self._planar_theta0  # sum_j s_j q_j
+        alpha3 = g.phi[2] + total
+        wrist = pose[:2] - g.lengths[2] * np.array([np.cos(alpha3), np.sin(alpha3)])
+        d = wrist - g.origin
+        r2 = float(d @ d)
+        l1, l2 = g.lengths[0], g.lengths[1]
+        c = (r2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+        if c > 1.0 + 1e-12 or c < -1.0 - 1e-12:
+            r = np.sqrt(r2)
+            raise KinematicsError(
+                f"{self.name}: pose {self._fmt(pose)} is out of reach: the wrist would be {r:.4f} m "
+                f"from the shoulder, the reach is [{abs(l1 - l2):.4f}, {l1 + l2:.4f}] m"
+            )
+        c = min(1.0, max(-1.0, c))
+        candidates = []
+        for sign in (1, -1):
+            beta = sign * np.arccos(c)
+            alpha1 = np.arctan2(d[1], d[0]) - np.arctan2(l2 * np.sin(beta), l1 + l2 * np.cos(beta))
+            alpha2 = alpha1 + beta
+            q1 = s[0] * (alpha1 - g.phi[0])
+            q2 = s[1] * (alpha2 - g.phi[1] - s[0] * q1)
+            q3 = s[2] * (total - s[0] * q1 - s[1] * q2)
+            candidates.append((sign, np.array([q1, q2, q3])))
+        if branch is not None:
+            want = _branch_sign(branch)
+            candidates = [c for c in candidates if c[0] == want]
+        if seed is None:
+            return np.mod(candidates[0][1] + np.pi, 2.0 * np.pi) - np.pi
+        shifted = [seed + np.mod(q - seed + np.pi, 2.0 * np.pi) - np.pi for _, q in candidates]
+        return min(shifted, key=lambda q: float(np.linalg.norm(q - seed)))
+
+    def _ik_dls(self, pose, seed, tol: float, max_iter: int) -> np.ndarray:
+        if seed is None:
+            lo = np.where(np.isfinite(self.lower), self.lower, -np.pi)
+            hi = np.where(np.isfinite(self.upper), self.upper, np.pi)
+            seed = 0.5 * (np.clip(lo, -np.pi, np.pi) + np.clip(hi, -np.pi, np.pi))
+        q = seed.copy()
+        err = self.task.difference(pose, self.pose(q))
+        norm = float(np.linalg.norm(err))
+        damping = 1e-3
+        for _ in range(max_iter):
+            if norm < tol:
+                return q
+            J = self.jacobian(q)
+            step = J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(self.task.dim), err)
+            biggest = float(np.max(np.abs(step)))
+            if biggest > 0.5:
+                step *= 0.5 / biggest
+            # Backtracking: accept the first step length that lowers the error.
+            for _ in range(20):
+                trial = q + step
+                trial_err = self.task.difference(pose, self.pose(trial))
+                trial_norm = float(np.linalg.norm(trial_err))
+                if trial_norm < norm:
+                    break
+                step *= 0.5
+            else:
+                break
+            q, err, norm = trial, trial_err, trial_norm
+            damping = max(1e-8, damping * 0.5)
+        if norm < tol:
+            return q
+        raise KinematicsError(
+            f"{self.name}: IK did not converge to {self._fmt(pose)}: task error {norm:.3g} "
+            f"after {max_iter} iterations (unreachable, or a bad seed)"
+        )
+
+    def __repr__(self) -> str:
+        return (
+            f"Arm(name={self.name!r}, urdf={str(self.source.urdf)!r}, ee_frame={self.ee_frame!r}, "
+            f"task={self.task.name!r}, dof={self.dof})"
+        )

@@ -1,0 +1,97 @@
+"""What cooppin reads from a URDF, as a dict (for ``python -m cooppin describe``)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from cooppin.errors import OptionError
+from cooppin.model.arm import Arm
+
+
+def _matrix(a: np.ndarray) -> list:
+    return np.asarray(a, dtype=float).tolist()
+
+
+def describe_arm(arm: Arm, q: Sequence[float] | None = None, dq: Sequence[float] | None = None) -> dict:
+    """A JSON-ready description of ``arm`` and, at (q, dq), its eq. (1) terms.
+
+    Keys: ``dof``, ``urdf``, ``robot``, ``frame``, ``task``, ``gravity``,
+    ``joints`` (name, type, axis, limits), ``links`` (mass, inertia), ``q``,
+    ``dq``, ``D``, ``C``, ``G``, ``J``, ``dJdq`` (dJ_e/dt dq), ``pose`` (task
+    coordinates) and ``placement`` (4x4 world placement of the end effector).
+    q and dq default to zeros. All in SI units, angles in radians.
+    """
+    qv = np.zeros(arm.dof) if q is None else np.asarray(q, dtype=float)
+    dqv = np.zeros(arm.dof) if dq is None else np.asarray(dq, dtype=float)
+    for label, v in (("--q", qv), ("--dq", dqv)):
+        if v.shape != (arm.dof,):
+            raise OptionError(f"{label} has {v.size} values; the arm has {arm.dof} joints")
+    terms = arm.terms(qv, dqv)
+    info = arm.info
+    return {
+        "dof": arm.dof,
+        "urdf": str(info.path),
+        "robot": info.robot_name,
+        "frame": arm.ee_frame,
+        "task": arm.task.name,
+        "gravity": arm.gravity_vector.tolist(),
+        "joints": [
+            {
+                "name": j.name,
+                "type": j.type,
+                "axis": list(j.axis),
+                "lower": j.lower,
+                "upper": j.upper,
+                "effort": j.effort,
+                "velocity": j.velocity,
+            }
+            for j in info.actuated_joints
+        ],
+        "links": [{"name": k.name, "mass": k.mass, "inertia": k.inertia} for k in info.links],
+        "q": qv.tolist(),
+        "dq": dqv.tolist(),
+        "D": _matrix(terms.D),
+        "C": _matrix(terms.C),
+        "G": _matrix(terms.G),
+        "J": _matrix(terms.J),
+        "dJdq": _matrix(terms.dJ @ dqv),
+        "pose": arm.task.to_vector(terms.pose).tolist(),
+        "placement": _matrix(arm.placement_of_ee(qv).homogeneous),
+    }
+
+
+def format_description(desc: dict, with_state: bool) -> str:
+    """Human-readable text of :func:`describe_arm`'s dict."""
+    lines = [
+        f"URDF:        {desc['urdf']}  (robot {desc['robot']!r})",
+        f"task space:  {desc['task']} (n = {len(desc['pose'])})",
+        f"end effector frame: {desc['frame']}",
+        f"DOF:         {desc['dof']}",
+        f"gravity:     {desc['gravity']} m/s^2",
+        "joints:",
+    ]
+    for j in desc["joints"]:
+        lim = "unlimited" if j["lower"] is None else f"[{j['lower']:.4g}, {j['upper']:.4g}]"
+        lines.append(f"  {j['name']:<24} {j['type']:<9} axis {j['axis']}  limits {lim}")
+    lines.append("links with mass:")
+    for k in desc["links"]:
+        if k["mass"] is not None:
+            diag = [k["inertia"][i][i] for i in range(3)]
+            lines.append(f"  {k['name']:<24} {k['mass']:.6g} kg  inertia diag {np.round(diag, 6).tolist()} kg m^2")
+    if with_state:
+        with np.printoptions(precision=6, suppress=True, linewidth=120):
+            for key, label in (
+                ("q", "q [rad]"),
+                ("dq", "dq [rad/s]"),
+                ("D", "D(q)"),
+                ("C", "C(q, dq)"),
+                ("G", "G(q)"),
+                ("J", "J_e(q)"),
+                ("dJdq", "dJ_e/dt dq"),
+                ("pose", "pose"),
+            ):
+                lines.append(f"{label}:")
+                lines.extend("  " + row for row in str(np.array(desc[key])).splitlines())
+    return "\n".join(lines)

@@ -1,0 +1,61 @@
+"""Shared fixtures and helpers for cooppin's tests."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+DATA = Path(__file__).resolve().parent / "data"
+PAPER_URDF = REPO / "urdf" / "planar_3r.urdf"
+
+# The paper's arm (Section 5), written here independently of the URDF.
+PAPER_LENGTHS = (2.05, 2.05, 0.5)  # [m]
+PAPER_MASSES = (1.0, 1.0, 0.3)  # [kg]
+PAPER_INERTIAS = (0.7, 0.5, 0.3)  # [kg m^2] about each centre of mass (link midpoint)
+G = 9.81  # [m/s^2], along -y
+
+
+@pytest.fixture(scope="session")
+def rng() -> np.random.Generator:
+    return np.random.default_rng(20231010)
+
+
+@pytest.fixture(scope="session")
+def paper_arms():
+    """The paper's two arms, bases at (-1, 0) and (+1, 0) (DESIGN.md)."""
+    from cooppin.model import Arm, placement
+
+    arm1 = Arm(PAPER_URDF, base=placement((-1.0, 0.0, 0.0)), name="arm1")
+    arm2 = Arm(PAPER_URDF, base=placement((1.0, 0.0, 0.0)), name="arm2")
+    return arm1, arm2
+
+
+def run_cli(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
+    """Run ``python -m cooppin ARGS`` in a subprocess, as a user would."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
+    return subprocess.run(
+        [sys.executable, "-m", "cooppin", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=REPO,
+        env=env,
+    )
+
+
+def assert_one_line_error(proc: subprocess.CompletedProcess, *needles: str) -> None:
+    """A failed command printed one error line naming the cause, and no traceback."""
+    assert proc.returncode != 0, proc.stdout
+    err = proc.stderr.strip()
+    assert "Traceback" not in err, err
+    assert len(err.splitlines()) == 1, err
+    assert err.startswith("cooppin: error:") or ": error:" in err, err
+    for needle in needles:
+        assert needle in err, (needle, err)
