@@ -59,3 +59,27 @@ def assert_one_line_error(proc: subprocess.CompletedProcess, *needles: str) -> N
     assert err.startswith("cooppin: error:") or ": error:" in err, err
     for needle in needles:
         assert needle in err, (needle, err)
+
+
+@pytest.fixture(scope="session")
+def paper_setup():
+    """Per case: (scenario, system, trajectory, initial condition) of the paper scenario."""
+    from cooppin.scenario import build_system, build_trajectory, initial_condition, load_scenario
+
+    out = {}
+    for case in ("1", "2"):
+        sc = load_scenario("paper", case=case)
+        system = build_system(sc)
+        traj = build_trajectory(sc)
+        out[case] = (sc, system, traj, initial_condition(sc, system, traj))
+    return out
+
+
+def states_along(system, traj, times, seeds=None, branches=None):
+    """(t, q per arm, x_o, dx_o, ddx_o) on the desired path, q by continuous IK."""
+    out = []
+    for t in times:
+        x, dx, ddx = traj.sample(t)
+        seeds = system.joint_positions(x, seeds=seeds, branches=branches)
+        out.append((t, seeds, x, dx, ddx))
+    return out

@@ -183,7 +183,8 @@ class Arm:
             return full
         return pin.buildReducedModel(full, self._locked, pin.neutral(full))
 
-    def _place(self, model: pin.Model) -> pin.Model:
+    def _prefix_names(self, model: pin.Model) -> None:
+        """Prefix every joint and frame name (in place) so copies of one URDF coexist."""
         for i in range(1, model.njoints):
             model.names[i] = self.prefix + model.names[i]
         for i in range(len(model.frames)):
@@ -191,6 +192,9 @@ class Arm:
             if frame.name != "universe":
                 frame.name = self.prefix + frame.name
                 model.frames[i] = frame
+
+    def _place(self, model: pin.Model) -> pin.Model:
+        self._prefix_names(model)
         return pin.appendModel(pin.Model(), model, 0, self.base)
 
     def visual_model(self) -> pin.GeometryModel:
@@ -203,13 +207,7 @@ class Arm:
         geom = pin.buildGeomFromUrdf(full, str(self.source.urdf), pin.VISUAL, package_dirs=dirs)
         if self._locked:
             full, geom = pin.buildReducedModel(full, geom, self._locked, pin.neutral(full))
-        for i in range(1, full.njoints):
-            full.names[i] = self.prefix + full.names[i]
-        for i in range(len(full.frames)):
-            frame = full.frames[i]
-            if frame.name != "universe":
-                frame.name = self.prefix + frame.name
-                full.frames[i] = frame
+        self._prefix_names(full)
         for obj in geom.geometryObjects:
             obj.name = self.prefix + obj.name
         _, placed = pin.appendModel(pin.Model(), full, pin.GeometryModel(), geom, 0, self.base)
@@ -323,6 +321,12 @@ class Arm:
             p = oMf.translation
             return np.array([p[0], p[1], self._planar_theta0 + self._planar_a @ q])
         return pin.SE3(oMf)
+
+    def joint_origins(self, q) -> np.ndarray:
+        """World positions of the joints' origins, root first (dof x 3) [m]."""
+        q, _ = self._check_state(q)
+        pin.forwardKinematics(self.model, self.data, q)
+        return np.array([self.data.oMi[k].translation for k in range(1, self.model.njoints)])
 
     def placement_of_ee(self, q) -> pin.SE3:
         """World placement of the end-effector frame."""

@@ -51,6 +51,22 @@ class TaskSpace(ABC):
     def from_vector(self, vector) -> object:
         """Inverse of :meth:`to_vector`."""
 
+    #: Number of coordinates used to integrate a pose (3 planar; 7 spatial:
+    #: position and a unit quaternion x, y, z, w).
+    coord_dim: int
+
+    @abstractmethod
+    def to_coords(self, pose) -> np.ndarray:
+        """Integration coordinates of a pose."""
+
+    @abstractmethod
+    def from_coords(self, coords) -> object:
+        """The pose of integration coordinates (a quaternion is normalised)."""
+
+    @abstractmethod
+    def coords_rate(self, coords, velocity: np.ndarray) -> np.ndarray:
+        """Time derivative of the coordinates for a world-aligned task velocity."""
+
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
 
@@ -73,6 +89,17 @@ class PlanarTaskSpace(TaskSpace):
 
     def from_vector(self, vector) -> np.ndarray:
         return self.to_vector(vector)
+
+    coord_dim = 3
+
+    def to_coords(self, pose) -> np.ndarray:
+        return self.to_vector(pose)
+
+    def from_coords(self, coords) -> np.ndarray:
+        return np.asarray(coords, dtype=float)
+
+    def coords_rate(self, coords, velocity: np.ndarray) -> np.ndarray:
+        return np.asarray(velocity, dtype=float)
 
 
 class SpatialTaskSpace(TaskSpace):
@@ -98,6 +125,34 @@ class SpatialTaskSpace(TaskSpace):
     def from_vector(self, vector) -> pin.SE3:
         v = np.asarray(vector, dtype=float).reshape(6)
         return pin.SE3(pin.exp3(v[3:]), v[:3].copy())
+
+    coord_dim = 7
+
+    def to_coords(self, pose: pin.SE3) -> np.ndarray:
+        quat = pin.Quaternion(pose.rotation).coeffs()  # x, y, z, w
+        return np.concatenate([pose.translation, quat])
+
+    def from_coords(self, coords) -> pin.SE3:
+        c = np.asarray(coords, dtype=float)
+        quat = pin.Quaternion(c[6], c[3], c[4], c[5])  # constructor takes w first
+        quat.normalize()
+        return pin.SE3(quat.matrix(), c[:3].copy())
+
+    def coords_rate(self, coords, velocity: np.ndarray) -> np.ndarray:
+        c = np.asarray(coords, dtype=float)
+        v = np.asarray(velocity, dtype=float)
+        x, y, z, w = c[3:7]
+        wx, wy, wz = v[3:6]
+        # dq/dt = 1/2 [w_world; 0] (x) q, for a world-frame angular velocity.
+        dquat = 0.5 * np.array(
+            [
+                wx * w + wy * z - wz * y,
+                -wx * z + wy * w + wz * x,
+                wx * y - wy * x + wz * w,
+                -wx * x - wy * y - wz * z,
+            ]
+        )
+        return np.concatenate([v[:3], dquat])
 
 
 PLANAR = PlanarTaskSpace()

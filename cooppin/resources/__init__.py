@@ -1,7 +1,8 @@
-"""Files cooppin ships: the URDFs of ``urdf/`` (and, later, scenario files).
+"""Files cooppin ships: the URDFs of ``urdf/`` and the scenarios of ``scenarios/``.
 
-The repository keeps them at the top level (``urdf/``) as the design card
-asks; the build maps that folder into the package as ``cooppin.resources.urdf``
+The repository keeps them at the top level (``urdf/``, ``scenarios/``) as the
+design card asks; the build maps those folders into the package as
+``cooppin.resources.urdf`` and ``cooppin.resources.scenarios``
 so that an installed, non-editable cooppin finds them too. :func:`shipped_urdf`
 looks in the installed package first, then beside the source tree.
 """
@@ -46,3 +47,8 @@ def shipped_urdfs() -> dict[str, Path]:
 def shipped_urdf(name: str) -> Path | None:
     """Path of a shipped URDF by stem (``"planar_3r"``), or None."""
     return shipped_urdfs().get(name)
+
+
+def shipped_scenarios() -> dict[str, Path]:
+    """Map of shipped scenario names (file stem) to their paths."""
+    return {p.stem: p for p in sorted(resource_dir("scenarios").glob("*.toml"))}

@@ -1,0 +1,100 @@
+"""The plant interface: the truth being simulated.
+
+A plant owns a state vector and, for given joint torques tau and disturbance
+torques tau_d, returns its time derivative and what a run logs. It never knows
+which controller drives it. What a controller may see is a
+:class:`Measurement` (q, dq, x_o, dx_o); the grasp forces depend on tau
+algebraically, so the simulation loop gets them from :meth:`Plant.force_map`.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+from cooppin.system.cooperative import CooperativeSystem
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What sensors give a controller: joint and payload positions and velocities.
+
+    Attributes:
+        q, dq: Stacked joint positions [rad] and velocities [rad/s] of all arms (N).
+        pose: Payload pose x_o (planar: 3-vector; spatial: ``pin.SE3``).
+        velocity: Payload velocity dx_o, world-aligned (n).
+    """
+
+    q: np.ndarray
+    dq: np.ndarray
+    pose: object
+    velocity: np.ndarray
+
+
+@dataclass(frozen=True)
+class PlantOutput:
+    """Everything a run logs at one instant (all stacked over the arms).
+
+    Attributes:
+        derivative: Time derivative of the plant state.
+        q, dq, ddq: Joint positions, velocities, accelerations (N).
+        pose: Payload pose x_o; ``velocity`` dx_o and ``acceleration`` ddx_o (n).
+        F_e: Wrench each gripper applies to the payload, task coordinates (mn).
+        F_I: Its internal part, in the null space of J_o^T (mn), eq. (13).
+        closure_position: Largest gap between an end effector and its grasp [m, rad].
+        closure_velocity: Largest velocity gap ``|J_ei dq_i - J_oi dx_o|`` [m/s, rad/s].
+    """
+
+    derivative: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+    pose: object
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    F_e: np.ndarray
+    F_I: np.ndarray
+    closure_position: float
+    closure_velocity: float
+
+
+class Plant(ABC):
+    """Interface shared by :class:`~cooppin.plants.FullOrderPlant` and
+    :class:`~cooppin.plants.ReducedPlant`."""
+
+    #: Short name used in records and on the command line.
+    name: str
+
+    def __init__(self, system: CooperativeSystem):
+        self.system = system
+
+    @property
+    @abstractmethod
+    def state_dim(self) -> int:
+        """Length of the state vector."""
+
+    @abstractmethod
+    def initial_state(self, q0, pose0, velocity0=None) -> np.ndarray:
+        """State for joint positions ``q0`` (closing the chain at ``pose0``) and
+        payload velocity ``velocity0`` (default zero; joint velocities follow (22))."""
+
+    @abstractmethod
+    def evaluate(self, t: float, state: np.ndarray, tau, tau_d=None) -> PlantOutput:
+        """Derivative and logged outputs at ``state`` for torques ``tau`` (N)."""
+
+    @abstractmethod
+    def measure(self, state: np.ndarray) -> Measurement:
+        """What the controller sees at ``state``."""
+
+    def derivative(self, t: float, state: np.ndarray, tau, tau_d=None) -> np.ndarray:
+        """Time derivative of the state (a fresh array)."""
+        return self.evaluate(t, state, tau, tau_d).derivative
+
+    def _stack(self, values) -> np.ndarray:
+        if values is None:
+            return np.zeros(self.system.N)
+        if isinstance(values, (tuple, list)):
+            return np.concatenate([np.asarray(v, dtype=float) for v in values])
+        return np.asarray(values, dtype=float)

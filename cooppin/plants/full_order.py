@@ -1,0 +1,148 @@
+"""The full-order plant: every joint of every arm plus the payload, the grasps
+as bilateral constraints. It is the independent truth: it never uses M_c, C_c
+or G_c of eq. (25), and its constraint forces are the grasp wrenches F_e.
+
+At each evaluation it solves the constrained equations of motion (a KKT
+system built from each arm's D_i, C_i, G_i, J_ei, dJ_ei from Pinocchio and the
+payload's D_o, C_o, G_o):
+
+    D_i ddq_i + J_ei^T F_ei              = tau_i + tau_di - C_i dq_i - G_i    (1)
+    D_o ddx_o - sum_i J_oi^T F_ei         = -C_o dx_o - G_o                   (9), (11)
+    J_ei ddq_i - J_oi ddx_o               = dJ_oi dx_o - dJ_ei dq_i - K_d e_v - K_p e_p
+
+The last row is the grasp constraint x_ei(q_i) = x_oi(x_o) differentiated
+twice, with Baumgarte drift stabilization: ``e_p`` is the pose gap between
+end effector and grasp point, ``e_v = J_ei dq_i - J_oi dx_o`` the velocity gap.
+
+State: ``[q (N), payload coordinates (3 planar, 7 spatial), dq (N), dx_o (n)]``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cooppin.errors import OptionError
+from cooppin.plants.base import Measurement, Plant, PlantOutput
+from cooppin.system.cooperative import CooperativeSystem
+
+#: Default Baumgarte gains: critically damped at 10 rad/s (K_p [1/s^2], K_d [1/s]).
+BAUMGARTE_KP = 100.0
+BAUMGARTE_KD = 20.0
+
+
+class FullOrderPlant(Plant):
+    """All joints and the payload, grasps as constraints (see the module docstring).
+
+    Args:
+        system: The cooperative system.
+        baumgarte: (K_p [1/s^2], K_d [1/s]) of the drift stabilization, >= 0.
+    """
+
+    name = "full"
+
+    def __init__(self, system: CooperativeSystem, baumgarte: tuple[float, float] = (BAUMGARTE_KP, BAUMGARTE_KD)):
+        super().__init__(system)
+        kp, kd = (float(v) for v in baumgarte)
+        if not (np.isfinite(kp) and np.isfinite(kd) and kp >= 0 and kd >= 0):
+            raise OptionError(f"Baumgarte gains must be finite and >= 0, got {baumgarte}")
+        self.baumgarte = (kp, kd)
+        s = system
+        self._nc = s.task.coord_dim
+        self._iq = slice(0, s.N)
+        self._ix = slice(s.N, s.N + self._nc)
+        self._idq = slice(s.N + self._nc, 2 * s.N + self._nc)
+        self._iv = slice(2 * s.N + self._nc, 2 * s.N + self._nc + s.n)
+        self._size = s.N + s.n + s.m * s.n  # unknowns of the KKT system
+
+    @property
+    def state_dim(self) -> int:
+        return 2 * self.system.N + self._nc + self.system.n
+
+    def initial_state(self, q0, pose0, velocity0=None) -> np.ndarray:
+        s = self.system
+        v0 = np.zeros(s.n) if velocity0 is None else np.asarray(velocity0, dtype=float)
+        qs = s._per_arm(q0)
+        dqs = s.joint_velocities(qs, pose0, v0)
+        return np.concatenate([np.concatenate(qs), s.task.to_coords(pose0), np.concatenate(dqs), v0])
+
+    def split_state(self, state: np.ndarray):
+        """(q, payload coordinates, dq, dx_o) views of a state vector."""
+        return state[self._iq], state[self._ix], state[self._idq], state[self._iv]
+
+    def measure(self, state: np.ndarray) -> Measurement:
+        q, xc, dq, v = self.split_state(state)
+        return Measurement(q=q.copy(), dq=dq.copy(), pose=self.system.task.from_coords(xc), velocity=v.copy())
+
+    def kkt(self, state: np.ndarray, tau_d=None):
+        """KKT matrix K and right-hand side b for tau = 0 at ``state``.
+
+        With torques, ``K z = b + [tau; 0; 0]`` where ``z = [ddq, ddx_o, F_e]``,
+        so every unknown (F_e included) is affine in tau. Returns ``(K, b,
+        context)`` with context ``(pose, q, dq, dx_o, position gap, velocity gap)``.
+        """
+        s = self.system
+        ts = s.task
+        q, xc, dq, v = self.split_state(state)
+        pose = ts.from_coords(xc)
+        qs, dqs = s.split_joints(q), s.split_joints(dq)
+        tds = s._per_arm(tau_d)
+        J_oi = s.grasps.jacobians(pose)
+        dJ_oi = s.grasps.jacobian_derivatives(pose, v)
+        targets = s.grasps.gripper_poses(pose)
+        n, N = s.n, s.N
+        K = np.zeros((self._size, self._size))
+        b = np.zeros(self._size)
+        kp, kd = self.baumgarte
+        io = N  # payload rows
+        K[io : io + n, io : io + n] = s.payload.mass_matrix(pose)
+        b[io : io + n] = -s.payload.coriolis_matrix(pose, v) @ v - s.payload.gravity_vector(pose)
+        gap_p = gap_v = 0.0
+        for i, (arm, sl) in enumerate(zip(s.arms, s.joint_slices)):
+            t = arm.terms(qs[i], dqs[i])
+            ic = N + n + i * n  # this grasp's force / constraint rows
+            K[sl, sl] = t.D
+            K[sl, ic : ic + n] = t.J.T
+            b[sl] = tds[i] - t.C @ dqs[i] - t.G
+            K[io : io + n, ic : ic + n] = -J_oi[i].T
+            K[ic : ic + n, sl] = t.J
+            K[ic : ic + n, io : io + n] = -J_oi[i]
+            e_p = ts.difference(t.pose, targets[i])
+            e_v = t.J @ dqs[i] - J_oi[i] @ v
+            b[ic : ic + n] = dJ_oi[i] @ v - t.dJ @ dqs[i] - kd * e_v - kp * e_p
+            gap_p = max(gap_p, float(np.max(np.abs(e_p))))
+            gap_v = max(gap_v, float(np.max(np.abs(e_v))))
+        return K, b, (pose, q, dq, v, gap_p, gap_v)
+
+    def derivative(self, t: float, state: np.ndarray, tau, tau_d=None) -> np.ndarray:
+        s = self.system
+        K, b, (_, _, dq, v, _, _) = self.kkt(state, tau_d)
+        b[: s.N] += self._stack(tau)
+        z = np.linalg.solve(K, b)
+        return np.concatenate([dq, s.task.coords_rate(state[self._ix], v), z[: s.N + s.n]])
+
+    def evaluate(self, t: float, state: np.ndarray, tau, tau_d=None) -> PlantOutput:
+        s = self.system
+        tau = self._stack(tau)
+        K, b, (pose, q, dq, v, gap_p, gap_v) = self.kkt(state, tau_d)
+        b[: s.N] += tau
+        z = np.linalg.solve(K, b)
+        ddq = z[: s.N]
+        ddx = z[s.N : s.N + s.n]
+        F_e = z[s.N + s.n :]
+        J_o = s.grasps.stacked(pose)
+        _, F_I, _ = s.grasps.split(J_o, F_e)
+        xc = state[self._ix]
+        derivative = np.concatenate([dq, s.task.coords_rate(xc, v), ddq, ddx])
+        return PlantOutput(
+            derivative=derivative,
+            q=q.copy(),
+            dq=dq.copy(),
+            ddq=ddq,
+            pose=pose,
+            velocity=v.copy(),
+            acceleration=ddx,
+            F_e=F_e,
+            F_I=F_I,
+            closure_position=gap_p,
+            closure_velocity=gap_v,
+        )

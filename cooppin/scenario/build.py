@@ -1,0 +1,163 @@
+"""Turn a :class:`~cooppin.scenario.spec.Scenario` into live objects: the arms,
+the payload, the grasp map, the :class:`CooperativeSystem`, the trajectory and
+a consistent initial state.
+
+Initial state (the paper's arms start at rest):
+
+- mode ``"ik"``: the payload starts at x_od(0); each arm's q_i(0) is its IK
+  solution for its grasp pose on the elbow branch the scenario names
+  (``outward``: the elbow farther from the payload's centre, as in the paper's
+  Case 2 vector, which this reproduces exactly);
+- modes ``"paper"`` and ``"q"``: the given vector. The payload pose follows
+  from arm 1's forward kinematics; every other gripper must then sit on its
+  grasp within :data:`CLOSURE_TOL`, otherwise the grasp offsets do not close
+  the chain and the scenario is refused. The vector is then projected onto
+  the closed chain (each arm's IK seeded with it), which moves the paper's
+  4-decimal vectors by about 1e-4 rad; the record keeps both.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cooppin.errors import KinematicsError, ScenarioError
+from cooppin.model.arm import Arm, placement
+from cooppin.scenario.spec import Scenario
+from cooppin.sim.trajectories import Trajectory, trajectory_from_dict
+from cooppin.system.cooperative import CooperativeSystem
+from cooppin.system.grasp import Grasp, GraspMap
+from cooppin.system.payload import Payload
+
+#: Largest end-effector gap [m or rad] accepted when a given q(0) should close the chain.
+CLOSURE_TOL = 1e-3
+
+
+@dataclass(frozen=True)
+class InitialCondition:
+    """A consistent start: q(0) closing the chain at x_o(0), at rest.
+
+    Attributes:
+        q0: Per-arm joint angles [rad].
+        pose0: Payload pose x_o(0).
+        velocity0: Payload velocity dx_o(0) (zeros).
+        mode: How q0 was obtained (``"ik"``, ``"paper"``, ``"q"``).
+        given_q0: The vector given in the scenario (modes ``"paper"``, ``"q"``).
+        branches: Per-arm elbow branch (+1/-1) of planar 3R arms, else None.
+    """
+
+    q0: tuple[np.ndarray, ...]
+    pose0: object
+    velocity0: np.ndarray
+    mode: str
+    given_q0: np.ndarray | None
+    branches: tuple
+
+    @property
+    def q0_stacked(self) -> np.ndarray:
+        return np.concatenate(self.q0)
+
+
+def build_arms(scenario: Scenario) -> tuple[Arm, ...]:
+    """One :class:`Arm` per arm spec, placed at its base."""
+    return tuple(
+        Arm(
+            spec.robot,
+            ee_frame=spec.ee_frame,
+            task=scenario.task,
+            base=placement(spec.base_xyz, spec.base_rpy),
+            name=spec.name,
+            gravity=scenario.gravity,
+        )
+        for spec in scenario.arms
+    )
+
+
+def build_system(scenario: Scenario, arms: tuple[Arm, ...] | None = None) -> CooperativeSystem:
+    """The closed chain of the scenario's arms, payload and grasps."""
+    arms = build_arms(scenario) if arms is None else arms
+    p = scenario.payload
+    payload = Payload(mass=p.mass, inertia=p.inertia, gravity=scenario.gravity, size=p.size, task=scenario.task)
+    grasps = []
+    for spec in scenario.arms:
+        rotation = spec.grasp_rpy[2] if scenario.task == "planar" else spec.grasp_rpy
+        if scenario.task == "planar" and not np.allclose(spec.grasp_rpy[:2], 0.0):
+            raise ScenarioError(f"{spec.name}: a planar grasp turns about z only; grasp_rpy = {list(spec.grasp_rpy)}")
+        grasps.append(Grasp(offset=spec.grasp_xyz, rotation=rotation))
+    return CooperativeSystem(arms, payload, GraspMap(grasps, payload.task))
+
+
+def build_trajectory(scenario: Scenario) -> Trajectory:
+    """The desired payload trajectory x_od(t)."""
+    trajectory = trajectory_from_dict(scenario.trajectory)
+    if trajectory.dim != (3 if scenario.task == "planar" else 6):
+        raise ScenarioError(f"trajectory has {trajectory.dim} coordinates for a {scenario.task} task")
+    return trajectory
+
+
+def _outward_branch(arm: Arm, target, centre: np.ndarray, want: str) -> int:
+    """The elbow branch whose elbow lies farther from (outward) or nearer to the payload centre."""
+    scores = {}
+    for branch in (1, -1):
+        elbow = arm.joint_origins(arm.ik(target, branch=branch))[1]
+        dist = float(np.linalg.norm(elbow[:2] - centre[:2]))
+        scores[branch] = dist if want == "outward" else -dist
+    return max(scores, key=scores.get)
+
+
+def resolve_branches(scenario: Scenario, system: CooperativeSystem, pose0) -> tuple:
+    """Per-arm elbow branch at the start (None where IK is numeric)."""
+    targets = system.grasps.gripper_poses(pose0)
+    centre = np.asarray(pose0)[:2] if scenario.task == "planar" else None
+    out = []
+    for spec, arm, target in zip(scenario.arms, system.arms, targets):
+        if not arm.has_closed_form_ik:
+            out.append(None)
+        elif spec.elbow in ("outward", "inward"):
+            out.append(_outward_branch(arm, target, centre, spec.elbow))
+        else:
+            out.append(1 if spec.elbow == "positive" else -1)
+    return tuple(out)
+
+
+def initial_condition(scenario: Scenario, system: CooperativeSystem, trajectory: Trajectory) -> InitialCondition:
+    """A consistent initial state (see the module docstring).
+
+    Raises:
+        ScenarioError: If the start is unreachable, or a given q(0) does not
+            close the chain with the scenario's grasp offsets.
+    """
+    task = system.task
+    zero = np.zeros(system.n)
+    mode = scenario.initial.mode
+    if mode == "ik":
+        x0, _, _ = trajectory.sample(0.0)
+        pose0 = task.from_vector(x0)
+        try:
+            branches = resolve_branches(scenario, system, pose0)
+            q0 = system.joint_positions(pose0, branches=branches)
+        except KinematicsError as exc:
+            raise ScenarioError(f"unreachable start x_od(0) = {np.round(x0, 4).tolist()}: {exc}") from None
+        return InitialCondition(q0, pose0, zero, mode, None, branches)
+
+    given = np.asarray(scenario.initial.q0, dtype=float)
+    if given.size != system.N:
+        raise ScenarioError(f"initial q0 has {given.size} values; the arms have {system.N} joints in all")
+    qs = system.split_joints(given)
+    pose0 = system.payload_pose(qs, 0)
+    gaps = system.closure_errors(qs, pose0)
+    worst = float(np.max(np.abs(gaps)))
+    if worst > CLOSURE_TOL:
+        arm = int(np.argmax(np.max(np.abs(gaps), axis=1)))
+        raise ScenarioError(
+            f"the initial q0 does not close the chain: {system.arms[arm].name}'s end effector is "
+            f"{worst:.4g} (m or rad) from its grasp on the payload placed by {system.arms[0].name} "
+            f"(tolerance {CLOSURE_TOL:g}); check grasp_xyz / grasp_rpy or q0"
+        )
+    branches = tuple(a.elbow_branch(q) if a.has_closed_form_ik else None for a, q in zip(system.arms, qs))
+    try:
+        q0 = system.joint_positions(pose0, seeds=qs, branches=branches)
+    except KinematicsError as exc:
+        raise ScenarioError(f"cannot project the initial q0 onto the closed chain: {exc}") from None
+    return InitialCondition(q0, pose0, zero, mode, given, branches)

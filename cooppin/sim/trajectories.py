@@ -1,0 +1,199 @@
+"""Desired payload trajectories x_od(t) with exact first and second derivatives.
+
+Each :class:`Trajectory` returns ``(x_od, dx_od, ddx_od)`` in task coordinates
+(planar: x [m], y [m], theta [rad]). The paper's two cases are eqs. (99) and
+(100); the others are building blocks for scenarios. Derivatives are written
+out by hand (no finite differences); tests check them against finite
+differences.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from cooppin.errors import ScenarioError
+
+
+class Trajectory(ABC):
+    """Interface: ``sample(t) -> (x, dx, ddx)``, each an n-vector."""
+
+    #: Name used in scenario files (``kind = ...``).
+    kind: str
+    dim: int = 3
+
+    @abstractmethod
+    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """x_od(t), dx_od/dt and d2x_od/dt2."""
+
+    @abstractmethod
+    def params(self) -> dict:
+        """The parameters that rebuild this trajectory (for run records)."""
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, **self.params()}
+
+
+@dataclass(frozen=True)
+class PaperCase1(Trajectory):
+    """Eq. (99): x = 0.5 cos(t+4) / (1 + sin^2 t), y = 0.5 cos t sin t / (1 + sin(t+4) sin t) + 1.65, theta = 0."""
+
+    kind = "paper_case1"
+
+    def sample(self, t):
+        s, c = np.sin(t), np.cos(t)
+        s4, c4 = np.sin(t + 4.0), np.cos(t + 4.0)
+        # x = N / M with N = 0.5 cos(t+4), M = 1 + sin^2 t
+        N, dN, ddN = 0.5 * c4, -0.5 * s4, -0.5 * c4
+        M, dM, ddM = 1.0 + s * s, 2.0 * s * c, 2.0 * (c * c - s * s)
+        x, dx, ddx = _quotient(N, dN, ddN, M, dM, ddM)
+        # y = P / Q + 1.65 with P = 0.5 sin t cos t = 0.25 sin 2t, Q = 1 + sin(t+4) sin t
+        P, dP, ddP = 0.25 * np.sin(2 * t), 0.5 * np.cos(2 * t), -np.sin(2 * t)
+        Q = 1.0 + s4 * s
+        dQ = c4 * s + s4 * c
+        ddQ = -s4 * s + 2.0 * c4 * c - s4 * s
+        y, dy, ddy = _quotient(P, dP, ddP, Q, dQ, ddQ)
+        return np.array([x, y + 1.65, 0.0]), np.array([dx, dy, 0.0]), np.array([ddx, ddy, 0.0])
+
+    def params(self):
+        return {}
+
+
+@dataclass(frozen=True)
+class PaperCase2(Trajectory):
+    """Eq. (100): x = 0.125 (sin 11t + sin 2t), y = 0.125 (sin(11t+1.6) + sin(2t+1.6)) + 2, theta = 0."""
+
+    kind = "paper_case2"
+
+    def sample(self, t):
+        a = 0.125
+        x = a * (np.sin(11 * t) + np.sin(2 * t))
+        dx = a * (11 * np.cos(11 * t) + 2 * np.cos(2 * t))
+        ddx = -a * (121 * np.sin(11 * t) + 4 * np.sin(2 * t))
+        y = a * (np.sin(11 * t + 1.6) + np.sin(2 * t + 1.6)) + 2.0
+        dy = a * (11 * np.cos(11 * t + 1.6) + 2 * np.cos(2 * t + 1.6))
+        ddy = -a * (121 * np.sin(11 * t + 1.6) + 4 * np.sin(2 * t + 1.6))
+        return np.array([x, y, 0.0]), np.array([dx, dy, 0.0]), np.array([ddx, ddy, 0.0])
+
+    def params(self):
+        return {}
+
+
+def _quotient(N, dN, ddN, M, dM, ddM):
+    """f = N/M and its first two derivatives."""
+    f = N / M
+    df = (dN - f * dM) / M
+    ddf = (ddN - 2.0 * df * dM - f * ddM) / M
+    return f, df, ddf
+
+
+@dataclass(frozen=True)
+class Constant(Trajectory):
+    """x_od(t) = value."""
+
+    value: tuple[float, ...]
+    kind = "constant"
+
+    def __post_init__(self):
+        object.__setattr__(self, "value", tuple(float(v) for v in self.value))
+        object.__setattr__(self, "dim", len(self.value))
+
+    def sample(self, t):
+        x = np.array(self.value)
+        return x, np.zeros_like(x), np.zeros_like(x)
+
+    def params(self):
+        return {"value": list(self.value)}
+
+
+@dataclass(frozen=True)
+class SumOfSines(Trajectory):
+    """x_od,k(t) = offset_k + sum_j amplitude_kj sin(omega_kj t + phase_kj).
+
+    ``amplitude``, ``omega`` [rad/s] and ``phase`` [rad] are n x J (one row per
+    coordinate). A circle of radius r about c is ``offset = c``, amplitudes
+    ``[[r], [r], [0]]``, ``omega = w`` and phases ``[[pi/2], [0], [0]]``.
+    """
+
+    offset: tuple[float, ...]
+    amplitude: tuple[tuple[float, ...], ...]
+    omega: tuple[tuple[float, ...], ...]
+    phase: tuple[tuple[float, ...], ...]
+    kind = "sum_of_sines"
+
+    def __post_init__(self):
+        off = np.asarray(self.offset, dtype=float).reshape(-1)
+        arrays = []
+        for name in ("amplitude", "omega", "phase"):
+            arr = np.asarray(getattr(self, name), dtype=float)
+            if arr.ndim == 1:
+                arr = arr[:, None]
+            if arr.shape[0] != off.size:
+                raise ScenarioError(f"sum_of_sines: {name} has {arr.shape[0]} rows, offset has {off.size}")
+            arrays.append(arr)
+        if not (arrays[0].shape == arrays[1].shape == arrays[2].shape):
+            raise ScenarioError("sum_of_sines: amplitude, omega and phase must have the same shape")
+        if not all(np.all(np.isfinite(a)) for a in arrays) or not np.all(np.isfinite(off)):
+            raise ScenarioError("sum_of_sines: values must be finite")
+        object.__setattr__(self, "dim", off.size)
+        object.__setattr__(self, "_arrays", (off, *arrays))
+
+    def sample(self, t):
+        off, amp, om, ph = self._arrays
+        arg = om * t + ph
+        x = off + np.sum(amp * np.sin(arg), axis=1)
+        dx = np.sum(amp * om * np.cos(arg), axis=1)
+        ddx = -np.sum(amp * om * om * np.sin(arg), axis=1)
+        return x, dx, ddx
+
+    def params(self):
+        off, amp, om, ph = self._arrays
+        return {"offset": off.tolist(), "amplitude": amp.tolist(), "omega": om.tolist(), "phase": ph.tolist()}
+
+
+def circle(center: Sequence[float], radius: float, omega: float, theta: float = 0.0) -> SumOfSines:
+    """A planar circle of ``radius`` [m] about ``center`` at ``omega`` [rad/s], payload angle ``theta``."""
+    return ellipse(center, radius, radius, omega, theta)
+
+
+def ellipse(center: Sequence[float], ax: float, ay: float, omega: float, theta: float = 0.0) -> SumOfSines:
+    """A planar ellipse with semi-axes ``ax``, ``ay`` [m] about ``center``, starting at angle 0."""
+    c = [float(center[0]), float(center[1]), float(theta)]
+    return SumOfSines(
+        offset=tuple(c),
+        amplitude=((ax,), (ay,), (0.0,)),
+        omega=((omega,), (omega,), (0.0,)),
+        phase=((np.pi / 2,), (0.0,), (0.0,)),
+    )
+
+
+def trajectory_from_dict(spec: Mapping) -> Trajectory:
+    """Build a trajectory from a scenario table (``kind = ...`` plus parameters).
+
+    Raises:
+        ScenarioError: For an unknown kind, a missing or unknown parameter, or a bad value.
+    """
+    spec = dict(spec)
+    kind = spec.pop("kind", None)
+    builders = {
+        "paper_case1": lambda p: PaperCase1(),
+        "paper_case2": lambda p: PaperCase2(),
+        "constant": lambda p: Constant(tuple(p.pop("value"))),
+        "sum_of_sines": lambda p: SumOfSines(p.pop("offset"), p.pop("amplitude"), p.pop("omega"), p.pop("phase")),
+        "circle": lambda p: circle(p.pop("center"), p.pop("radius"), p.pop("omega"), p.pop("theta", 0.0)),
+        "ellipse": lambda p: ellipse(p.pop("center"), p.pop("ax"), p.pop("ay"), p.pop("omega"), p.pop("theta", 0.0)),
+    }
+    if kind not in builders:
+        raise ScenarioError(f"unknown trajectory kind {kind!r}; choose one of: {', '.join(sorted(builders))}")
+    try:
+        trajectory = builders[kind](spec)
+    except KeyError as exc:
+        raise ScenarioError(f"trajectory {kind!r} needs parameter {exc.args[0]!r}") from None
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(f"trajectory {kind!r}: {exc}") from None
+    if spec:
+        raise ScenarioError(f"trajectory {kind!r} has unknown parameters: {', '.join(sorted(spec))}")
+    return trajectory

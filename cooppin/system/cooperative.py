@@ -1,0 +1,272 @@
+"""The closed chain of m arms rigidly holding one payload, reduced to object
+space: eqs. (19)-(25) and the grasp forces of (1), (9), (11)-(14).
+
+For arm i let ``A_i = J_ei^-1 J_oi`` (n_i x n), so that eq. (22) is
+``dq_i = A_i dx_o`` and eq. (23) is ``ddq_i = A_i ddx_o + dA_i dx_o`` with
+``dA_i = d/dt(J_ei^-1 J_oi) = J_ei^-1 (dJ_oi - dJ_ei A_i)``. Because D, C and
+J_e are block diagonal (3), the terms under eq. (25) are sums over the arms:
+
+- ``M_c = D_o + J_o^T J_e^-T D J_e^-1 J_o = D_o + sum_i A_i^T D_i A_i``
+- ``C_c = C_o + J_o^T J_e^-T (D d/dt(J_e^-1 J_o) + C J_e^-1 J_o)
+        = C_o + sum_i A_i^T (D_i dA_i + C_i A_i)``
+- ``G_c = G_o + J_o^T J_e^-T (G - tau_d) = G_o + sum_i A_i^T (G_i - tau_di)``
+- ``u   = J_o^T J_e^-T tau = sum_i A_i^T tau_i``
+
+and eq. (25) is ``M_c ddx_o + C_c dx_o + G_c = u``. The grasp forces follow
+from each arm's eq. (1): ``F_ei = J_ei^-T (tau_i + tau_di - D_i ddq_i - C_i dq_i
+- G_i)``, split by eq. (12) into ``F_I`` and ``(J_o^T)^+ F_o``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from cooppin.errors import ScenarioError, SingularityError
+from cooppin.model.arm import Arm, ArmTerms
+from cooppin.system.grasp import GraspMap
+from cooppin.system.payload import Payload
+
+#: Largest condition number of an arm's task Jacobian J_ei accepted before the
+#: configuration is called singular (J_ei^-1 appears in eqs. (21)-(25)).
+JE_COND_MAX = 1e6
+
+
+@dataclass(frozen=True)
+class ClosedChainTerms:
+    """Every quantity of eqs. (19)-(25) at one state of the closed chain.
+
+    Attributes:
+        q, dq: Joint positions and velocities per arm (dq from eq. (22)).
+        arms: Each arm's D_i, C_i, G_i, J_ei, dJ_ei at (q_i, dq_i).
+        J_oi, dJ_oi: Grasp Jacobians (20), (93) and their time derivatives.
+        J_o: Stacked grasp Jacobian (10), mn x n.
+        A, dA: ``J_ei^-1 J_oi`` and its time derivative, per arm.
+        M_c, C_c, G_c: The matrices under eq. (25) (G_c includes -tau_d).
+        D_o, C_o, G_o: The payload's terms of eq. (9).
+    """
+
+    q: tuple[np.ndarray, ...]
+    dq: tuple[np.ndarray, ...]
+    arms: tuple[ArmTerms, ...]
+    J_oi: tuple[np.ndarray, ...]
+    dJ_oi: tuple[np.ndarray, ...]
+    J_o: np.ndarray
+    A: tuple[np.ndarray, ...]
+    dA: tuple[np.ndarray, ...]
+    M_c: np.ndarray
+    C_c: np.ndarray
+    G_c: np.ndarray
+    D_o: np.ndarray
+    C_o: np.ndarray
+    G_o: np.ndarray
+
+    def u(self, tau: Sequence[np.ndarray]) -> np.ndarray:
+        """u = J_o^T J_e^-T tau of eq. (25)."""
+        return sum(A.T @ t for A, t in zip(self.A, tau))
+
+
+@dataclass(frozen=True)
+class ClosedChainResponse:
+    """What eqs. (25), (23), (1) and (12) give for one torque at one state."""
+
+    ddx_o: np.ndarray
+    ddq: tuple[np.ndarray, ...]
+    F_e: np.ndarray  # mn, wrench each gripper applies to the payload, task coordinates
+    F_I: np.ndarray  # mn, internal part (null space of J_o^T)
+    F_o: np.ndarray  # n, J_o^T F_e
+
+
+class CooperativeSystem:
+    """m arms, a payload and the grasps that join them.
+
+    Args:
+        arms: The arms, each placed at its base, all in one task space.
+        payload: The payload.
+        grasps: Where each arm's end effector holds the payload, in arm order.
+
+    Raises:
+        ScenarioError: If the counts or task spaces do not match.
+    """
+
+    def __init__(self, arms: Sequence[Arm], payload: Payload, grasps: GraspMap):
+        self.arms = tuple(arms)
+        self.payload = payload
+        self.grasps = grasps
+        self.task = payload.task
+        if not self.arms:
+            raise ScenarioError("a cooperative system needs at least one arm")
+        if len(self.arms) != grasps.m:
+            raise ScenarioError(f"{len(self.arms)} arms but {grasps.m} grasps")
+        for arm in self.arms:
+            if arm.task is not self.task:
+                raise ScenarioError(f"{arm.name} works in the {arm.task.name} task space, the payload in {self.task.name}")
+            if not np.allclose(arm.gravity_vector, payload.gravity):
+                raise ScenarioError(f"{arm.name} and the payload see different gravity vectors")
+        names = [a.name for a in self.arms]
+        if len(set(names)) != len(names):
+            raise ScenarioError(f"arm names must be unique, got {names}")
+        self.n = self.task.dim
+        self.m = len(self.arms)
+        self.dofs = tuple(a.dof for a in self.arms)
+        self.N = sum(self.dofs)
+        self._slices = []
+        start = 0
+        for d in self.dofs:
+            self._slices.append(slice(start, start + d))
+            start += d
+
+    # ------------------------------------------------------------ layout
+    def split_joints(self, vector) -> tuple[np.ndarray, ...]:
+        """Cut a stacked joint vector (length N) into one piece per arm."""
+        v = np.asarray(vector, dtype=float)
+        return tuple(v[s] for s in self._slices)
+
+    @property
+    def joint_slices(self) -> tuple[slice, ...]:
+        return tuple(self._slices)
+
+    # -------------------------------------------------------- kinematics
+    def joint_positions(self, pose, seeds=None, branches=None) -> tuple[np.ndarray, ...]:
+        """q_i from x_o: every arm's IK to its gripper pose.
+
+        Args:
+            pose: The payload pose x_o.
+            seeds: Per-arm previous q_i (keeps branches and turns continuous).
+            branches: Per-arm elbow branch for closed-form IK (or None).
+
+        Raises:
+            KinematicsError: If an arm cannot reach its gripper pose.
+        """
+        targets = self.grasps.gripper_poses(pose)
+        out = []
+        for i, (arm, target) in enumerate(zip(self.arms, targets)):
+            seed = None if seeds is None else seeds[i]
+            branch = None if branches is None else branches[i]
+            out.append(arm.ik(target, seed=seed, branch=branch))
+        return tuple(out)
+
+    def payload_pose(self, q, arm_index: int = 0):
+        """x_o implied by arm ``arm_index``'s end-effector pose (forward kinematics)."""
+        qs = self._per_arm(q)
+        return self.grasps.payload_pose_from_gripper(arm_index, self.arms[arm_index].pose(qs[arm_index]))
+
+    def closure_errors(self, q, pose) -> np.ndarray:
+        """Per-arm task-space gap between each end effector and its grasp on the payload, m x n."""
+        qs = self._per_arm(q)
+        targets = self.grasps.gripper_poses(pose)
+        return np.array([self.task.difference(t, a.pose(qi)) for a, qi, t in zip(self.arms, qs, targets)])
+
+    def joint_velocities(self, q, pose, velocity) -> tuple[np.ndarray, ...]:
+        """dq_i = J_ei^-1 J_oi dx_o, eqs. (21)-(22)."""
+        qs = self._per_arm(q)
+        J_oi = self.grasps.jacobians(pose)
+        return tuple(self._solve_je(arm, arm.jacobian(qi), Jo @ velocity) for arm, qi, Jo in zip(self.arms, qs, J_oi))
+
+    @staticmethod
+    def _check_je(arm: Arm, J: np.ndarray) -> None:
+        cond = np.linalg.cond(J)
+        if not cond < JE_COND_MAX:
+            raise SingularityError(f"{arm.name}: J_e is singular (condition number {cond:.3g} > {JE_COND_MAX:.0e})")
+
+    def _solve_je(self, arm: Arm, J: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        self._check_je(arm, J)
+        return np.linalg.solve(J, rhs)
+
+    # ----------------------------------------------------------- dynamics
+    def terms(self, q, pose, velocity, tau_d=None) -> ClosedChainTerms:
+        """All terms of eqs. (19)-(25) at (x_o, dx_o), with q the arms' joint positions there.
+
+        Args:
+            q: Per-arm joint positions (tuple) or the stacked N-vector; must
+                close the chain at ``pose`` (see :meth:`joint_positions`).
+            pose: x_o.
+            velocity: dx_o (world-aligned).
+            tau_d: Per-arm or stacked disturbance torques (enter G_c), or None.
+
+        Raises:
+            SingularityError: If some J_ei or J_o^T J_o is singular.
+        """
+        qs = self._per_arm(q)
+        v = np.asarray(velocity, dtype=float)
+        tds = self._per_arm(tau_d)
+        payload = self.payload
+        J_oi = self.grasps.jacobians(pose)
+        dJ_oi = self.grasps.jacobian_derivatives(pose, v)
+        D_o = payload.mass_matrix(pose)
+        C_o = payload.coriolis_matrix(pose, v)
+        G_o = payload.gravity_vector(pose)
+        M_c, C_c, G_c = D_o.copy(), C_o.copy(), G_o.copy()
+        dqs, arm_terms, As, dAs = [], [], [], []
+        for arm, qi, Jo, dJo, td in zip(self.arms, qs, J_oi, dJ_oi, tds):
+            J = arm.jacobian(qi)
+            self._check_je(arm, J)
+            A = np.linalg.solve(J, Jo)
+            dqi = A @ v
+            t = arm.terms(qi, dqi)
+            dA = np.linalg.solve(t.J, dJo - t.dJ @ A)
+            M_c += A.T @ t.D @ A
+            C_c += A.T @ (t.D @ dA + t.C @ A)
+            G_c += A.T @ (t.G - td)
+            dqs.append(dqi)
+            arm_terms.append(t)
+            As.append(A)
+            dAs.append(dA)
+        return ClosedChainTerms(
+            q=tuple(qs),
+            dq=tuple(dqs),
+            arms=tuple(arm_terms),
+            J_oi=tuple(J_oi),
+            dJ_oi=tuple(dJ_oi),
+            J_o=np.vstack(J_oi),
+            A=tuple(As),
+            dA=tuple(dAs),
+            M_c=M_c,
+            C_c=C_c,
+            G_c=G_c,
+            D_o=D_o,
+            C_o=C_o,
+            G_o=G_o,
+        )
+
+    def _per_arm(self, values) -> tuple[np.ndarray, ...]:
+        """Per-arm pieces of a stacked N-vector or of a per-arm sequence (None: zeros)."""
+        if values is None:
+            return tuple(np.zeros(d) for d in self.dofs)
+        if isinstance(values, (tuple, list)) and len(values) == self.m and np.ndim(values[0]) == 1:
+            return tuple(np.asarray(v, dtype=float) for v in values)
+        return self.split_joints(values)
+
+    def response(self, terms: ClosedChainTerms, velocity, tau, tau_d=None) -> ClosedChainResponse:
+        """Payload acceleration (25), joint accelerations (23) and grasp forces (1), (12).
+
+        ``terms`` must have been computed with the same ``tau_d``.
+        """
+        v = np.asarray(velocity, dtype=float)
+        taus = self._per_arm(tau)
+        tds = self._per_arm(tau_d)
+        rhs = terms.u(taus) - terms.C_c @ v - terms.G_c
+        ddx = np.linalg.solve(terms.M_c, rhs)
+        ddqs, forces = [], []
+        for t, A, dA, dqi, ti, td in zip(terms.arms, terms.A, terms.dA, terms.dq, taus, tds):
+            ddqi = A @ ddx + dA @ v
+            ddqs.append(ddqi)
+            forces.append(np.linalg.solve(t.J.T, ti + td - t.D @ ddqi - t.C @ dqi - t.G))
+        F_e = np.concatenate(forces)
+        F_o, F_I, _ = self.grasps.split(terms.J_o, F_e)
+        return ClosedChainResponse(ddx_o=ddx, ddq=tuple(ddqs), F_e=F_e, F_I=F_I, F_o=F_o)
+
+    # ------------------------------------------------------------- energy
+    def kinetic_energy(self, q, dq, pose, velocity) -> float:
+        """Kinetic energy of every arm (Pinocchio) and the payload [J]."""
+        qs = self._per_arm(q)
+        dqs = self._per_arm(dq)
+        arms = sum(a.kinetic_energy(qi, dqi) for a, qi, dqi in zip(self.arms, qs, dqs))
+        return arms + self.payload.kinetic_energy(pose, velocity)
+
+    def potential_energy(self, q, pose) -> float:
+        """Gravitational potential energy of every arm and the payload [J]."""
+        qs = self._per_arm(q)
+        return sum(a.potential_energy(qi) for a, qi in zip(self.arms, qs)) + self.payload.potential_energy(pose)

@@ -1,0 +1,182 @@
+"""The grasp layer: where each gripper holds the payload, eqs. (10)-(14), (20), (93).
+
+Grasp i is a fixed placement of gripper i's end-effector frame in the payload
+frame: a position offset ``r_i`` [m] and an orientation offset (planar: an
+angle ``phi_i`` about z; spatial: a rotation ``R_gi``). The paper's bar is held
+at ``r_1 = (-0.5, 0)``, ``r_2 = (+0.5, 0)``, and arm 2 holds it rotated by pi.
+
+With ``p_i = R(x_o) r_i`` the lever arm in world axes, eq. (20) reads
+``dx_ei = J_oi(x_o) dx_o`` with
+
+- planar, eq. (93): ``J_oi = [[1, 0, -p_iy], [0, 1, p_ix], [0, 0, 1]]``
+  (for ``r_i = (-l_il, 0)`` this is the paper's ``[[1, 0, l sin], [0, 1, -l cos], [0, 0, 1]]``);
+- spatial: ``J_oi = [[I, -S(p_i)], [0, I]]``.
+
+:class:`GraspMap` stacks them into J_o (10), and gives ``(J_o^T)^+ =
+J_o (J_o^T J_o)^-1`` (12), the projector onto the null space of J_o^T (13), and
+the split of grasp forces ``F_e = F_I + (J_o^T)^+ F_o`` (12), with
+``F_o = J_o^T F_e`` (11).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from cooppin.errors import ScenarioError, SingularityError
+from cooppin.model.task_space import TaskSpace
+from cooppin.system.payload import skew
+
+#: Largest condition number of J_o^T J_o accepted before a grasp configuration
+#: is called singular (its inverse appears in (J_o^T)^+, eq. (12)).
+JOJ_COND_MAX = 1e8
+
+
+@dataclass(frozen=True)
+class Grasp:
+    """Placement of a gripper's end-effector frame in the payload frame.
+
+    Args:
+        offset: r_i, position of the grasp point in the payload frame [m]
+            (2 or 3 values; z is ignored for planar payloads).
+        rotation: Orientation of the gripper frame in the payload frame:
+            an angle about z [rad] (planar) or roll-pitch-yaw [rad] (spatial).
+    """
+
+    offset: tuple[float, ...]
+    rotation: object = 0.0
+
+    def __post_init__(self):
+        r = np.asarray(self.offset, dtype=float).reshape(-1)
+        if r.size not in (2, 3) or not np.all(np.isfinite(r)):
+            raise ScenarioError(f"grasp offset must be 2 or 3 finite values [m], got {self.offset}")
+        rot = np.asarray(self.rotation, dtype=float).reshape(-1)
+        if rot.size not in (1, 3) or not np.all(np.isfinite(rot)):
+            raise ScenarioError(f"grasp rotation must be an angle or roll-pitch-yaw [rad], got {self.rotation}")
+
+
+class GraspMap:
+    """m grasps of one payload in one task space.
+
+    Args:
+        grasps: One :class:`Grasp` per arm, in arm order.
+        task: The task space (of the payload and of every gripper).
+    """
+
+    def __init__(self, grasps: Sequence[Grasp], task: TaskSpace):
+        if len(grasps) < 1:
+            raise ScenarioError("a payload needs at least one grasp")
+        self.task = task
+        self.m = len(grasps)
+        self.n = task.dim
+        self.grasps = tuple(grasps)
+        self._r = []
+        self._rot = []
+        for g in grasps:
+            r = np.zeros(3)
+            off = np.asarray(g.offset, dtype=float).reshape(-1)
+            r[: off.size] = off
+            rot = np.asarray(g.rotation, dtype=float).reshape(-1)
+            if self.n == 3:
+                if rot.size != 1 and not np.allclose(rot[:2], 0.0):
+                    raise ScenarioError(f"a planar grasp turns about z only; got roll-pitch-yaw {rot.tolist()}")
+                self._r.append(r[:2])
+                self._rot.append(float(rot[-1]))
+            else:
+                self._r.append(r)
+                rpy = rot if rot.size == 3 else np.array([0.0, 0.0, rot[0]])
+                self._rot.append(pin.rpy.rpyToMatrix(rpy))
+
+    # --------------------------------------------------------- kinematics
+    def lever_arms(self, pose) -> list[np.ndarray]:
+        """p_i = R(x_o) r_i, each grasp point relative to the payload centre, world axes [m]."""
+        if self.n == 3:
+            c, s = np.cos(pose[2]), np.sin(pose[2])
+            return [np.array([c * r[0] - s * r[1], s * r[0] + c * r[1]]) for r in self._r]
+        R = pose.rotation
+        return [R @ r for r in self._r]
+
+    def gripper_poses(self, pose) -> list:
+        """Pose of every gripper's end-effector frame when the payload is at ``pose``."""
+        out = []
+        if self.n == 3:
+            for p, phi in zip(self.lever_arms(pose), self._rot):
+                out.append(np.array([pose[0] + p[0], pose[1] + p[1], pose[2] + phi]))
+            return out
+        for r, Rg in zip(self._r, self._rot):
+            out.append(pin.SE3(pose.rotation @ Rg, pose.translation + pose.rotation @ r))
+        return out
+
+    def payload_pose_from_gripper(self, i: int, gripper_pose):
+        """The payload pose implied by gripper i's pose (inverse of :meth:`gripper_poses`)."""
+        if self.n == 3:
+            theta = gripper_pose[2] - self._rot[i]
+            c, s = np.cos(theta), np.sin(theta)
+            r = self._r[i]
+            return np.array([gripper_pose[0] - (c * r[0] - s * r[1]), gripper_pose[1] - (s * r[0] + c * r[1]), theta])
+        R = gripper_pose.rotation @ self._rot[i].T
+        return pin.SE3(R, gripper_pose.translation - R @ self._r[i])
+
+    def jacobians(self, pose) -> list[np.ndarray]:
+        """J_oi(x_o) of eqs. (20), (93), one n x n matrix per grasp."""
+        out = []
+        for p in self.lever_arms(pose):
+            J = np.eye(self.n)
+            if self.n == 3:
+                J[0, 2] = -p[1]
+                J[1, 2] = p[0]
+            else:
+                J[:3, 3:] = -skew(p)
+            out.append(J)
+        return out
+
+    def jacobian_derivatives(self, pose, velocity: np.ndarray) -> list[np.ndarray]:
+        """dJ_oi/dt at (x_o, dx_o)."""
+        v = np.asarray(velocity, dtype=float)
+        out = []
+        for p in self.lever_arms(pose):
+            dJ = np.zeros((self.n, self.n))
+            if self.n == 3:
+                # dp/dt = w x p = w (-p_y, p_x)
+                dJ[0, 2] = -v[2] * p[0]
+                dJ[1, 2] = -v[2] * p[1]
+            else:
+                dJ[:3, 3:] = -skew(np.cross(v[3:], p))
+            out.append(dJ)
+        return out
+
+    def stacked(self, pose) -> np.ndarray:
+        """J_o(x_o) of eq. (10), mn x n."""
+        return np.vstack(self.jacobians(pose))
+
+    # ------------------------------------------------------------- forces
+    def pinv_transpose(self, J_o: np.ndarray) -> np.ndarray:
+        """(J_o^T)^+ = J_o (J_o^T J_o)^-1 of eq. (12), mn x n.
+
+        Raises:
+            SingularityError: If cond(J_o^T J_o) exceeds :data:`JOJ_COND_MAX`.
+        """
+        JtJ = J_o.T @ J_o
+        cond = np.linalg.cond(JtJ)
+        if not cond < JOJ_COND_MAX:
+            raise SingularityError(f"J_o^T J_o is singular (condition number {cond:.3g} > {JOJ_COND_MAX:.0e})")
+        return J_o @ np.linalg.inv(JtJ)
+
+    def null_projector(self, J_o: np.ndarray) -> np.ndarray:
+        """I - (J_o^T)^+ J_o^T: projects onto the null space of J_o^T, eq. (13)."""
+        return np.eye(J_o.shape[0]) - self.pinv_transpose(J_o) @ J_o.T
+
+    def split(self, J_o: np.ndarray, F_e: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Split grasp forces as in eqs. (11)-(13).
+
+        Returns:
+            (F_o, F_I, F_motion): ``F_o = J_o^T F_e`` (11); ``F_I`` in the null
+            space of J_o^T (13); ``F_motion = (J_o^T)^+ F_o``, so that
+            ``F_e = F_I + F_motion`` (12).
+        """
+        F_o = J_o.T @ F_e
+        F_motion = self.pinv_transpose(J_o) @ F_o
+        return F_o, F_e - F_motion, F_motion
