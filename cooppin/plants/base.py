@@ -2,9 +2,16 @@
 
 A plant owns a state vector and, for given joint torques tau and disturbance
 torques tau_d, returns its time derivative and what a run logs. It never knows
-which controller drives it. What a controller may see is a
-:class:`Measurement` (q, dq, x_o, dx_o); the grasp forces depend on tau
-algebraically, so the simulation loop gets them from :meth:`Plant.force_map`.
+which controller drives it.
+
+Evaluation has two phases. :meth:`Plant.prepare` does all the work that
+depends on the state (and tau_d) and returns a :class:`Prepared`: the
+:class:`Measurement` a controller may see (q, dq, x_o, dx_o) and the grasp
+wrenches as an affine function of the torques, ``F_e = force_offset +
+force_gain @ tau``. At a given state every acceleration and every constraint
+force is affine in tau, which is what lets the simulation loop close the
+paper's instantaneous internal-force loop (35) exactly (DESIGN.md, trap 1).
+Then ``Prepared.derivative(tau)`` and ``Prepared.output(tau)`` are cheap.
 """
 
 from __future__ import annotations
@@ -60,6 +67,32 @@ class PlantOutput:
     closure_velocity: float
 
 
+class Prepared(ABC):
+    """A plant at one (t, state, tau_d), before the torques are known.
+
+    Attributes:
+        measurement: What the controller sees.
+        force_offset: F_e for tau = 0 (mn).
+        force_gain: dF_e/dtau (mn x N), so ``F_e = force_offset + force_gain @ tau``.
+    """
+
+    measurement: Measurement
+    force_offset: np.ndarray
+    force_gain: np.ndarray
+
+    def forces(self, tau: np.ndarray) -> np.ndarray:
+        """F_e for torques tau."""
+        return self.force_offset + self.force_gain @ tau
+
+    @abstractmethod
+    def derivative(self, tau: np.ndarray) -> np.ndarray:
+        """Time derivative of the plant state (a fresh array)."""
+
+    @abstractmethod
+    def output(self, tau: np.ndarray) -> PlantOutput:
+        """Everything logged at this instant for torques tau."""
+
+
 class Plant(ABC):
     """Interface shared by :class:`~cooppin.plants.FullOrderPlant` and
     :class:`~cooppin.plants.ReducedPlant`."""
@@ -81,16 +114,24 @@ class Plant(ABC):
         payload velocity ``velocity0`` (default zero; joint velocities follow (22))."""
 
     @abstractmethod
-    def evaluate(self, t: float, state: np.ndarray, tau, tau_d=None) -> PlantOutput:
-        """Derivative and logged outputs at ``state`` for torques ``tau`` (N)."""
+    def prepare(self, t: float, state: np.ndarray, tau_d=None) -> Prepared:
+        """The state-dependent part of an evaluation (see the module docstring)."""
 
     @abstractmethod
     def measure(self, state: np.ndarray) -> Measurement:
         """What the controller sees at ``state``."""
 
+    @abstractmethod
+    def payload_coords(self, state: np.ndarray) -> np.ndarray:
+        """The payload's integration coordinates within a state vector."""
+
+    def evaluate(self, t: float, state: np.ndarray, tau, tau_d=None) -> PlantOutput:
+        """Derivative and logged outputs at ``state`` for torques ``tau`` (N)."""
+        return self.prepare(t, state, tau_d).output(self._stack(tau))
+
     def derivative(self, t: float, state: np.ndarray, tau, tau_d=None) -> np.ndarray:
         """Time derivative of the state (a fresh array)."""
-        return self.evaluate(t, state, tau, tau_d).derivative
+        return self.prepare(t, state, tau_d).derivative(self._stack(tau))
 
     def _stack(self, values) -> np.ndarray:
         if values is None:

@@ -13,6 +13,8 @@ payload's D_o, C_o, G_o):
 The last row is the grasp constraint x_ei(q_i) = x_oi(x_o) differentiated
 twice, with Baumgarte drift stabilization: ``e_p`` is the pose gap between
 end effector and grasp point, ``e_v = J_ei dq_i - J_oi dx_o`` the velocity gap.
+The KKT matrix is inverted once per evaluation, so every unknown (accelerations
+and F_e) is available as an affine function of tau.
 
 State: ``[q (N), payload coordinates (3 planar, 7 spatial), dq (N), dx_o (n)]``.
 """
@@ -22,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from cooppin.errors import OptionError
-from cooppin.plants.base import Measurement, Plant, PlantOutput
+from cooppin.plants.base import Measurement, Plant, PlantOutput, Prepared
 from cooppin.system.cooperative import CooperativeSystem
 
 #: Default Baumgarte gains: critically damped at 10 rad/s (K_p [1/s^2], K_d [1/s]).
@@ -69,6 +71,9 @@ class FullOrderPlant(Plant):
         """(q, payload coordinates, dq, dx_o) views of a state vector."""
         return state[self._iq], state[self._ix], state[self._idq], state[self._iv]
 
+    def payload_coords(self, state: np.ndarray) -> np.ndarray:
+        return state[self._ix]
+
     def measure(self, state: np.ndarray) -> Measurement:
         q, xc, dq, v = self.split_state(state)
         return Measurement(q=q.copy(), dq=dq.copy(), pose=self.system.task.from_coords(xc), velocity=v.copy())
@@ -76,9 +81,9 @@ class FullOrderPlant(Plant):
     def kkt(self, state: np.ndarray, tau_d=None):
         """KKT matrix K and right-hand side b for tau = 0 at ``state``.
 
-        With torques, ``K z = b + [tau; 0; 0]`` where ``z = [ddq, ddx_o, F_e]``,
-        so every unknown (F_e included) is affine in tau. Returns ``(K, b,
-        context)`` with context ``(pose, q, dq, dx_o, position gap, velocity gap)``.
+        With torques, ``K z = b + [tau; 0; 0]`` where ``z = [ddq, ddx_o, F_e]``.
+        Returns ``(K, b, context)`` with context ``(pose, q, dq, dx_o, position
+        gap, velocity gap)``.
         """
         s = self.system
         ts = s.task
@@ -113,36 +118,50 @@ class FullOrderPlant(Plant):
             gap_v = max(gap_v, float(np.max(np.abs(e_v))))
         return K, b, (pose, q, dq, v, gap_p, gap_v)
 
-    def derivative(self, t: float, state: np.ndarray, tau, tau_d=None) -> np.ndarray:
-        s = self.system
-        K, b, (_, _, dq, v, _, _) = self.kkt(state, tau_d)
-        b[: s.N] += self._stack(tau)
-        z = np.linalg.solve(K, b)
-        return np.concatenate([dq, s.task.coords_rate(state[self._ix], v), z[: s.N + s.n]])
+    def prepare(self, t: float, state: np.ndarray, tau_d=None) -> _FullPrepared:
+        return _FullPrepared(self, state, tau_d)
 
-    def evaluate(self, t: float, state: np.ndarray, tau, tau_d=None) -> PlantOutput:
-        s = self.system
-        tau = self._stack(tau)
-        K, b, (pose, q, dq, v, gap_p, gap_v) = self.kkt(state, tau_d)
-        b[: s.N] += tau
-        z = np.linalg.solve(K, b)
-        ddq = z[: s.N]
-        ddx = z[s.N : s.N + s.n]
-        F_e = z[s.N + s.n :]
-        J_o = s.grasps.stacked(pose)
-        _, F_I, _ = s.grasps.split(J_o, F_e)
-        xc = state[self._ix]
-        derivative = np.concatenate([dq, s.task.coords_rate(xc, v), ddq, ddx])
+
+class _FullPrepared(Prepared):
+    def __init__(self, plant: FullOrderPlant, state: np.ndarray, tau_d):
+        s = plant.system
+        K, b, (pose, q, dq, v, gap_p, gap_v) = plant.kkt(state, tau_d)
+        Kinv = np.linalg.inv(K)
+        self._plant = plant
+        self._z0 = Kinv @ b
+        self._Z = Kinv[:, : s.N]  # d z / d tau
+        self._N, self._n = s.N, s.n
+        self._pose, self._q, self._dq, self._v = pose, q, dq, v
+        self._rate = s.task.coords_rate(plant.payload_coords(state), v)
+        self._gaps = (gap_p, gap_v)
+        f = slice(s.N + s.n, None)
+        self.force_offset = self._z0[f]
+        self.force_gain = self._Z[f]
+        self.measurement = Measurement(q=q.copy(), dq=dq.copy(), pose=pose, velocity=v.copy())
+
+    def _unknowns(self, tau):
+        return self._z0 + self._Z @ tau
+
+    def derivative(self, tau):
+        z = self._unknowns(tau)
+        return np.concatenate([self._dq, self._rate, z[: self._N + self._n]])
+
+    def output(self, tau):
+        s = self._plant.system
+        z = self._unknowns(tau)
+        N, n = self._N, self._n
+        F_e = z[N + n :]
+        _, F_I, _ = s.grasps.split(s.grasps.stacked(self._pose), F_e)
         return PlantOutput(
-            derivative=derivative,
-            q=q.copy(),
-            dq=dq.copy(),
-            ddq=ddq,
-            pose=pose,
-            velocity=v.copy(),
-            acceleration=ddx,
-            F_e=F_e,
+            derivative=np.concatenate([self._dq, self._rate, z[: N + n]]),
+            q=self._q.copy(),
+            dq=self._dq.copy(),
+            ddq=z[:N].copy(),
+            pose=self._pose,
+            velocity=self._v.copy(),
+            acceleration=z[N : N + n].copy(),
+            F_e=F_e.copy(),
             F_I=F_I,
-            closure_position=gap_p,
-            closure_velocity=gap_v,
+            closure_position=self._gaps[0],
+            closure_velocity=self._gaps[1],
         )

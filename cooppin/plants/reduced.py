@@ -7,14 +7,18 @@ stay continuous), joint velocities from (22), and
 
     M_c ddx_o = u - C_c dx_o - G_c        (25)
 
-with the grasp forces from (1) and (12) (:meth:`CooperativeSystem.response`).
+with ddq from (23) and the grasp forces from (1) and (12). With ``Abar`` the
+stack of ``A_i = J_ei^-1 J_oi`` (N x n), ``u = Abar^T tau``, so
+
+    d ddx_o / d tau = M_c^-1 Abar^T,
+    d F_e / d tau   = J_e^-T (I - D Abar M_c^-1 Abar^T)   (J_e, D block diagonal).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from cooppin.plants.base import Measurement, Plant, PlantOutput
+from cooppin.plants.base import Measurement, Plant, PlantOutput, Prepared
 from cooppin.system.cooperative import CooperativeSystem
 
 
@@ -41,6 +45,9 @@ class ReducedPlant(Plant):
         v0 = np.zeros(s.n) if velocity0 is None else np.asarray(velocity0, dtype=float)
         return np.concatenate([s.task.to_coords(pose0), v0])
 
+    def payload_coords(self, state: np.ndarray) -> np.ndarray:
+        return state[: self._nc]
+
     def joint_positions(self, pose) -> tuple[np.ndarray, ...]:
         """q from x_o by IK, on the branches of the initial state, continuous in time."""
         qs = self.system.joint_positions(pose, seeds=self._seeds, branches=self._branches)
@@ -55,25 +62,62 @@ class ReducedPlant(Plant):
         dqs = s.joint_velocities(qs, pose, v)
         return Measurement(q=np.concatenate(qs), dq=np.concatenate(dqs), pose=pose, velocity=v)
 
-    def evaluate(self, t: float, state: np.ndarray, tau, tau_d=None) -> PlantOutput:
-        s = self.system
-        xc = state[: self._nc]
-        v = state[self._nc :]
+    def prepare(self, t: float, state: np.ndarray, tau_d=None) -> _ReducedPrepared:
+        return _ReducedPrepared(self, state, tau_d)
+
+
+class _ReducedPrepared(Prepared):
+    def __init__(self, plant: ReducedPlant, state: np.ndarray, tau_d):
+        s = plant.system
+        xc = state[: plant._nc]
+        v = state[plant._nc :].copy()
         pose = s.task.from_coords(xc)
-        qs = self.joint_positions(pose)
+        qs = plant.joint_positions(pose)
         terms = s.terms(qs, pose, v, tau_d)
-        resp = s.response(terms, v, s._per_arm(tau), tau_d)
-        derivative = np.concatenate([s.task.coords_rate(xc, v), resp.ddx_o])
+        tds = s._per_arm(tau_d)
+        Abar = np.vstack(terms.A)
+        Minv = np.linalg.inv(terms.M_c)
+        ddx0 = Minv @ (-terms.C_c @ v - terms.G_c)
+        ddx_gain = Minv @ Abar.T  # n x N
+        N = s.N
+        ddq0, ddq_gain, F0, Fg = [], [], [], []
+        for i, (t, A, dA, dqi, td, sl) in enumerate(zip(terms.arms, terms.A, terms.dA, terms.dq, tds, s.joint_slices)):
+            d0 = A @ ddx0 + dA @ v
+            dg = A @ ddx_gain
+            JinvT = np.linalg.inv(t.J).T
+            sel = np.zeros((len(dqi), N))
+            sel[:, sl] = np.eye(len(dqi))
+            ddq0.append(d0)
+            ddq_gain.append(dg)
+            F0.append(JinvT @ (td - t.D @ d0 - t.C @ dqi - t.G))
+            Fg.append(JinvT @ (sel - t.D @ dg))
+        self._system = s
+        self._terms = terms
+        self._pose, self._v = pose, v
+        self._rate = s.task.coords_rate(xc, v)
+        self._ddx0, self._ddx_gain = ddx0, ddx_gain
+        self._ddq0, self._ddq_gain = np.concatenate(ddq0), np.vstack(ddq_gain)
+        self.force_offset = np.concatenate(F0)
+        self.force_gain = np.vstack(Fg)
+        self.measurement = Measurement(q=np.concatenate(qs), dq=np.concatenate(terms.dq), pose=pose, velocity=v)
+
+    def derivative(self, tau):
+        return np.concatenate([self._rate, self._ddx0 + self._ddx_gain @ tau])
+
+    def output(self, tau):
+        s = self._system
+        F_e = self.forces(tau)
+        _, F_I, _ = s.grasps.split(self._terms.J_o, F_e)
         return PlantOutput(
-            derivative=derivative,
-            q=np.concatenate(qs),
-            dq=np.concatenate(terms.dq),
-            ddq=np.concatenate(resp.ddq),
-            pose=pose,
-            velocity=v.copy(),
-            acceleration=resp.ddx_o,
-            F_e=resp.F_e,
-            F_I=resp.F_I,
+            derivative=self.derivative(tau),
+            q=self.measurement.q.copy(),
+            dq=self.measurement.dq.copy(),
+            ddq=self._ddq0 + self._ddq_gain @ tau,
+            pose=self._pose,
+            velocity=self._v.copy(),
+            acceleration=self._ddx0 + self._ddx_gain @ tau,
+            F_e=F_e,
+            F_I=F_I,
             closure_position=0.0,
             closure_velocity=0.0,
         )

@@ -9,10 +9,13 @@ from cooppin.scenario.build import (
     initial_condition,
 )
 from cooppin.scenario.load import load_scenario, resolve_scenario_path
-from cooppin.scenario.spec import ArmSpec, InitialSpec, PayloadSpec, Scenario
+from cooppin.scenario.spec import CONTROLLERS, PLANTS, ArmSpec, InitialSpec, PayloadSpec, Scenario, SimulationSpec
 
 __all__ = [
     "ArmSpec",
+    "CONTROLLERS",
+    "PLANTS",
+    "SimulationSpec",
     "CLOSURE_TOL",
     "InitialCondition",
     "InitialSpec",

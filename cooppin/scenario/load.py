@@ -14,7 +14,17 @@ from pathlib import Path
 
 from cooppin.errors import ScenarioError
 from cooppin.resources import shipped_scenarios
-from cooppin.scenario.spec import ELBOW_CHOICES, INITIAL_MODES, ArmSpec, InitialSpec, PayloadSpec, Scenario
+from cooppin.scenario.spec import (
+    CONTROLLERS,
+    ELBOW_CHOICES,
+    INITIAL_MODES,
+    PLANTS,
+    ArmSpec,
+    InitialSpec,
+    PayloadSpec,
+    Scenario,
+    SimulationSpec,
+)
 from cooppin.sim.trajectories import trajectory_from_dict
 
 
@@ -190,6 +200,34 @@ def _build(path: Path, raw: dict, case, initial_override) -> Scenario:
     if not isinstance(trajectory, Mapping):
         raise ScenarioError("trajectory must be a table with a kind")
     trajectory_from_dict(trajectory)  # validate now, build later
+
+    st = _Table("[simulation]", top.table("simulation", required=False) or {})
+    default_sim = SimulationSpec()
+    simulation = SimulationSpec(
+        duration=st.number("duration", required=False, default=default_sim.duration, positive=True),
+        plant=st.string("plant", required=False, default=default_sim.plant, choices=PLANTS),
+        controller=st.string("controller", required=False, default=default_sim.controller, choices=CONTROLLERS),
+        log_rate=st.number("log_rate", required=False, default=default_sim.log_rate, positive=True),
+    )
+    st.done()
+    integrator = top.table("integrator", required=False) or {}
+    if not isinstance(integrator, Mapping):
+        raise ScenarioError("[integrator] must be a table")
+    unknown = set(integrator) - {"method", "rtol", "atol", "step"}
+    if unknown:
+        raise ScenarioError(f"[integrator]: unknown key(s) {', '.join(sorted(unknown))}; known keys: method, rtol, atol, step")
+    disturbance = top.table("disturbance", required=False) or {"kind": "paper"}
+    if not isinstance(disturbance, Mapping):
+        raise ScenarioError("[disturbance] must be a table")
+    controllers = top.table("controllers", required=False) or {}
+    if not isinstance(controllers, Mapping) or any(not isinstance(v, Mapping) for v in controllers.values()):
+        raise ScenarioError("[controllers] must hold [controllers.NAME] tables")
+    unknown = set(controllers) - set(CONTROLLERS)
+    if unknown:
+        raise ScenarioError(f"[controllers]: unknown controller(s) {', '.join(sorted(unknown))}; known: {', '.join(CONTROLLERS)}")
+    ft = _Table("[internal_force]", top.table("internal_force", required=False) or {})
+    F_Id = ft.vector("F_Id", None, required=False)
+    ft.done()
     top.done()
 
     if initial_override is not None:
@@ -213,4 +251,9 @@ def _build(path: Path, raw: dict, case, initial_override) -> Scenario:
         trajectory=dict(trajectory),
         initial=InitialSpec(mode=mode, q0=q0 if mode != "ik" else None),
         paper_q0=paper_q0,
+        simulation=simulation,
+        integrator=dict(integrator),
+        disturbance=dict(disturbance),
+        controllers={k: dict(v) for k, v in controllers.items()},
+        F_Id=F_Id,
     )

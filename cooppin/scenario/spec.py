@@ -57,6 +57,21 @@ class InitialSpec:
     q0: tuple[float, ...] | None = None
 
 
+#: Plants, controllers by name.
+PLANTS = ("full", "reduced")
+CONTROLLERS = ("pid", "npid", "cnn")
+
+
+@dataclass(frozen=True)
+class SimulationSpec:
+    """How long and with what: duration [s], plant, controller, log rate [Hz]."""
+
+    duration: float = 6.0
+    plant: str = "full"
+    controller: str = "npid"
+    log_rate: float = 1000.0
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A fully resolved scenario: system, trajectory and initial state.
@@ -72,6 +87,11 @@ class Scenario:
         trajectory: Desired trajectory table (``kind`` plus parameters).
         initial: How the initial state is set.
         paper_q0: The paper's literal initial vector for this case, if any.
+        simulation: Duration, plant, controller and log rate.
+        integrator: Integrator table (method, rtol, atol, step), {} for the default.
+        disturbance: Disturbance table (kind plus parameters).
+        controllers: Per-controller gain tables (name -> parameters).
+        F_Id: Desired internal wrenches (mn), None for zeros.
     """
 
     name: str
@@ -84,6 +104,11 @@ class Scenario:
     trajectory: dict
     initial: InitialSpec = field(default_factory=InitialSpec)
     paper_q0: tuple[float, ...] | None = None
+    simulation: SimulationSpec = field(default_factory=SimulationSpec)
+    integrator: dict = field(default_factory=dict)
+    disturbance: dict = field(default_factory=lambda: {"kind": "paper"})
+    controllers: dict = field(default_factory=dict)
+    F_Id: tuple[float, ...] | None = None
 
     def to_dict(self) -> dict:
         """JSON-ready form (for run records)."""

@@ -153,17 +153,23 @@ class GraspMap:
         return np.vstack(self.jacobians(pose))
 
     # ------------------------------------------------------------- forces
-    def pinv_transpose(self, J_o: np.ndarray) -> np.ndarray:
+    def pinv_transpose(self, J_o: np.ndarray, check: bool = True) -> np.ndarray:
         """(J_o^T)^+ = J_o (J_o^T J_o)^-1 of eq. (12), mn x n.
 
         Raises:
-            SingularityError: If cond(J_o^T J_o) exceeds :data:`JOJ_COND_MAX`.
+            SingularityError: If ``check`` and cond(J_o^T J_o) exceeds :data:`JOJ_COND_MAX`.
         """
         JtJ = J_o.T @ J_o
-        cond = np.linalg.cond(JtJ)
+        if check:
+            self.check_conditioning(J_o)
+        return J_o @ np.linalg.inv(JtJ)
+
+    def check_conditioning(self, J_o: np.ndarray) -> float:
+        """cond(J_o^T J_o); raises SingularityError past :data:`JOJ_COND_MAX`."""
+        cond = float(np.linalg.cond(J_o.T @ J_o))
         if not cond < JOJ_COND_MAX:
             raise SingularityError(f"J_o^T J_o is singular (condition number {cond:.3g} > {JOJ_COND_MAX:.0e})")
-        return J_o @ np.linalg.inv(JtJ)
+        return cond
 
     def null_projector(self, J_o: np.ndarray) -> np.ndarray:
         """I - (J_o^T)^+ J_o^T: projects onto the null space of J_o^T, eq. (13)."""

@@ -1,0 +1,34 @@
+"""The internal-force law (34)-(35) shared by the linear and nonlinear PID.
+
+Eq. (34): ``J_e^-T tau = F_Ic + (J_o^T)^+ u``; eq. (35): ``F_Ic = K_I (F_Id -
+F_I) + F_Id`` with the measured internal wrench ``F_I = N F_e``, N the
+projector onto the null space of J_o^T (13). Hence
+
+    tau = J_e^T [(I + K_I) F_Id + (J_o^T)^+ u]  -  J_e^T K_I N F_e,
+
+affine in the measured F_e (no filter, as in the paper; the loop closes it
+instantaneously). For a diagonal K_I that is not a multiple of the identity,
+K_I (F_Id - F_I) leaves the null space of J_o^T; the law is kept as printed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cooppin.control.base import ControlLaw, Kinematics
+
+
+def internal_force_law(kin: Kinematics, meas, ref, u: np.ndarray, K_I: np.ndarray) -> ControlLaw:
+    """Eqs. (34)-(35) for an object-space command u.
+
+    Singular J_ei or J_o^T J_o are not checked here (the hot path); the
+    simulation loop checks them at every logged sample.
+    """
+    jac = kin.arm_jacobians(meas.q)
+    J_o = kin.grasp_matrix(meas.pose)
+    P = kin.grasps.pinv_transpose(J_o, check=False)
+    Nproj = np.eye(J_o.shape[0]) - P @ J_o.T
+    JT = kin.joint_transpose_matrix(jac)
+    tau_free = JT @ ((1.0 + K_I) * ref.F_Id + P @ u)
+    gain = -JT @ (K_I[:, None] * Nproj)
+    return ControlLaw(tau_free=tau_free, force_gain=gain)

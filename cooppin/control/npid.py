@@ -1,0 +1,88 @@
+"""The nonlinear PID controller, eqs. (63) and (65), with the internal-force law (34)-(35).
+
+    g(t) = k(e_o) e_o,   k(e_o) = k_0 + k_1 (I - sech(e_o))               (65)
+    u(t) = kbar_p g + kbar_I int_0^t g ds + kbar_d dg/dt                 (63)
+
+k is diagonal, acting per task coordinate. dg/dt is written in closed form from
+the measured de_o: for each coordinate,
+
+    dg/dt = [k_0 + k_1 (1 - sech e) + k_1 e sech(e) tanh(e)] de/dt,
+
+since d sech(e)/de = -sech(e) tanh(e). The effective gains reach
+(k_0 + k_1) kbar = 220 x 800 with the paper's values: the closed loop is stiff
+(DESIGN.md, trap 2). The controller's state is the integral of g.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cooppin.control.base import Controller, ControlLaw, Kinematics, diagonal, tracking_error
+from cooppin.control.internal_force import internal_force_law
+from cooppin.control.pid import PAPER_FORCE_KI, PAPER_KD, PAPER_KI, PAPER_KP
+
+#: The paper's nonlinear-gain parameters (Section 5), diagonals.
+PAPER_K0, PAPER_K1 = 20.0, 200.0
+
+
+@dataclass(frozen=True)
+class NPIDGains:
+    """Gains of eqs. (63), (65) and (35): kbar_p, kbar_I, kbar_d, k_0, k_1 (n values each), K_I (mn)."""
+
+    kp: np.ndarray
+    ki: np.ndarray
+    kd: np.ndarray
+    k0: np.ndarray
+    k1: np.ndarray
+    force_ki: np.ndarray
+
+    @classmethod
+    def make(cls, n: int, m: int, kp=PAPER_KP, ki=PAPER_KI, kd=PAPER_KD, k0=PAPER_K0, k1=PAPER_K1,
+             force_ki=PAPER_FORCE_KI) -> NPIDGains:
+        """Validated gains (scalars broadcast); the paper's by default."""
+        return cls(diagonal("kbar_p", kp, n), diagonal("kbar_I", ki, n), diagonal("kbar_d", kd, n),
+                   diagonal("k_0", k0, n), diagonal("k_1", k1, n, allow_zero=True),
+                   diagonal("K_I", force_ki, m * n, allow_zero=True))
+
+
+def scaled_error(e: np.ndarray, de: np.ndarray, k0: np.ndarray, k1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """g = k(e) e of (65) and its time derivative dg/dt (closed form)."""
+    sech = 1.0 / np.cosh(e)
+    k = k0 + k1 * (1.0 - sech)
+    dk_de = k1 * sech * np.tanh(e)
+    return k * e, (k + dk_de * e) * de
+
+
+class NPIDController(Controller):
+    """Nonlinear PID (63), (65) with the internal-force law (34)-(35)."""
+
+    name = "npid"
+
+    def __init__(self, kinematics: Kinematics, gains: NPIDGains | None = None):
+        self.gains = gains if gains is not None else NPIDGains.make(kinematics.n, kinematics.m)
+        super().__init__(kinematics)
+
+    @property
+    def state_dim(self) -> int:
+        return self.kin.n
+
+    def command(self, e, de, z) -> np.ndarray:
+        """u of eq. (63)."""
+        gn = self.gains
+        g, dg = scaled_error(e, de, gn.k0, gn.k1)
+        return gn.kp * g + gn.ki * z + gn.kd * dg
+
+    def law(self, meas, ref, z) -> ControlLaw:
+        e, de = tracking_error(self.kin, ref, meas)
+        return internal_force_law(self.kin, meas, ref, self.command(e, de, z), self.gains.force_ki)
+
+    def state_derivative(self, meas, ref, z, F_e) -> np.ndarray:
+        e, de = tracking_error(self.kin, ref, meas)
+        return scaled_error(e, de, self.gains.k0, self.gains.k1)[0]
+
+    def parameters(self) -> dict[str, list]:
+        g = self.gains
+        return {"kbar_p": g.kp.tolist(), "kbar_I": g.ki.tolist(), "kbar_d": g.kd.tolist(), "k_0": g.k0.tolist(),
+                "k_1": g.k1.tolist(), "K_I": g.force_ki.tolist()}

@@ -1,0 +1,66 @@
+"""The linear PID controller, eq. (28), with the internal-force law (34)-(35).
+
+    u(t) = kappa_d de_o + kappa_p e_o + kappa_I int_0^t e_o ds        (28)
+    tau  = J_e^T [K_I (F_Id - F_I) + F_Id + (J_o^T)^+ u]               (34), (35)
+
+with e_o = x_od - x_o (26). The controller's state is the integral of e_o.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cooppin.control.base import Controller, ControlLaw, Kinematics, diagonal, tracking_error
+from cooppin.control.internal_force import internal_force_law
+
+#: The paper's gains (Section 5), diagonals.
+PAPER_KP, PAPER_KI, PAPER_KD, PAPER_FORCE_KI = 800.0, 100.0, 200.0, 100.0
+
+
+@dataclass(frozen=True)
+class PIDGains:
+    """Gains of eq. (28) and (35): kappa_p [N/m], kappa_I [N/(m s)], kappa_d [N s/m]
+    (per task coordinate, n values) and K_I [-] (per grasp wrench component, mn values)."""
+
+    kp: np.ndarray
+    ki: np.ndarray
+    kd: np.ndarray
+    force_ki: np.ndarray
+
+    @classmethod
+    def make(cls, n: int, m: int, kp=PAPER_KP, ki=PAPER_KI, kd=PAPER_KD, force_ki=PAPER_FORCE_KI) -> PIDGains:
+        """Validated gains (scalars broadcast); the paper's by default."""
+        return cls(diagonal("kappa_p", kp, n), diagonal("kappa_I", ki, n), diagonal("kappa_d", kd, n),
+                   diagonal("K_I", force_ki, m * n, allow_zero=True))
+
+
+class PIDController(Controller):
+    """Linear PID (28) with the internal-force law (34)-(35)."""
+
+    name = "pid"
+
+    def __init__(self, kinematics: Kinematics, gains: PIDGains | None = None):
+        self.gains = gains if gains is not None else PIDGains.make(kinematics.n, kinematics.m)
+        super().__init__(kinematics)
+
+    @property
+    def state_dim(self) -> int:
+        return self.kin.n
+
+    def command(self, e, de, z) -> np.ndarray:
+        """u of eq. (28)."""
+        g = self.gains
+        return g.kd * de + g.kp * e + g.ki * z
+
+    def law(self, meas, ref, z) -> ControlLaw:
+        e, de = tracking_error(self.kin, ref, meas)
+        return internal_force_law(self.kin, meas, ref, self.command(e, de, z), self.gains.force_ki)
+
+    def state_derivative(self, meas, ref, z, F_e) -> np.ndarray:
+        return tracking_error(self.kin, ref, meas)[0]
+
+    def parameters(self) -> dict[str, list]:
+        g = self.gains
+        return {"kappa_p": g.kp.tolist(), "kappa_I": g.ki.tolist(), "kappa_d": g.kd.tolist(), "K_I": g.force_ki.tolist()}

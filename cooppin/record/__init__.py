@@ -1,0 +1,7 @@
+"""Run records (timeseries.csv + summary.json) and the metrics (101)-(103)."""
+
+from cooppin.record.metrics import performance_indices, trapezoid
+from cooppin.record.record import SUMMARY, TIMESERIES, Record, column_names, load_record, write_record
+
+__all__ = ["Record", "SUMMARY", "TIMESERIES", "column_names", "load_record", "performance_indices", "trapezoid",
+           "write_record"]

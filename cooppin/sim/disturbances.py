@@ -1,0 +1,119 @@
+"""Disturbance torques tau_d(t), injected on every arm (the plant's truth only;
+controllers never see them)."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from cooppin.errors import ScenarioError
+
+
+class Disturbance(ABC):
+    """Interface: ``disturbance(t) -> tau_d`` stacked over the arms (N) [N m]."""
+
+    kind: str
+
+    @abstractmethod
+    def __call__(self, t: float) -> np.ndarray:
+        """tau_d(t)."""
+
+    @abstractmethod
+    def to_dict(self) -> dict:
+        """The parameters that rebuild it (for run records)."""
+
+
+@dataclass(frozen=True)
+class NoDisturbance(Disturbance):
+    """tau_d = 0."""
+
+    dofs: tuple[int, ...]
+    kind = "none"
+
+    def __call__(self, t):
+        return np.zeros(sum(self.dofs))
+
+    def to_dict(self):
+        return {"kind": self.kind}
+
+
+@dataclass(frozen=True)
+class PaperDisturbance(Disturbance):
+    """Eq. (98) on every arm, times ``scale``:
+    ``tau_d,i(t) = scale [2 + cos 2t, sin t + cos t, 2 + 2 sin 2t]`` [N m].
+
+    Defined for 3-joint arms (the paper's); other arms need another kind.
+    """
+
+    dofs: tuple[int, ...]
+    scale: float = 1.0
+    kind = "paper"
+
+    def __post_init__(self):
+        if any(d != 3 for d in self.dofs):
+            raise ScenarioError(f"disturbance (98) is defined for 3-joint arms; these arms have {list(self.dofs)} joints")
+        if not np.isfinite(self.scale):
+            raise ScenarioError(f"disturbance scale must be finite, got {self.scale}")
+
+    def __call__(self, t):
+        one = self.scale * np.array([2.0 + np.cos(2 * t), np.sin(t) + np.cos(t), 2.0 + 2.0 * np.sin(2 * t)])
+        return np.tile(one, len(self.dofs))
+
+    def to_dict(self):
+        return {"kind": self.kind, "scale": self.scale}
+
+
+@dataclass(frozen=True)
+class SinusoidalDisturbance(Disturbance):
+    """``tau_d,j(t) = bias_j + amplitude_j sin(omega_j t + phase_j)`` for every joint j of every arm."""
+
+    dofs: tuple[int, ...]
+    bias: tuple[float, ...]
+    amplitude: tuple[float, ...]
+    omega: tuple[float, ...]
+    phase: tuple[float, ...]
+    kind = "sines"
+
+    def __post_init__(self):
+        n = sum(self.dofs)
+        for name in ("bias", "amplitude", "omega", "phase"):
+            arr = np.asarray(getattr(self, name), dtype=float).reshape(-1)
+            if arr.size == 1:
+                arr = np.full(n, arr[0])
+            if arr.size != n or not np.all(np.isfinite(arr)):
+                raise ScenarioError(f"disturbance {name} needs 1 or {n} finite values")
+            object.__setattr__(self, name, tuple(arr.tolist()))
+
+    def __call__(self, t):
+        return np.asarray(self.bias) + np.asarray(self.amplitude) * np.sin(np.asarray(self.omega) * t + np.asarray(self.phase))
+
+    def to_dict(self):
+        return {"kind": self.kind, "bias": list(self.bias), "amplitude": list(self.amplitude),
+                "omega": list(self.omega), "phase": list(self.phase)}
+
+
+def disturbance_from_dict(spec: Mapping | None, dofs: Sequence[int]) -> Disturbance:
+    """Build a disturbance from a scenario table (``kind = "paper" | "none" | "sines"``)."""
+    spec = dict(spec or {"kind": "paper"})
+    kind = spec.pop("kind", "paper")
+    dofs = tuple(int(d) for d in dofs)
+    try:
+        if kind == "none":
+            out = NoDisturbance(dofs)
+        elif kind == "paper":
+            out = PaperDisturbance(dofs, float(spec.pop("scale", 1.0)))
+        elif kind == "sines":
+            out = SinusoidalDisturbance(dofs, spec.pop("bias", 0.0), spec.pop("amplitude"), spec.pop("omega"),
+                                        spec.pop("phase", 0.0))
+        else:
+            raise ScenarioError(f"unknown disturbance kind {kind!r}; choose one of: none, paper, sines")
+    except KeyError as exc:
+        raise ScenarioError(f"disturbance {kind!r} needs parameter {exc.args[0]!r}") from None
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(f"disturbance {kind!r}: {exc}") from None
+    if spec:
+        raise ScenarioError(f"disturbance {kind!r} has unknown parameters: {', '.join(sorted(spec))}")
+    return out

@@ -1,0 +1,165 @@
+"""Integrators: scipy's adaptive solvers (stepped one step at a time) and a
+fixed-step classical RK4.
+
+The paper's closed loop under the nonlinear PID is stiff (fastest eigenvalue
+about -2400 1/s near zero error, DESIGN.md trap 2): explicit RK4 is stable only
+below about 1.2 ms steps. :data:`DEFAULT` is the method and tolerance chosen
+by measurement (``scripts/bench.py``, ``tests/test_convergence.py``).
+
+Integration runs step by step so that a run that must stop (non-finite
+state, singular configuration, IK failure) keeps every sample logged before.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from scipy import integrate as sci
+
+from cooppin.errors import OptionError, SimulationError
+
+ADAPTIVE = {"lsoda": sci.LSODA, "radau": sci.Radau, "bdf": sci.BDF, "rk45": sci.RK45, "dop853": sci.DOP853}
+METHODS = tuple(ADAPTIVE) + ("rk4",)
+
+
+@dataclass(frozen=True)
+class IntegratorSpec:
+    """Which integrator, and how accurate.
+
+    Attributes:
+        method: One of :data:`METHODS`.
+        rtol, atol: Relative and absolute tolerances (adaptive methods).
+        step: Step [s] of ``rk4``; for adaptive methods the largest step (0: unbounded).
+    """
+
+    method: str = "lsoda"
+    rtol: float = 1e-7
+    atol: float = 1e-9
+    step: float = 0.0
+
+    def __post_init__(self):
+        if self.method not in METHODS:
+            raise OptionError(f"unknown integrator {self.method!r}; choose one of: {', '.join(METHODS)}")
+        for name in ("rtol", "atol"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise OptionError(f"integrator {name} must be > 0, got {v}")
+        if not (np.isfinite(self.step) and self.step >= 0):
+            raise OptionError(f"integrator step must be >= 0 s, got {self.step}")
+        if self.method == "rk4" and self.step <= 0:
+            raise OptionError("integrator rk4 needs a step > 0 s (e.g. --step 2e-4)")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+DEFAULT = IntegratorSpec()
+
+
+@dataclass
+class IntegrationStats:
+    """What an integration did: evaluations, steps, and where it ended."""
+
+    nfev: int = 0
+    nsteps: int = 0
+    t_end: float = 0.0
+
+
+class Counted:
+    """Wrap a right-hand side to count its evaluations."""
+
+    def __init__(self, fun: Callable[[float, np.ndarray], np.ndarray]):
+        self.fun = fun
+        self.count = 0
+
+    def __call__(self, t, y):
+        self.count += 1
+        return self.fun(t, y)
+
+
+def integrate(
+    fun: Callable[[float, np.ndarray], np.ndarray],
+    y0: np.ndarray,
+    duration: float,
+    spec: IntegratorSpec,
+    sample_times: Sequence[float],
+    on_sample: Callable[[float, np.ndarray], None],
+    on_progress: Callable[[float], None] | None = None,
+) -> IntegrationStats:
+    """Integrate ``dy/dt = fun(t, y)`` from 0 to ``duration``, calling
+    ``on_sample(t, y)`` at each of ``sample_times`` (ascending, in [0, duration]).
+
+    Exceptions from ``fun`` or ``on_sample`` propagate; ``stats`` (passed in
+    the exception's ``stats`` attribute for cooppin errors) says how far it got.
+    """
+    counted = Counted(fun)
+    stats = IntegrationStats()
+    samples = list(sample_times)
+    k = 0
+    try:
+        if spec.method == "rk4":
+            _rk4(counted, y0, duration, spec.step, samples, on_sample, stats, on_progress)
+            return stats
+        cls = ADAPTIVE[spec.method]
+        kwargs = {"rtol": spec.rtol, "atol": spec.atol}
+        if spec.step > 0:
+            kwargs["max_step"] = spec.step
+        solver = cls(counted, 0.0, np.asarray(y0, dtype=float), duration, **kwargs)
+        while k < len(samples) and samples[k] <= 0.0:
+            on_sample(samples[k], np.array(y0, dtype=float))
+            k += 1
+        while solver.status == "running":
+            message = solver.step()
+            stats.nsteps += 1
+            stats.nfev = counted.count
+            if solver.status == "failed":
+                raise SimulationError(f"integrator {spec.method} failed at t = {solver.t:.6g} s: {message}")
+            if not np.all(np.isfinite(solver.y)):
+                raise SimulationError(f"non-finite state at t = {solver.t:.6g} s")
+            stats.t_end = solver.t
+            if k < len(samples) and samples[k] <= solver.t:
+                dense = solver.dense_output()
+                while k < len(samples) and samples[k] <= solver.t:
+                    ts = samples[k]
+                    on_sample(ts, solver.y.copy() if ts == solver.t else dense(ts))
+                    k += 1
+            if on_progress is not None:
+                on_progress(solver.t)
+        return stats
+    except Exception as exc:
+        stats.nfev = counted.count
+        exc.stats = stats  # type: ignore[attr-defined]
+        raise
+
+
+def _rk4(fun, y0, duration, h, samples, on_sample, stats, on_progress) -> None:
+    steps = int(round(duration / h))
+    if abs(steps * h - duration) > 1e-9 * max(1.0, duration):
+        raise OptionError(f"rk4 step {h} s does not divide the duration {duration} s")
+    index = {}
+    for ts in samples:
+        k = ts / h
+        if abs(k - round(k)) > 1e-6:
+            raise OptionError(f"rk4 step {h} s does not divide the log period (sample at t = {ts} s)")
+        index.setdefault(int(round(k)), []).append(ts)
+    y = np.array(y0, dtype=float)
+    for ts in index.get(0, []):
+        on_sample(ts, y.copy())
+    for k in range(steps):
+        t = k * h
+        k1 = fun(t, y)
+        k2 = fun(t + 0.5 * h, y + 0.5 * h * k1)
+        k3 = fun(t + 0.5 * h, y + 0.5 * h * k2)
+        k4 = fun(t + h, y + h * k3)
+        y = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        stats.nsteps += 1
+        stats.nfev = fun.count
+        stats.t_end = (k + 1) * h
+        if not np.all(np.isfinite(y)):
+            raise SimulationError(f"non-finite state at t = {stats.t_end:.6g} s (rk4 step {h} s; try a smaller step)")
+        for ts in index.get(k + 1, []):
+            on_sample(ts, y.copy())
+        if on_progress is not None:
+            on_progress(stats.t_end)
