@@ -91,8 +91,10 @@ def make_plant(name: str, system: CooperativeSystem) -> Plant:
     raise OptionError(f"unknown plant {name!r}; choose one of: full, reduced")
 
 
-def _integrator(scenario: Scenario, opts: RunOptions) -> IntegratorSpec:
-    table = dict(scenario.integrator)
+def _integrator(scenario: Scenario, opts: RunOptions, controller: Controller) -> IntegratorSpec:
+    """The scenario's integrator, else the controller's preferred one, with command-line overrides."""
+    table = dict(controller.preferred_integrator or {})
+    table.update(scenario.integrator)
     for key in ("rtol", "atol", "step"):
         value = getattr(opts, key)
         if value is not None:
@@ -126,7 +128,7 @@ def prepare(opts: RunOptions = RunOptions()) -> PreparedRun:
     name = opts.controller or sim_spec.controller
     controller = build_controller(name, Kinematics(system), scenario.controllers.get(name))
     disturbance = disturbance_from_dict(scenario.disturbance, system.dofs)
-    integrator = _integrator(scenario, opts)
+    integrator = _integrator(scenario, opts, controller)
     F_Id = None if scenario.F_Id is None else np.asarray(scenario.F_Id)
     simulation = Simulation(plant, controller, trajectory, disturbance, F_Id=F_Id)
     return PreparedRun(scenario, system, plant, controller, trajectory, disturbance, initial, integrator, duration,

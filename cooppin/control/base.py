@@ -120,6 +120,10 @@ class Controller(ABC):
 
     #: Short name used in records and on the command line.
     name: str
+    #: Integrator settings this controller runs best with (``method``, ``rtol``,
+    #: ``atol``, ``step``), used unless the scenario or the user says otherwise;
+    #: None for the package default.
+    preferred_integrator: dict | None = None
 
     def __init__(self, kinematics: Kinematics):
         self.kin = kinematics
