@@ -2,6 +2,8 @@
 
 Commands:
     describe URDF   what cooppin reads from a URDF, and D, C, G, J_e at a state.
+    simulate        one run (the paper's Case 2, nonlinear PID, full-order plant, 6 s
+                    by default); the same as ``scripts/simulate.py``.
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ import json
 import sys
 from collections.abc import Sequence
 
-from cooppin.cli import ArgumentParser, float_list, run
+from cooppin.cli import ArgumentParser, float_list, positive_float, run
 
 
 def _describe(args) -> int:
@@ -28,6 +30,64 @@ def _describe(args) -> int:
     return 0
 
 
+def add_simulate_arguments(p: ArgumentParser) -> None:
+    """Options of ``simulate`` (shared with scripts/simulate.py)."""
+    from cooppin.scenario.spec import CONTROLLERS, INITIAL_MODES, PLANTS
+    from cooppin.sim.integrators import METHODS
+
+    p.add_argument("--scenario", default="paper", metavar="FILE",
+                   help="scenario TOML file or shipped name (default: paper)")
+    p.add_argument("--case", default=None, help="case of the scenario (paper: 1 or 2; default 2)")
+    p.add_argument("--controller", choices=CONTROLLERS, default=None,
+                   help="pid (28), npid (63) or cnn (94); default: the scenario's (paper: npid)")
+    p.add_argument("--plant", choices=PLANTS, default=None,
+                   help="full (all joints, grasps as constraints) or reduced (eq. 25); default full")
+    p.add_argument("--duration", type=positive_float, default=None, metavar="S",
+                   help="simulated time [s] (paper scenario: 6)")
+    p.add_argument("--integrator", choices=METHODS, default=None,
+                   help="integrator (default: lsoda, or the controller's preferred one)")
+    p.add_argument("--rtol", type=positive_float, default=None, help="relative tolerance (adaptive integrators)")
+    p.add_argument("--atol", type=positive_float, default=None, help="absolute tolerance (adaptive integrators)")
+    p.add_argument("--step", type=positive_float, default=None, metavar="S",
+                   help="rk4 step, or the largest adaptive step [s]")
+    p.add_argument("--log-rate", type=positive_float, default=None, metavar="HZ",
+                   help="logged samples per second [Hz] (default 1000)")
+    p.add_argument("--initial", choices=INITIAL_MODES, default=None,
+                   help="initial q: ik (from x_od(0), default), paper (the paper's vector), q (the scenario's q0)")
+    p.add_argument("--urdf", default=None, metavar="PATH",
+                   help="replace every arm with this URDF (its only tip link is the end effector)")
+    p.add_argument("--out", default=None, metavar="DIR", help="write the run record (timeseries.csv, summary.json) here")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, print only the metrics line")
+
+
+def simulate_command(args) -> int:
+    """Run one simulation from parsed arguments; print the metrics; exit 3 if it stopped early."""
+    from cooppin.runner import RunOptions, simulate
+
+    opts = RunOptions(
+        scenario=args.scenario, case=args.case, initial=args.initial, controller=args.controller, plant=args.plant,
+        duration=args.duration, integrator=args.integrator, rtol=args.rtol, atol=args.atol, step=args.step,
+        urdf=args.urdf, log_rate=args.log_rate,
+    )
+    run, result, info = simulate(opts, out=args.out, progress=False if args.quiet else None)
+    m = info["metrics"]
+    if not args.quiet:
+        sc = run.scenario
+        print(f"scenario {sc.name} case {sc.case}: {run.controller.name} on the {run.plant.name} plant, "
+              f"{run.duration:g} s, integrator {run.integrator.method}")
+        print(f"status: {info['status']}")
+        print(f"wall time {result.wall_time_s:.3f} s, {result.nfev} evaluations, "
+              f"max constraint violation {result.max_closure_position:.2e}")
+        if args.out:
+            print(f"record: {args.out}")
+    if m["ISE"] is not None:
+        print(f"ISE {m['ISE']:.6g}  IAE {m['IAE']:.6g}  ITAE {m['ITAE']:.6g}")
+    if not result.ok:
+        print(f"cooppin: error: run {info['status']}", file=sys.stderr)
+        return 3
+    return 0
+
+
 def build_parser() -> ArgumentParser:
     parser = ArgumentParser(prog="cooppin", description="Cooperative manipulation on Pinocchio.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=ArgumentParser)
@@ -39,6 +99,9 @@ def build_parser() -> ArgumentParser:
     d.add_argument("--dq", nargs="+", metavar="RAD/S", help="joint velocities [rad/s or m/s]")
     d.add_argument("--json", action="store_true", help="print one JSON object (SI units)")
     d.set_defaults(func=_describe)
+    sim = sub.add_parser("simulate", help="run one simulation and print the metrics")
+    add_simulate_arguments(sim)
+    sim.set_defaults(func=simulate_command)
     return parser
 
 

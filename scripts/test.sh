@@ -12,4 +12,13 @@ fi
 python -m pip install --quiet --upgrade pip
 python -m pip install --quiet -e ".[test]"
 
+# The viewer's browser tests drive Debian's headless chromium.
+if ! command -v chromium >/dev/null 2>&1; then
+    echo "scripts/test.sh: installing Debian's chromium for the browser tests" >&2
+    SUDO=""
+    if [ "$(id -u)" != 0 ]; then SUDO="sudo"; fi
+    $SUDO apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq chromium >/dev/null
+fi
+
 python -m pytest -q "$@"

@@ -30,8 +30,11 @@ from cooppin.system.grasp import GraspMap
 from cooppin.system.payload import Payload
 
 #: Largest condition number of an arm's task Jacobian J_ei accepted before the
-#: configuration is called singular (J_ei^-1 appears in eqs. (21)-(25)).
-JE_COND_MAX = 1e6
+#: configuration is called singular (J_ei^-1 appears in eqs. (21)-(25)). At 1e4
+#: a planar 3R of the paper's size has its elbow within about 1e-3 rad of
+#: straight; J_e^-1 then amplifies task-space errors ten-thousandfold and the
+#: paper's Assumption 3 no longer holds in any practical sense.
+JE_COND_MAX = 1e4
 
 
 @dataclass(frozen=True)

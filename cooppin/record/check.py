@@ -1,0 +1,146 @@
+"""Re-check a run record independently of the simulator.
+
+From ``summary.json`` alone (URDF paths, base placements, end-effector
+frames, grasp offsets, payload, gravity) this rebuilds each arm with Pinocchio
+directly (not through :class:`cooppin.model.Arm`) and evaluates, at every
+logged sample of ``timeseries.csv``:
+
+- eq. (1): ``D_i ddq_i + C_i dq_i + G_i + J_ei^T F_ei - tau_i - tau_di``;
+- eq. (9) with (11): ``D_o ddx_o + C_o dx_o + G_o - J_o^T F_e``;
+- the closure: each end effector's pose against its grasp on the payload;
+- the split (12)-(13): ``F_I = N F_e`` and ``J_o^T F_I = 0``;
+- e = x_od - x_o, and the metrics (101)-(103) recomputed from e.
+
+Residuals are reported relative to the size of the terms they balance.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from cooppin.record.metrics import performance_indices
+from cooppin.record.record import Record, load_record
+
+_ROWS = {"planar": [0, 1, 5], "spatial": [0, 1, 2, 3, 4, 5]}
+
+
+def _skew(v):
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+class _ArmCheck:
+    def __init__(self, spec: dict, gravity: np.ndarray, task: str):
+        full = pin.buildModelFromUrdf(spec["urdf"])
+        names = [j.split(":", 1)[1] for j in spec["joints"]]
+        lock = [i for i in range(1, full.njoints) if full.names[i] not in names]
+        model = pin.buildReducedModel(full, lock, pin.neutral(full)) if lock else full
+        base = pin.SE3(pin.rpy.rpyToMatrix(np.array(spec["base_rpy"])), np.array(spec["base_xyz"]))
+        self.model = pin.appendModel(pin.Model(), model, 0, base)
+        self.model.gravity = pin.Motion(gravity, np.zeros(3))
+        self.data = self.model.createData()
+        self.fid = self.model.getFrameId(spec["ee_frame"])
+        self.rows = _ROWS[task]
+        self.task = task
+
+    def eq1_terms(self, q, dq, ddq):
+        D = pin.crba(self.model, self.data, q)
+        nle = pin.nonLinearEffects(self.model, self.data, q, dq)
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        J = pin.getFrameJacobian(self.model, self.data, self.fid, pin.LOCAL_WORLD_ALIGNED)[self.rows]
+        return D @ ddq + nle, J, self.data.oMf[self.fid]
+
+
+def _payload_terms(task, mass, inertia, gravity, xo, dxo):
+    if task == "planar":
+        D = np.diag([mass, mass, float(inertia)])
+        return D, np.zeros(3), np.array([-mass * gravity[0], -mass * gravity[1], 0.0])
+    R = pin.exp3(xo[3:])
+    Ib = np.array(inertia, dtype=float)
+    Ib = np.diag(Ib) if Ib.shape == (3,) else Ib
+    Iw = R @ Ib @ R.T
+    D = np.zeros((6, 6))
+    D[:3, :3] = mass * np.eye(3)
+    D[3:, 3:] = Iw
+    w = dxo[3:]
+    Cdx = np.concatenate([np.zeros(3), np.cross(w, Iw @ w)])
+    return D, Cdx, np.concatenate([-mass * gravity, np.zeros(3)])
+
+
+def _grasp(task, xo, spec):
+    """(J_oi, gripper pose) for a grasp at spec's offset (DESIGN.md conventions)."""
+    r = np.array(spec["grasp_xyz"], dtype=float)
+    rpy = np.array(spec["grasp_rpy"], dtype=float)
+    if task == "planar":
+        c, s = np.cos(xo[2]), np.sin(xo[2])
+        p = np.array([c * r[0] - s * r[1], s * r[0] + c * r[1]])
+        J = np.array([[1.0, 0.0, -p[1]], [0.0, 1.0, p[0]], [0.0, 0.0, 1.0]])
+        return J, np.array([xo[0] + p[0], xo[1] + p[1], xo[2] + rpy[2]])
+    R = pin.exp3(xo[3:])
+    p = R @ r
+    J = np.eye(6)
+    J[:3, 3:] = -_skew(p)
+    return J, pin.SE3(R @ pin.rpy.rpyToMatrix(rpy), xo[:3] + p)
+
+
+def check_record(record: Record | str | Path, every: int = 1) -> dict:
+    """Largest relative residuals of a record (see the module docstring).
+
+    Args:
+        record: A :class:`Record` or its folder.
+        every: Check every ``every``-th sample (1: all).
+
+    Returns:
+        ``{"eq1", "eq9", "closure", "split", "null_space", "error", "metrics"}`` -> largest residual.
+    """
+    rec = load_record(record) if not isinstance(record, Record) else record
+    sc = rec.summary["scenario"]
+    task = sc["task"]
+    n, dofs = rec.n, rec.dofs
+    gravity = np.array(sc["gravity"], dtype=float)
+    arms = [_ArmCheck(a, gravity, task) for a in sc["arms"]]
+    payload = sc["payload"]
+    xd, xo, dxo, ddxo, e = (rec.task(k) for k in ("xd", "xo", "dxo", "ddxo", "e"))
+    worst = dict.fromkeys(("eq1", "eq9", "closure", "split", "null_space", "error"), 0.0)
+    for k in range(0, rec.t.size, every):
+        F_e = rec.grasp("Fe")[k]
+        F_I = rec.grasp("FI")[k]
+        Jos = []
+        for i, (arm, spec) in enumerate(zip(arms, sc["arms"]), start=1):
+            q, dq, ddq = (rec.joints(name, i)[k] for name in ("q", "dq", "ddq"))
+            tau, taud = rec.joints("tau", i)[k], rec.joints("taud", i)[k]
+            lhs, J, oMf = arm.eq1_terms(q, dq, ddq)
+            Fi = F_e[(i - 1) * n : i * n]
+            res = lhs + J.T @ Fi - tau - taud
+            scale = max(1.0, np.abs(lhs).max(), np.abs(tau).max(), np.abs(J.T @ Fi).max())
+            worst["eq1"] = max(worst["eq1"], float(np.abs(res).max() / scale))
+            J_oi, target = _grasp(task, xo[k], spec)
+            Jos.append(J_oi)
+            if task == "planar":
+                theta = np.arctan2(oMf.rotation[1, 0], oMf.rotation[0, 0])
+                gap = np.r_[oMf.translation[:2] - target[:2], np.angle(np.exp(1j * (theta - target[2])))]
+            else:
+                gap = np.r_[oMf.translation - target.translation, pin.log3(oMf.rotation @ target.rotation.T)]
+            worst["closure"] = max(worst["closure"], float(np.abs(gap).max()))
+        J_o = np.vstack(Jos)
+        D_o, Cdx, G_o = _payload_terms(task, payload["mass"], payload["inertia"], gravity, xo[k], dxo[k])
+        lhs9 = D_o @ ddxo[k] + Cdx + G_o
+        res9 = lhs9 - J_o.T @ F_e
+        worst["eq9"] = max(worst["eq9"], float(np.abs(res9).max() / max(1.0, np.abs(lhs9).max())))
+        P = J_o @ np.linalg.inv(J_o.T @ J_o)
+        N = np.eye(J_o.shape[0]) - P @ J_o.T
+        fscale = max(1.0, np.abs(F_e).max())
+        worst["split"] = max(worst["split"], float(np.abs(N @ F_e - F_I).max() / fscale))
+        worst["null_space"] = max(worst["null_space"], float(np.abs(J_o.T @ F_I).max() / fscale))
+        if task == "planar":
+            e_ref = xd[k] - xo[k]
+        else:
+            e_ref = np.r_[xd[k][:3] - xo[k][:3], pin.log3(pin.exp3(xd[k][3:]) @ pin.exp3(xo[k][3:]).T)]
+        worst["error"] = max(worst["error"], float(np.abs(e_ref - e[k]).max()))
+    recomputed = performance_indices(rec.t, e)
+    stored = rec.summary["metrics"]
+    worst["metrics"] = max(abs(recomputed[k] - stored[k]) / max(abs(stored[k]), 1e-300) for k in recomputed)
+    return worst

@@ -1,0 +1,100 @@
+"""Short closed-loop runs per controller and plant, the run record, and convergence."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from cooppin.record import column_names, load_record, performance_indices
+from cooppin.record.check import check_record
+from cooppin.runner import RunOptions, simulate
+
+DURATION = 0.4  # [s]
+
+# Bounds on max |e| over a short Case 2 run that starts at rest on the path (e(0) = 0,
+# de(0) = -dx_od(0), |dx_od(0)| = 0.125 * 13 * |(1, cos 1.6)| ~ 1.63 m/s). With
+# kappa_d = 200 N s/m against an object-space inertia of a few kg, the velocity error
+# decays in about M_c / kappa_d ~ 0.02-0.05 s: the position error peaks near
+# 1.63 m/s * 0.05 s ~ 8 cm for the PID. The nonlinear PID's damping is (k_0 + ...) = 20 to
+# 220 times larger: a few millimetres at most.
+BOUND = {"pid": 0.10, "npid": 0.01}
+
+
+@pytest.fixture(scope="module", params=[("pid", "full"), ("pid", "reduced"), ("npid", "full"), ("npid", "reduced")],
+                ids=lambda p: "-".join(p))
+def short_run(request, tmp_path_factory):
+    controller, plant = request.param
+    out = tmp_path_factory.mktemp(f"{controller}-{plant}")
+    run, result, info = simulate(RunOptions(controller=controller, plant=plant, duration=DURATION), out=out,
+                                 progress=False)
+    return controller, plant, run, result, info, out
+
+
+def test_tracks_within_bound(short_run):
+    controller, _, _, result, info, _ = short_run
+    assert info["status"] == "ok"
+    err = np.abs(result.data["e"][:, :2]).max()
+    assert 0 < err < BOUND[controller]
+
+
+def test_record_round_trip(short_run):
+    _, _, run, result, info, out = short_run
+    rec = load_record(out)
+    assert list(rec.columns) == column_names(3, (3, 3))
+    np.testing.assert_allclose(rec.t, result.t, rtol=0, atol=0)
+    np.testing.assert_allclose(rec.task("e"), result.data["e"], rtol=0, atol=0)
+    np.testing.assert_allclose(rec.joints("tau"), result.data["tau"], rtol=0, atol=0)
+    np.testing.assert_allclose(rec.grasp("FI"), result.data["FI"], rtol=0, atol=0)
+    summary = json.loads((out / "summary.json").read_text())
+    for key in ("status", "metrics", "controller", "plant", "integrator", "duration_s", "wall_time_s",
+                "max_constraint_violation", "versions", "scenario"):
+        assert key in summary
+    sc = summary["scenario"]
+    assert [a["base_xyz"] for a in sc["arms"]] == [[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]]
+    assert all(a["urdf"].endswith("planar_3r.urdf") for a in sc["arms"])
+    assert sc["trajectory"] == {"kind": "paper_case2"} and sc["initial"]["mode"] == "ik"
+    assert summary["metrics"] == pytest.approx(performance_indices(rec.t, rec.task("e")), rel=1e-12)
+
+
+def test_record_satisfies_the_equations(short_run):
+    """Eqs. (1), (9), closure, split and metrics, re-derived from the URDF (record/check.py)."""
+    _, plant, _, _, _, out = short_run
+    worst = check_record(out, every=5)
+    for key in ("eq1", "eq9", "split", "null_space", "error", "metrics"):
+        assert worst[key] < 1e-6, (key, worst[key])
+    assert worst["closure"] < (1e-6 if plant == "full" else 1e-10)
+
+
+def test_stops_cleanly_and_keeps_samples(tmp_path):
+    """A start far from the path under a huge gain drives the arms singular: the run stops with a reason."""
+    scenario = (tmp_path / "s.toml")
+    from conftest import REPO
+
+    text = (REPO / "scenarios" / "paper.toml").read_text()
+    text = text.replace('kind = "paper_case2" }', 'kind = "constant", value = [0.0, 4.6, 0.0] }')
+    text = text.replace('mode = "ik"', 'mode = "paper"')
+    scenario.write_text(text)
+    run, result, info = simulate(RunOptions(scenario=scenario, controller="pid", duration=3.0), out=tmp_path / "r",
+                                 progress=False)
+    assert not result.ok and info["status"].startswith("stopped:")
+    assert "singular" in info["status"] or "non-finite" in info["status"]
+    assert 0 < result.t.size < 3001
+    rec = load_record(tmp_path / "r")
+    assert rec.t.size == result.t.size and np.all(np.isfinite(rec.task("xo")))
+
+
+def test_metrics_converge_with_tolerance_and_step():
+    """Tightening the tolerances 10x, or halving an RK4 step, moves each metric by < 0.5 %."""
+    def metrics(**kw):
+        return simulate(RunOptions(controller="npid", duration=0.3, **kw), progress=False)[2]["metrics"]
+
+    base = metrics()
+    tight = metrics(rtol=1e-8, atol=1e-10)
+    rk4 = metrics(integrator="rk4", step=2e-4)
+    rk4_half = metrics(integrator="rk4", step=1e-4)
+    for k in base:
+        assert abs(tight[k] - base[k]) < 5e-3 * abs(tight[k]), k
+        assert abs(rk4_half[k] - rk4[k]) < 5e-3 * abs(rk4_half[k]), k
+        assert abs(rk4_half[k] - tight[k]) < 5e-3 * abs(tight[k]), k
