@@ -51,7 +51,7 @@ def add_simulate_arguments(p: ArgumentParser) -> None:
     p.add_argument("--step", type=positive_float, default=None, metavar="S",
                    help="rk4 step, or the largest adaptive step [s]")
     p.add_argument("--log-rate", type=positive_float, default=None, metavar="HZ",
-                   help="logged samples per second [Hz] (default 1000)")
+                   help="logged samples per second [Hz] (default: the scenario's, 200)")
     p.add_argument("--initial", choices=INITIAL_MODES, default=None,
                    help="initial q: ik (from x_od(0), default), paper (the paper's vector), q (the scenario's q0)")
     p.add_argument("--urdf", default=None, metavar="PATH",

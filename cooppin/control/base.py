@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -26,8 +26,7 @@ from cooppin.plants.base import Measurement
 from cooppin.system.cooperative import JE_COND_MAX, CooperativeSystem
 
 
-@dataclass(frozen=True)
-class Reference:
+class Reference(NamedTuple):
     """The desired motion at one instant.
 
     Attributes:
@@ -43,12 +42,16 @@ class Reference:
     F_Id: np.ndarray
 
 
-@dataclass(frozen=True)
-class ControlLaw:
-    """``tau = tau_free + force_gain @ F_e`` (force_gain None: no force feedback)."""
+class ControlLaw(NamedTuple):
+    """``tau = tau_free + force_gain @ F_e`` (force_gain None: no force feedback).
+
+    ``state_rate`` is dz/dt when it does not depend on F_e (the PIDs: the
+    integrated error), so the loop need not ask :meth:`Controller.state_derivative`.
+    """
 
     tau_free: np.ndarray
     force_gain: np.ndarray | None = None
+    state_rate: np.ndarray | None = None
 
 
 class Kinematics:

@@ -16,9 +16,11 @@ from __future__ import annotations
 import numpy as np
 
 from cooppin.control.base import ControlLaw, Kinematics
+from cooppin.linalg import solve
 
 
-def internal_force_law(kin: Kinematics, meas, ref, u: np.ndarray, K_I: np.ndarray) -> ControlLaw:
+def internal_force_law(kin: Kinematics, meas, ref, u: np.ndarray, K_I: np.ndarray,
+                       state_rate: np.ndarray | None = None) -> ControlLaw:
     """Eqs. (34)-(35) for an object-space command u.
 
     Singular J_ei or J_o^T J_o are not checked here (the hot path); the
@@ -26,9 +28,9 @@ def internal_force_law(kin: Kinematics, meas, ref, u: np.ndarray, K_I: np.ndarra
     """
     jac = kin.arm_jacobians(meas.q)
     J_o = kin.grasp_matrix(meas.pose)
-    P = kin.grasps.pinv_transpose(J_o, check=False)
+    P = solve(J_o.T @ J_o, J_o.T).T  # (J_o^T)^+ = J_o (J_o^T J_o)^-1, eq. (12)
     Nproj = np.eye(J_o.shape[0]) - P @ J_o.T
     JT = kin.joint_transpose_matrix(jac)
     tau_free = JT @ ((1.0 + K_I) * ref.F_Id + P @ u)
     gain = -JT @ (K_I[:, None] * Nproj)
-    return ControlLaw(tau_free=tau_free, force_gain=gain)
+    return ControlLaw(tau_free=tau_free, force_gain=gain, state_rate=state_rate)

@@ -68,15 +68,15 @@ class NPIDController(Controller):
     def state_dim(self) -> int:
         return self.kin.n
 
-    def command(self, e, de, z) -> np.ndarray:
-        """u of eq. (63)."""
+    def command(self, g, dg, z) -> np.ndarray:
+        """u of eq. (63) from the scaled error g, its rate dg/dt and z = int g."""
         gn = self.gains
-        g, dg = scaled_error(e, de, gn.k0, gn.k1)
         return gn.kp * g + gn.ki * z + gn.kd * dg
 
     def law(self, meas, ref, z) -> ControlLaw:
         e, de = tracking_error(self.kin, ref, meas)
-        return internal_force_law(self.kin, meas, ref, self.command(e, de, z), self.gains.force_ki)
+        g, dg = scaled_error(e, de, self.gains.k0, self.gains.k1)
+        return internal_force_law(self.kin, meas, ref, self.command(g, dg, z), self.gains.force_ki, state_rate=g)
 
     def state_derivative(self, meas, ref, z, F_e) -> np.ndarray:
         e, de = tracking_error(self.kin, ref, meas)

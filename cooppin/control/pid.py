@@ -56,7 +56,7 @@ class PIDController(Controller):
 
     def law(self, meas, ref, z) -> ControlLaw:
         e, de = tracking_error(self.kin, ref, meas)
-        return internal_force_law(self.kin, meas, ref, self.command(e, de, z), self.gains.force_ki)
+        return internal_force_law(self.kin, meas, ref, self.command(e, de, z), self.gains.force_ki, state_rate=e)
 
     def state_derivative(self, meas, ref, z, F_e) -> np.ndarray:
         return tracking_error(self.kin, ref, meas)[0]

@@ -160,7 +160,9 @@ class Arm:
         self.joint_names = [self.model.names[i] for i in range(1, self.model.njoints)]
         self.lower = np.array(self.model.lowerPositionLimit, dtype=float)
         self.upper = np.array(self.model.upperPositionLimit, dtype=float)
-        self._rows = list(self.task.rows)
+        self._rows = np.array(self.task.rows)
+        self._jac_key: bytes | None = None
+        self._jac = np.zeros((self.task.dim, self.dof))
         self._planar_a: np.ndarray | None = None
         self._planar_theta0 = 0.0
         self._p3r: _Planar3R | None = None
@@ -269,11 +271,13 @@ class Arm:
 
     # -------------------------------------------------------------- dynamics
     def _check_state(self, q, dq=None) -> tuple[np.ndarray, np.ndarray | None]:
-        q = np.asarray(q, dtype=float)
+        if type(q) is not np.ndarray or q.dtype != np.float64:
+            q = np.asarray(q, dtype=float)
         if q.shape != (self.dof,):
             raise OptionError(f"{self.name}: q has shape {q.shape}, expected ({self.dof},)")
         if dq is not None:
-            dq = np.asarray(dq, dtype=float)
+            if type(dq) is not np.ndarray or dq.dtype != np.float64:
+                dq = np.asarray(dq, dtype=float)
             if dq.shape != (self.dof,):
                 raise OptionError(f"{self.name}: dq has shape {dq.shape}, expected ({self.dof},)")
         return q, dq
@@ -294,12 +298,22 @@ class Arm:
         return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
 
     def jacobian(self, q) -> np.ndarray:
-        """J_ei(q) of eq. (19): task rows of the world-aligned frame Jacobian."""
+        """J_ei(q) of eq. (19): task rows of the world-aligned frame Jacobian.
+
+        The Jacobian of the latest :meth:`terms` or :meth:`jacobian` call is
+        reused when q is the same (the plant and the controller ask for it at
+        the same state within one closed-loop evaluation).
+        """
         q, _ = self._check_state(q)
+        key = q.tobytes()
+        if key == self._jac_key:
+            return self._jac.copy()
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
         J6 = pin.getFrameJacobian(self.model, self.data, self.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
-        return J6[self._rows]
+        J = J6.take(self._rows, axis=0)
+        self._jac_key, self._jac = key, J
+        return J.copy()
 
     def jacobian_dot(self, q, dq) -> np.ndarray:
         """dJ_ei/dt at (q, dq), so that ddx_e = J ddq + dJ dq."""
@@ -337,6 +351,10 @@ class Arm:
     def terms(self, q, dq) -> ArmTerms:
         """D, C, G, J, dJ/dt and the pose at one state, in one pass."""
         q, dq = self._check_state(q, dq)
+        return self._terms(q, dq)
+
+    def _terms(self, q: np.ndarray, dq: np.ndarray) -> ArmTerms:
+        """:meth:`terms` without argument checks (float64 arrays of the right size)."""
         model, data = self.model, self.data
         D = pin.crba(model, data, q).copy()
         C = pin.computeCoriolisMatrix(model, data, q, dq).copy()
@@ -344,9 +362,10 @@ class Arm:
         pin.computeJointJacobiansTimeVariation(model, data, q, dq)
         pin.updateFramePlacements(model, data)
         fid, ref = self.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
-        J = pin.getFrameJacobian(model, data, fid, ref)[self._rows]
-        dJ = pin.getFrameJacobianTimeVariation(model, data, fid, ref)[self._rows]
-        return ArmTerms(D=D, C=C, G=G, J=J, dJ=dJ, pose=self._pose_from_data(q))
+        J = pin.getFrameJacobian(model, data, fid, ref).take(self._rows, axis=0)
+        dJ = pin.getFrameJacobianTimeVariation(model, data, fid, ref).take(self._rows, axis=0)
+        self._jac_key, self._jac = q.tobytes(), J
+        return ArmTerms(D=D, C=C, G=G, J=J.copy(), dJ=dJ, pose=self._pose_from_data(q))
 
     def kinetic_energy(self, q, dq) -> float:
         """Kinetic energy 1/2 dq^T D dq [J]."""

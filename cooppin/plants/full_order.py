@@ -24,6 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from cooppin.errors import OptionError
+from cooppin.linalg import solve
 from cooppin.plants.base import Measurement, Plant, PlantOutput, Prepared
 from cooppin.system.cooperative import CooperativeSystem
 
@@ -55,6 +56,9 @@ class FullOrderPlant(Plant):
         self._idq = slice(s.N + self._nc, 2 * s.N + self._nc)
         self._iv = slice(2 * s.N + self._nc, 2 * s.N + self._nc + s.n)
         self._size = s.N + s.n + s.m * s.n  # unknowns of the KKT system
+        # Right-hand sides [b | E]: column 0 for tau = 0, columns 1..N the unit torques.
+        self._rhs_template = np.zeros((self._size, 1 + s.N))
+        self._rhs_template[: s.N, 1:] = np.eye(s.N)
 
     @property
     def state_dim(self) -> int:
@@ -89,33 +93,35 @@ class FullOrderPlant(Plant):
         ts = s.task
         q, xc, dq, v = self.split_state(state)
         pose = ts.from_coords(xc)
-        qs, dqs = s.split_joints(q), s.split_joints(dq)
-        tds = s._per_arm(tau_d)
-        J_oi = s.grasps.jacobians(pose)
-        dJ_oi = s.grasps.jacobian_derivatives(pose, v)
-        targets = s.grasps.gripper_poses(pose)
+        tds = s.split_joints(tau_d) if tau_d is not None else None
+        J_oi, dJ_oi, targets = s.grasps.kinematics(pose, v)
         n, N = s.n, s.N
         K = np.zeros((self._size, self._size))
         b = np.zeros(self._size)
         kp, kd = self.baumgarte
         io = N  # payload rows
         K[io : io + n, io : io + n] = s.payload.mass_matrix(pose)
-        b[io : io + n] = -s.payload.coriolis_matrix(pose, v) @ v - s.payload.gravity_vector(pose)
-        gap_p = gap_v = 0.0
+        b[io : io + n] = -s.payload.gravity_vector(pose)
+        if n == 6:
+            b[io : io + n] -= s.payload.coriolis_matrix(pose, v) @ v
+        gaps_p, gaps_v = [], []
         for i, (arm, sl) in enumerate(zip(s.arms, s.joint_slices)):
-            t = arm.terms(qs[i], dqs[i])
+            qi, dqi = q[sl], dq[sl]
+            t = arm._terms(qi, dqi)
             ic = N + n + i * n  # this grasp's force / constraint rows
             K[sl, sl] = t.D
             K[sl, ic : ic + n] = t.J.T
-            b[sl] = tds[i] - t.C @ dqs[i] - t.G
+            b[sl] = -(t.C @ dqi + t.G) if tds is None else tds[i] - t.C @ dqi - t.G
             K[io : io + n, ic : ic + n] = -J_oi[i].T
             K[ic : ic + n, sl] = t.J
             K[ic : ic + n, io : io + n] = -J_oi[i]
             e_p = ts.difference(t.pose, targets[i])
-            e_v = t.J @ dqs[i] - J_oi[i] @ v
-            b[ic : ic + n] = dJ_oi[i] @ v - t.dJ @ dqs[i] - kd * e_v - kp * e_p
-            gap_p = max(gap_p, float(np.max(np.abs(e_p))))
-            gap_v = max(gap_v, float(np.max(np.abs(e_v))))
+            e_v = t.J @ dqi - J_oi[i] @ v
+            b[ic : ic + n] = dJ_oi[i] @ v - t.dJ @ dqi - kd * e_v - kp * e_p
+            gaps_p.append(e_p)
+            gaps_v.append(e_v)
+        gap_p = float(np.abs(np.concatenate(gaps_p)).max())
+        gap_v = float(np.abs(np.concatenate(gaps_v)).max())
         return K, b, (pose, q, dq, v, gap_p, gap_v)
 
     def prepare(self, t: float, state: np.ndarray, tau_d=None) -> _FullPrepared:
@@ -126,10 +132,12 @@ class _FullPrepared(Prepared):
     def __init__(self, plant: FullOrderPlant, state: np.ndarray, tau_d):
         s = plant.system
         K, b, (pose, q, dq, v, gap_p, gap_v) = plant.kkt(state, tau_d)
-        Kinv = np.linalg.inv(K)
+        rhs = plant._rhs_template.copy()
+        rhs[:, 0] = b
+        X = solve(K, rhs)
         self._plant = plant
-        self._z0 = Kinv @ b
-        self._Z = Kinv[:, : s.N]  # d z / d tau
+        self._z0 = X[:, 0]
+        self._Z = X[:, 1:]  # d z / d tau
         self._N, self._n = s.N, s.n
         self._pose, self._q, self._dq, self._v = pose, q, dq, v
         self._rate = s.task.coords_rate(plant.payload_coords(state), v)

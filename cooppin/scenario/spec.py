@@ -69,7 +69,7 @@ class SimulationSpec:
     duration: float = 6.0
     plant: str = "full"
     controller: str = "npid"
-    log_rate: float = 1000.0
+    log_rate: float = 200.0
 
 
 @dataclass(frozen=True)

@@ -3,6 +3,7 @@ controllers never see them)."""
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -59,8 +60,8 @@ class PaperDisturbance(Disturbance):
             raise ScenarioError(f"disturbance scale must be finite, got {self.scale}")
 
     def __call__(self, t):
-        one = self.scale * np.array([2.0 + np.cos(2 * t), np.sin(t) + np.cos(t), 2.0 + 2.0 * np.sin(2 * t)])
-        return np.tile(one, len(self.dofs))
+        one = [2.0 + math.cos(2 * t), math.sin(t) + math.cos(t), 2.0 + 2.0 * math.sin(2 * t)]
+        return self.scale * np.array(one * len(self.dofs))
 
     def to_dict(self):
         return {"kind": self.kind, "scale": self.scale}

@@ -30,6 +30,7 @@ import numpy as np
 
 from cooppin.control.base import Controller, Reference
 from cooppin.errors import CoopPinError, OptionError, SimulationError
+from cooppin.linalg import solve
 from cooppin.plants.base import Plant, Prepared
 from cooppin.sim.disturbances import Disturbance
 from cooppin.sim.integrators import DEFAULT, IntegratorSpec, integrate
@@ -121,9 +122,9 @@ class Simulation:
             tau = law.tau_free
         else:
             L = law.force_gain
-            tau = np.linalg.solve(self._eye - L @ prep.force_gain, law.tau_free + L @ prep.force_offset)
+            tau = solve(self._eye - L @ prep.force_gain, law.tau_free + L @ prep.force_offset)
         F_e = prep.forces(tau)
-        dz = self.controller.state_derivative(meas, ref, z, F_e)
+        dz = law.state_rate if law.state_rate is not None else self.controller.state_derivative(meas, ref, z, F_e)
         return ref, tau_d, prep, meas, tau, F_e, dz
 
     def closed_loop(self, t: float, y: np.ndarray) -> np.ndarray:
@@ -132,7 +133,7 @@ class Simulation:
         return np.concatenate([prep.derivative(tau), dz])
 
     # -------------------------------------------------------------- a run
-    def run(self, initial, duration: float, integrator: IntegratorSpec = DEFAULT, log_rate: float = 1000.0,
+    def run(self, initial, duration: float, integrator: IntegratorSpec = DEFAULT, log_rate: float = 200.0,
             progress: bool | None = None) -> RunResult:
         """Simulate from ``initial`` (an InitialCondition) for ``duration`` seconds.
 

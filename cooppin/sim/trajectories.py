@@ -9,6 +9,7 @@ differences.
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -44,14 +45,14 @@ class PaperCase1(Trajectory):
     kind = "paper_case1"
 
     def sample(self, t):
-        s, c = np.sin(t), np.cos(t)
-        s4, c4 = np.sin(t + 4.0), np.cos(t + 4.0)
+        s, c = math.sin(t), math.cos(t)
+        s4, c4 = math.sin(t + 4.0), math.cos(t + 4.0)
         # x = N / M with N = 0.5 cos(t+4), M = 1 + sin^2 t
         N, dN, ddN = 0.5 * c4, -0.5 * s4, -0.5 * c4
         M, dM, ddM = 1.0 + s * s, 2.0 * s * c, 2.0 * (c * c - s * s)
         x, dx, ddx = _quotient(N, dN, ddN, M, dM, ddM)
         # y = P / Q + 1.65 with P = 0.5 sin t cos t = 0.25 sin 2t, Q = 1 + sin(t+4) sin t
-        P, dP, ddP = 0.25 * np.sin(2 * t), 0.5 * np.cos(2 * t), -np.sin(2 * t)
+        P, dP, ddP = 0.25 * math.sin(2 * t), 0.5 * math.cos(2 * t), -math.sin(2 * t)
         Q = 1.0 + s4 * s
         dQ = c4 * s + s4 * c
         ddQ = -s4 * s + 2.0 * c4 * c - s4 * s
@@ -70,13 +71,15 @@ class PaperCase2(Trajectory):
 
     def sample(self, t):
         a = 0.125
-        x = a * (np.sin(11 * t) + np.sin(2 * t))
-        dx = a * (11 * np.cos(11 * t) + 2 * np.cos(2 * t))
-        ddx = -a * (121 * np.sin(11 * t) + 4 * np.sin(2 * t))
-        y = a * (np.sin(11 * t + 1.6) + np.sin(2 * t + 1.6)) + 2.0
-        dy = a * (11 * np.cos(11 * t + 1.6) + 2 * np.cos(2 * t + 1.6))
-        ddy = -a * (121 * np.sin(11 * t + 1.6) + 4 * np.sin(2 * t + 1.6))
-        return np.array([x, y, 0.0]), np.array([dx, dy, 0.0]), np.array([ddx, ddy, 0.0])
+        s11, c11 = math.sin(11 * t), math.cos(11 * t)
+        s2, c2 = math.sin(2 * t), math.cos(2 * t)
+        s11p, c11p = math.sin(11 * t + 1.6), math.cos(11 * t + 1.6)
+        s2p, c2p = math.sin(2 * t + 1.6), math.cos(2 * t + 1.6)
+        return (
+            np.array([a * (s11 + s2), a * (s11p + s2p) + 2.0, 0.0]),
+            np.array([a * (11 * c11 + 2 * c2), a * (11 * c11p + 2 * c2p), 0.0]),
+            np.array([-a * (121 * s11 + 4 * s2), -a * (121 * s11p + 4 * s2p), 0.0]),
+        )
 
     def params(self):
         return {}

@@ -20,6 +20,7 @@ the split of grasp forces ``F_e = F_I + (J_o^T)^+ F_o`` (12), with
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -148,9 +149,32 @@ class GraspMap:
             out.append(dJ)
         return out
 
+    def kinematics(self, pose, velocity: np.ndarray) -> tuple[list, list, list]:
+        """(J_oi, dJ_oi/dt, gripper poses) for every grasp, in one pass (the hot path)."""
+        if self.n != 3:
+            return self.jacobians(pose), self.jacobian_derivatives(pose, velocity), self.gripper_poses(pose)
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        w = velocity[2]
+        Js, dJs, targets = [], [], []
+        for r, phi in zip(self._r, self._rot):
+            px, py = c * r[0] - s * r[1], s * r[0] + c * r[1]
+            Js.append(np.array([[1.0, 0.0, -py], [0.0, 1.0, px], [0.0, 0.0, 1.0]]))
+            dJs.append(np.array([[0.0, 0.0, -w * px], [0.0, 0.0, -w * py], [0.0, 0.0, 0.0]]))
+            targets.append(np.array([pose[0] + px, pose[1] + py, pose[2] + phi]))
+        return Js, dJs, targets
+
     def stacked(self, pose) -> np.ndarray:
         """J_o(x_o) of eq. (10), mn x n."""
-        return np.vstack(self.jacobians(pose))
+        if self.n != 3:
+            return np.vstack(self.jacobians(pose))
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        out = np.zeros((3 * self.m, 3))
+        for i, r in enumerate(self._r):
+            k = 3 * i
+            out[k, 0] = out[k + 1, 1] = out[k + 2, 2] = 1.0
+            out[k, 2] = -(s * r[0] + c * r[1])
+            out[k + 1, 2] = c * r[0] - s * r[1]
+        return out
 
     # ------------------------------------------------------------- forces
     def pinv_transpose(self, J_o: np.ndarray, check: bool = True) -> np.ndarray:

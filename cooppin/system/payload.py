@@ -78,7 +78,7 @@ class Payload:
     def mass_matrix(self, pose) -> np.ndarray:
         """D_o(x_o) of eqs. (9), (92)."""
         if self.dim == 3:
-            return np.diag([self.mass, self.mass, self.inertia])
+            return np.array([[self.mass, 0.0, 0.0], [0.0, self.mass, 0.0], [0.0, 0.0, self.inertia]])
         R = pose.rotation
         D = np.zeros((6, 6))
         D[:3, :3] = self.mass * np.eye(3)
