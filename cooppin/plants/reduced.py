@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from cooppin.linalg import inv
 from cooppin.plants.base import Measurement, Plant, PlantOutput, Prepared
 from cooppin.system.cooperative import CooperativeSystem
 
@@ -73,10 +74,10 @@ class _ReducedPrepared(Prepared):
         v = state[plant._nc :].copy()
         pose = s.task.from_coords(xc)
         qs = plant.joint_positions(pose)
-        terms = s.terms(qs, pose, v, tau_d)
+        terms = s.terms(qs, pose, v, tau_d, check=False)
         tds = s._per_arm(tau_d)
         Abar = np.vstack(terms.A)
-        Minv = np.linalg.inv(terms.M_c)
+        Minv = inv(terms.M_c)
         ddx0 = Minv @ (-terms.C_c @ v - terms.G_c)
         ddx_gain = Minv @ Abar.T  # n x N
         N = s.N
@@ -84,7 +85,7 @@ class _ReducedPrepared(Prepared):
         for i, (t, A, dA, dqi, td, sl) in enumerate(zip(terms.arms, terms.A, terms.dA, terms.dq, tds, s.joint_slices)):
             d0 = A @ ddx0 + dA @ v
             dg = A @ ddx_gain
-            JinvT = np.linalg.inv(t.J).T
+            JinvT = inv(t.J).T
             sel = np.zeros((len(dqi), N))
             sel[:, sl] = np.eye(len(dqi))
             ddq0.append(d0)

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cooppin.errors import ScenarioError, SingularityError
+from cooppin.linalg import solve
 from cooppin.model.arm import Arm, ArmTerms
 from cooppin.system.grasp import GraspMap
 from cooppin.system.payload import Payload
@@ -176,10 +177,10 @@ class CooperativeSystem:
 
     def _solve_je(self, arm: Arm, J: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         self._check_je(arm, J)
-        return np.linalg.solve(J, rhs)
+        return solve(J, rhs)
 
     # ----------------------------------------------------------- dynamics
-    def terms(self, q, pose, velocity, tau_d=None) -> ClosedChainTerms:
+    def terms(self, q, pose, velocity, tau_d=None, check: bool = True) -> ClosedChainTerms:
         """All terms of eqs. (19)-(25) at (x_o, dx_o), with q the arms' joint positions there.
 
         Args:
@@ -188,9 +189,11 @@ class CooperativeSystem:
             pose: x_o.
             velocity: dx_o (world-aligned).
             tau_d: Per-arm or stacked disturbance torques (enter G_c), or None.
+            check: Check each J_ei's conditioning (the simulation loop's hot
+                path skips it and checks at every logged sample instead).
 
         Raises:
-            SingularityError: If some J_ei or J_o^T J_o is singular.
+            SingularityError: If ``check`` and some J_ei is singular.
         """
         qs = self._per_arm(q)
         v = np.asarray(velocity, dtype=float)
@@ -205,11 +208,12 @@ class CooperativeSystem:
         dqs, arm_terms, As, dAs = [], [], [], []
         for arm, qi, Jo, dJo, td in zip(self.arms, qs, J_oi, dJ_oi, tds):
             J = arm.jacobian(qi)
-            self._check_je(arm, J)
-            A = np.linalg.solve(J, Jo)
+            if check:
+                self._check_je(arm, J)
+            A = solve(J, Jo)
             dqi = A @ v
             t = arm.terms(qi, dqi)
-            dA = np.linalg.solve(t.J, dJo - t.dJ @ A)
+            dA = solve(t.J, dJo - t.dJ @ A)
             M_c += A.T @ t.D @ A
             C_c += A.T @ (t.D @ dA + t.C @ A)
             G_c += A.T @ (t.G - td)
@@ -251,12 +255,12 @@ class CooperativeSystem:
         taus = self._per_arm(tau)
         tds = self._per_arm(tau_d)
         rhs = terms.u(taus) - terms.C_c @ v - terms.G_c
-        ddx = np.linalg.solve(terms.M_c, rhs)
+        ddx = solve(terms.M_c, rhs)
         ddqs, forces = [], []
         for t, A, dA, dqi, ti, td in zip(terms.arms, terms.A, terms.dA, terms.dq, taus, tds):
             ddqi = A @ ddx + dA @ v
             ddqs.append(ddqi)
-            forces.append(np.linalg.solve(t.J.T, ti + td - t.D @ ddqi - t.C @ dqi - t.G))
+            forces.append(solve(t.J.T, ti + td - t.D @ ddqi - t.C @ dqi - t.G))
         F_e = np.concatenate(forces)
         F_o, F_I, _ = self.grasps.split(terms.J_o, F_e)
         return ClosedChainResponse(ddx_o=ddx, ddq=tuple(ddqs), F_e=F_e, F_I=F_I, F_o=F_o)

@@ -28,6 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 from cooppin.errors import ScenarioError, SingularityError
+from cooppin.linalg import solve
 from cooppin.model.task_space import TaskSpace
 from cooppin.system.payload import skew
 
@@ -186,7 +187,7 @@ class GraspMap:
         JtJ = J_o.T @ J_o
         if check:
             self.check_conditioning(J_o)
-        return J_o @ np.linalg.inv(JtJ)
+        return solve(JtJ, J_o.T).T
 
     def check_conditioning(self, J_o: np.ndarray) -> float:
         """cond(J_o^T J_o); raises SingularityError past :data:`JOJ_COND_MAX`."""
