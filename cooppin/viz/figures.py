@@ -1,0 +1,278 @@
+"""Matplotlib figures of run records: the paper's Figs. 4-11 (Case 1) and 12-19 (Case 2).
+
+Every figure reads :class:`~cooppin.record.Record` objects (``load_record``),
+never the simulator, and overlays the runs it is given (one per controller):
+
+========  ===================================================  ==============
+offset    content                                              file slug
+========  ===================================================  ==============
++0        payload path x_o vs x_od in the x-y plane            ``xy_path``
++1        tracking errors e_o = x_od - x_o (and ||e_o||, log)  ``tracking_errors``
++2, +3    joint angles q of arm 1, arm 2                       ``joint_angles_arm{i}``
++4, +5    joint torques tau of arm 1, arm 2                    ``torques_arm{i}``
++6, +7    internal wrench F_I (and F_Id) of arm 1, arm 2       ``internal_force_arm{i}``
+========  ===================================================  ==============
+
+The paper's Fig. 4 is offset 0 of Case 1, Fig. 12 offset 0 of Case 2. Files
+are named ``fig{NN}_{slug}.png``.
+
+matplotlib is an optional dependency (``cooppin[viz]``): it is imported when a
+figure is drawn, and drawing uses the Agg canvas directly, so it never touches
+pyplot's global state or needs a display.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from cooppin.errors import InputError, MissingOptionalDependency
+from cooppin.record.record import Record
+
+#: Line colours of the paper's three controllers (others cycle through the rest).
+COLOURS = {"pid": "tab:blue", "npid": "tab:orange", "cnn": "tab:green"}
+#: Line styles, so that curves lying on one another stay distinguishable.
+LINESTYLES = {"pid": "-", "npid": "--", "cnn": "-."}
+_SPARE = ("tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan")
+#: Resolution of the saved PNGs [dots per inch].
+DPI = 120
+_ROW_HEIGHT = 2.1  # [inch] per subplot row
+_WIDTH = 8.0  # [inch]
+#: The zoom column of torque and force figures starts at min(ZOOM_FROM, ZOOM_FRACTION * duration) [s].
+ZOOM_FROM = 0.2
+ZOOM_FRACTION = 0.1
+
+
+def require_matplotlib() -> None:
+    """Raise :class:`MissingOptionalDependency` now if matplotlib is not installed."""
+    _matplotlib()
+
+
+def _matplotlib():
+    """(Figure, FigureCanvasAgg), imported on first use."""
+    try:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+    except ImportError:
+        raise MissingOptionalDependency(
+            "matplotlib is needed to draw figures; install it with: pip install 'cooppin[viz]'") from None
+    return Figure, FigureCanvasAgg
+
+
+def _new_figure(rows: int, cols: int = 1, height: float | None = None):
+    """A constrained-layout figure on an Agg canvas and its axes, shape (rows, cols)."""
+    Figure, FigureCanvasAgg = _matplotlib()
+    width = _WIDTH if cols == 1 else _WIDTH * 1.45
+    fig = Figure(figsize=(width, height if height is not None else max(3.0, _ROW_HEIGHT * rows + 1.0)),
+                 layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(rows, cols, sharex="col" if rows > 1 else False, squeeze=False)
+    return fig, axes
+
+
+def save_figure(fig, path: str | Path) -> Path:
+    """Write ``fig`` as PNG to ``path`` (folders created)."""
+    path = Path(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create figure folder {path.parent}: {exc.strerror}") from None
+    fig.savefig(path, dpi=DPI)
+    return path
+
+
+def task_labels(n: int) -> tuple[tuple[str, str, str, str], ...]:
+    """Per task coordinate: (name, position unit, wrench symbol, wrench unit), planar (3) or spatial (6)."""
+    if n == 3:
+        return (("x", "m", "F_{%s,x}", "N"), ("y", "m", "F_{%s,y}", "N"), (r"\theta", "rad", "M_{%s,z}", "N m"))
+    if n == 6:
+        return (tuple((a, "m", f"F_{{%s,{a}}}", "N") for a in "xyz")
+                + tuple((rf"\phi_{a}", "rad", f"M_{{%s,{a}}}", "N m") for a in "xyz"))
+    return tuple((f"x{k}", "-", f"F_{{%s,{k}}}", "-") for k in range(1, n + 1))
+
+
+def _colour(key: str, index: int) -> str:
+    return COLOURS.get(key, _SPARE[index % len(_SPARE)])
+
+
+def _style(key: str, index: int, names: Mapping[str, str] | None) -> dict:
+    """Plot keywords of run ``key`` (the ``index``-th): colour, line style, width, legend label."""
+    return {"color": _colour(key, index), "ls": LINESTYLES.get(key, "-"), "lw": 1.2, "label": _label(key, names)}
+
+
+def _check(records: Mapping[str, Record]) -> Record:
+    if not records:
+        raise InputError("no run records to plot")
+    first = next(iter(records.values()))
+    for key, rec in records.items():
+        if rec.n != first.n or rec.m != first.m:
+            raise InputError(f"record {key!r} has a different layout (n={rec.n}, m={rec.m}) from the others "
+                             f"(n={first.n}, m={first.m})")
+    return first
+
+
+def _label(key: str, names: Mapping[str, str] | None) -> str:
+    return (names or {}).get(key, key)
+
+
+def _finish(fig, axes, title: str) -> None:
+    """Title, grids, time labels on the bottom row, one legend under the plots."""
+    fig.suptitle(title, fontsize=11)
+    for ax in axes.flat:
+        ax.grid(True, alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labels, loc="outside lower center", ncols=min(len(handles), 4), fontsize=9,
+                   frameon=False)
+
+
+def zoom_start(t_end: float) -> float:
+    """Where the right-hand zoom of torque and force figures starts [s]: past the initial transient."""
+    return min(ZOOM_FROM, ZOOM_FRACTION * t_end)
+
+
+def _panels(axes, t_series, labels: Sequence[str], zoom: bool) -> None:
+    """Plot ``t_series`` = [(t, values T x rows, plot kwargs)] one row per panel; zoom: a second column
+    showing t >= :func:`zoom_start` with the y range of that window only."""
+    for t, values, style in t_series:
+        for j in range(values.shape[1]):
+            for ax in axes[j]:
+                ax.plot(t, values[:, j], **(style if j == 0 else {k: v for k, v in style.items() if k != "label"}))
+    for j, text in enumerate(labels):
+        axes[j, 0].set_ylabel(text)
+    if not zoom:
+        return
+    t_end = max(float(t[-1]) for t, _, _ in t_series if len(t))
+    t0 = zoom_start(t_end)
+    for j in range(len(labels)):
+        window = [values[(t >= t0), j] for t, values, _ in t_series if len(t)]
+        window = np.concatenate(window) if window else np.zeros(0)
+        ax = axes[j, 1]
+        ax.set_xlim(t0, t_end)
+        if window.size and np.all(np.isfinite(window)):
+            lo, hi = float(window.min()), float(window.max())
+            pad = 0.08 * (hi - lo) if hi > lo else max(abs(hi), 1e-9) * 0.1 + 1e-9
+            ax.set_ylim(lo - pad, hi + pad)
+    axes[0, 0].set_title("whole run", fontsize=9)
+    axes[0, 1].set_title(f"zoom: t >= {t0:g} s (after the initial transient)", fontsize=9)
+
+
+def xy_path_figure(records: Mapping[str, Record], title: str, names: Mapping[str, str] | None = None):
+    """Payload centre path x_o (each run) under the desired x_od in the x-y plane (Figs. 4, 12)."""
+    first = _check(records)
+    fig, axes = _new_figure(1, height=6.5)
+    ax = axes[0, 0]
+    xd = first.task("xd")
+    for k, (key, rec) in enumerate(records.items()):
+        xo = rec.task("xo")
+        style = _style(key, k, names)
+        ax.plot(xo[:, 0], xo[:, 1], **{**style, "lw": 1.4, "label": f"$x_o$, {style['label']}"})
+    # The desired path on top, thin and dashed, so that it stays visible over close tracking.
+    ax.plot(xd[:, 0], xd[:, 1], "k--", lw=0.8, zorder=5, label="desired $x_{od}$")
+    if len(xd):
+        ax.plot(xd[0, 0], xd[0, 1], "ks", ms=6, zorder=6, label="$x_{od}(0)$")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(True, alpha=0.3)
+    fig.legend(*ax.get_legend_handles_labels(), loc="outside lower center", ncols=3, fontsize=9, frameon=False)
+    fig.suptitle(title, fontsize=11)
+    return fig
+
+
+def tracking_error_figure(records: Mapping[str, Record], title: str, names: Mapping[str, str] | None = None):
+    """Errors e_o = x_od - x_o per coordinate, and ||e_o|| on a log scale (Figs. 5, 13)."""
+    first = _check(records)
+    labels = task_labels(first.n)
+    fig, axes = _new_figure(first.n + 1)
+    series = [(rec.t, rec.task("e"), _style(key, k, names)) for k, (key, rec) in enumerate(records.items())]
+    _panels(axes[:-1], series, [f"$e_{{{name}}}$ [{unit}]" for name, unit, _, _ in labels], zoom=False)
+    for t, e, style in series:
+        norm = np.linalg.norm(e, axis=1)
+        axes[-1, 0].semilogy(t, np.where(norm > 0, norm, np.nan), **{k: v for k, v in style.items() if k != "label"})
+    axes[-1, 0].set_ylabel(r"$\|e_o\|$ [m, rad]")
+    _finish(fig, axes, title)
+    return fig
+
+
+def joint_figure(records: Mapping[str, Record], quantity: str, arm: int, title: str,
+                 names: Mapping[str, str] | None = None):
+    """Joint angles (``quantity="q"``, Figs. 6-7, 14-15) or torques (``"tau"``, Figs. 8-9, 16-17) of one arm.
+
+    Torques get a second column zoomed past the initial transient (see :func:`zoom_start`).
+    """
+    first = _check(records)
+    if not 1 <= arm <= first.m:
+        raise InputError(f"arm {arm} does not exist; the records have {first.m} arm(s)")
+    if quantity not in ("q", "tau"):
+        raise InputError(f"joint quantity must be 'q' or 'tau', got {quantity!r}")
+    symbol, unit = {"q": ("q", "rad"), "tau": (r"\tau", "N m")}[quantity]
+    zoom = quantity == "tau"
+    dof = first.dofs[arm - 1]
+    fig, axes = _new_figure(dof, 2 if zoom else 1)
+    series = [(rec.t, rec.joints(quantity, arm=arm), _style(key, k, names))
+              for k, (key, rec) in enumerate(records.items())]
+    _panels(axes, series, [f"${symbol}_{{{arm},{j + 1}}}$ [{unit}]" for j in range(dof)], zoom=zoom)
+    _finish(fig, axes, title)
+    return fig
+
+
+def internal_force_figure(records: Mapping[str, Record], arm: int, title: str,
+                          names: Mapping[str, str] | None = None):
+    """Internal wrench F_I of one grasp, the desired F_Id dashed (Figs. 10-11, 18-19), with a zoom column."""
+    first = _check(records)
+    if not 1 <= arm <= first.m:
+        raise InputError(f"arm {arm} does not exist; the records have {first.m} arm(s)")
+    labels = task_labels(first.n)
+    fig, axes = _new_figure(first.n, 2)
+    series = [(rec.t, rec.grasp("FI", arm=arm), _style(key, k, names))
+              for k, (key, rec) in enumerate(records.items())]
+    series.append((first.t, first.grasp("FId", arm=arm), {"color": "k", "ls": "--", "lw": 0.9,
+                                                          "label": "desired $F_{Id}$"}))
+    _panels(axes, series, [f"${symbol % f'I{arm}'}$ [{unit}]" for _, _, symbol, unit in labels], zoom=True)
+    _finish(fig, axes, title)
+    return fig
+
+
+#: (slug, caption, drawer(records, title, names)) in the paper's order.
+PAPER_FIGURES: tuple[tuple[str, str, Callable], ...] = (
+    ("xy_path", "payload path in the x-y plane", xy_path_figure),
+    ("tracking_errors", "position/orientation tracking errors $e_o = x_{od} - x_o$", tracking_error_figure),
+    ("joint_angles_arm1", "joint angles of arm 1", lambda r, t, n: joint_figure(r, "q", 1, t, n)),
+    ("joint_angles_arm2", "joint angles of arm 2", lambda r, t, n: joint_figure(r, "q", 2, t, n)),
+    ("torques_arm1", "control torques of arm 1", lambda r, t, n: joint_figure(r, "tau", 1, t, n)),
+    ("torques_arm2", "control torques of arm 2", lambda r, t, n: joint_figure(r, "tau", 2, t, n)),
+    ("internal_force_arm1", "internal wrench $F_I$ of arm 1", lambda r, t, n: internal_force_figure(r, 1, t, n)),
+    ("internal_force_arm2", "internal wrench $F_I$ of arm 2", lambda r, t, n: internal_force_figure(r, 2, t, n)),
+)
+
+
+def figure_names(first_number: int) -> list[str]:
+    """File names of the eight figures numbered from ``first_number`` (4 for Case 1, 12 for Case 2)."""
+    return [f"fig{first_number + k:02d}_{slug}.png" for k, (slug, _, _) in enumerate(PAPER_FIGURES)]
+
+
+def paper_figures(records: Mapping[str, Record], folder: str | Path, first_number: int, context: str = "",
+                  names: Mapping[str, str] | None = None) -> list[Path]:
+    """Draw and save the paper's eight figures for one case.
+
+    Args:
+        records: Run key (controller name) -> record, overlaid in this order.
+        folder: Where the PNGs go.
+        first_number: The paper's number of the first figure (4 for Case 1, 12 for Case 2).
+        context: Text after the figure number in titles, e.g. ``"Case 2, 6 s"``.
+        names: Run key -> legend label.
+
+    Returns:
+        The written paths, in the paper's order.
+    """
+    out = []
+    for k, ((_, caption, draw), file) in enumerate(zip(PAPER_FIGURES, figure_names(first_number))):
+        where = f" ({context})" if context else ""
+        fig = draw(records, f"Fig. {first_number + k}{where}: {caption}", names)
+        out.append(save_figure(fig, Path(folder) / file))
+    return out
