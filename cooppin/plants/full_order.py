@@ -28,9 +28,12 @@ from cooppin.linalg import solve
 from cooppin.plants.base import Measurement, Plant, PlantOutput, Prepared
 from cooppin.system.cooperative import CooperativeSystem
 
-#: Default Baumgarte gains: critically damped at 10 rad/s (K_p [1/s^2], K_d [1/s]).
-BAUMGARTE_KP = 100.0
-BAUMGARTE_KD = 20.0
+#: Default Baumgarte gains: critically damped at 50 rad/s (K_p [1/s^2], K_d [1/s]). Measured on
+#: 2 s of the default run at the default tolerances: the largest closure gap is 3.4e-7 m
+#: (8.6e-7 m with 100 and 20), at no extra evaluations; the gap is set by the
+#: integrator's tolerance, not by these gains.
+BAUMGARTE_KP = 2500.0
+BAUMGARTE_KD = 100.0
 
 
 class FullOrderPlant(Plant):
