@@ -21,8 +21,9 @@ PAPER_INERTIAS = (0.7, 0.5, 0.3)  # [kg m^2] about each centre of mass (link mid
 G = 9.81  # [m/s^2], along -y
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture
 def rng() -> np.random.Generator:
+    """A fresh generator with a fixed seed per test, so results do not depend on test order."""
     return np.random.default_rng(20231010)
 
 

@@ -398,8 +398,10 @@ class Arm:
         A planar 3R is solved in closed form, on the elbow ``branch`` (+1 /
         ``"positive"``: link 2 turns counter-clockwise from link 1; -1 /
         ``"negative"``), or, without a branch, on the solution nearest ``seed``.
-        Angles are shifted by whole turns to lie nearest ``seed`` (continuity
-        along a run), or in (-pi, pi] without one. Other arms use damped least
+        Joints 1 and 2 are shifted by whole turns to lie nearest ``seed``
+        (continuity along a run), or in (-pi, pi] without one; joint 3 then
+        makes the end-effector angle exactly the target's (angles are never
+        wrapped). Other arms use damped least
         squares from ``seed`` (default: mid-range of the joint limits).
 
         Raises:
@@ -450,12 +452,22 @@ class Arm:
         if branch is not None:
             want = _branch_sign(branch)
             candidates = [c for c in candidates if c[0] == want]
+        def settle(q: np.ndarray, ref: np.ndarray) -> np.ndarray:
+            # Joints 1 and 2 by whole turns nearest ref; joint 3 then makes the
+            # end-effector angle exactly the (unwrapped) target.
+            out = q.copy()
+            out[:2] = ref[:2] + np.mod(q[:2] - ref[:2] + np.pi, 2.0 * np.pi) - np.pi
+            out[2] = s[2] * (total - s[0] * out[0] - s[1] * out[1])
+            return out
+
         if seed is None:
-            return np.mod(candidates[0][1] + np.pi, 2.0 * np.pi) - np.pi
-        shifted = [seed + np.mod(q - seed + np.pi, 2.0 * np.pi) - np.pi for _, q in candidates]
+            return settle(candidates[0][1], np.zeros(3))
+        shifted = [settle(q, seed) for _, q in candidates]
         return min(shifted, key=lambda q: float(np.linalg.norm(q - seed)))
 
     def _ik_dls(self, pose, seed, tol: float, max_iter: int) -> np.ndarray:
+        """Levenberg-Marquardt on the task-space error: damping shrinks after a
+        step that lowers the error and grows after one that does not."""
         if seed is None:
             lo = np.where(np.isfinite(self.lower), self.lower, -np.pi)
             hi = np.where(np.isfinite(self.upper), self.upper, np.pi)
@@ -463,27 +475,28 @@ class Arm:
         q = seed.copy()
         err = self.task.difference(pose, self.pose(q))
         norm = float(np.linalg.norm(err))
-        damping = 1e-3
+        damping = 1e-2
+        eye = np.eye(self.task.dim)
         for _ in range(max_iter):
             if norm < tol:
                 return q
             J = self.jacobian(q)
-            step = J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(self.task.dim), err)
-            biggest = float(np.max(np.abs(step)))
-            if biggest > 0.5:
-                step *= 0.5 / biggest
-            # Backtracking: accept the first step length that lowers the error.
-            for _ in range(20):
+            JJt = J @ J.T
+            while damping < 1e6:
+                step = J.T @ np.linalg.solve(JJt + damping**2 * eye, err)
+                biggest = float(np.max(np.abs(step)))
+                if biggest > 0.5:
+                    step *= 0.5 / biggest
                 trial = q + step
                 trial_err = self.task.difference(pose, self.pose(trial))
                 trial_norm = float(np.linalg.norm(trial_err))
                 if trial_norm < norm:
+                    q, err, norm = trial, trial_err, trial_norm
+                    damping = max(1e-9, damping / 3.0)
                     break
-                step *= 0.5
+                damping *= 4.0
             else:
-                break
-            q, err, norm = trial, trial_err, trial_norm
-            damping = max(1e-8, damping * 0.5)
+                break  # no descent even with heavy damping: a local minimum
         if norm < tol:
             return q
         raise KinematicsError(
