@@ -1,0 +1,449 @@
+"""The Chebyshev neural-network (CNN) controller, eqs. (94)-(97): the paper's comparison baseline.
+
+    e_o = x_o - x_od                                                      (95)
+    s   = de_o + Lambda e_o = dx_o - v,   v = dx_od - Lambda e_o            (96)
+    tau = W_M^T Z_M dv + W_C^T Z_C v + W_G^T Z_G + W_tau^T Z_tau
+          - Lambda_phi K_D s + J_e^T (F_Id + K_I int_0^t (F_Id - F_I) dt)   (94)
+    dW_M   = -Q_M^-1   (Z_M dv s^T Lambda_phi^T + sigma_M W_M)              (97)
+    dW_C   = -Q_C^-1   (Z_C v  s^T Lambda_phi^T + sigma_C W_C)
+    dW_G   = -Q_G^-1   (Z_G    s^T Lambda_phi^T + sigma_G W_G)
+    dW_tau = -Q_tau^-1 (Z_tau  s^T Lambda_phi^T + sigma_tau W_tau)
+
+Note the sign of (95): e_o here is the opposite of the PID's e_o (26); the run
+record's ``e`` column stays x_od - x_o. ``dv = ddx_od - Lambda de_o``.
+
+**Where the paper is silent, these are the project's choices.**
+
+- *Lambda_phi(q) = J_e^T (J_o^T)^+* (N x n). Since J_o^T J_e^-T Lambda_phi = I,
+  the damping torque ``-Lambda_phi K_D s`` reaches the payload (25) as exactly
+  ``-K_D s``, and so does the adaptation direction ``Lambda_phi s`` of (97).
+  K_D is n x n diagonal, placed next to s (the paper prints ``K_D Lambda_phi s``,
+  which for an N x N K_D would not map to a payload damping unless K_D = k I).
+- *Basis*: a Chebyshev functional-link expansion (Patra and Kot, the paper's
+  [44]) of the joint angles and velocities, normalized smoothly into (-1, 1):
+  ``x_j = tanh(q_j / angle_scale_j)``, ``y_j = tanh(dq_j / velocity_scale_j)``
+  (tanh keeps every input in the polynomials' domain whatever the motion, and
+  is smooth, so the torque is smooth). With ``order = p``:
+
+  * phi_q(q): T_0..T_p of each x_j, N (p + 1) terms (42 for N = 6, p = 6);
+  * phi_c(q, dq): phi_q followed by T_0..T_(p-1) of each y_j, N (2p + 1) terms
+    (42 + 36 = 78);
+  * Z_M = blockdiag(phi_q, ..., phi_q), n blocks (126 x 3); Z_C likewise with
+    phi_c (234 x 3); Z_G = Z_tau = phi_q (42). These are the paper's dimensions.
+
+  Each feature vector holds N copies of T_0 = 1, and Z_G = Z_tau: the basis is
+  redundant, as the paper's dimensions imply; the redundancy is harmless for a
+  gradient law (it only adds up learning rates).
+- *Weights* W_* (basis length x N) start at zero (the paper). Q_* are
+  diagonal, one value per basis function (a scalar broadcasts), sigma_* scalars.
+- *Internal force*: F_I is the internal part of the measured F_e (13), so the
+  force term is an integral state, not an algebraic loop: :meth:`law` returns
+  no ``force_gain``. A wrench J_e^T F_c with F_c in the null space of J_o^T
+  changes F_e by exactly F_c and leaves the motion alone, so this loop is a
+  first-order lag of rate K_I [1/s] on F_I.
+
+How the adaptive laws act (this is what the default values are built on): by
+the same identity, (97) changes the payload wrench of each term at the rate
+``-(|Z_G|^2 / q_G) s`` (G, tau), ``-(|Z_M dv|^2 / q_M) s`` (M) and
+``-(|Z_C v|^2 / q_C) s`` (C) for scalar Q. They are integral actions on s of
+gains ``K_int = |Z|^2 / q`` [N/m], leaking at the rate ``sigma / q`` [1/s].
+With the damping, ``u = -K_D s - K_int int s``: on the payload a PID with
+k_d = K_D, k_p = K_D Lambda + K_int, k_i = K_int Lambda, whose poles are
+-Lambda and the roots of ``m r^2 + K_D r + K_int`` for each inertia m of M_c
+(eigenvalues 1.65 to 5.9 kg along the paper's paths). The fastest pole is
+about ``-K_D / m_min``.
+
+The controller's state is ``[W_M, W_C, W_G, W_tau]`` flattened row by row,
+then ``int_0^t (F_Id - F_I) dt`` (mn): 2670 numbers for the paper's system.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from cooppin.control.base import Controller, ControlLaw, Kinematics, Reference, diagonal, tracking_error
+from cooppin.errors import OptionError
+from cooppin.plants.base import Measurement
+
+#: Highest Chebyshev degree of the angle terms (velocity terms: one less). Gives
+#: the paper's 42 / 78 terms per block for two 3-DOF arms.
+DEFAULT_ORDER = 6
+#: Normalization of the joint angles, x = tanh(q / angle_scale) [rad]: a full
+#: turn (-pi, pi] maps into (-0.76, 0.76], away from tanh's flat tails.
+DEFAULT_ANGLE_SCALE = math.pi
+#: Normalization of the joint velocities, y = tanh(dq / velocity_scale) [rad/s]:
+#: the paper's paths need at most about 1.0 rad/s (Case 2) and 1.9 rad/s (Case 1).
+DEFAULT_VELOCITY_SCALE = 2.0
+
+#: Default gains (chosen by measurement on Case 2; see :class:`CNNParameters`).
+DEFAULT_LAMBDA = 30.0  # [1/s]
+DEFAULT_KD = 500.0  # [N s/m] (N m s/rad on rotations)
+DEFAULT_FORCE_KI = 100.0  # [1/s]
+DEFAULT_Q_M = 1.0
+DEFAULT_Q_C = 0.02
+DEFAULT_Q_G = 1e-3
+DEFAULT_Q_TAU = 1e-3
+#: Leak rate sigma / q of every weight under the sigma-modification [1/s]: a
+#: 100 s time constant, long against the runs, so it bounds the weights without
+#: biasing the tracking.
+LEAK_RATE = 0.01
+DEFAULT_SIGMA_M = LEAK_RATE * DEFAULT_Q_M
+DEFAULT_SIGMA_C = LEAK_RATE * DEFAULT_Q_C
+DEFAULT_SIGMA_G = LEAK_RATE * DEFAULT_Q_G
+DEFAULT_SIGMA_TAU = LEAK_RATE * DEFAULT_Q_TAU
+
+
+class ChebyshevBasis:
+    """Chebyshev polynomials of the first kind T_0..T_p, by the recurrence
+    T_0 = 1, T_1 = x, T_(k+1) = 2 x T_k - T_(k-1).
+
+    Args:
+        degree: The highest degree p (>= 0).
+    """
+
+    def __init__(self, degree: int):
+        if degree < 0:
+            raise OptionError(f"Chebyshev degree must be >= 0, got {degree}")
+        self.degree = int(degree)
+
+    @property
+    def size(self) -> int:
+        """Terms per input, p + 1."""
+        return self.degree + 1
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """T_k(x_j) for every input x_j (in [-1, 1]): array len(x) x (p + 1), row j = [T_0..T_p](x_j)."""
+        x = np.asarray(x, dtype=float).reshape(-1)
+        out = np.empty((x.size, self.size))
+        out[:, 0] = 1.0
+        if self.degree >= 1:
+            out[:, 1] = x
+        for k in range(1, self.degree):
+            out[:, k + 1] = 2.0 * x * out[:, k] - out[:, k - 1]
+        return out
+
+
+class FunctionalLinkFeatures:
+    """The CNN's basis functions Z_M, Z_C, Z_G, Z_tau of (94) (see the module docstring).
+
+    Args:
+        n: Task dimension (blocks of Z_M and Z_C).
+        angle_scale, velocity_scale: Per-joint normalizations [rad], [rad/s] (N each).
+        order: Highest degree p of the angle terms; velocity terms go to p - 1.
+    """
+
+    def __init__(self, n: int, angle_scale: np.ndarray, velocity_scale: np.ndarray, order: int):
+        self.n = int(n)
+        self.angle_scale = np.asarray(angle_scale, dtype=float)
+        self.velocity_scale = np.asarray(velocity_scale, dtype=float)
+        self.joints = self.angle_scale.size
+        self._angle_basis = ChebyshevBasis(order)
+        self._velocity_basis = ChebyshevBasis(order - 1)
+
+    @property
+    def angle_size(self) -> int:
+        """Length of phi_q: N (p + 1) (42 for the paper)."""
+        return self.joints * self._angle_basis.size
+
+    @property
+    def coriolis_size(self) -> int:
+        """Length of phi_c: N (2p + 1) (78 for the paper)."""
+        return self.angle_size + self.joints * self._velocity_basis.size
+
+    def angle_terms(self, q: np.ndarray) -> np.ndarray:
+        """phi_q = [T_0..T_p](tanh(q_j / angle_scale_j)), joint by joint; also Z_G and Z_tau."""
+        return self._angle_basis(np.tanh(np.asarray(q) / self.angle_scale)).reshape(-1)
+
+    def coriolis_terms(self, q: np.ndarray, dq: np.ndarray, phi_q: np.ndarray | None = None) -> np.ndarray:
+        """phi_c = [phi_q, [T_0..T_(p-1)](tanh(dq_j / velocity_scale_j))], one block of Z_C."""
+        if phi_q is None:
+            phi_q = self.angle_terms(q)
+        vel = self._velocity_basis(np.tanh(np.asarray(dq) / self.velocity_scale)).reshape(-1)
+        return np.concatenate([phi_q, vel])
+
+    def block_diagonal(self, phi: np.ndarray) -> np.ndarray:
+        """blockdiag(phi, ..., phi) with n blocks: Z_M from phi_q, Z_C from phi_c (n len(phi) x n).
+
+        In the control law only ``Z @ w = kron(w, phi)`` is used, without forming Z.
+        """
+        return np.kron(np.eye(self.n), phi.reshape(-1, 1))
+
+    def Z_M(self, q: np.ndarray) -> np.ndarray:
+        """Z_M(q) of (94) (126 x 3 for the paper)."""
+        return self.block_diagonal(self.angle_terms(q))
+
+    def Z_C(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """Z_C(q, dq) of (94) (234 x 3 for the paper)."""
+        return self.block_diagonal(self.coriolis_terms(q, dq))
+
+
+class WeightLayout:
+    """Where W_M, W_C, W_G, W_tau and the force integral sit in the controller state z.
+
+    Each W is (basis length x N), stored row by row; the force integral (mn) comes last.
+    """
+
+    NAMES = ("M", "C", "G", "tau")
+
+    def __init__(self, features: FunctionalLinkFeatures, N: int, wrenches: int):
+        self.rows = {"M": features.n * features.angle_size, "C": features.n * features.coriolis_size,
+                     "G": features.angle_size, "tau": features.angle_size}
+        self.N = int(N)
+        self.slices: dict[str, slice] = {}
+        start = 0
+        for name in self.NAMES:
+            stop = start + self.rows[name] * self.N
+            self.slices[name] = slice(start, stop)
+            start = stop
+        self.force = slice(start, start + int(wrenches))
+        self.size = self.force.stop
+
+    def weights(self, z: np.ndarray) -> dict[str, np.ndarray]:
+        """Views W_M, W_C, W_G, W_tau of z, each (rows x N)."""
+        return {k: z[self.slices[k]].reshape(self.rows[k], self.N) for k in self.NAMES}
+
+    def force_integral(self, z: np.ndarray) -> np.ndarray:
+        """View of int_0^t (F_Id - F_I) dt in z (mn) [N s, N m s]."""
+        return z[self.force]
+
+
+def _scalar(name: str, value, allow_zero: bool) -> float:
+    """A validated scalar gain (a number or a one-element list)."""
+    size = np.asarray(value).size
+    if size != 1:
+        raise OptionError(f"gain {name} is a scalar, got {size} values")
+    return float(diagonal(name, value, 1, allow_zero=allow_zero)[0])
+
+
+def _order(value) -> int:
+    """A validated basis order: an integer >= 1 (6.0 is accepted as 6)."""
+    integral = isinstance(value, (int, np.integer)) or (isinstance(value, float) and value.is_integer())
+    if isinstance(value, bool) or not integral or value < 1:
+        raise OptionError(f"CNN order must be an integer >= 1 (highest Chebyshev degree), got {value!r}")
+    return int(value)
+
+
+@dataclass(frozen=True)
+class CNNParameters:
+    """Parameters of (94)-(97) (Table 1), validated; scalars broadcast.
+
+    Attributes:
+        lam: Lambda, per task coordinate (n) [1/s].
+        kd: K_D, per task coordinate (n) [N s/m, N m s/rad].
+        force_ki: K_I of the internal-force integral, per wrench component (mn) [1/s].
+        q_m, q_c, q_g, q_tau: Diagonals of Q_M, Q_C, Q_G, Q_tau, one per basis
+            function (126, 234, 42, 42 for the paper); Q^-1 is the learning rate.
+        sigma_m, sigma_c, sigma_g, sigma_tau: sigma-modification gains (>= 0).
+        angle_scale, velocity_scale: Basis normalizations per joint (N) [rad, rad/s].
+        order: Highest Chebyshev degree p of the angle terms (velocity terms: p - 1).
+
+    The defaults (module docstring for the reasoning; measured on Case 2, 6 s,
+    full-order plant, disturbance (98)):
+
+    - Lambda = 30 1/s, K_D = 500: the robust part alone is a payload PD of
+      stiffness K_D Lambda = 1.5e4 N/m, no stiffer than the NPID's near-zero-error
+      gain k_0 kbar_p = 1.6e4 (and less damped than its k_0 kbar_d = 4000), so
+      what the CNN gains over the NPID comes from its weights. Alone (no
+      adaptation) it tracks worse than the NPID (ISE 2.7e-5 in 2 s, NPID 6.6e-6).
+      Fastest pole K_D / m_min ~ 300 1/s.
+    - q_G = q_tau = 1e-3: |Z_G|^2 ~ 22 on the paper's paths, so G and tau
+      together give K_int ~ 2 x 22 / 1e-3 = 4.4e4 N/m, the critically damped
+      value K_D^2 / (4 m_min) = 3.8e4 at the lightest inertia. They learn the
+      gravity and the slowly varying disturbance (98). Ten times more
+      (q = 1e-4) tracks ~10x better (ISE 6.6e-8 on 6 s) through a lightly
+      damped loop (damping ratio ~0.3 at m_min).
+    - q_M = 1, q_C = 0.02: |Z_M dv|^2 = |phi_q|^2 |dv|^2 reaches 22 x 245 on
+      Case 2 and |Z_C v|^2 ~ 40 x 5, giving K_int up to ~5e3 and ~1e4 N/m along
+      dv and v. Measured optimum: three times faster or slower both track worse
+      (fast inertia learning mixes with the 11 rad/s motion).
+    - sigma = q x :data:`LEAK_RATE`: every weight leaks at 0.01 1/s, bounded
+      weights without a visible bias (a constant load f leaves |s| ~ f sigma /
+      |Z|^2, i.e. |e| ~ 2e-7 m for the 30 N of gravity).
+    - K_I = 100 1/s: the paper's K_I = 100, here the rate of the internal-force
+      integral (time constant 10 ms). K_I = 1000 halves the internal-force
+      ripple and leaves the tracking unchanged, but its pole makes an explicit
+      solver ~2.5 times slower.
+    - angle_scale = pi rad, velocity_scale = 2 rad/s, order = 6: the paper's
+      dimensions; see :data:`DEFAULT_ANGLE_SCALE`, :data:`DEFAULT_VELOCITY_SCALE`.
+    """
+
+    lam: np.ndarray
+    kd: np.ndarray
+    force_ki: np.ndarray
+    q_m: np.ndarray
+    q_c: np.ndarray
+    q_g: np.ndarray
+    q_tau: np.ndarray
+    sigma_m: float
+    sigma_c: float
+    sigma_g: float
+    sigma_tau: float
+    angle_scale: np.ndarray
+    velocity_scale: np.ndarray
+    order: int
+
+    @classmethod
+    def make(cls, kin: Kinematics, lam=DEFAULT_LAMBDA, kd=DEFAULT_KD, force_ki=DEFAULT_FORCE_KI, q_m=DEFAULT_Q_M,
+             q_c=DEFAULT_Q_C, q_g=DEFAULT_Q_G, q_tau=DEFAULT_Q_TAU, sigma_m=DEFAULT_SIGMA_M, sigma_c=DEFAULT_SIGMA_C,
+             sigma_g=DEFAULT_SIGMA_G, sigma_tau=DEFAULT_SIGMA_TAU, angle_scale=DEFAULT_ANGLE_SCALE,
+             velocity_scale=DEFAULT_VELOCITY_SCALE, order=DEFAULT_ORDER) -> CNNParameters:
+        """Validated parameters for the system of ``kin`` (sizes follow n, m, N and ``order``).
+
+        Raises:
+            OptionError: A value of the wrong size, not finite, or out of its domain.
+        """
+        n, m, N = kin.n, kin.m, kin.N
+        p = _order(order)
+        angle_size = N * (p + 1)
+        coriolis_size = angle_size + N * p
+        return cls(
+            lam=diagonal("Lambda", lam, n),
+            kd=diagonal("K_D", kd, n),
+            force_ki=diagonal("K_I", force_ki, m * n, allow_zero=True),
+            q_m=diagonal("Q_M", q_m, n * angle_size),
+            q_c=diagonal("Q_C", q_c, n * coriolis_size),
+            q_g=diagonal("Q_G", q_g, angle_size),
+            q_tau=diagonal("Q_tau", q_tau, angle_size),
+            sigma_m=_scalar("sigma_M", sigma_m, allow_zero=True),
+            sigma_c=_scalar("sigma_C", sigma_c, allow_zero=True),
+            sigma_g=_scalar("sigma_G", sigma_g, allow_zero=True),
+            sigma_tau=_scalar("sigma_tau", sigma_tau, allow_zero=True),
+            angle_scale=diagonal("angle_scale", angle_scale, N),
+            velocity_scale=diagonal("velocity_scale", velocity_scale, N),
+            order=p,
+        )
+
+
+@dataclass(frozen=True)
+class CNNSignals:
+    """The quantities of (94)-(97) at one instant (shared by the law and the adaptation).
+
+    Attributes:
+        e, de: e_o = x_o - x_od (95) and its rate [m, rad; m/s, rad/s].
+        s: s = de_o + Lambda e_o (96).
+        v, dv: v = dx_od - Lambda e_o and dv = ddx_od - Lambda de_o.
+        Lambda_phi: J_e^T (J_o^T)^+ (N x n).
+        JT: J_e^T = blockdiag(J_ei^T) (N x mn).
+        J_o: The grasp matrix (10) (mn x n).
+        P: (J_o^T)^+ (12) (mn x n).
+        regressors: Z_M dv, Z_C v, Z_G, Z_tau, keyed "M", "C", "G", "tau".
+    """
+
+    e: np.ndarray
+    de: np.ndarray
+    s: np.ndarray
+    v: np.ndarray
+    dv: np.ndarray
+    Lambda_phi: np.ndarray
+    JT: np.ndarray
+    J_o: np.ndarray
+    P: np.ndarray
+    regressors: dict[str, np.ndarray]
+
+
+class CNNController(Controller):
+    """The Chebyshev neural-network controller (94)-(97) (see the module docstring).
+
+    Args:
+        kinematics: What the controller knows of the system.
+        params: Its parameters; :meth:`CNNParameters.make` defaults if None.
+    """
+
+    name = "cnn"
+    #: Chosen by measurement (defaults, 6 s, full-order plant): on both cases ISE,
+    #: IAE and ITAE differ from rtol 1e-7 / atol 1e-9 by < 1e-5 (relative) at a
+    #: third of its evaluations; rtol 1e-5 costs 1.4 times more for nothing. The
+    #: error norm is an RMS over the whole state, ~2700 weights included, which
+    #: is why the reference comparison, not the tolerance, is the evidence.
+    #: Implicit solvers are out of reach: a finite-difference Jacobian of this
+    #: state costs ~2700 evaluations.
+    preferred_integrator = {"method": "dop853", "rtol": 1e-4, "atol": 1e-6}
+
+    def __init__(self, kinematics: Kinematics, params: CNNParameters | None = None):
+        self.params = params if params is not None else CNNParameters.make(kinematics)
+        p = self.params
+        self.features = FunctionalLinkFeatures(kinematics.n, p.angle_scale, p.velocity_scale, p.order)
+        self.layout = WeightLayout(self.features, kinematics.N, kinematics.m * kinematics.n)
+        self._q_inv = {"M": 1.0 / p.q_m, "C": 1.0 / p.q_c, "G": 1.0 / p.q_g, "tau": 1.0 / p.q_tau}
+        self._sigma = {"M": p.sigma_m, "C": p.sigma_c, "G": p.sigma_g, "tau": p.sigma_tau}
+        self._cache: tuple | None = None
+        super().__init__(kinematics)
+
+    @property
+    def state_dim(self) -> int:
+        return self.layout.size
+
+    def signals(self, meas: Measurement, ref: Reference) -> CNNSignals:
+        """e_o, s, v, dv (95)-(96), Lambda_phi and the regressors Z dv, Z v, Z_G, Z_tau."""
+        kin, p = self.kin, self.params
+        e_pid, de_pid = tracking_error(kin, ref, meas)
+        e, de = -e_pid, -de_pid
+        s = de + p.lam * e
+        v = ref.dx - p.lam * e
+        dv = ref.ddx - p.lam * de
+        J_o = kin.grasp_matrix(meas.pose)
+        JT = kin.joint_transpose_matrix(kin.arm_jacobians(meas.q))
+        P = kin.grasps.pinv_transpose(J_o, check=False)
+        Lambda_phi = JT @ P
+        f = self.features
+        phi_q = f.angle_terms(meas.q)
+        phi_c = f.coriolis_terms(meas.q, meas.dq, phi_q)
+        # Z @ w for Z = blockdiag(phi, ..., phi) is kron(w, phi), written as an outer product (faster).
+        regressors = {"M": np.outer(dv, phi_q).reshape(-1), "C": np.outer(v, phi_c).reshape(-1), "G": phi_q,
+                      "tau": phi_q}
+        return CNNSignals(e=e, de=de, s=s, v=v, dv=dv, Lambda_phi=Lambda_phi, JT=JT, J_o=J_o, P=P,
+                          regressors=regressors)
+
+    def _signals_cached(self, meas: Measurement, ref: Reference) -> CNNSignals:
+        """:meth:`signals`, reused when called again with the very same measurement and reference objects.
+
+        The simulation loop calls :meth:`law` and then :meth:`state_derivative`
+        with the same (frozen) objects; this halves the controller's cost.
+        """
+        cached = self._cache
+        if cached is not None and cached[0] is meas and cached[1] is ref:
+            return cached[2]
+        sig = self.signals(meas, ref)
+        self._cache = (meas, ref, sig)
+        return sig
+
+    def law(self, meas: Measurement, ref: Reference, z: np.ndarray) -> ControlLaw:
+        """Eq. (94): the torque, with the internal-force term from the integral in z (no force_gain)."""
+        sig = self._signals_cached(meas, ref)
+        W = self.layout.weights(z)
+        tau = sum(W[k].T @ sig.regressors[k] for k in WeightLayout.NAMES)
+        tau = tau - sig.Lambda_phi @ (self.params.kd * sig.s)
+        tau = tau + sig.JT @ (ref.F_Id + self.params.force_ki * self.layout.force_integral(z))
+        return ControlLaw(tau_free=tau, force_gain=None)
+
+    def state_derivative(self, meas: Measurement, ref: Reference, z: np.ndarray, F_e: np.ndarray) -> np.ndarray:
+        """Eq. (97) for the weights and F_Id - F_I for the force integral (F_I from the measured F_e, (13))."""
+        sig = self._signals_cached(meas, ref)
+        W = self.layout.weights(z)
+        direction = sig.Lambda_phi @ sig.s  # Lambda_phi s, so Z s^T Lambda_phi^T = outer(Z, Lambda_phi s)
+        out = np.empty(self.layout.size)
+        for k in WeightLayout.NAMES:
+            dW = -self._q_inv[k][:, None] * (np.outer(sig.regressors[k], direction) + self._sigma[k] * W[k])
+            out[self.layout.slices[k]] = dW.reshape(-1)
+        # F_I = F_e - (J_o^T)^+ J_o^T F_e, eqs. (12)-(13): GraspMap.split without its conditioning
+        # check, which the loop makes at every logged sample (and which costs more than this law).
+        F_I = F_e - sig.P @ (sig.J_o.T @ F_e)
+        out[self.layout.force] = ref.F_Id - F_I
+        return out
+
+    def parameters(self) -> dict[str, list]:
+        """Every adjustable value. Q's are diagonal: Q_M counts 126 values, not 126^2.
+
+        For the paper's system: Lambda 3 + K_D 3 + K_I 6 + Q_M 126 + Q_C 234 +
+        Q_G 42 + Q_tau 42 (Table 1: 456) + 4 sigmas + 6 + 6 basis scales + the
+        order = 473 (:meth:`parameter_count`).
+        """
+        p = self.params
+        return {"Lambda": p.lam.tolist(), "K_D": p.kd.tolist(), "K_I": p.force_ki.tolist(), "Q_M": p.q_m.tolist(),
+                "Q_C": p.q_c.tolist(), "Q_G": p.q_g.tolist(), "Q_tau": p.q_tau.tolist(), "sigma_M": [p.sigma_m],
+                "sigma_C": [p.sigma_c], "sigma_G": [p.sigma_g], "sigma_tau": [p.sigma_tau],
+                "angle_scale": p.angle_scale.tolist(), "velocity_scale": p.velocity_scale.tolist(),
+                "order": [p.order]}
