@@ -58,18 +58,65 @@ def add_simulate_arguments(p: ArgumentParser) -> None:
                    help="replace every arm with this URDF (its only tip link is the end effector)")
     p.add_argument("--out", default=None, metavar="DIR", help="write the run record (timeseries.csv, summary.json) here")
     p.add_argument("--quiet", action="store_true", help="no progress bar, print only the metrics line")
+    view = p.add_argument_group("viewing (meshcat)")
+    view.add_argument("--meshcat", action="store_true",
+                      help="show the run in a browser tab (server on 127.0.0.1 only) until Ctrl-C")
+    view.add_argument("--replay", default=None, metavar="DIR", help="show a saved run record; nothing is simulated")
+    view.add_argument("--html", default=None, metavar="FILE",
+                      help="write one self-contained HTML file of the animated scene (no server, no network)")
+    view.add_argument("--hide", action="append", default=[], metavar="OVERLAY",
+                      choices=("ghost", "desired_path", "trace", "grasp_forces", "internal_forces", "labels"),
+                      help="switch an overlay off (repeatable): ghost, desired_path, trace, grasp_forces, "
+                           "internal_forces, labels")
+    view.add_argument("--force-scale", type=positive_float, default=None, metavar="M_PER_N",
+                      help="arrow length per newton for F_e [m/N] (default: automatic)")
+    view.add_argument("--port", type=int, default=None, help="meshcat web port (default: first free from 7000)")
+
+
+def _overlays(args):
+    import dataclasses
+
+    from cooppin.viz.scene import Overlays
+
+    overlays = Overlays().without(args.hide)
+    if args.force_scale is not None:
+        overlays = dataclasses.replace(overlays, force_scale=args.force_scale)
+    return overlays
+
+
+def _view(args, record_dir, system=None) -> None:
+    """--html and --meshcat for a written run record."""
+    from cooppin.viz.scene import export_html, show_live
+
+    overlays = _overlays(args)
+    if args.html:
+        path = export_html(record_dir, args.html, system=system, overlays=overlays)
+        print(f"cooppin: wrote {path} (open it in any browser)")
+    if args.meshcat or args.replay:
+        show_live(record_dir, system=system, overlays=overlays, port=args.port)
 
 
 def simulate_command(args) -> int:
     """Run one simulation from parsed arguments; print the metrics; exit 3 if it stopped early."""
+    import tempfile
+
     from cooppin.runner import RunOptions, simulate
+
+    if args.replay:
+        _view(args, args.replay)
+        return 0
+    viewing = args.meshcat or args.html
+    if viewing:
+        _overlays(args)  # fail on a bad overlay option before simulating
+    scratch = tempfile.TemporaryDirectory(prefix="cooppin-run-") if viewing and not args.out else None
+    out = args.out if args.out or scratch is None else scratch.name
 
     opts = RunOptions(
         scenario=args.scenario, case=args.case, initial=args.initial, controller=args.controller, plant=args.plant,
         duration=args.duration, integrator=args.integrator, rtol=args.rtol, atol=args.atol, step=args.step,
         urdf=args.urdf, log_rate=args.log_rate,
     )
-    run, result, info = simulate(opts, out=args.out, progress=False if args.quiet else None)
+    run, result, info = simulate(opts, out=out, progress=False if args.quiet else None)
     m = info["metrics"]
     if not args.quiet:
         sc = run.scenario
@@ -82,6 +129,12 @@ def simulate_command(args) -> int:
             print(f"record: {args.out}")
     if m["ISE"] is not None:
         print(f"ISE {m['ISE']:.6g}  IAE {m['IAE']:.6g}  ITAE {m['ITAE']:.6g}")
+    if viewing:
+        try:
+            _view(args, out, system=run.system)
+        finally:
+            if scratch is not None:
+                scratch.cleanup()
     if not result.ok:
         print(f"cooppin: error: run {info['status']}", file=sys.stderr)
         return 3

@@ -200,8 +200,8 @@ class GraspMap:
         """I - (J_o^T)^+ J_o^T: projects onto the null space of J_o^T, eq. (13)."""
         return np.eye(J_o.shape[0]) - self.pinv_transpose(J_o) @ J_o.T
 
-    def split(self, J_o: np.ndarray, F_e: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Split grasp forces as in eqs. (11)-(13).
+    def split(self, J_o: np.ndarray, F_e: np.ndarray, check: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Split grasp forces as in eqs. (11)-(13) (``check``: J_o^T J_o's conditioning, see pinv_transpose).
 
         Returns:
             (F_o, F_I, F_motion): ``F_o = J_o^T F_e`` (11); ``F_I`` in the null
@@ -209,5 +209,5 @@ class GraspMap:
             ``F_e = F_I + F_motion`` (12).
         """
         F_o = J_o.T @ F_e
-        F_motion = self.pinv_transpose(J_o) @ F_o
+        F_motion = self.pinv_transpose(J_o, check=check) @ F_o
         return F_o, F_e - F_motion, F_motion
