@@ -4,6 +4,7 @@ Commands:
     describe URDF   what cooppin reads from a URDF, and D, C, G, J_e at a state.
     simulate        one run (the paper's Case 2, nonlinear PID, full-order plant, 6 s
                     by default); the same as ``scripts/simulate.py``.
+    check-gains     the paper's stability conditions evaluated for a system and its gains.
 """
 
 from __future__ import annotations
@@ -155,6 +156,12 @@ def build_parser() -> ArgumentParser:
     sim = sub.add_parser("simulate", help="run one simulation and print the metrics")
     add_simulate_arguments(sim)
     sim.set_defaults(func=simulate_command)
+    from cooppin.theory.report import add_check_gains_arguments, check_gains_command
+
+    cg = sub.add_parser("check-gains",
+                        help="the paper's stability conditions (Lemma 1, Theorems 1-2) for a scenario's gains")
+    add_check_gains_arguments(cg)
+    cg.set_defaults(func=check_gains_command)
     return parser
 
 

@@ -1,0 +1,593 @@
+"""Lemma 1 and Theorems 1-2 of the paper as pure functions of bounds and gains.
+
+Nothing here knows a robot: every function takes the scalar bounds of
+:class:`Bounds` (estimated for a real system by :mod:`cooppin.theory.bounds`)
+and diagonal gains, and evaluates the paper's printed formulas. Every function
+of ``mu`` broadcasts: pass a scalar or a 1-D array of values of mu.
+
+Linear PID (28), Section 3.2:
+
+- Lemma 1, (39)-(46): ``0 < mu < 1/2``, s1 > 0, s2 > 0; then P (37) is positive
+  definite with the Gershgorin bounds lambda_min(P) (44), lambda_max(P) (43).
+- Theorem 1, (57)-(61): psi0, psi1, psi2 of (57) from H (49), Q1 (50), Q2 (52),
+  the bounds and beta0 (B5); conditions (58)-(60); ultimate bound varpi (61).
+
+Nonlinear PID (63), (65), Section 4.2: the same with the effective gains
+``Gamma_x = kbar_x (k_0 + k_1)`` of (68) (conditions (72)-(79), H (82), Q1 (83),
+Q2 (84)), psi's of (87), conditions (88)-(90), varpi (91).
+
+Readings of the printed formulas (the paper is ambiguous or has typos there):
+
+- ``J_M`` in (85), (87) and (B5) is read as ``V_M``: (53), from which (85)
+  follows, has V_M, and J_M is defined nowhere.
+- ``kappa_l`` / ``kappa_f`` (printed in (49), Appendix I and Section 5) is
+  kappa_I, the integral gain.
+- ``Gamma_x = kbar_x (k_0 + k_1)`` is taken per task coordinate (a product of
+  diagonal matrices); with the paper's multiples of the identity it is the
+  paper's ``kbar_x (k_0 + k_1)`` with k_0, k_1 the largest eigenvalues.
+- ``Kbar_p, Kbar_I, Kbar_d`` in (85), (87) are the gains kbar of (63), and
+  ``lambda_max(k_1)`` the largest entry of k_1.
+- The lambda_max(P), lambda_min(P) that enter Theorems 1-2 are the Lemma's
+  Gershgorin values (43)-(44) / (78)-(79), as in the paper.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+#: mu must lie strictly inside (0, MU_MAX), conditions (39) and (72).
+MU_MAX = 0.5
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """The scalar bounds the Lemma and Theorems use (Section 2, Appendix II).
+
+    Attributes:
+        xi_m, xi_M: Property 1, ``xi_m I <= M_c(x_o) <= xi_M I``.
+        sigma_min_Jo, sigma_max_Jo: Extreme singular values of J_o (18).
+        xi_Je_min: Smallest singular value of every J_ei (7).
+        xi_D: Largest eigenvalue of every D_i (4).
+        xi_C: ``||C(q, dq)|| <= xi_C ||dq||`` (5).
+        xi_G: ``||G(q)|| <= xi_G`` (6).
+        xi_tau: ``||tau_d(t)|| <= xi_tau`` (8).
+        xi_Do, xi_Co, xi_Go: The payload's (15)-(17).
+        L0: ``||C_c(x_o, dx_o)|| <= L0 ||dx_o||`` (B3).
+        V_M, A_M: ``sup ||dx_od||``, ``sup ||ddx_od||`` (27).
+    """
+
+    xi_m: float
+    xi_M: float
+    sigma_min_Jo: float
+    sigma_max_Jo: float
+    xi_Je_min: float
+    xi_D: float
+    xi_C: float
+    xi_G: float
+    xi_tau: float
+    xi_Do: float
+    xi_Co: float
+    xi_Go: float
+    L0: float
+    V_M: float
+    A_M: float
+
+    @property
+    def beta0(self) -> float:
+        """Eq. (B5), with J_M read as V_M:
+        ``beta0 = xi_M A_M + sigma_max(J_o)/xi_Je_min (xi_G + xi_tau) + xi_Go + L0 V_M^2``."""
+        return (self.xi_M * self.A_M + self.sigma_max_Jo / self.xi_Je_min * (self.xi_G + self.xi_tau)
+                + self.xi_Go + self.L0 * self.V_M**2)
+
+    def to_dict(self) -> dict[str, float]:
+        """Every bound and beta0, JSON-ready."""
+        out = {f.name: float(getattr(self, f.name)) for f in fields(self)}
+        out["beta0"] = float(self.beta0)
+        return out
+
+
+def _diag(name: str, values) -> np.ndarray:
+    arr = np.asarray(values, dtype=float).reshape(-1)
+    if arr.size == 0 or not np.all(np.isfinite(arr)):
+        raise ValueError(f"gain {name} must hold finite values, got {arr.tolist()}")
+    return arr
+
+
+@dataclass(frozen=True)
+class LinearGains:
+    """kappa_p, kappa_I, kappa_d of (28), (38): diagonals, one value per task coordinate."""
+
+    kp: np.ndarray
+    ki: np.ndarray
+    kd: np.ndarray
+
+    kind = "pid"
+
+    def __post_init__(self):
+        for name in ("kp", "ki", "kd"):
+            object.__setattr__(self, name, _diag(name, getattr(self, name)))
+
+    @property
+    def n(self) -> int:
+        return self.kp.size
+
+    def effective(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The (kappa_p, kappa_I, kappa_d) that enter P (37), H (49) and Lemma 1."""
+        return self.kp, self.ki, self.kd
+
+    def scaled(self, c: float) -> LinearGains:
+        """All three gains times c."""
+        return LinearGains(c * self.kp, c * self.ki, c * self.kd)
+
+    def with_kp(self, kp) -> LinearGains:
+        return LinearGains(np.broadcast_to(np.asarray(kp, dtype=float), self.kp.shape).copy(), self.ki, self.kd)
+
+    def to_dict(self) -> dict[str, list[float]]:
+        return {"kappa_p": self.kp.tolist(), "kappa_I": self.ki.tolist(), "kappa_d": self.kd.tolist()}
+
+
+@dataclass(frozen=True)
+class NonlinearGains:
+    """kbar_p, kbar_I, kbar_d of (63), (64) and k_0, k_1 of (65): diagonals (n values)."""
+
+    kp: np.ndarray
+    ki: np.ndarray
+    kd: np.ndarray
+    k0: np.ndarray
+    k1: np.ndarray
+
+    kind = "npid"
+
+    def __post_init__(self):
+        for name in ("kp", "ki", "kd", "k0", "k1"):
+            object.__setattr__(self, name, _diag(name, getattr(self, name)))
+
+    @property
+    def n(self) -> int:
+        return self.kp.size
+
+    def effective(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(Gamma_p, Gamma_I, Gamma_d) of (68): ``Gamma_x = kbar_x (k_0 + k_1)``, per coordinate."""
+        kmax = self.k0 + self.k1
+        return self.kp * kmax, self.ki * kmax, self.kd * kmax
+
+    def scaled(self, c: float) -> NonlinearGains:
+        """kbar_p, kbar_I, kbar_d times c (k_0, k_1 unchanged)."""
+        return NonlinearGains(c * self.kp, c * self.ki, c * self.kd, self.k0, self.k1)
+
+    def with_kp(self, kp) -> NonlinearGains:
+        kp = np.broadcast_to(np.asarray(kp, dtype=float), self.kp.shape).copy()
+        return NonlinearGains(kp, self.ki, self.kd, self.k0, self.k1)
+
+    def to_dict(self) -> dict[str, list[float]]:
+        gp, gi, gd = self.effective()
+        return {"kbar_p": self.kp.tolist(), "kbar_I": self.ki.tolist(), "kbar_d": self.kd.tolist(),
+                "k_0": self.k0.tolist(), "k_1": self.k1.tolist(),
+                "Gamma_p": gp.tolist(), "Gamma_I": gi.tolist(), "Gamma_d": gd.tolist()}
+
+
+Gains = LinearGains | NonlinearGains
+
+#: Equation numbers of (mu range, s1 > 0, s2 > 0, theorem's three conditions) per controller.
+EQUATIONS = {
+    "pid": ("(39)", "(40)", "(41)", "(58)", "(59)", "(60)"),
+    "npid": ("(72)", "(73)", "(74)", "(88)", "(89)", "(90)"),
+}
+
+
+# ------------------------------------------------------------------ Lemma 1
+@dataclass(frozen=True)
+class LemmaValues:
+    """s1..s4 of (40), (41), (45), (46) and the Gershgorin bounds (43), (44) of P."""
+
+    s1: np.ndarray
+    s2: np.ndarray
+    s3: np.ndarray
+    s4: np.ndarray
+    lambda_min_P: np.ndarray
+    lambda_max_P: np.ndarray
+
+
+def lemma(bounds: Bounds, kp, ki, kd, mu) -> LemmaValues:
+    """Lemma 1, eqs. (40)-(46) (and (73)-(79) with the Gammas of the nonlinear PID).
+
+        s1 = mu (lmin(kp) - lmax(kd)) - mu xi_M - (1 - mu) lmax(kI)          (40)
+        s2 = lmin(kp) - mu xi_M - lmax(kI)                                    (41)
+        s3 = (1 + mu) lmax(kI) + mu (lmax(kp) + lmax(kd)) + (1 + 2 mu) mu xi_M (45)
+        s4 = lmax(kp) + 2 mu lmax(kd) + lmax(kI) + (1 + 2 mu) mu xi_M         (46)
+        lambda_max(P) = max{(1 + 2 mu) xi_M / 2, s3 / 2, s4 / 2}              (43)
+        lambda_min(P) = min{(1 - 2 mu) xi_m / 2, s1 / 2, s2 / 2}              (44)
+    """
+    mu = np.asarray(mu, dtype=float)
+    kp, ki, kd = (np.asarray(k, dtype=float) for k in (kp, ki, kd))
+    pmin, pmax, imax, dmax = kp.min(), kp.max(), ki.max(), kd.max()
+    xm, xM = bounds.xi_m, bounds.xi_M
+    s1 = mu * (pmin - dmax) - mu * xM - (1.0 - mu) * imax
+    s2 = pmin - mu * xM - imax
+    s3 = (1.0 + mu) * imax + mu * (pmax + dmax) + (1.0 + 2.0 * mu) * mu * xM
+    s4 = pmax + 2.0 * mu * dmax + imax + (1.0 + 2.0 * mu) * mu * xM
+    lmax = np.maximum(np.maximum((1.0 + 2.0 * mu) / 2.0 * xM, s3 / 2.0), s4 / 2.0)
+    lmin = np.minimum(np.minimum((1.0 - 2.0 * mu) / 2.0 * xm, s1 / 2.0), s2 / 2.0)
+    return LemmaValues(s1, s2 * np.ones_like(mu), s3, s4, lmin, lmax)
+
+
+def P_matrix(M_c: np.ndarray, kp, ki, kd, mu: float) -> np.ndarray:
+    """P of eq. (37) (or P-bar of (70) with the Gammas), 3n x 3n; M_c may be stacked (..., n, n).
+
+        P = 1/2 [[mu kp + mu kI + mu^2 M, mu kd + kI + mu^2 M, mu M],
+                 [mu kd + kI + mu^2 M,    mu kd + kp + mu^2 M, mu M],
+                 [mu M,                   mu M,                M   ]]
+    """
+    M = np.asarray(M_c, dtype=float)
+    n = M.shape[-1]
+    Kp, Ki, Kd = (np.diag(np.broadcast_to(np.asarray(k, dtype=float), (n,))) for k in (kp, ki, kd))
+    m2 = mu * mu
+    shape = M.shape[:-2] + (3 * n, 3 * n)
+    P = np.empty(shape)
+    b = [slice(0, n), slice(n, 2 * n), slice(2 * n, 3 * n)]
+    P[..., b[0], b[0]] = mu * Kp + mu * Ki + m2 * M
+    P[..., b[0], b[1]] = mu * Kd + Ki + m2 * M
+    P[..., b[1], b[0]] = mu * Kd + Ki + m2 * M
+    P[..., b[1], b[1]] = mu * Kd + Kp + m2 * M
+    P[..., b[0], b[2]] = P[..., b[2], b[0]] = mu * M
+    P[..., b[1], b[2]] = P[..., b[2], b[1]] = mu * M
+    P[..., b[2], b[2]] = M
+    return 0.5 * P
+
+
+# ---------------------------------------------------------- H, Q1, Q2, psi
+def H_matrix(kp, ki, kd, mu) -> np.ndarray:
+    """H of eq. (49) / H-bar of (82): ``blockdiag(mu kI, mu kp - mu kd - kI, kd)``; (..., 3n, 3n)."""
+    mu = np.asarray(mu, dtype=float)[..., None]
+    kp, ki, kd = (np.asarray(k, dtype=float) for k in (kp, ki, kd))
+    diag = np.concatenate([np.broadcast_to(mu * ki, mu.shape[:-1] + ki.shape),
+                           mu * kp - mu * kd - ki,
+                           np.broadcast_to(kd, mu.shape[:-1] + kd.shape)], axis=-1)
+    return diag[..., :, None] * np.eye(diag.shape[-1])
+
+
+def _kron_identity(core: np.ndarray, n: int) -> np.ndarray:
+    """``core (x) I_n`` for a (..., 3, 3) stack of cores: (..., 3n, 3n)."""
+    out = np.einsum("...ij,kl->...ikjl", core, np.eye(n))
+    return out.reshape(core.shape[:-2] + (3 * n, 3 * n))
+
+
+def Q1_matrix(n: int, mu) -> np.ndarray:
+    """Q1 of eq. (50) / (83): ``1/2 [[0, mu^2, mu^2], [mu^2, 2 mu^2, mu^2 + mu], [mu^2, mu^2 + mu, 2 mu]] (x) I_n``."""
+    mu = np.asarray(mu, dtype=float)
+    m2 = mu * mu
+    core = 0.5 * np.stack([np.stack([0.0 * mu, m2, m2], -1),
+                           np.stack([m2, 2.0 * m2, m2 + mu], -1),
+                           np.stack([m2, m2 + mu, 2.0 * mu], -1)], -2)
+    return _kron_identity(core, n)
+
+
+def Q2_matrix(n: int, mu) -> np.ndarray:
+    """Q2 of eq. (52) / (84): ``[[mu^2, mu^2, mu], [mu^2, mu^2, mu], [mu, mu, 1]] (x) I_n``."""
+    mu = np.asarray(mu, dtype=float)
+    m2 = mu * mu
+    core = np.stack([np.stack([m2, m2, mu], -1), np.stack([m2, m2, mu], -1),
+                     np.stack([mu, mu, np.ones_like(mu)], -1)], -2)
+    return _kron_identity(core, n)
+
+
+@dataclass(frozen=True)
+class PsiValues:
+    """psi0, psi1, psi2 of (57) / (87) and the eigenvalues they are built from."""
+
+    psi0: np.ndarray
+    psi1: np.ndarray
+    psi2: np.ndarray
+    lambda_min_H: np.ndarray
+    lambda_max_Q1: np.ndarray
+    lambda_max_Q2: np.ndarray
+
+
+@functools.lru_cache(maxsize=8)
+def _q_eigs(n: int, shape: tuple[int, ...], mu_bytes: bytes) -> tuple[np.ndarray, np.ndarray]:
+    """lambda_max(Q1), lambda_max(Q2) at each mu (they depend on mu and n only; cached for gain searches)."""
+    mu = np.frombuffer(mu_bytes, dtype=float).reshape(shape)
+    return np.linalg.eigvalsh(Q1_matrix(n, mu))[..., -1], np.linalg.eigvalsh(Q2_matrix(n, mu))[..., -1]
+
+
+def _eigs(kp, ki, kd, n: int, mu) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """lambda_min(H), lambda_max(Q1), lambda_max(Q2), numerically (eigvalsh) at each mu."""
+    mu = np.asarray(mu, dtype=float)
+    lH = np.linalg.eigvalsh(H_matrix(kp, ki, kd, mu))[..., 0]
+    lQ1, lQ2 = _q_eigs(n, mu.shape, np.ascontiguousarray(mu).tobytes())
+    return lH, lQ1, lQ2
+
+
+def pid_psi(bounds: Bounds, gains: LinearGains, mu) -> PsiValues:
+    """Eq. (57), linear PID:
+
+        psi2 = lmax(Q2) L0 + mu^-1 lmax(Q2) L0
+        psi1 = lmin(H) - lmax(Q1) xi_M - lmax(Q2) L0 V_M - 2 mu^-1 L0 V_M lmax(Q2)
+        psi0 = mu^-1 lmax(Q2) beta0
+    """
+    mu = np.asarray(mu, dtype=float)
+    lH, lQ1, lQ2 = _eigs(*gains.effective(), gains.n, mu)
+    L0, VM = bounds.L0, bounds.V_M
+    psi2 = lQ2 * L0 + lQ2 * L0 / mu
+    psi1 = lH - lQ1 * bounds.xi_M - lQ2 * L0 * VM - 2.0 * L0 * VM * lQ2 / mu
+    psi0 = lQ2 * bounds.beta0 / mu
+    return PsiValues(psi0, psi1, psi2, lH, lQ1, lQ2)
+
+
+def npid_psi(bounds: Bounds, gains: NonlinearGains, mu) -> PsiValues:
+    """Eq. (87), nonlinear PID (J_M read as V_M; kp = lmax(kbar_p), ..., k1 = lmax(k_1)):
+
+        psi0 = mu^-1 lmax(Q2) beta0
+        psi1 = lmin(H) - lmax(Q1) xi_M - lmax(Q2) L0 V_M
+               - (2 L0 V_M + kp k1 + kd k1 + kI k1) mu^-1 lmax(Q2)
+        psi2 = (L0 (1 + mu) + kd k1) mu^-1 lmax(Q2)
+    """
+    mu = np.asarray(mu, dtype=float)
+    lH, lQ1, lQ2 = _eigs(*gains.effective(), gains.n, mu)
+    L0, VM = bounds.L0, bounds.V_M
+    k1 = gains.k1.max()
+    kp, ki, kd = gains.kp.max(), gains.ki.max(), gains.kd.max()
+    psi0 = lQ2 * bounds.beta0 / mu
+    psi1 = lH - lQ1 * bounds.xi_M - lQ2 * L0 * VM - (2.0 * L0 * VM + kp * k1 + kd * k1 + ki * k1) * lQ2 / mu
+    psi2 = (L0 * (1.0 + mu) + kd * k1) * lQ2 / mu
+    return PsiValues(psi0, psi1, psi2, lH, lQ1, lQ2)
+
+
+def psi1_growth(gains: Gains, mu) -> np.ndarray:
+    """``lim_{c -> oo} psi1(c gains) / c`` at each mu: how psi1 grows when the gains are scaled together.
+
+    Linear PID (57): ``lambda_min(H)``, positive where ``mu (kp - kd) > kI`` (there,
+    scaling up always wins). Nonlinear PID
+    (87): ``lambda_min(H-bar) - (kp + kd + kI) k1 mu^-1 lambda_max(Q2)``, which is
+    negative for every mu when k_1 is large against k_0 (then no common scaling
+    of kbar_p, kbar_I, kbar_d satisfies (88)).
+    """
+    mu = np.asarray(mu, dtype=float)
+    lH, _, lQ2 = _eigs(*gains.effective(), gains.n, mu)
+    if isinstance(gains, LinearGains):
+        return lH
+    return lH - (gains.kp.max() + gains.kd.max() + gains.ki.max()) * gains.k1.max() * lQ2 / mu
+
+
+def psi(bounds: Bounds, gains: Gains, mu) -> PsiValues:
+    """(57) for :class:`LinearGains`, (87) for :class:`NonlinearGains`."""
+    return pid_psi(bounds, gains, mu) if isinstance(gains, LinearGains) else npid_psi(bounds, gains, mu)
+
+
+# ----------------------------------------------------------------- Theorem
+@dataclass(frozen=True)
+class TheoremValues:
+    """Both sides of (58)-(60) / (88)-(90) and varpi of (61) / (91) (NaN where undefined)."""
+
+    lhs: tuple[np.ndarray, np.ndarray, np.ndarray]
+    rhs: tuple[np.ndarray, np.ndarray, np.ndarray]
+    varpi: np.ndarray
+
+
+def theorem(p: PsiValues, lambda_min_P, lambda_max_P, y0_norm: float) -> TheoremValues:
+    """Theorem 1 (58)-(61), equally Theorem 2 (88)-(91), with r = sqrt(lambda_max(P) / lambda_min(P)):
+
+        (58) psi1 > 2 sqrt(psi0 psi2)
+        (59) psi1^2 + psi1 sqrt(psi1^2 - 4 psi0 psi2) > 2 psi0 psi2 (1 + r)
+        (60) psi1 + sqrt(psi1^2 - 4 psi0 psi2) > 2 psi2 ||y0|| r
+        (61) varpi = 2 psi0 / (psi1 + sqrt(psi1^2 - 4 psi0 psi2)) r
+
+    A square root of a negative number (psi1^2 < 4 psi0 psi2, or lambda_min(P) <= 0)
+    makes the side NaN, and the condition fails.
+    """
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lmin = np.asarray(lambda_min_P, dtype=float)
+        lmax = np.asarray(lambda_max_P, dtype=float)
+        r = np.where(lmin > 0.0, np.sqrt(np.abs(lmax / lmin)), np.nan)
+        disc = p.psi1**2 - 4.0 * p.psi0 * p.psi2
+        root = np.where(disc >= 0.0, np.sqrt(np.abs(disc)), np.nan)
+        lhs = (p.psi1, p.psi1**2 + p.psi1 * root, p.psi1 + root)
+        rhs = (2.0 * np.sqrt(p.psi0 * p.psi2), 2.0 * p.psi0 * p.psi2 * (1.0 + r), 2.0 * p.psi2 * y0_norm * r)
+        denom = p.psi1 + root
+        varpi = np.where((p.psi1 > 0.0) & (denom > 0.0), 2.0 * p.psi0 / denom * r, np.nan)
+    return TheoremValues(lhs, rhs, varpi)
+
+
+# ------------------------------------------------------- all at once, over mu
+@dataclass(frozen=True)
+class Scan:
+    """Everything the Lemma and the Theorem say, for one gain set, at each mu of ``mu``.
+
+    Attributes:
+        mu: The values of mu.
+        lemma: s1..s4 and the bounds on P's eigenvalues.
+        psi: psi0..2 and the eigenvalues of H, Q1, Q2.
+        theorem: Both sides of the Theorem's conditions and varpi.
+        equations: The six equation numbers of the conditions, in order.
+        lhs, rhs: Both sides of each condition, (6, len(mu)); a condition holds when lhs > rhs.
+    """
+
+    mu: np.ndarray
+    lemma: LemmaValues
+    psi: PsiValues
+    theorem: TheoremValues
+    equations: tuple[str, ...]
+    lhs: np.ndarray
+    rhs: np.ndarray
+
+    @property
+    def holds(self) -> np.ndarray:
+        """(6, len(mu)) booleans (NaN sides fail)."""
+        with np.errstate(invalid="ignore"):
+            return np.asarray(self.lhs > self.rhs)
+
+    @property
+    def all_hold(self) -> np.ndarray:
+        return np.all(self.holds, axis=0)
+
+    @property
+    def relative_margin(self) -> np.ndarray:
+        """(lhs - rhs) / (|lhs| + |rhs|) in [-1, 1] per condition (-1 where a side is NaN)."""
+        with np.errstate(invalid="ignore", divide="ignore"):
+            scale = np.abs(self.lhs) + np.abs(self.rhs)
+            rel = np.where(scale > 0.0, (self.lhs - self.rhs) / scale, 0.0)
+        return np.where(np.isfinite(rel), rel, -1.0)
+
+
+def scan(bounds: Bounds, gains: Gains, mu, y0_norm: float) -> Scan:
+    """Lemma 1 / Theorem 1 (linear) or their nonlinear versions at each mu."""
+    mu = np.atleast_1d(np.asarray(mu, dtype=float))
+    lem = lemma(bounds, *gains.effective(), mu)
+    ps = psi(bounds, gains, mu)
+    th = theorem(ps, lem.lambda_min_P, lem.lambda_max_P, y0_norm)
+    zero = np.zeros_like(mu)
+    lhs = np.stack([np.minimum(mu, MU_MAX - mu), lem.s1, lem.s2, *th.lhs])
+    rhs = np.stack([zero, zero, zero, *th.rhs])
+    return Scan(mu, lem, ps, th, EQUATIONS[gains.kind], lhs, rhs)
+
+
+def mu_grid(points: int = 2000) -> np.ndarray:
+    """Values of mu spread over (0, 1/2): half linear, half logarithmic near 0 (sorted)."""
+    lin = np.linspace(0.0, MU_MAX, points // 2 + 2)[1:-1]
+    log = np.geomspace(1e-6, 1e-2, points - lin.size)
+    return np.unique(np.concatenate([log, lin]))
+
+
+@dataclass(frozen=True)
+class Choice:
+    """The chosen mu and whether every condition holds there.
+
+    ``feasible``: some mu satisfies all conditions; mu is then the one with the
+    smallest varpi. Otherwise mu is the "best mu anyway": the one where the most
+    conditions hold, and among those the largest ``psi1 / (2 sqrt(psi0 psi2))``
+    (condition (58)/(88) asks for more than 1; (59)-(60) need it first).
+    """
+
+    mu: float
+    feasible: bool
+
+
+def _pick(s: Scan) -> tuple[int, bool]:
+    ok = s.all_hold & np.isfinite(s.theorem.varpi)
+    if np.any(ok):
+        return int(np.argmin(np.where(ok, s.theorem.varpi, np.inf))), True
+    count = s.holds.sum(axis=0)
+    p = s.psi
+    with np.errstate(invalid="ignore", divide="ignore"):
+        denom = 2.0 * np.sqrt(np.abs(p.psi0 * p.psi2))
+        ratio = np.where(denom > 0.0, p.psi1 / denom, np.sign(p.psi1) * np.inf)
+    ratio = np.nan_to_num(ratio, nan=-np.inf)
+    top = count == count.max()
+    return int(np.argmax(np.where(top, ratio, -np.inf))), False
+
+
+def choose_mu(bounds: Bounds, gains: Gains, y0_norm: float, grid: np.ndarray | None = None) -> Choice:
+    """Pick mu in (0, 1/2) (see :class:`Choice`) on ``grid`` (default :func:`mu_grid`), then
+    again on 201 points between the best grid point's neighbours."""
+    grid = mu_grid() if grid is None else np.asarray(grid, dtype=float)
+    i, ok = _pick(scan(bounds, gains, grid, y0_norm))
+    lo = grid[i - 1] if i > 0 else grid[i] / 2.0
+    hi = grid[i + 1] if i < grid.size - 1 else (grid[i] + MU_MAX) / 2.0
+    fine = np.unique(np.concatenate([np.linspace(lo, hi, 201), [grid[i]]]))
+    fine = fine[(fine > 0.0) & (fine < MU_MAX)]
+    j, ok_fine = _pick(scan(bounds, gains, fine, y0_norm))
+    if ok and not ok_fine:  # cannot happen: grid[i] is in fine
+        return Choice(float(grid[i]), True)
+    return Choice(float(fine[j]), ok_fine)
+
+
+def feasible(bounds: Bounds, gains: Gains, y0_norm: float, grid: np.ndarray | None = None) -> bool:
+    """True if some mu of the grid satisfies every condition of the Lemma and the Theorem."""
+    s = scan(bounds, gains, mu_grid() if grid is None else grid, y0_norm)
+    return bool(np.any(s.all_hold & np.isfinite(s.theorem.varpi)))
+
+
+def smallest_feasible(make, bounds: Bounds, y0_norm: float, lo: float = 1e-3, hi: float = 1e6,
+                      per_decade: int = 8, rtol: float = 1e-3, grid: np.ndarray | None = None
+                      ) -> float | None:
+    """Smallest c in [lo, hi] for which the gains ``make(c)`` satisfy every condition.
+
+    A log grid (``per_decade`` points a decade) finds the first feasible c; bisection
+    (in log c) between it and the grid point below refines it to ``rtol``. None if no
+    grid point up to ``hi`` is feasible; ``lo`` if ``lo`` itself is.
+    """
+    grid = mu_grid() if grid is None else grid
+    cs = np.geomspace(lo, hi, int(round(per_decade * math.log10(hi / lo))) + 1)
+    prev = None
+    for c in cs:
+        if feasible(bounds, make(float(c)), y0_norm, grid):
+            if prev is None:
+                return float(c)
+            a, b = prev, float(c)
+            while b / a - 1.0 > rtol:
+                mid = math.sqrt(a * b)
+                if feasible(bounds, make(mid), y0_norm, grid):
+                    b = mid
+                else:
+                    a = mid
+            return b
+        prev = float(c)
+    return None
+
+
+# -------------------------------------------------------------- one mu, all out
+@dataclass(frozen=True)
+class Evaluation:
+    """The Lemma and the Theorem at one mu, JSON-ready through :meth:`to_dict`."""
+
+    kind: str
+    mu: float
+    s1: float
+    s2: float
+    s3: float
+    s4: float
+    lambda_min_P: float
+    lambda_max_P: float
+    psi0: float
+    psi1: float
+    psi2: float
+    lambda_min_H: float
+    lambda_max_Q1: float
+    lambda_max_Q2: float
+    conditions: dict[str, dict]
+    varpi: float | None
+
+    @property
+    def all_hold(self) -> bool:
+        return all(c["holds"] for c in self.conditions.values())
+
+    def to_dict(self) -> dict:
+        out = {k: getattr(self, k) for k in ("mu", "s1", "s2", "s3", "s4", "lambda_min_P", "lambda_max_P",
+                                             "psi0", "psi1", "psi2", "lambda_min_H", "lambda_max_Q1",
+                                             "lambda_max_Q2")}
+        out["conditions"] = self.conditions
+        out["varpi"] = self.varpi
+        out["all_hold"] = self.all_hold
+        return out
+
+
+def _num(x) -> float | None:
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def evaluate(bounds: Bounds, gains: Gains, mu: float, y0_norm: float) -> Evaluation:
+    """Every quantity of the Lemma and the Theorem at one mu.
+
+    Each condition is ``{"value": lhs - rhs, "lhs", "rhs", "holds": lhs > rhs}``;
+    a value is None (JSON null) where a side is undefined (a negative square root).
+    """
+    s = scan(bounds, gains, [mu], y0_norm)
+    conditions = {}
+    for k, eq in enumerate(s.equations):
+        lhs, rhs = float(s.lhs[k, 0]), float(s.rhs[k, 0])
+        conditions[eq] = {"value": _num(lhs - rhs), "lhs": _num(lhs), "rhs": _num(rhs), "holds": bool(s.holds[k, 0])}
+    lem, ps = s.lemma, s.psi
+    return Evaluation(
+        kind=gains.kind, mu=float(mu),
+        s1=float(lem.s1[0]), s2=float(lem.s2[0]), s3=float(lem.s3[0]), s4=float(lem.s4[0]),
+        lambda_min_P=float(lem.lambda_min_P[0]), lambda_max_P=float(lem.lambda_max_P[0]),
+        psi0=float(ps.psi0[0]), psi1=float(ps.psi1[0]), psi2=float(ps.psi2[0]),
+        lambda_min_H=float(ps.lambda_min_H[0]), lambda_max_Q1=float(ps.lambda_max_Q1[0]),
+        lambda_max_Q2=float(ps.lambda_max_Q2[0]),
+        conditions=conditions, varpi=_num(s.theorem.varpi[0]),
+    )

@@ -1,0 +1,527 @@
+"""``python -m cooppin check-gains``: the paper's stability conditions for a real system and real gains.
+
+Steps (each printed, or one JSON object with ``--json``):
+
+1. Estimate the bounds of Section 2 / Appendix II over the tube the run visits
+   (:mod:`cooppin.theory.bounds`), with the sampling refined until doubling
+   its density moves no bound by more than 1 %.
+2. Evaluate Lemma 1 and Theorem 1 (linear PID) or their Section 4.2 versions
+   (nonlinear PID) over mu in (0, 1/2) and pick mu
+   (:func:`~cooppin.theory.conditions.choose_mu`).
+3. Check P (37) / (70) directly: its eigenvalues at every sampled M_c, beside
+   the Gershgorin bounds (43)-(44) / (78)-(79).
+4. Gain selection: the smallest common factor of the PID gains, and the
+   smallest kappa_p (kbar_p) alone, for which every condition holds.
+5. Simulate the same case with the same gains and compare varpi with the
+   measured sup ||y(t)|| after the transient, y = [int e, e, de] of (30).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from cooppin.cli import ArgumentParser, finite_float, positive_float
+from cooppin.errors import OptionError
+from cooppin.theory.conditions import (
+    MU_MAX,
+    Evaluation,
+    Gains,
+    LinearGains,
+    NonlinearGains,
+    P_matrix,
+    choose_mu,
+    evaluate,
+    mu_grid,
+    psi1_growth,
+    smallest_feasible,
+)
+
+if TYPE_CHECKING:  # the bounds layer imports Pinocchio: loaded when the command runs, not with the parser
+    from cooppin.theory.bounds import Region
+
+#: Controllers whose conditions the paper states.
+CHECKED_CONTROLLERS = ("pid", "npid")
+#: Range of factors searched in the gain selection, and grid points a decade.
+SEARCH_LO, SEARCH_HI, SEARCH_PER_DECADE, SEARCH_RTOL = 1e-3, 1e6, 8, 1e-3
+#: Default start [s] of the window in which sup ||y(t)|| is measured.
+DEFAULT_TRANSIENT = 1.0
+
+#: How the printed formulas are read where the paper is ambiguous (also in the JSON).
+READINGS = (
+    "J_M in (85), (87) and (B5) is read as V_M (eq. (53), from which they follow, has V_M; J_M is never defined).",
+    "kappa_l / kappa_f (printed in (49), Appendix I, Section 5) is kappa_I, the integral gain.",
+    "xi_Je_min is the smallest singular value of J_ei (the paper says eigenvalue): that is what "
+    "||J_e^-1|| <= 1/xi_Je_min in (B1)-(B3) needs; (55) prints xi_Jo,min, read as xi_Je,min.",
+    "Gamma_x = kbar_x (k_0 + k_1), per task coordinate (k_0, k_1 diagonal); Kbar_p, Kbar_I, Kbar_d in (85), "
+    "(87) are the kbar gains of (63) and lambda_max(k_1) the largest entry of k_1.",
+    "xi_M, xi_m are the extreme eigenvalues of M_c sampled on the tube (Property 1), not the (B1) formula "
+    "(reported as xi_M_B1); L0 is max ||C_c(x, u)|| over the tube and unit u (C_c is linear in dx_o), not "
+    "the (B3) formula (reported as L0_B3).",
+    "lambda_min(P), lambda_max(P) in (59)-(61) / (89)-(91) are the Gershgorin values (44)/(43) "
+    "((79)/(78)), as in the paper; P_check compares them with P's eigenvalues at the sampled M_c.",
+    "||y0|| in (60)/(90): y(0) = [0, e(0), de(0)] with e(0) = x_od(0) - x_o(0), de(0) = dx_od(0) - dx_o(0).",
+    "The bounds hold over the sampled tube only (t in [0, horizon], the pose box, all velocity directions); "
+    "'simulation.inside_region' says whether the simulated run stayed in it.",
+    "The A matrix of (67) prints Gamma_p on the integral state and Gamma_I on e, swapped against (32); the "
+    "Lyapunov matrix (70) and the conditions follow (37), which is what is evaluated.",
+)
+
+
+def add_check_gains_arguments(p: ArgumentParser) -> None:
+    """Options of ``check-gains``."""
+    from cooppin.scenario.spec import INITIAL_MODES
+
+    p.add_argument("--scenario", default="paper", metavar="FILE",
+                   help="scenario TOML file or shipped name (default: paper)")
+    p.add_argument("--case", default=None, help="case of the scenario (paper: 1 or 2; default 2)")
+    p.add_argument("--controller", choices=CHECKED_CONTROLLERS, default=None,
+                   help="pid (28), Theorem 1, or npid (63), Theorem 2; default: the scenario's")
+    p.add_argument("--initial", choices=INITIAL_MODES, default=None,
+                   help="initial q (sets ||y0|| of (60)): ik (default), paper, q")
+    p.add_argument("--duration", type=positive_float, default=None, metavar="S",
+                   help="horizon of the bounds and of the simulation [s] (paper scenario: 6)")
+    p.add_argument("--position-margin", type=_nonnegative, default=0.02, metavar="M",
+                   help="half-width of the sampled box of payload positions about x_od(t) [m] (default 0.02)")
+    p.add_argument("--angle-margin", type=_nonnegative, default=0.05, metavar="RAD",
+                   help="half-width of the sampled box of payload orientations [rad] (default 0.05)")
+    p.add_argument("--region-from-run", action="store_true",
+                   help="simulate first and widen the box to 1.1 x the largest tracking error of the run")
+    p.add_argument("--transient", type=_nonnegative, default=DEFAULT_TRANSIENT, metavar="S",
+                   help="measure sup ||y(t)|| for t >= S [s] (default 1)")
+    p.add_argument("--no-simulate", action="store_true", help="skip the simulations (no measured sup ||y||)")
+    p.add_argument("--no-simulate-selected", action="store_true",
+                   help="do not simulate the gains found by the gain selection (common factor)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _nonnegative(text: str) -> float:
+    import argparse
+
+    value = finite_float(text)
+    if value < 0.0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
+    return value
+
+
+# ---------------------------------------------------------------- assembling
+def theory_gains(controller) -> Gains:
+    """The gains of a built PID / NPID controller as the pure :mod:`conditions` types."""
+    g = controller.gains
+    if controller.name == "pid":
+        return LinearGains(g.kp, g.ki, g.kd)
+    if controller.name == "npid":
+        return NonlinearGains(g.kp, g.ki, g.kd, g.k0, g.k1)
+    raise OptionError(f"check-gains covers the paper's pid and npid controllers, not {controller.name!r}")
+
+
+def initial_y(system, trajectory, initial) -> np.ndarray:
+    """y(0) of (30): [0, e(0), de(0)], e(0) = x_od(0) - x_o(0), de(0) = dx_od(0) - dx_o(0)."""
+    x, dx, _ = trajectory.sample(0.0)
+    task = system.task
+    e0 = task.difference(task.from_vector(x), initial.pose0)
+    de0 = dx - np.asarray(initial.velocity0, dtype=float)
+    return np.concatenate([np.zeros(system.n), e0, de0])
+
+
+def measured_y(t: np.ndarray, e: np.ndarray, dxd: np.ndarray, dxo: np.ndarray) -> np.ndarray:
+    """y(t) = [int_0^t e, e, dx_od - dx_o] of (30) from logged samples (cumulative trapezoid), T x 3n."""
+    t = np.asarray(t, dtype=float)
+    e = np.asarray(e, dtype=float)
+    integral = np.zeros_like(e)
+    if t.size > 1:
+        integral[1:] = np.cumsum(0.5 * (e[1:] + e[:-1]) * np.diff(t)[:, None], axis=0)
+    return np.hstack([integral, e, np.asarray(dxd, dtype=float) - np.asarray(dxo, dtype=float)])
+
+
+def check_P(M_samples: np.ndarray, gains: Gains, ev: Evaluation) -> dict:
+    """Eigenvalues of P (37) / (70) at every sampled M_c, beside the Gershgorin bounds (44), (43)."""
+    eig = np.linalg.eigvalsh(P_matrix(M_samples, *gains.effective(), ev.mu))
+    lo, hi = float(eig[:, 0].min()), float(eig[:, -1].max())
+    return {
+        "samples": int(M_samples.shape[0]),
+        "mu": ev.mu,
+        "min_eigenvalue": lo,
+        "max_eigenvalue": hi,
+        "lambda_min_P_bound": ev.lambda_min_P,
+        "lambda_max_P_bound": ev.lambda_max_P,
+        "positive_definite": bool(lo > 0.0),
+        "within_bounds": bool(ev.lambda_min_P <= lo * (1 + 1e-12) + 1e-12 and hi <= ev.lambda_max_P * (1 + 1e-12)),
+    }
+
+
+def _selection(bounds, gains: Gains, y0_norm: float, make, what: str) -> dict:
+    """Smallest factor c with make(c) satisfying every condition, its gains, mu and varpi."""
+    c = smallest_feasible(make, bounds, y0_norm, SEARCH_LO, SEARCH_HI, SEARCH_PER_DECADE, SEARCH_RTOL)
+    out = {"scales": what, "search": {"lo": SEARCH_LO, "hi": SEARCH_HI, "per_decade": SEARCH_PER_DECADE,
+                                       "rtol": SEARCH_RTOL}}
+    if c is None:
+        out.update({"factor": None, "none_up_to": SEARCH_HI})
+        return out
+    g = make(c)
+    choice = choose_mu(bounds, g, y0_norm)
+    ev = evaluate(bounds, g, choice.mu, y0_norm)
+    out.update({"factor": c, "at_lower_end": c <= SEARCH_LO, "gains": g.to_dict(), "mu": ev.mu, "varpi": ev.varpi,
+                "all_hold": ev.all_hold})
+    return out
+
+
+def gain_selection(bounds, gains: Gains, y0_norm: float) -> dict:
+    """Step 4: the common factor of (kappa_p, kappa_I, kappa_d) (or the kbar's), and kappa_p (kbar_p) alone."""
+    common, alone = (("kappa_p, kappa_I, kappa_d", "kappa_p") if gains.kind == "pid"
+                     else ("kbar_p, kbar_I, kbar_d", "kbar_p"))
+    growth = psi1_growth(gains, mu_grid())
+    return {
+        "common_scale": _selection(bounds, gains, y0_norm, gains.scaled, common),
+        f"{alone}_alone": _selection(bounds, gains, y0_norm, lambda c: gains.with_kp(c * gains.kp), alone),
+        # lim psi1(c gains) / c, maximised over mu: <= 0 means no common scaling can satisfy (58)/(88)
+        "psi1_growth_per_unit_scale": float(growth.max()),
+    }
+
+
+#: Factor on the largest simulated tracking error when ``--region-from-run`` widens the box.
+REGION_FROM_RUN_FACTOR = 1.1
+
+
+def simulate_case(args, controller: str, duration: float, gains: Gains | None = None, table: dict | None = None):
+    """A run of step 5: the same scenario, case, initial state and controller; with ``gains``, the
+    controller's kp, ki, kd replaced by theirs (the rest of its gain ``table`` kept).
+
+    Returns (prepared run, result, summary) like :func:`cooppin.runner.simulate`.
+    """
+    from cooppin.runner import RunOptions, prepare, simulate, summary
+
+    opts = RunOptions(scenario=args.scenario, case=args.case, initial=args.initial, controller=controller,
+                      duration=duration)
+    if gains is None:
+        return simulate(opts, progress=False)
+    from cooppin.control.base import Kinematics
+    from cooppin.control.registry import build_controller
+    from cooppin.sim.loop import Simulation
+
+    run = prepare(opts)
+    new_table = dict(table or {})
+    new_table.update({"kp": gains.kp.tolist(), "ki": gains.ki.tolist(), "kd": gains.kd.tolist()})
+    run.controller = build_controller(controller, Kinematics(run.system), new_table)
+    run.simulation = Simulation(run.plant, run.controller, run.trajectory, run.disturbance, F_Id=run.simulation.F_Id)
+    result = run.simulation.run(run.initial, run.duration, run.integrator, run.log_rate, progress=False)
+    return run, result, summary(run, result)
+
+
+def simulation_check(simulated, region: Region, varpi: float | None, transient: float) -> dict:
+    """Step 5: sup ||y(t)|| for t >= ``transient`` in the run, whether it stayed in ``region``, the ratio."""
+    run, result, info = simulated
+    t = result.t
+    out = {"status": info["status"], "plant": run.plant.name, "integrator": run.integrator.to_dict(),
+           "duration_s": run.duration, "metrics": info["metrics"], "wall_time_s": result.wall_time_s}
+    if t.size < 2:
+        out.update({"sup_y": None, "window_s": None, "inside_region": None, "ratio_varpi_to_sup_y": None})
+        return out
+    d = result.data
+    y = measured_y(t, d["e"], d["dxd"], d["dxo"])
+    norm = np.linalg.norm(y, axis=1)
+    start = transient if transient < t[-1] else 0.5 * t[-1]
+    mask = t >= start - 1e-12
+    i = int(np.argmax(np.where(mask, norm, -np.inf)))
+    e = np.asarray(d["e"])
+    de = np.asarray(d["dxd"]) - np.asarray(d["dxo"])
+    margins = region.margins(e.shape[1])
+    half = region.velocity_half_widths(np.asarray(d["dxd"]))
+    max_e = np.max(np.abs(e), axis=0)
+    out.update({
+        "window_s": [float(start), float(t[-1])],
+        "sup_y": float(norm[i]),
+        "sup_y_at_s": float(t[i]),
+        "sup_y_whole_run": float(norm.max()),
+        "max_abs_e": max_e.tolist(),
+        "max_abs_de": np.max(np.abs(de), axis=0).tolist(),
+        "pose_margins": margins.tolist(),
+        "inside_pose_box": bool(np.all(max_e <= margins * (1.0 + 1e-9))),
+        # diagnostic only (the bounds hold for every velocity direction): the arms start at rest, so
+        # de(0) = dx_od(0) is usually outside the box; this is the fraction of samples inside it
+        "fraction_in_velocity_box": float(np.mean(np.all(np.abs(de) <= half, axis=1))),
+    })
+    out["inside_region"] = out["inside_pose_box"]
+    out["ratio_varpi_to_sup_y"] = None if varpi is None or norm[i] == 0 else float(varpi / norm[i])
+    return out
+
+
+def region_covering(simulated, region: Region, factor: float = REGION_FROM_RUN_FACTOR) -> Region:
+    """``region`` widened so that its pose box holds ``factor`` x the run's largest |e_k|."""
+    from cooppin.theory.bounds import Region
+
+    _, result, _ = simulated
+    e = np.abs(np.asarray(result.data["e"]))
+    if e.size == 0:
+        return region
+    peak = e.max(axis=0)
+    n = peak.size
+    pos = float(peak[:2].max() if n == 3 else peak[:3].max())
+    ang = float(peak[2] if n == 3 else peak[3:].max())
+    return Region(horizon=region.horizon, position_margin=max(region.position_margin, factor * pos),
+                  angle_margin=max(region.angle_margin, factor * ang),
+                  velocity_fraction=region.velocity_fraction, velocity_offset=region.velocity_offset)
+
+
+def check_gains(args) -> dict:
+    """Everything the command reports, as one JSON-ready dict."""
+    from cooppin.control.base import Kinematics
+    from cooppin.control.registry import build_controller
+    from cooppin.scenario import build_system, build_trajectory, initial_condition, load_scenario
+    from cooppin.sim.disturbances import disturbance_from_dict
+    from cooppin.theory.bounds import DEFAULT_TOLERANCE, Region, estimate_bounds
+
+    clock = {"start": time.perf_counter()}
+    sc = load_scenario(args.scenario, case=args.case, initial=args.initial)
+    name = args.controller or sc.simulation.controller
+    if name not in CHECKED_CONTROLLERS:
+        raise OptionError(f"the scenario's controller is {name!r}; check-gains covers pid and npid: give --controller")
+    duration = sc.simulation.duration if args.duration is None else float(args.duration)
+    system = build_system(sc)
+    trajectory = build_trajectory(sc)
+    initial = initial_condition(sc, system, trajectory)
+    disturbance = disturbance_from_dict(sc.disturbance, system.dofs)
+    controller = build_controller(name, Kinematics(system), sc.controllers.get(name))
+    gains = theory_gains(controller)
+    region = Region(horizon=duration, position_margin=args.position_margin, angle_margin=args.angle_margin)
+    simulated = None
+    if args.region_from_run and not args.no_simulate:
+        simulated = simulate_case(args, name, duration)
+        region = region_covering(simulated, region)
+    clock["first_run"] = time.perf_counter()
+
+    est = estimate_bounds(system, trajectory, disturbance, region, initial.q0, initial.branches,
+                          tolerance=DEFAULT_TOLERANCE)
+    clock["bounds"] = time.perf_counter()
+    bounds = est.bounds
+    y0 = initial_y(system, trajectory, initial)
+    y0_norm = float(np.linalg.norm(y0))
+    choice = choose_mu(bounds, gains, y0_norm)
+    ev = evaluate(bounds, gains, choice.mu, y0_norm)
+    P_check = check_P(est.M_c_samples, gains, ev)
+    selection = gain_selection(bounds, gains, y0_norm)
+    clock["conditions"] = time.perf_counter()
+    if simulated is None and not args.no_simulate:
+        simulated = simulate_case(args, name, duration)
+    sim = None if simulated is None else simulation_check(simulated, region, ev.varpi, args.transient)
+    common = selection["common_scale"]
+    if sim is not None and not args.no_simulate_selected and common["factor"] is not None:
+        scaled = gains.scaled(common["factor"])
+        run2 = simulate_case(args, name, duration, scaled, sc.controllers.get(name))
+        common["simulation"] = simulation_check(run2, region, common["varpi"], args.transient)
+    clock["simulation"] = time.perf_counter()
+
+    out = {
+        "scenario": sc.name,
+        "case": sc.case,
+        "controller": name,
+        "theorem": "Lemma 1, Theorem 1 (linear PID (28))" if name == "pid" else
+                   "Lemma 1 as (72)-(79), Theorem 2 (nonlinear PID (63), (65))",
+        "initial_mode": initial.mode,
+        "duration_s": duration,
+        "bounds": bounds.to_dict(),
+        "bounds_extras": est.extras,
+        "bounds_where": est.where,
+        "sampling": est.sampling,
+        "region": region.to_dict(),
+        "gains": gains.to_dict(),
+        "y0": y0.tolist(),
+        "y0_norm": y0_norm,
+        "mu": ev.mu,
+        "mu_search": {"range": [0.0, MU_MAX], "grid_points": int(mu_grid().size), "feasible": choice.feasible,
+                      "rule": "smallest varpi where every condition holds; otherwise most conditions holding, "
+                              "then largest psi1 / (2 sqrt(psi0 psi2))"},
+    }
+    ev_dict = ev.to_dict()
+    for key in ("s1", "s2", "s3", "s4", "lambda_min_P", "lambda_max_P", "psi0", "psi1", "psi2",
+                "lambda_min_H", "lambda_max_Q1", "lambda_max_Q2", "conditions", "all_hold", "varpi"):
+        out[key] = ev_dict[key]
+    out["P_check"] = P_check
+    out["gain_selection"] = selection
+    out["simulation"] = sim
+    out["measured_sup_y"] = None if sim is None else sim["sup_y"]
+    out["ratio_varpi_to_measured"] = None if sim is None else sim.get("ratio_varpi_to_sup_y")
+    out["readings"] = list(READINGS)
+    out["region_from_run"] = bool(args.region_from_run and not args.no_simulate)
+    out["wall_time_s"] = {"bounds": clock["bounds"] - clock["first_run"],
+                          "conditions": clock["conditions"] - clock["bounds"],
+                          "simulation": clock["simulation"] - clock["conditions"] + clock["first_run"] - clock["start"],
+                          "total": clock["simulation"] - clock["start"]}
+    return out
+
+
+# ---------------------------------------------------------------- printing
+def _f(x, digits: int = 4) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "undefined"
+    if isinstance(x, (list, tuple)):
+        return "[" + ", ".join(_f(v, digits) for v in x) + "]"
+    return f"{x:.{digits}g}"
+
+
+_BOUND_TEXT = {
+    "xi_m": "min eigenvalue of M_c (Property 1)",
+    "xi_M": "max eigenvalue of M_c (Property 1)",
+    "sigma_min_Jo": "min singular value of J_o (18)",
+    "sigma_max_Jo": "max singular value of J_o (18)",
+    "xi_Je_min": "min singular value of the J_ei (7)",
+    "xi_D": "max eigenvalue of the D_i (4)",
+    "xi_C": "max ||C_i(q, u)||, |u| = 1 (5)",
+    "xi_G": "max ||G(q)|| (6)",
+    "xi_tau": "sup ||tau_d(t)|| (8)",
+    "xi_Do": "max eigenvalue of D_o (15)",
+    "xi_Co": "max ||C_o(x, u)||, |u| = 1 (16)",
+    "xi_Go": "max ||G_o|| (17)",
+    "L0": "max ||C_c(x, u)||, |u| = 1 (B3)",
+    "V_M": "sup ||dx_od(t)|| (27)",
+    "A_M": "sup ||ddx_od(t)|| (27)",
+    "beta0": "(B5), J_M read as V_M",
+}
+
+_COND_TEXT = {
+    "(39)": "0 < mu < 1/2", "(72)": "0 < mu < 1/2",
+    "(40)": "s1 > 0", "(73)": "s1 > 0",
+    "(41)": "s2 > 0", "(74)": "s2 > 0",
+    "(58)": "psi1 > 2 sqrt(psi0 psi2)", "(88)": "psi1 > 2 sqrt(psi0 psi2)",
+    "(59)": "psi1^2 + psi1 sqrt(D) > 2 psi0 psi2 (1 + r)", "(89)": "psi1^2 + psi1 sqrt(D) > 2 psi0 psi2 (1 + r)",
+    "(60)": "psi1 + sqrt(D) > 2 psi2 ||y0|| r", "(90)": "psi1 + sqrt(D) > 2 psi2 ||y0|| r",
+}
+
+
+def format_report(r: dict) -> str:
+    """The plain-text report."""
+    lines = []
+    add = lines.append
+    reg = r["region"]
+    smp = r["sampling"]
+    add(f"check-gains: scenario {r['scenario']}, case {r['case']}, controller {r['controller']} "
+        f"({r['theorem']}), initial {r['initial_mode']}, horizon {r['duration_s']:g} s")
+    add("")
+    add(f"Bounds over the tube x_od(t) (+) box (position +-{reg['position_margin_m']:.4g} m, angle "
+        f"+-{reg['angle_margin_rad']:.4g} rad), t in [0, {reg['horizon_s']:g}] s, all velocity directions"
+        + (" (box widened to cover the simulated run)" if r.get("region_from_run") else ""))
+    add(f"  sampling level {smp['level']}: {smp['time_intervals'][-1]} time intervals "
+        f"(dt = {smp['time_step_s']:.4g} s) "
+        f"x {smp['box_offsets']} box points = {smp['pose_samples'][-1]} poses; V_M, A_M, xi_tau on "
+        f"{smp['dense_time_samples'][-1]} times")
+    if smp["max_change"] is not None:
+        worst = max(smp["changes"], key=smp["changes"].get)
+        verdict = "converged" if smp["converged"] else "NOT converged"
+        add(f"  halving the spacing changed no bound by more than {100 * smp['max_change']:.3g} % ({worst}); "
+            f"tolerance {100 * smp['tolerance']:g} %: {verdict}")
+    for key, text in _BOUND_TEXT.items():
+        add(f"  {key:<13} {_f(r['bounds'][key], 6):>12}   {text}")
+    ex = r["bounds_extras"]
+    add(f"  paper's formulas: xi_M (B1) = {_f(ex['xi_M_B1'])}, ||G_c|| (B2) <= {_f(ex['Gc_B2'])}, "
+        f"L0 (B3) = {_f(ex['L0_B3'])} (xi_dJe = {_f(ex['xi_dJe'])}, xi_dJo = {_f(ex['xi_dJo'])})")
+    add(f"  diagnostics: L0 over the velocity box = {_f(ex['L0_box'])}; sup ||Delta(t)|| (33) on x_od = "
+        f"{_f(ex['Delta_path_sup'])} (beta0 = {_f(r['bounds']['beta0'])})")
+    add("")
+    add("Gains: " + ", ".join(f"{k} = {_f(v)}" for k, v in r["gains"].items()))
+    add(f"||y0|| = {_f(r['y0_norm'])}  (y(0) = [0, e(0), de(0)])")
+    ms = r["mu_search"]
+    if ms["feasible"]:
+        add(f"mu = {_f(r['mu'], 6)}: every condition holds; the smallest varpi over mu in (0, 1/2)")
+    else:
+        add(f"mu = {_f(r['mu'], 6)}: NO mu in (0, 1/2) satisfies every condition; best anyway "
+            "(most conditions hold, then largest psi1 / (2 sqrt(psi0 psi2)))")
+    add("")
+    lem = "Lemma 1" if r["controller"] == "pid" else "Lemma 1, nonlinear form (72)-(79)"
+    add(f"{lem}:")
+    eqs = list(r["conditions"])
+    for eq in eqs[:3]:
+        c = r["conditions"][eq]
+        add(f"  {eq} {_COND_TEXT[eq]:<46} value {_f(c['value']):>12}   {'holds' if c['holds'] else 'FAILS'}")
+    add(f"  s3 = {_f(r['s3'])}, s4 = {_f(r['s4'])}; Gershgorin: lambda_min(P) >= {_f(r['lambda_min_P'])}, "
+        f"lambda_max(P) <= {_f(r['lambda_max_P'])}")
+    pc = r["P_check"]
+    add(f"  P at {pc['samples']} sampled M_c: eigenvalues in [{_f(pc['min_eigenvalue'])}, {_f(pc['max_eigenvalue'])}]"
+        f"; positive definite: {'yes' if pc['positive_definite'] else 'NO'}; inside the Gershgorin bounds: "
+        f"{'yes' if pc['within_bounds'] else 'NO'}")
+    add("")
+    add("Theorem 1:" if r["controller"] == "pid" else "Theorem 2:")
+    add(f"  lambda_min(H) = {_f(r['lambda_min_H'])}, lambda_max(Q1) = {_f(r['lambda_max_Q1'])}, "
+        f"lambda_max(Q2) = {_f(r['lambda_max_Q2'])}")
+    add(f"  psi0 = {_f(r['psi0'])}, psi1 = {_f(r['psi1'])}, psi2 = {_f(r['psi2'])}   "
+        "(D = psi1^2 - 4 psi0 psi2, r = sqrt(lambda_max(P) / lambda_min(P)))")
+    for eq in eqs[3:]:
+        c = r["conditions"][eq]
+        sides = f"{_f(c['lhs'])} vs {_f(c['rhs'])}"
+        add(f"  {eq} {_COND_TEXT[eq]:<46} {sides:>24}   {'holds' if c['holds'] else 'FAILS'}")
+    eq_varpi = "(61)" if r["controller"] == "pid" else "(91)"
+    note = "" if r["all_hold"] else "   (not a guaranteed bound: some condition fails)"
+    add(f"  varpi {eq_varpi} = {_f(r['varpi'])}{note}")
+    add("")
+    add("Gain selection (smallest factor for which every condition holds; log grid, then bisection):")
+    for key, sel in r["gain_selection"].items():
+        if not isinstance(sel, dict):
+            continue
+        if sel["factor"] is None:
+            add(f"  {sel['scales']} x c: none up to c = {sel['none_up_to']:g}")
+        else:
+            g = sel["gains"]
+            shown = ", ".join(f"{k} = {_f(v)}" for k, v in g.items() if not k.startswith("Gamma"))
+            add(f"  {sel['scales']} x c: c = {_f(sel['factor'])} -> {shown}; mu = {_f(sel['mu'])}, "
+                f"varpi = {_f(sel['varpi'])}")
+            ss = sel.get("simulation")
+            if ss is not None and ss.get("sup_y") is not None:
+                w = ss["window_s"]
+                add(f"    simulated with these gains: {ss['status']}; sup ||y(t)|| for t in [{w[0]:g}, {w[1]:g}] s = "
+                    f"{_f(ss['sup_y'])}; varpi / sup ||y|| = {_f(ss['ratio_varpi_to_sup_y'])}")
+    growth = r["gain_selection"]["psi1_growth_per_unit_scale"]
+    if growth <= 0.0:
+        add(f"  psi1 cannot be made positive by scaling the gains together: lim psi1(c gains) / c = "
+            f"{_f(growth)} < 0 at every mu (the k_1 terms of (87) grow as fast as lambda_min(H))")
+    sim = r["simulation"]
+    add("")
+    if sim is None:
+        add("Simulation: skipped (--no-simulate)")
+    else:
+        add(f"Simulation, the given gains ({sim['plant']} plant, {sim['integrator']['method']}, "
+            f"{sim['duration_s']:g} s): {sim['status']}")
+        if sim["sup_y"] is not None:
+            w = sim["window_s"]
+            add(f"  sup ||y(t)|| for t in [{w[0]:g}, {w[1]:g}] s = {_f(sim['sup_y'])} "
+                f"(at t = {sim['sup_y_at_s']:.3f} s); "
+                f"over the whole run {_f(sim['sup_y_whole_run'])}")
+            add(f"  max |e_k| = {_f(sim['max_abs_e'])} against the box {_f(sim['pose_margins'])}: the run stayed "
+                f"{'inside' if sim['inside_region'] else 'OUTSIDE'} the sampled region"
+                + ("" if sim["inside_region"] else " (the bounds do not cover the whole run)"))
+            ratio = sim.get("ratio_varpi_to_sup_y")
+            add(f"  varpi / sup ||y|| = {_f(ratio)}")
+    add("")
+    add("Readings of the printed formulas:")
+    for text in r["readings"]:
+        add(f"  - {text}")
+    wt = r["wall_time_s"]
+    add(f"(wall time: bounds {wt['bounds']:.1f} s, conditions {wt['conditions']:.1f} s, "
+        f"simulation {wt['simulation']:.1f} s)")
+    return "\n".join(lines)
+
+
+def _finite(obj):
+    """``obj`` with every non-finite float replaced by None (strict JSON has no NaN)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return _finite(obj.item())
+    return obj
+
+
+def check_gains_command(args) -> int:
+    """Run ``check-gains`` from parsed arguments; print the report (or JSON). Exit 0 (the
+    conditions' verdict is in the report, not in the exit code)."""
+    report = _finite(check_gains(args))
+    if args.json:
+        print(json.dumps(report, allow_nan=False))
+    else:
+        print(format_report(report))
+    return 0
