@@ -72,7 +72,7 @@ class Kinematics:
 
     def arm_jacobians(self, q: np.ndarray) -> list[np.ndarray]:
         """J_ei(q_i) for every arm (world-aligned task rows)."""
-        return [arm.jacobian(qi) for arm, qi in zip(self._arms, self._split(q))]
+        return [arm.jacobian(q[sl]) for arm, sl in zip(self._arms, self.slices)]
 
     def check_arm_jacobians(self, jacobians: Sequence[np.ndarray]) -> float:
         """Largest cond(J_ei); raises SingularityError past :data:`JE_COND_MAX`."""
@@ -80,7 +80,8 @@ class Kinematics:
 
         worst = 0.0
         for arm, J in zip(self._arms, jacobians):
-            c = float(np.linalg.cond(J))
+            sv = np.linalg.svd(J, compute_uv=False)
+            c = float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")
             if not c < JE_COND_MAX:
                 raise SingularityError(f"{arm.name}: J_e is singular (condition number {c:.3g} > {JE_COND_MAX:.0e})")
             worst = max(worst, c)

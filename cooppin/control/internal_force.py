@@ -16,7 +16,6 @@ from __future__ import annotations
 import numpy as np
 
 from cooppin.control.base import ControlLaw, Kinematics
-from cooppin.linalg import solve
 
 
 def internal_force_law(kin: Kinematics, meas, ref, u: np.ndarray, K_I: np.ndarray,
@@ -27,9 +26,7 @@ def internal_force_law(kin: Kinematics, meas, ref, u: np.ndarray, K_I: np.ndarra
     simulation loop checks them at every logged sample.
     """
     jac = kin.arm_jacobians(meas.q)
-    J_o = kin.grasp_matrix(meas.pose)
-    P = solve(J_o.T @ J_o, J_o.T).T  # (J_o^T)^+ = J_o (J_o^T J_o)^-1, eq. (12)
-    Nproj = np.eye(J_o.shape[0]) - P @ J_o.T
+    _, P, Nproj = kin.grasps.force_matrices(meas.pose)  # J_o, (J_o^T)^+, N: eqs. (10), (12), (13)
     JT = kin.joint_transpose_matrix(jac)
     tau_free = JT @ ((1.0 + K_I) * ref.F_Id + P @ u)
     gain = -JT @ (K_I[:, None] * Nproj)

@@ -25,6 +25,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -66,8 +67,7 @@ def _branch_sign(branch: int | str) -> int:
     return sign
 
 
-@dataclass(frozen=True)
-class ArmTerms:
+class ArmTerms(NamedTuple):
     """Everything eq. (1) needs for one arm at one state (fresh arrays).
 
     Attributes:
@@ -366,6 +366,23 @@ class Arm:
         dJ = pin.getFrameJacobianTimeVariation(model, data, fid, ref).take(self._rows, axis=0)
         self._jac_key, self._jac = q.tobytes(), J
         return ArmTerms(D=D, C=C, G=G, J=J.copy(), dJ=dJ, pose=self._pose_from_data(q))
+
+    def constrained_terms(self, q: np.ndarray, dq: np.ndarray):
+        """(D, h, J, dJ dq, pose) for constrained dynamics, with h = C dq + G
+        (``pin.nonLinearEffects``): what the full-order plant's KKT system needs,
+        in fewer calls than :meth:`terms`. q, dq: float64 arrays of the arm's size
+        (not checked). D is a copy; the others are fresh arrays.
+        """
+        model, data = self.model, self.data
+        D = pin.crba(model, data, q).copy()
+        h = pin.nonLinearEffects(model, data, q, dq).copy()
+        pin.computeJointJacobiansTimeVariation(model, data, q, dq)
+        pin.updateFramePlacements(model, data)
+        fid, ref = self.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
+        J = pin.getFrameJacobian(model, data, fid, ref).take(self._rows, axis=0)
+        dJdq = pin.getFrameJacobianTimeVariation(model, data, fid, ref).take(self._rows, axis=0) @ dq
+        self._jac_key, self._jac = q.tobytes(), J
+        return D, h, J.copy(), dJdq, self._pose_from_data(q)
 
     def kinetic_energy(self, q, dq) -> float:
         """Kinetic energy 1/2 dq^T D dq [J]."""

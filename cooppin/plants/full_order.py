@@ -110,17 +110,17 @@ class FullOrderPlant(Plant):
         gaps_p, gaps_v = [], []
         for i, (arm, sl) in enumerate(zip(s.arms, s.joint_slices)):
             qi, dqi = q[sl], dq[sl]
-            t = arm._terms(qi, dqi)
+            D, h, J, dJdq, pose_i = arm.constrained_terms(qi, dqi)
             ic = N + n + i * n  # this grasp's force / constraint rows
-            K[sl, sl] = t.D
-            K[sl, ic : ic + n] = t.J.T
-            b[sl] = -(t.C @ dqi + t.G) if tds is None else tds[i] - t.C @ dqi - t.G
+            K[sl, sl] = D
+            K[sl, ic : ic + n] = J.T
+            b[sl] = -h if tds is None else tds[i] - h
             K[io : io + n, ic : ic + n] = -J_oi[i].T
-            K[ic : ic + n, sl] = t.J
+            K[ic : ic + n, sl] = J
             K[ic : ic + n, io : io + n] = -J_oi[i]
-            e_p = ts.difference(t.pose, targets[i])
-            e_v = t.J @ dqi - J_oi[i] @ v
-            b[ic : ic + n] = dJ_oi[i] @ v - t.dJ @ dqi - kd * e_v - kp * e_p
+            e_p = ts.difference(pose_i, targets[i])
+            e_v = J @ dqi - J_oi[i] @ v
+            b[ic : ic + n] = dJ_oi[i] @ v - dJdq - kd * e_v - kp * e_p
             gaps_p.append(e_p)
             gaps_v.append(e_v)
         gap_p = float(np.abs(np.concatenate(gaps_p)).max())
@@ -162,7 +162,7 @@ class _FullPrepared(Prepared):
         z = self._unknowns(tau)
         N, n = self._N, self._n
         F_e = z[N + n :]
-        _, F_I, _ = s.grasps.split(s.grasps.stacked(self._pose), F_e)
+        F_I = s.grasps.force_matrices(self._pose)[2] @ F_e  # N F_e, eq. (13)
         return PlantOutput(
             derivative=np.concatenate([self._dq, self._rate, z[: N + n]]),
             q=self._q.copy(),

@@ -108,7 +108,7 @@ class _ReducedPrepared(Prepared):
     def output(self, tau):
         s = self._system
         F_e = self.forces(tau)
-        _, F_I, _ = s.grasps.split(self._terms.J_o, F_e)
+        F_I = s.grasps.force_matrices(self._pose)[2] @ F_e  # N F_e, eq. (13)
         return PlantOutput(
             derivative=self.derivative(tau),
             q=self.measurement.q.copy(),

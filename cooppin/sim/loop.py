@@ -219,8 +219,7 @@ class Simulation:
         s = self.system
         kin = self.controller.kin
         worst["je"] = max(worst["je"], kin.check_arm_jacobians(kin.arm_jacobians(meas.q)))
-        J_o = kin.grasp_matrix(meas.pose)
-        worst["jo"] = max(worst["jo"], s.grasps.check_conditioning(J_o))
+        worst["jo"] = max(worst["jo"], s.grasps.check_conditioning(s.grasps.force_matrices(meas.pose)[0]))
         worst["cp"] = max(worst["cp"], out.closure_position)
         worst["cv"] = max(worst["cv"], out.closure_velocity)
         task = s.task
@@ -231,9 +230,9 @@ class Simulation:
             "q": out.q, "dq": out.dq, "ddq": out.ddq, "tau": tau, "taud": tau_d,
             "Fe": out.F_e, "FI": out.F_I, "FId": ref.F_Id,
         }
-        for name, values in row.items():
-            if not np.all(np.isfinite(values)):
-                raise SimulationError(f"non-finite {name} at t = {t:.6g} s")
+        if not np.all(np.isfinite(np.concatenate([np.ravel(v) for v in row.values()]))):
+            bad = [name for name, values in row.items() if not np.all(np.isfinite(values))]
+            raise SimulationError(f"non-finite {', '.join(bad)} at t = {t:.6g} s")
         return row
 
     @staticmethod

@@ -12,7 +12,9 @@ J_e are block diagonal (3), the terms under eq. (25) are sums over the arms:
 - ``G_c = G_o + J_o^T J_e^-T (G - tau_d) = G_o + sum_i A_i^T (G_i - tau_di)``
 - ``u   = J_o^T J_e^-T tau = sum_i A_i^T tau_i``
 
-and eq. (25) is ``M_c ddx_o + C_c dx_o + G_c = u``. The grasp forces follow
+and eq. (25) is ``M_c ddx_o + C_c dx_o + G_c = u``: the arms' equation (2)
+with F_e from (14) and dq, ddq from (22), (23) substituted is eq. (24);
+multiplying (24) by J_o^T J_e^-T removes F_I (13) and leaves (25). The grasp forces follow
 from each arm's eq. (1): ``F_ei = J_ei^-T (tau_i + tau_di - D_i ddq_i - C_i dq_i
 - G_i)``, split by eq. (12) into ``F_I`` and ``(J_o^T)^+ F_o``.
 """

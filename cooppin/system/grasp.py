@@ -32,6 +32,9 @@ from cooppin.linalg import solve
 from cooppin.model.task_space import TaskSpace
 from cooppin.system.payload import skew
 
+_EYE3 = np.eye(3)
+_ZERO3 = np.zeros((3, 3))
+
 #: Largest condition number of J_o^T J_o accepted before a grasp configuration
 #: is called singular (its inverse appears in (J_o^T)^+, eq. (12)).
 JOJ_COND_MAX = 1e8
@@ -75,6 +78,8 @@ class GraspMap:
         self.m = len(grasps)
         self.n = task.dim
         self.grasps = tuple(grasps)
+        self._force_key: bytes | None = None
+        self._force: tuple = ()
         self._r = []
         self._rot = []
         for g in grasps:
@@ -159,10 +164,29 @@ class GraspMap:
         Js, dJs, targets = [], [], []
         for r, phi in zip(self._r, self._rot):
             px, py = c * r[0] - s * r[1], s * r[0] + c * r[1]
-            Js.append(np.array([[1.0, 0.0, -py], [0.0, 1.0, px], [0.0, 0.0, 1.0]]))
-            dJs.append(np.array([[0.0, 0.0, -w * px], [0.0, 0.0, -w * py], [0.0, 0.0, 0.0]]))
-            targets.append(np.array([pose[0] + px, pose[1] + py, pose[2] + phi]))
+            J = _EYE3.copy()
+            J[0, 2], J[1, 2] = -py, px
+            dJ = _ZERO3.copy()
+            dJ[0, 2], dJ[1, 2] = -w * px, -w * py
+            Js.append(J)
+            dJs.append(dJ)
+            targets.append(np.array((pose[0] + px, pose[1] + py, pose[2] + phi)))
         return Js, dJs, targets
+
+    def force_matrices(self, pose) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(J_o, (J_o^T)^+, N) at ``pose``: eqs. (10), (12), (13), without the conditioning check.
+
+        The last result is reused when the pose is the same (the controller and
+        the plant's outputs ask for it at the same instant). Do not modify them.
+        """
+        key = pose.tobytes() if isinstance(pose, np.ndarray) else pose.homogeneous.tobytes()
+        if key == self._force_key:
+            return self._force
+        J_o = self.stacked(pose)
+        P = solve(J_o.T @ J_o, J_o.T).T
+        N = np.eye(J_o.shape[0]) - P @ J_o.T
+        self._force_key, self._force = key, (J_o, P, N)
+        return self._force
 
     def stacked(self, pose) -> np.ndarray:
         """J_o(x_o) of eq. (10), mn x n."""
@@ -191,7 +215,8 @@ class GraspMap:
 
     def check_conditioning(self, J_o: np.ndarray) -> float:
         """cond(J_o^T J_o); raises SingularityError past :data:`JOJ_COND_MAX`."""
-        cond = float(np.linalg.cond(J_o.T @ J_o))
+        sv = np.linalg.svd(J_o.T @ J_o, compute_uv=False)
+        cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")
         if not cond < JOJ_COND_MAX:
             raise SingularityError(f"J_o^T J_o is singular (condition number {cond:.3g} > {JOJ_COND_MAX:.0e})")
         return cond

@@ -70,6 +70,15 @@ class Payload:
         size = np.asarray(self.size, dtype=float)
         if size.shape != (3,) or np.any(~np.isfinite(size)) or np.any(size <= 0):
             raise ScenarioError(f"payload size must be 3 positive lengths [m], got {self.size}")
+        gvec = np.asarray(self.gravity, dtype=float)
+        if self.task.dim == 3:
+            weight = np.array([-self.mass * gvec[0], -self.mass * gvec[1], 0.0])
+            inertia_matrix = np.diag([self.mass, self.mass, self.inertia])
+        else:
+            weight = np.concatenate([-self.mass * gvec, np.zeros(3)])
+            inertia_matrix = None
+        object.__setattr__(self, "_weight", weight)
+        object.__setattr__(self, "_planar_D", inertia_matrix)
 
     @property
     def dim(self) -> int:
@@ -78,7 +87,7 @@ class Payload:
     def mass_matrix(self, pose) -> np.ndarray:
         """D_o(x_o) of eqs. (9), (92)."""
         if self.dim == 3:
-            return np.array([[self.mass, 0.0, 0.0], [0.0, self.mass, 0.0], [0.0, 0.0, self.inertia]])
+            return self._planar_D.copy()
         R = pose.rotation
         D = np.zeros((6, 6))
         D[:3, :3] = self.mass * np.eye(3)
@@ -98,10 +107,7 @@ class Payload:
 
     def gravity_vector(self, pose=None) -> np.ndarray:
         """G_o of eqs. (9), (92): the weight's generalized force, moved to the left side."""
-        g = np.asarray(self.gravity, dtype=float)
-        if self.dim == 3:
-            return np.array([-self.mass * g[0], -self.mass * g[1], 0.0])
-        return np.concatenate([-self.mass * g, np.zeros(3)])
+        return self._weight.copy()
 
     def kinetic_energy(self, pose, velocity: np.ndarray) -> float:
         """1/2 dx_o^T D_o dx_o [J]."""
