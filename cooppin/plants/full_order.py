@@ -90,7 +90,7 @@ class FullOrderPlant(Plant):
 
         With torques, ``K z = b + [tau; 0; 0]`` where ``z = [ddq, ddx_o, F_e]``.
         Returns ``(K, b, context)`` with context ``(pose, q, dq, dx_o, position
-        gap, velocity gap)``.
+        gaps, velocity gaps)``, the gaps per grasp (e_p, e_v of the module docstring).
         """
         s = self.system
         ts = s.task
@@ -123,9 +123,7 @@ class FullOrderPlant(Plant):
             b[ic : ic + n] = dJ_oi[i] @ v - dJdq - kd * e_v - kp * e_p
             gaps_p.append(e_p)
             gaps_v.append(e_v)
-        gap_p = float(np.abs(np.concatenate(gaps_p)).max())
-        gap_v = float(np.abs(np.concatenate(gaps_v)).max())
-        return K, b, (pose, q, dq, v, gap_p, gap_v)
+        return K, b, (pose, q, dq, v, gaps_p, gaps_v)
 
     def prepare(self, t: float, state: np.ndarray, tau_d=None) -> _FullPrepared:
         return _FullPrepared(self, state, tau_d)
@@ -134,7 +132,7 @@ class FullOrderPlant(Plant):
 class _FullPrepared(Prepared):
     def __init__(self, plant: FullOrderPlant, state: np.ndarray, tau_d):
         s = plant.system
-        K, b, (pose, q, dq, v, gap_p, gap_v) = plant.kkt(state, tau_d)
+        K, b, (pose, q, dq, v, gaps_p, gaps_v) = plant.kkt(state, tau_d)
         rhs = plant._rhs_template.copy()
         rhs[:, 0] = b
         X = solve(K, rhs)
@@ -144,7 +142,7 @@ class _FullPrepared(Prepared):
         self._N, self._n = s.N, s.n
         self._pose, self._q, self._dq, self._v = pose, q, dq, v
         self._rate = s.task.coords_rate(plant.payload_coords(state), v)
-        self._gaps = (gap_p, gap_v)
+        self._gaps = (gaps_p, gaps_v)  # reduced to their largest entry only for outputs
         f = slice(s.N + s.n, None)
         self.force_offset = self._z0[f]
         self.force_gain = self._Z[f]
@@ -173,6 +171,6 @@ class _FullPrepared(Prepared):
             acceleration=z[N : N + n].copy(),
             F_e=F_e.copy(),
             F_I=F_I,
-            closure_position=self._gaps[0],
-            closure_velocity=self._gaps[1],
+            closure_position=float(np.abs(np.concatenate(self._gaps[0])).max()),
+            closure_velocity=float(np.abs(np.concatenate(self._gaps[1])).max()),
         )
