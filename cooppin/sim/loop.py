@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cooppin.control.base import Controller, Reference
-from cooppin.errors import CoopPinError, OptionError, SimulationError
+from cooppin.errors import CoopPinError, InputError, OptionError, SimulationError
 from cooppin.linalg import solve
 from cooppin.plants.base import Plant, Prepared
 from cooppin.sim.disturbances import Disturbance
@@ -180,6 +180,8 @@ class Simulation:
             stats = integrate(self.closed_loop, y0, duration, integrator, times, on_sample,
                               on_progress if bar is not None else None)
             nfev, nsteps, t_stop = stats.nfev, stats.nsteps, stats.t_end
+        except InputError:
+            raise  # a bad option (e.g. an rk4 step that does not divide the duration), not a stopped run
         except CoopPinError as exc:
             stats = getattr(exc, "stats", None)
             nfev = stats.nfev if stats else 0
