@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cooppin.errors import ScenarioError
+from cooppin.sim.trajectories import build_from_table
 
 
 class Disturbance(ABC):
@@ -101,20 +102,10 @@ def disturbance_from_dict(spec: Mapping | None, dofs: Sequence[int]) -> Disturba
     spec = dict(spec or {"kind": "paper"})
     kind = spec.pop("kind", "paper")
     dofs = tuple(int(d) for d in dofs)
-    try:
-        if kind == "none":
-            out = NoDisturbance(dofs)
-        elif kind == "paper":
-            out = PaperDisturbance(dofs, float(spec.pop("scale", 1.0)))
-        elif kind == "sines":
-            out = SinusoidalDisturbance(dofs, spec.pop("bias", 0.0), spec.pop("amplitude"), spec.pop("omega"),
-                                        spec.pop("phase", 0.0))
-        else:
-            raise ScenarioError(f"unknown disturbance kind {kind!r}; choose one of: none, paper, sines")
-    except KeyError as exc:
-        raise ScenarioError(f"disturbance {kind!r} needs parameter {exc.args[0]!r}") from None
-    except (TypeError, ValueError) as exc:
-        raise ScenarioError(f"disturbance {kind!r}: {exc}") from None
-    if spec:
-        raise ScenarioError(f"disturbance {kind!r} has unknown parameters: {', '.join(sorted(spec))}")
-    return out
+    builders = {
+        "none": lambda p: NoDisturbance(dofs),
+        "paper": lambda p: PaperDisturbance(dofs, float(p.pop("scale", 1.0))),
+        "sines": lambda p: SinusoidalDisturbance(dofs, p.pop("bias", 0.0), p.pop("amplitude"), p.pop("omega"),
+                                                 p.pop("phase", 0.0)),
+    }
+    return build_from_table("disturbance", kind, spec, builders)

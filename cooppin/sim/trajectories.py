@@ -173,6 +173,27 @@ def ellipse(center: Sequence[float], ax: float, ay: float, omega: float, theta: 
     )
 
 
+def build_from_table(what: str, kind, spec: dict, builders: Mapping) -> object:
+    """``builders[kind](spec)``, where each builder pops its parameters from ``spec``.
+
+    Shared by the scenario tables that name a ``kind`` (trajectories, disturbances).
+
+    Raises:
+        ScenarioError: Unknown kind, a missing parameter, a bad value, or parameters left over.
+    """
+    if kind not in builders:
+        raise ScenarioError(f"unknown {what} kind {kind!r}; choose one of: {', '.join(sorted(builders))}")
+    try:
+        built = builders[kind](spec)
+    except KeyError as exc:
+        raise ScenarioError(f"{what} {kind!r} needs parameter {exc.args[0]!r}") from None
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(f"{what} {kind!r}: {exc}") from None
+    if spec:
+        raise ScenarioError(f"{what} {kind!r} has unknown parameters: {', '.join(sorted(spec))}")
+    return built
+
+
 def trajectory_from_dict(spec: Mapping) -> Trajectory:
     """Build a trajectory from a scenario table (``kind = ...`` plus parameters).
 
@@ -189,14 +210,4 @@ def trajectory_from_dict(spec: Mapping) -> Trajectory:
         "circle": lambda p: circle(p.pop("center"), p.pop("radius"), p.pop("omega"), p.pop("theta", 0.0)),
         "ellipse": lambda p: ellipse(p.pop("center"), p.pop("ax"), p.pop("ay"), p.pop("omega"), p.pop("theta", 0.0)),
     }
-    if kind not in builders:
-        raise ScenarioError(f"unknown trajectory kind {kind!r}; choose one of: {', '.join(sorted(builders))}")
-    try:
-        trajectory = builders[kind](spec)
-    except KeyError as exc:
-        raise ScenarioError(f"trajectory {kind!r} needs parameter {exc.args[0]!r}") from None
-    except (TypeError, ValueError) as exc:
-        raise ScenarioError(f"trajectory {kind!r}: {exc}") from None
-    if spec:
-        raise ScenarioError(f"trajectory {kind!r} has unknown parameters: {', '.join(sorted(spec))}")
-    return trajectory
+    return build_from_table("trajectory", kind, spec, builders)
