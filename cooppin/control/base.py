@@ -87,6 +87,26 @@ class Kinematics:
             worst = max(worst, c)
         return worst
 
+    def check_conditioning(self, q: np.ndarray, pose) -> tuple[float, float]:
+        """(largest cond(J_ei), cond(J_o^T J_o)) from one batched SVD.
+
+        Raises:
+            SingularityError: Past :data:`JE_COND_MAX` or :data:`JOJ_COND_MAX`.
+        """
+        from cooppin.errors import SingularityError
+        from cooppin.system.grasp import JOJ_COND_MAX
+
+        jacobians = self.arm_jacobians(q)
+        J_o = self.grasps.force_matrices(pose)[0]
+        sv = np.linalg.svd(np.stack([*jacobians, J_o.T @ J_o]), compute_uv=False)
+        conds = np.where(sv[:, -1] > 0, sv[:, 0] / np.where(sv[:, -1] > 0, sv[:, -1], 1.0), np.inf)
+        for arm, c in zip(self._arms, conds[:-1]):
+            if not c < JE_COND_MAX:
+                raise SingularityError(f"{arm.name}: J_e is singular (condition number {c:.3g} > {JE_COND_MAX:.0e})")
+        if not conds[-1] < JOJ_COND_MAX:
+            raise SingularityError(f"J_o^T J_o is singular (condition number {conds[-1]:.3g} > {JOJ_COND_MAX:.0e})")
+        return float(np.max(conds[:-1])), float(conds[-1])
+
     def grasp_matrix(self, pose) -> np.ndarray:
         """J_o(x_o), eq. (10)."""
         return self.grasps.stacked(pose)

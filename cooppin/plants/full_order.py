@@ -62,6 +62,12 @@ class FullOrderPlant(Plant):
         # Right-hand sides [b | E]: column 0 for tau = 0, columns 1..N the unit torques.
         self._rhs_template = np.zeros((self._size, 1 + s.N))
         self._rhs_template[: s.N, 1:] = np.eye(s.N)
+        # Constant parts of the KKT matrix and right-hand side (a planar payload's D_o, and -G_o).
+        self._K0 = np.zeros((self._size, self._size))
+        if s.n == 3:
+            self._K0[s.N : s.N + 3, s.N : s.N + 3] = s.payload.mass_matrix(None)
+        self._b0 = np.zeros(self._size)
+        self._b0[s.N : s.N + s.n] = -s.payload.gravity_vector(None)
 
     @property
     def state_dim(self) -> int:
@@ -96,16 +102,14 @@ class FullOrderPlant(Plant):
         ts = s.task
         q, xc, dq, v = self.split_state(state)
         pose = ts.from_coords(xc)
-        tds = s.split_joints(tau_d) if tau_d is not None else None
         J_oi, dJ_oi, targets = s.grasps.kinematics(pose, v)
         n, N = s.n, s.N
-        K = np.zeros((self._size, self._size))
-        b = np.zeros(self._size)
         kp, kd = self.baumgarte
         io = N  # payload rows
-        K[io : io + n, io : io + n] = s.payload.mass_matrix(pose)
-        b[io : io + n] = -s.payload.gravity_vector(pose)
+        K = self._K0.copy()  # zeros, with the planar payload's constant D_o in place
+        b = self._b0.copy()  # zeros, with -G_o in place
         if n == 6:
+            K[io : io + n, io : io + n] = s.payload.mass_matrix(pose)
             b[io : io + n] -= s.payload.coriolis_matrix(pose, v) @ v
         gaps_p, gaps_v = [], []
         for i, (arm, sl) in enumerate(zip(s.arms, s.joint_slices)):
@@ -114,7 +118,7 @@ class FullOrderPlant(Plant):
             ic = N + n + i * n  # this grasp's force / constraint rows
             K[sl, sl] = D
             K[sl, ic : ic + n] = J.T
-            b[sl] = -h if tds is None else tds[i] - h
+            b[sl] = -h if tau_d is None else tau_d[sl] - h
             K[io : io + n, ic : ic + n] = -J_oi[i].T
             K[ic : ic + n, sl] = J
             K[ic : ic + n, io : io + n] = -J_oi[i]

@@ -220,8 +220,9 @@ class Simulation:
         out = prep.output(tau)
         s = self.system
         kin = self.controller.kin
-        worst["je"] = max(worst["je"], kin.check_arm_jacobians(kin.arm_jacobians(meas.q)))
-        worst["jo"] = max(worst["jo"], s.grasps.check_conditioning(s.grasps.force_matrices(meas.pose)[0]))
+        cond_je, cond_jo = kin.check_conditioning(meas.q, meas.pose)
+        worst["je"] = max(worst["je"], cond_je)
+        worst["jo"] = max(worst["jo"], cond_jo)
         worst["cp"] = max(worst["cp"], out.closure_position)
         worst["cv"] = max(worst["cv"], out.closure_velocity)
         task = s.task
