@@ -74,19 +74,6 @@ class Kinematics:
         """J_ei(q_i) for every arm (world-aligned task rows)."""
         return [arm.jacobian(q[sl]) for arm, sl in zip(self._arms, self.slices)]
 
-    def check_arm_jacobians(self, jacobians: Sequence[np.ndarray]) -> float:
-        """Largest cond(J_ei); raises SingularityError past :data:`JE_COND_MAX`."""
-        from cooppin.errors import SingularityError
-
-        worst = 0.0
-        for arm, J in zip(self._arms, jacobians):
-            sv = np.linalg.svd(J, compute_uv=False)
-            c = float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")
-            if not c < JE_COND_MAX:
-                raise SingularityError(f"{arm.name}: J_e is singular (condition number {c:.3g} > {JE_COND_MAX:.0e})")
-            worst = max(worst, c)
-        return worst
-
     def check_conditioning(self, q: np.ndarray, pose) -> tuple[float, float]:
         """(largest cond(J_ei), cond(J_o^T J_o)) from one batched SVD.
 
