@@ -62,3 +62,24 @@ def test_circle_is_a_circle():
 def test_bad_specs(spec, msg):
     with pytest.raises(ScenarioError, match=msg):
         trajectory_from_dict(spec)
+
+
+def test_figure_eight_spatial_derivatives():
+    """Position rates by differences; angular velocity from log(R(t+h) R(t-h)^T) / 2h (world axes)."""
+    import pinocchio as pin
+
+    from cooppin.sim.trajectories import FigureEight
+
+    traj = trajectory_from_dict({"kind": "figure_eight", "center": [0.4, 0.0, 0.3], "a": 0.08, "b": 0.05,
+                                 "omega": 1.3, "tilt": 0.3, "yaw": 0.2, "omega_yaw": 0.7, "rpy": [0.1, -0.2, 0.3]})
+    assert isinstance(traj, FigureEight) and traj.dim == 6
+    for t in np.linspace(0.0, 5.0, 21):
+        x, dx, ddx = traj.sample(t)
+        xp, dxp, _ = traj.sample(t + H)
+        xm, dxm, _ = traj.sample(t - H)
+        np.testing.assert_allclose(dx[:3], (xp[:3] - xm[:3]) / (2 * H), atol=1e-8)
+        w = pin.log3(pin.exp3(xp[3:]) @ pin.exp3(xm[3:]).T) / (2 * H)
+        np.testing.assert_allclose(dx[3:], w, atol=1e-8)
+        np.testing.assert_allclose(ddx, (dxp - dxm) / (2 * H), atol=1e-7)
+    with pytest.raises(ScenarioError, match="needs parameter 'omega'"):
+        trajectory_from_dict({"kind": "figure_eight", "center": [0, 0, 0], "a": 0.1, "b": 0.1})

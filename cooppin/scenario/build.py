@@ -121,6 +121,18 @@ def resolve_branches(scenario: Scenario, system: CooperativeSystem, pose0) -> tu
     return tuple(out)
 
 
+def _seeds(scenario: Scenario, system: CooperativeSystem):
+    """Per-arm numeric-IK seeds from the scenario (None where not given), or None."""
+    if all(spec.q_seed is None for spec in scenario.arms):
+        return None
+    out = []
+    for spec, arm in zip(scenario.arms, system.arms):
+        if spec.q_seed is not None and len(spec.q_seed) != arm.dof:
+            raise ScenarioError(f"{spec.name}: q_seed has {len(spec.q_seed)} values; the arm has {arm.dof} joints")
+        out.append(None if spec.q_seed is None else np.asarray(spec.q_seed, dtype=float))
+    return out
+
+
 def initial_condition(scenario: Scenario, system: CooperativeSystem, trajectory: Trajectory) -> InitialCondition:
     """A consistent initial state (see the module docstring).
 
@@ -136,7 +148,8 @@ def initial_condition(scenario: Scenario, system: CooperativeSystem, trajectory:
         pose0 = task.from_vector(x0)
         try:
             branches = resolve_branches(scenario, system, pose0)
-            q0 = system.joint_positions(pose0, branches=branches)
+            seeds = _seeds(scenario, system)
+            q0 = system.joint_positions(pose0, seeds=seeds, branches=branches)
         except KinematicsError as exc:
             raise ScenarioError(f"unreachable start x_od(0) = {np.round(x0, 4).tolist()}: {exc}") from None
         return InitialCondition(q0, pose0, zero, mode, None, branches)

@@ -166,6 +166,7 @@ def _build(path: Path, raw: dict, case, initial_override) -> Scenario:
                 grasp_xyz=at.vector("grasp_xyz", 3),
                 grasp_rpy=at.vector("grasp_rpy", 3, required=False, default=[0.0, 0.0, 0.0]),
                 elbow=at.string("elbow", required=False, default="outward", choices=ELBOW_CHOICES),
+                q_seed=at.vector("q_seed", None, required=False),
             )
         )
         at.done()

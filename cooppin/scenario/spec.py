@@ -22,6 +22,8 @@ class ArmSpec:
         base_xyz, base_rpy: Placement of the URDF root in the world [m, rad].
         grasp_xyz, grasp_rpy: End-effector frame in the payload frame [m, rad].
         elbow: Starting IK branch of a planar 3R (see :data:`ELBOW_CHOICES`).
+        q_seed: Starting guess [rad] for numeric IK (arms without closed-form
+            IK, e.g. a UR5): it picks the branch the run starts on.
     """
 
     name: str
@@ -32,6 +34,7 @@ class ArmSpec:
     grasp_xyz: tuple[float, float, float]
     grasp_rpy: tuple[float, float, float]
     elbow: str | None = "outward"
+    q_seed: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True)

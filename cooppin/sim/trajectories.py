@@ -173,6 +173,62 @@ def ellipse(center: Sequence[float], ax: float, ay: float, omega: float, theta: 
     )
 
 
+@dataclass(frozen=True)
+class FigureEight(Trajectory):
+    """A spatial figure-eight with a slow yaw (6-D: position, then rotation vector).
+
+    Position: ``c + R_tilt [a sin(w t), b sin(2 w t), 0]`` with ``R_tilt`` a
+    rotation by ``tilt`` [rad] about the world x axis. Orientation:
+    ``R(t) = Rz(psi(t)) R_0`` with ``psi(t) = yaw sin(w_yaw t)`` and ``R_0``
+    from roll-pitch-yaw ``rpy``; the angular velocity is ``psi'(t) z`` in
+    world axes (so dx_od = (v, w) is world-aligned, as the task space's).
+    The pose is written as position and rotation vector (SO(3) log of R).
+    """
+
+    center: tuple[float, float, float]
+    a: float
+    b: float
+    omega: float
+    tilt: float = 0.0
+    yaw: float = 0.0
+    omega_yaw: float = 0.0
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    kind = "figure_eight"
+    dim = 6
+
+    def __post_init__(self):
+        vals = [*self.center, self.a, self.b, self.omega, self.tilt, self.yaw, self.omega_yaw, *self.rpy]
+        if len(self.center) != 3 or len(self.rpy) != 3 or not np.all(np.isfinite(vals)):
+            raise ScenarioError("figure_eight: center and rpy need 3 finite values; the rest finite numbers")
+        import pinocchio as pin
+
+        c, s = math.cos(self.tilt), math.sin(self.tilt)
+        object.__setattr__(self, "_tilt", np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]]))
+        object.__setattr__(self, "_R0", pin.rpy.rpyToMatrix(np.asarray(self.rpy, dtype=float)))
+
+    def sample(self, t):
+        import pinocchio as pin
+
+        w = self.omega
+        s1, c1, s2, c2 = math.sin(w * t), math.cos(w * t), math.sin(2 * w * t), math.cos(2 * w * t)
+        T = self._tilt
+        p = np.asarray(self.center, dtype=float) + T @ np.array([self.a * s1, self.b * s2, 0.0])
+        v = T @ np.array([self.a * w * c1, 2 * self.b * w * c2, 0.0])
+        acc = T @ np.array([-self.a * w * w * s1, -4 * self.b * w * w * s2, 0.0])
+        wy = self.omega_yaw
+        psi = self.yaw * math.sin(wy * t)
+        dpsi = self.yaw * wy * math.cos(wy * t)
+        ddpsi = -self.yaw * wy * wy * math.sin(wy * t)
+        cz, sz = math.cos(psi), math.sin(psi)
+        R = np.array([[cz, -sz, 0.0], [sz, cz, 0.0], [0.0, 0.0, 1.0]]) @ self._R0
+        x = np.concatenate([p, pin.log3(R)])
+        return x, np.concatenate([v, [0.0, 0.0, dpsi]]), np.concatenate([acc, [0.0, 0.0, ddpsi]])
+
+    def params(self):
+        return {"center": list(self.center), "a": self.a, "b": self.b, "omega": self.omega, "tilt": self.tilt,
+                "yaw": self.yaw, "omega_yaw": self.omega_yaw, "rpy": list(self.rpy)}
+
+
 def build_from_table(what: str, kind, spec: dict, builders: Mapping) -> object:
     """``builders[kind](spec)``, where each builder pops its parameters from ``spec``.
 
@@ -209,5 +265,9 @@ def trajectory_from_dict(spec: Mapping) -> Trajectory:
         "sum_of_sines": lambda p: SumOfSines(p.pop("offset"), p.pop("amplitude"), p.pop("omega"), p.pop("phase")),
         "circle": lambda p: circle(p.pop("center"), p.pop("radius"), p.pop("omega"), p.pop("theta", 0.0)),
         "ellipse": lambda p: ellipse(p.pop("center"), p.pop("ax"), p.pop("ay"), p.pop("omega"), p.pop("theta", 0.0)),
+        "figure_eight": lambda p: FigureEight(tuple(p.pop("center")), float(p.pop("a")), float(p.pop("b")),
+                                              float(p.pop("omega")), float(p.pop("tilt", 0.0)),
+                                              float(p.pop("yaw", 0.0)), float(p.pop("omega_yaw", 0.0)),
+                                              tuple(p.pop("rpy", (0.0, 0.0, 0.0)))),
     }
     return build_from_table("trajectory", kind, spec, builders)

@@ -1,0 +1,120 @@
+"""Beyond the paper's example: three planar arms, and two UR5s in the 6-D task space.
+
+The same code paths as the paper's scenario: the two plants agree, the record
+satisfies eqs. (1), (9), the closure and the force split, energy is conserved
+without torques, and every controller tracks.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import REPO
+from scipy.integrate import solve_ivp
+
+from cooppin.plants import FullOrderPlant
+from cooppin.record import load_record
+from cooppin.record.check import check_record
+from cooppin.runner import RunOptions, simulate
+from cooppin.scenario import build_system, build_trajectory, initial_condition, load_scenario
+
+SCENARIOS = {"three_arms": REPO / "scenarios" / "three_arms.toml", "two_ur5": REPO / "scenarios" / "two_ur5.toml"}
+DURATION = 0.3  # [s]
+
+
+@pytest.fixture(scope="module", params=list(SCENARIOS))
+def name(request):
+    return request.param
+
+
+@pytest.fixture(scope="module")
+def both_plants(name, tmp_path_factory):
+    """NPID runs on both plants at tight tolerances, and their records."""
+    out = {}
+    for plant in ("full", "reduced"):
+        folder = tmp_path_factory.mktemp(f"{name}-{plant}")
+        simulate(RunOptions(scenario=SCENARIOS[name], plant=plant, controller="npid", duration=DURATION,
+                            rtol=1e-9, atol=1e-9), out=folder, progress=False)
+        out[plant] = load_record(folder)
+    out["folder"] = folder
+    return out
+
+
+def test_layout(name):
+    sc = load_scenario(SCENARIOS[name])
+    system = build_system(sc)
+    if name == "three_arms":
+        assert (system.m, system.n) == (3, 3)
+        assert system.grasps.stacked(np.zeros(3)).shape == (9, 3)
+    else:
+        assert (system.m, system.n, system.N) == (2, 6, 12)
+    J_o = system.grasps.stacked(initial_condition(sc, system, build_trajectory(sc)).pose0)
+    assert np.linalg.matrix_rank(system.grasps.null_projector(J_o)) == (system.m - 1) * system.n
+
+
+def test_full_and_reduced_plants_agree(both_plants):
+    full, reduced = both_plants["full"], both_plants["reduced"]
+    assert full.summary["status"] == reduced.summary["status"] == "ok"
+    assert np.abs(full.task("xo") - reduced.task("xo")).max() < 1e-6
+    assert np.abs(full.joints("q") - reduced.joints("q")).max() < 1e-6
+    scale = np.abs(full.grasp("Fe")).max()
+    assert np.abs(full.grasp("FI") - reduced.grasp("FI")).max() < 1e-5 * scale
+
+
+def test_record_satisfies_the_equations(both_plants):
+    for plant in ("full", "reduced"):
+        rec = both_plants[plant]
+        worst = check_record(rec, every=4)
+        for key in ("eq1", "eq9", "split", "null_space", "error", "metrics"):
+            assert worst[key] < 1e-6, (plant, key, worst[key])
+        assert worst["closure"] < 1e-7
+
+
+def test_energy_conserved_without_torques(name):
+    sc = load_scenario(SCENARIOS[name])
+    system = build_system(sc)
+    ic = initial_condition(sc, system, build_trajectory(sc))
+    plant = FullOrderPlant(system)
+    x0 = plant.initial_state(ic.q0, ic.pose0)
+    zero = np.zeros(system.N)
+    sol = solve_ivp(lambda t, x: plant.derivative(t, x, zero), (0, 0.5), x0, method="DOP853", rtol=1e-10, atol=1e-10)
+
+    def energy(x):
+        q, xc, dq, v = plant.split_state(x)
+        pose = system.task.from_coords(xc)
+        kin = system.kinetic_energy(q, dq, pose, v)
+        return kin + system.potential_energy(q, pose), kin
+
+    E = np.array([energy(x) for x in sol.y.T])
+    assert E[:, 1].max() > 0.5  # it really falls
+    assert np.max(np.abs(E[:, 0] - E[0, 0])) < 1e-6 * max(abs(E[0, 0]), E[:, 1].max())
+
+
+# Bounds on max |e| over the short run, starting at rest on the path: the payload lags the
+# reference's initial velocity |dx_od(0)| (three arms: 0.2 m/s; UR5s: about 0.12 m/s) for the
+# time the damping needs, M_c / kappa_d (a few kg over 200 N s/m for the PID, tens of times less
+# for the NPID), plus the static sag of an uncompensated load over kappa_p: for the linear PID
+# that dominates (three 3R arms' weight seen at the plate, G_c about 20 N, over 800 N/m: 2.5 cm).
+# The UR5 arms' weight (about 10 N m per joint) is far larger still, so their PID bound is wider.
+BOUNDS = {("three_arms", "pid"): 0.05, ("three_arms", "npid"): 0.005, ("three_arms", "cnn"): 0.005,
+          ("two_ur5", "pid"): 0.25, ("two_ur5", "npid"): 0.01, ("two_ur5", "cnn"): 0.01}
+
+
+@pytest.mark.parametrize("controller", ["pid", "npid", "cnn"])
+def test_every_controller_tracks(name, controller):
+    _, result, info = simulate(RunOptions(scenario=SCENARIOS[name], controller=controller, duration=DURATION),
+                               progress=False)
+    assert info["status"] == "ok"
+    err = np.abs(result.data["e"]).max()
+    assert 0 < err < BOUNDS[(name, controller)], err
+
+
+def test_refusals():
+    """A redundant arm (panda, 7 joints) and an under-actuated one are refused for the task."""
+    from cooppin.errors import DOFMismatch
+    from cooppin.model import Arm
+
+    with pytest.raises(DOFMismatch, match="7 joints"):
+        Arm("panda", task="spatial")
+    with pytest.raises(DOFMismatch, match="has 2 joints"):
+        Arm(REPO / "tests" / "data" / "two_link.urdf", ee_frame="ee")
