@@ -9,33 +9,25 @@ looks in the installed package first, then beside the source tree.
 
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 
-_SOURCE_ROOT = Path(__file__).resolve().parents[2]
-
-
-def _installed_dir(kind: str) -> Path | None:
-    try:
-        base = resources.files(f"cooppin.resources.{kind}")
-    except (ModuleNotFoundError, TypeError):
-        return None
-    path = Path(str(base))
-    return path if path.is_dir() else None
+_HERE = Path(__file__).resolve().parent
+_SOURCE_ROOT = _HERE.parents[1]
 
 
 def resource_dir(kind: str) -> Path:
-    """The folder of shipped files of one kind (``"urdf"``).
+    """The folder of shipped files of one kind (``"urdf"``, ``"scenarios"``).
+
+    An installed cooppin has them as package data beside this file
+    (``cooppin/resources/<kind>``); an editable install or a source checkout
+    has them at the repository's top level.
 
     Raises:
-        FileNotFoundError: If neither the installed package nor the source tree has it.
+        FileNotFoundError: If neither place has it.
     """
-    installed = _installed_dir(kind)
-    if installed is not None and any(installed.iterdir()):
-        return installed
-    source = _SOURCE_ROOT / kind
-    if source.is_dir():
-        return source
+    for folder in (_HERE / kind, _SOURCE_ROOT / kind):
+        if folder.is_dir() and any(folder.iterdir()):
+            return folder
     raise FileNotFoundError(f"cooppin's {kind}/ folder is missing from this installation")
 
 
