@@ -19,6 +19,15 @@ from cooppin.runner import RunOptions, simulate
 from cooppin.scenario import build_system, build_trajectory, initial_condition, load_scenario
 
 SCENARIOS = {"three_arms": REPO / "scenarios" / "three_arms.toml", "two_ur5": REPO / "scenarios" / "two_ur5.toml"}
+
+
+@pytest.mark.parametrize("controller", ["pid", "npid", "cnn"])
+def test_short_arms_scenario_tracks(controller):
+    """The second planar 3R (urdf/planar_3r_short.urdf) under every controller (bounds as for the paper's)."""
+    _, result, info = simulate(RunOptions(scenario=REPO / "scenarios" / "short_arms.toml", controller=controller,
+                                          duration=0.3), progress=False)
+    assert info["status"] == "ok"
+    assert 0 < np.abs(result.data["e"][:, :2]).max() < {"pid": 0.10, "npid": 0.01, "cnn": 0.01}[controller]
 DURATION = 0.3  # [s]
 
 
@@ -95,9 +104,10 @@ def test_energy_conserved_without_torques(name):
 # time the damping needs, M_c / kappa_d (a few kg over 200 N s/m for the PID, tens of times less
 # for the NPID), plus the static sag of an uncompensated load over kappa_p: for the linear PID
 # that dominates (three 3R arms' weight seen at the plate, G_c about 20 N, over 800 N/m: 2.5 cm).
-# The UR5 arms' weight (about 10 N m per joint) is far larger still, so their PID bound is wider.
+# The UR5 scenario's PID gains are 25x the paper's (its own [controllers.pid]) against arms of
+# about 20 kg: a sag near 1 cm.
 BOUNDS = {("three_arms", "pid"): 0.05, ("three_arms", "npid"): 0.005, ("three_arms", "cnn"): 0.005,
-          ("two_ur5", "pid"): 0.25, ("two_ur5", "npid"): 0.01, ("two_ur5", "cnn"): 0.01}
+          ("two_ur5", "pid"): 0.02, ("two_ur5", "npid"): 0.01, ("two_ur5", "cnn"): 0.01}
 
 
 @pytest.mark.parametrize("controller", ["pid", "npid", "cnn"])

@@ -276,3 +276,28 @@ def paper_figures(records: Mapping[str, Record], folder: str | Path, first_numbe
         fig = draw(records, f"Fig. {first_number + k}{where}: {caption}", names)
         out.append(save_figure(fig, Path(folder) / file))
     return out
+
+
+def record_figures(records: Mapping[str, Record], folder: str | Path, context: str = "",
+                   names: Mapping[str, str] | None = None) -> list[Path]:
+    """The same figures for any scenario: the path, the errors, and per arm (any m) the joint
+    angles, torques and internal wrench. Runs are overlaid; they must share the layout.
+
+    Returns:
+        The written paths: ``xy_path.png``, ``tracking_errors.png``, then
+        ``joint_angles_arm{i}.png``, ``torques_arm{i}.png``, ``internal_force_arm{i}.png``.
+    """
+    first = _check(records)
+    where = f" ({context})" if context else ""
+    plan = [("xy_path", f"payload path in the x-y plane{where}", xy_path_figure),
+            ("tracking_errors", f"tracking errors $e_o = x_{{od}} - x_o${where}", tracking_error_figure)]
+    for i in range(1, first.m + 1):
+        plan += [
+            (f"joint_angles_arm{i}", f"joint angles of arm {i}{where}",
+             lambda r, t, n, i=i: joint_figure(r, "q", i, t, n)),
+            (f"torques_arm{i}", f"control torques of arm {i}{where}",
+             lambda r, t, n, i=i: joint_figure(r, "tau", i, t, n)),
+            (f"internal_force_arm{i}", f"internal wrench $F_I$ of arm {i}{where}",
+             lambda r, t, n, i=i: internal_force_figure(r, i, t, n)),
+        ]
+    return [save_figure(draw(records, title, names), Path(folder) / f"{slug}.png") for slug, title, draw in plan]
