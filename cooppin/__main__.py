@@ -62,7 +62,8 @@ def add_simulate_arguments(p: ArgumentParser) -> None:
     view = p.add_argument_group("viewing (meshcat)")
     view.add_argument("--meshcat", action="store_true",
                       help="show the run in a browser tab (server on 127.0.0.1 only) until Ctrl-C")
-    view.add_argument("--replay", default=None, metavar="DIR", help="show a saved run record; nothing is simulated")
+    view.add_argument("--replay", default=None, metavar="DIR",
+                      help="show a saved run record (with --html: export it); nothing is simulated")
     view.add_argument("--html", default=None, metavar="FILE",
                       help="write one self-contained HTML file of the animated scene (no server, no network)")
     view.add_argument("--hide", action="append", default=[], metavar="OVERLAY",
@@ -93,7 +94,7 @@ def _view(args, record_dir, system=None) -> None:
     if args.html:
         path = export_html(record_dir, args.html, system=system, overlays=overlays)
         print(f"cooppin: wrote {path} (open it in any browser)")
-    if args.meshcat or args.replay:
+    if args.meshcat or (args.replay and not args.html):  # --replay DIR --html FILE only exports
         show_live(record_dir, system=system, overlays=overlays, port=args.port)
 
 
