@@ -98,3 +98,30 @@ def test_metrics_converge_with_tolerance_and_step():
         assert abs(tight[k] - base[k]) < 5e-3 * abs(tight[k]), k
         assert abs(rk4_half[k] - rk4[k]) < 5e-3 * abs(rk4_half[k]), k
         assert abs(rk4_half[k] - tight[k]) < 5e-3 * abs(tight[k]), k
+
+
+def test_loader_refuses_damaged_records(short_run, tmp_path):
+    """A truncated row, a non-number, or a summary whose layout disagrees: one InputError each."""
+    import shutil
+
+    from cooppin.errors import InputError
+
+    _, _, _, _, _, out = short_run
+    for damage, needle in (
+        (lambda text: text + "1.0,2.0\n", "values, the header"),
+        (lambda text: text.replace("\n", "\nfoo" + ",0" * (len(text.splitlines()[0].split(",")) - 1) + "\n", 1),
+         "could not convert"),
+    ):
+        bad = tmp_path / f"bad{len(needle)}"
+        shutil.copytree(out, bad)
+        csv_file = bad / "timeseries.csv"
+        csv_file.write_text(damage(csv_file.read_text()))
+        with pytest.raises(InputError, match=needle):
+            load_record(bad)
+    bad = tmp_path / "layout"
+    shutil.copytree(out, bad)
+    summary = json.loads((bad / "summary.json").read_text())
+    summary["layout"]["dofs"] = [3, 3, 3]
+    (bad / "summary.json").write_text(json.dumps(summary))
+    with pytest.raises(InputError, match="columns do not match"):
+        load_record(bad)

@@ -161,9 +161,21 @@ def load_record(directory: str | Path) -> Record:
             header = next(reader)
         except StopIteration:
             raise InputError(f"{csv_path}: empty file") from None
-        rows = [[float(v) for v in row] for row in reader if row]
-    layout = summary.get("layout", {})
-    n, dofs = int(layout.get("n", 0)), tuple(int(d) for d in layout.get("dofs", ()))
+        rows = []
+        for line, row in enumerate(reader, start=2):
+            if not row:
+                continue
+            if len(row) != len(header):
+                raise InputError(f"{csv_path}: line {line} has {len(row)} values, the header {len(header)}")
+            try:
+                rows.append([float(v) for v in row])
+            except ValueError as exc:
+                raise InputError(f"{csv_path}: line {line}: {exc}") from None
+    layout = summary.get("layout", {}) if isinstance(summary, dict) else {}
+    try:
+        n, dofs = int(layout.get("n", 0)), tuple(int(d) for d in layout.get("dofs", ()))
+    except (TypeError, ValueError):
+        raise InputError(f"{json_path}: malformed layout {layout!r}") from None
     if header != column_names(n, dofs):
         raise InputError(f"{csv_path}: columns do not match the layout in {SUMMARY} (n={n}, dofs={list(dofs)})")
     table = np.array(rows, dtype=float).reshape(-1, len(header))
