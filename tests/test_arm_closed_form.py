@@ -12,7 +12,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import G, PAPER_INERTIAS, PAPER_LENGTHS, PAPER_MASSES, PAPER_URDF, run_cli
+from conftest import PAPER_INERTIAS, PAPER_LENGTHS, PAPER_MASSES, PAPER_URDF, G, run_cli
 
 TOL = 1e-9
 

@@ -9,7 +9,6 @@ from conftest import states_along
 from cooppin.control import (
     Kinematics,
     NPIDController,
-    NPIDGains,
     PIDController,
     PIDGains,
     Reference,

@@ -23,7 +23,6 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-
 from browser import Chromium, pid_alive, processes_using
 
 REPO = Path(__file__).resolve().parents[1]

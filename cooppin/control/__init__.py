@@ -1,6 +1,6 @@
 """Controllers: linear PID (28), nonlinear PID (63), and the internal-force law (34)-(35)."""
 
-from cooppin.control.base import Controller, ControlLaw, Kinematics, Reference, tracking_error
+from cooppin.control.base import ControlLaw, Controller, Kinematics, Reference, tracking_error
 from cooppin.control.internal_force import internal_force_law
 from cooppin.control.npid import NPIDController, NPIDGains, scaled_error
 from cooppin.control.pid import PIDController, PIDGains

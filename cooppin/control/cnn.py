@@ -64,7 +64,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cooppin.control.base import Controller, ControlLaw, Kinematics, Reference, diagonal, tracking_error
+from cooppin.control.base import ControlLaw, Controller, Kinematics, Reference, diagonal, tracking_error
 from cooppin.errors import OptionError
 from cooppin.plants.base import Measurement
 

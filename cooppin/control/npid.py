@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cooppin.control.base import Controller, ControlLaw, Kinematics, diagonal, tracking_error
+from cooppin.control.base import ControlLaw, Controller, Kinematics, diagonal, tracking_error
 from cooppin.control.internal_force import internal_force_law
 from cooppin.control.pid import PAPER_FORCE_KI, PAPER_KD, PAPER_KI, PAPER_KP
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cooppin.control.base import Controller, ControlLaw, Kinematics, diagonal, tracking_error
+from cooppin.control.base import ControlLaw, Controller, Kinematics, diagonal, tracking_error
 from cooppin.control.internal_force import internal_force_law
 
 #: The paper's gains (Section 5), diagonals.

@@ -115,8 +115,8 @@ def _read_bytes(path: Path) -> bytes:
 
 def _parse(path: Path, raw: bytes):
     """Parse with a hardened lxml parser, then hand the tree to yourdfpy."""
-    from lxml import etree
     import yourdfpy
+    from lxml import etree
 
     if _UNSAFE_XML.search(raw):
         raise URDFError(path, "XML with a DOCTYPE or entity declarations is refused (not expanded)")

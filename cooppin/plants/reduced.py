@@ -82,7 +82,7 @@ class _ReducedPrepared(Prepared):
         ddx_gain = Minv @ Abar.T  # n x N
         N = s.N
         ddq0, ddq_gain, F0, Fg = [], [], [], []
-        for i, (t, A, dA, dqi, td, sl) in enumerate(zip(terms.arms, terms.A, terms.dA, terms.dq, tds, s.joint_slices)):
+        for t, A, dA, dqi, td, sl in zip(terms.arms, terms.A, terms.dA, terms.dq, tds, s.joint_slices):
             d0 = A @ ddx0 + dA @ v
             dg = A @ ddx_gain
             JinvT = inv(t.J).T

@@ -99,7 +99,7 @@ def check_record(record: Record | str | Path, every: int = 1) -> dict:
     rec = load_record(record) if not isinstance(record, Record) else record
     sc = rec.summary["scenario"]
     task = sc["task"]
-    n, dofs = rec.n, rec.dofs
+    n = rec.n
     gravity = np.array(sc["gravity"], dtype=float)
     arms = [_ArmCheck(a, gravity, task) for a in sc["arms"]]
     payload = sc["payload"]

@@ -457,7 +457,7 @@ def format_report(r: dict) -> str:
     add(f"  varpi {eq_varpi} = {_f(r['varpi'])}{note}")
     add("")
     add("Gain selection (smallest factor for which every condition holds; log grid, then bisection):")
-    for key, sel in r["gain_selection"].items():
+    for sel in r["gain_selection"].values():
         if not isinstance(sel, dict):
             continue
         if sel["factor"] is None:
