@@ -125,3 +125,14 @@ def test_loader_refuses_damaged_records(short_run, tmp_path):
     (bad / "summary.json").write_text(json.dumps(summary))
     with pytest.raises(InputError, match="columns do not match"):
         load_record(bad)
+
+
+def test_runaway_guard_stops_cleanly(monkeypatch, tmp_path):
+    """An integration that needs absurdly many evaluations stops with a reason and keeps its samples."""
+    from cooppin.sim import integrators
+
+    monkeypatch.setattr(integrators, "MAX_EVALUATIONS_PER_SECOND", 200)
+    _, result, info = simulate(RunOptions(controller="npid", duration=0.5), out=tmp_path / "r", progress=False)
+    assert not result.ok and "evaluations" in info["status"]
+    assert 0 < result.t.size < 101
+    assert load_record(tmp_path / "r").t.size == result.t.size

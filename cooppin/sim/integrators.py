@@ -33,6 +33,10 @@ from scipy import integrate as sci
 
 from cooppin.errors import OptionError, SimulationError
 
+#: Runaway guard: a run stops once it has made this many closed-loop evaluations per
+#: simulated second (the default run needs about 780 per second; RK4 at 0.1 ms, 40,000).
+MAX_EVALUATIONS_PER_SECOND = 200_000
+
 ADAPTIVE = {"lsoda": sci.LSODA, "radau": sci.Radau, "bdf": sci.BDF, "rk45": sci.RK45, "dop853": sci.DOP853}
 METHODS = tuple(ADAPTIVE) + ("rk4",)
 
@@ -81,14 +85,20 @@ class IntegrationStats:
 
 
 class Counted:
-    """Wrap a right-hand side to count its evaluations."""
+    """Wrap a right-hand side to count its evaluations, and stop a runaway integration."""
 
-    def __init__(self, fun: Callable[[float, np.ndarray], np.ndarray]):
+    def __init__(self, fun: Callable[[float, np.ndarray], np.ndarray], limit: int | None = None):
         self.fun = fun
         self.count = 0
+        self.limit = limit
 
     def __call__(self, t, y):
         self.count += 1
+        if self.limit is not None and self.count > self.limit:
+            raise SimulationError(
+                f"more than {self.limit} evaluations by t = {t:.6g} s ({MAX_EVALUATIONS_PER_SECOND} per simulated "
+                "second): the closed loop is diverging or far stiffer than this integrator handles"
+            )
         return self.fun(t, y)
 
 
@@ -107,7 +117,7 @@ def integrate(
     Exceptions from ``fun`` or ``on_sample`` propagate; ``stats`` (passed in
     the exception's ``stats`` attribute for cooppin errors) says how far it got.
     """
-    counted = Counted(fun)
+    counted = Counted(fun, limit=int(MAX_EVALUATIONS_PER_SECOND * max(duration, 0.05)))
     stats = IntegrationStats()
     samples = list(sample_times)
     k = 0
