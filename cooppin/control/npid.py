@@ -19,9 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cooppin.control.base import ControlLaw, Controller, Kinematics, diagonal, tracking_error
-from cooppin.control.internal_force import internal_force_law
-from cooppin.control.pid import PAPER_FORCE_KI, PAPER_KD, PAPER_KI, PAPER_KP
+from cooppin.control.base import Kinematics, diagonal
+from cooppin.control.pid import PAPER_FORCE_KI, PAPER_KD, PAPER_KI, PAPER_KP, PIDController
 
 #: The paper's nonlinear-gain parameters (Section 5), diagonals.
 PAPER_K0, PAPER_K1 = 20.0, 200.0
@@ -55,32 +54,22 @@ def scaled_error(e: np.ndarray, de: np.ndarray, k0: np.ndarray, k1: np.ndarray) 
     return k * e, (k + dk_de * e) * de
 
 
-class NPIDController(Controller):
-    """Nonlinear PID (63), (65) with the internal-force law (34)-(35)."""
+class NPIDController(PIDController):
+    """Nonlinear PID (63), (65) with the internal-force law (34)-(35): the PID of
+    :class:`~cooppin.control.pid.PIDController` acting on g = k(e) e, with z = int g."""
 
     name = "npid"
 
     def __init__(self, kinematics: Kinematics, gains: NPIDGains | None = None):
-        self.gains = gains if gains is not None else NPIDGains.make(kinematics.n, kinematics.m)
-        super().__init__(kinematics)
+        super().__init__(kinematics, gains)
 
-    @property
-    def state_dim(self) -> int:
-        return self.kin.n
+    @staticmethod
+    def default_gains(kinematics: Kinematics):
+        return NPIDGains.make(kinematics.n, kinematics.m)
 
-    def command(self, g, dg, z) -> np.ndarray:
-        """u of eq. (63) from the scaled error g, its rate dg/dt and z = int g."""
-        gn = self.gains
-        return gn.kp * g + gn.ki * z + gn.kd * dg
-
-    def law(self, meas, ref, z) -> ControlLaw:
-        e, de = tracking_error(self.kin, ref, meas)
-        g, dg = scaled_error(e, de, self.gains.k0, self.gains.k1)
-        return internal_force_law(self.kin, meas, ref, self.command(g, dg, z), self.gains.force_ki, state_rate=g)
-
-    def state_derivative(self, meas, ref, z, F_e) -> np.ndarray:
-        e, de = tracking_error(self.kin, ref, meas)
-        return scaled_error(e, de, self.gains.k0, self.gains.k1)[0]
+    def scaled(self, e: np.ndarray, de: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """g = k(e) e of (65) and dg/dt."""
+        return scaled_error(e, de, self.gains.k0, self.gains.k1)
 
     def parameters(self) -> dict[str, list]:
         g = self.gains

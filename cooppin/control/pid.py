@@ -37,29 +37,42 @@ class PIDGains:
 
 
 class PIDController(Controller):
-    """Linear PID (28) with the internal-force law (34)-(35)."""
+    """Linear PID (28) with the internal-force law (34)-(35).
+
+    The nonlinear PID (63) has the same structure on a scaled error g(e):
+    :class:`~cooppin.control.npid.NPIDController` overrides :meth:`scaled`.
+    """
 
     name = "pid"
 
     def __init__(self, kinematics: Kinematics, gains: PIDGains | None = None):
-        self.gains = gains if gains is not None else PIDGains.make(kinematics.n, kinematics.m)
+        self.gains = gains if gains is not None else self.default_gains(kinematics)
         super().__init__(kinematics)
+
+    @staticmethod
+    def default_gains(kinematics: Kinematics):
+        """The paper's gains for this task dimension and number of arms."""
+        return PIDGains.make(kinematics.n, kinematics.m)
 
     @property
     def state_dim(self) -> int:
         return self.kin.n
 
-    def command(self, e, de, z) -> np.ndarray:
-        """u of eq. (28)."""
-        g = self.gains
-        return g.kd * de + g.kp * e + g.ki * z
+    def scaled(self, e: np.ndarray, de: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The error the PID acts on and its rate: e itself for the linear PID."""
+        return e, de
+
+    def command(self, g, dg, z) -> np.ndarray:
+        """u = kappa_d dg + kappa_p g + kappa_I z: eq. (28) with g = e, eq. (63) with g = k(e) e."""
+        gains = self.gains
+        return gains.kd * dg + gains.kp * g + gains.ki * z
 
     def law(self, meas, ref, z) -> ControlLaw:
-        e, de = tracking_error(self.kin, ref, meas)
-        return internal_force_law(self.kin, meas, ref, self.command(e, de, z), self.gains.force_ki, state_rate=e)
+        g, dg = self.scaled(*tracking_error(self.kin, ref, meas))
+        return internal_force_law(self.kin, meas, ref, self.command(g, dg, z), self.gains.force_ki, state_rate=g)
 
     def state_derivative(self, meas, ref, z, F_e) -> np.ndarray:
-        return tracking_error(self.kin, ref, meas)[0]
+        return self.scaled(*tracking_error(self.kin, ref, meas))[0]
 
     def parameters(self) -> dict[str, list]:
         g = self.gains
