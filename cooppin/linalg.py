@@ -1,11 +1,18 @@
-"""Small dense linear algebra without numpy.linalg's per-call overhead.
+"""Small dense linear algebra without numpy.linalg's per-call overhead, for one
+matrix or a batch of them.
 
 The closed loop solves a handful of small systems (3x3 to 15x15) at every
 evaluation; ``numpy.linalg`` spends most of its time there on argument
 checking and dispatch (about 10 us per call on the project's machines, against
-2 us for LAPACK's dgesv called through scipy). These wrappers call LAPACK
-directly and raise ``numpy.linalg.LinAlgError`` for a singular matrix, as
-numpy would.
+2 us for LAPACK's dgesv called through scipy). For one matrix these wrappers
+call LAPACK directly; for a stack of matrices (leading batch axes, as when the
+simulation loop evaluates many states at once) they use numpy's batched
+solver, whose overhead is then shared by the whole stack. Either way a
+singular matrix raises ``numpy.linalg.LinAlgError``.
+
+Batch convention: a stack of matrices is ``(..., r, c)`` and a stack of vectors
+``(..., r)``; :func:`mv` multiplies the two without the ambiguity of ``@``
+between a 3-D and a 2-D array.
 """
 
 from __future__ import annotations
@@ -17,13 +24,33 @@ _dgesv = lapack.dgesv
 
 
 def solve(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """X with A X = B (A square; B a vector or a matrix). A and B are not modified."""
-    _, _, x, info = _dgesv(A, B)
-    if info != 0:
-        raise np.linalg.LinAlgError(f"singular matrix (LAPACK dgesv info {info})")
-    return x
+    """X with A X = B. A: (n, n) or a stack (..., n, n); B: a vector (n) / matrix (n, k),
+    or, with a stacked A, a stack of vectors (..., n) or matrices (..., n, k).
+    A and B are not modified."""
+    if A.ndim == 2:
+        _, _, x, info = _dgesv(A, B)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"singular matrix (LAPACK dgesv info {info})")
+        return x
+    if B.ndim == A.ndim - 1:
+        return np.linalg.solve(A, B[..., None])[..., 0]
+    return np.linalg.solve(A, B)
 
 
 def inv(A: np.ndarray) -> np.ndarray:
-    """A^-1 for a small square A."""
-    return solve(A, np.eye(A.shape[0]))
+    """A^-1 for a small square A, or for each of a stack (..., n, n)."""
+    if A.ndim == 2:
+        return solve(A, np.eye(A.shape[0]))
+    return np.linalg.inv(A)
+
+
+def mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """A x for a matrix or stack of matrices A (..., r, c) and a vector or stack of vectors x (..., c)."""
+    if A.ndim == 2 and x.ndim == 1:
+        return A @ x
+    return (A @ x[..., None])[..., 0]
+
+
+def transpose(A: np.ndarray) -> np.ndarray:
+    """A^T of a matrix, or of each matrix of a stack (..., r, c) -> (..., c, r)."""
+    return A.mT

@@ -21,9 +21,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from cooppin.errors import OptionError
+from cooppin.errors import OptionError, SingularityError
 from cooppin.plants.base import Measurement
 from cooppin.system.cooperative import JE_COND_MAX, CooperativeSystem
+from cooppin.system.grasp import JOJ_COND_MAX
 
 
 class Reference(NamedTuple):
@@ -63,6 +64,7 @@ class Kinematics:
 
     def __init__(self, system: CooperativeSystem):
         self._arms = system.arms
+        self._stack = system.stack
         self.grasps = system.grasps
         self.task = system.task
         self.n, self.m, self.N = system.n, system.m, system.N
@@ -74,25 +76,39 @@ class Kinematics:
         """J_ei(q_i) for every arm (world-aligned task rows)."""
         return [arm.jacobian(q[sl]) for arm, sl in zip(self._arms, self.slices)]
 
+    def joint_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """J_e = blockdiag(J_ei(q_i)) of eq. (3), mn x N (B x mn x N for a batch of q)."""
+        return self._stack.jacobian(q)
+
+    def condition_numbers(self, q: np.ndarray, pose) -> np.ndarray:
+        """[cond(J_e1), ..., cond(J_em), cond(J_o^T J_o)] from one batched SVD (inf when singular);
+        for a batch of states (planar), one row per state."""
+        J = self.joint_jacobian(q)
+        n = self.n
+        blocks = [J[..., i * n : (i + 1) * n, sl] for i, sl in enumerate(self.slices)]
+        J_o = self.grasps.force_matrices(pose)[0]
+        stack = np.stack([*blocks, J_o.mT @ J_o], axis=-3)
+        sv = np.linalg.svd(stack, compute_uv=False)
+        small = sv[..., -1]
+        return np.where(small > 0, sv[..., 0] / np.where(small > 0, small, 1.0), np.inf)
+
     def check_conditioning(self, q: np.ndarray, pose) -> tuple[float, float]:
         """(largest cond(J_ei), cond(J_o^T J_o)) from one batched SVD.
 
         Raises:
             SingularityError: Past :data:`JE_COND_MAX` or :data:`JOJ_COND_MAX`.
         """
-        from cooppin.errors import SingularityError
-        from cooppin.system.grasp import JOJ_COND_MAX
+        conds = self.condition_numbers(q, pose)
+        self.raise_if_singular(conds)
+        return float(np.max(conds[:-1])), float(conds[-1])
 
-        jacobians = self.arm_jacobians(q)
-        J_o = self.grasps.force_matrices(pose)[0]
-        sv = np.linalg.svd(np.stack([*jacobians, J_o.T @ J_o]), compute_uv=False)
-        conds = np.where(sv[:, -1] > 0, sv[:, 0] / np.where(sv[:, -1] > 0, sv[:, -1], 1.0), np.inf)
+    def raise_if_singular(self, conds: np.ndarray) -> None:
+        """Raise SingularityError for a row of :meth:`condition_numbers` past the thresholds."""
         for arm, c in zip(self._arms, conds[:-1]):
             if not c < JE_COND_MAX:
                 raise SingularityError(f"{arm.name}: J_e is singular (condition number {c:.3g} > {JE_COND_MAX:.0e})")
         if not conds[-1] < JOJ_COND_MAX:
             raise SingularityError(f"J_o^T J_o is singular (condition number {conds[-1]:.3g} > {JOJ_COND_MAX:.0e})")
-        return float(np.max(conds[:-1])), float(conds[-1])
 
     def grasp_matrix(self, pose) -> np.ndarray:
         """J_o(x_o), eq. (10)."""
@@ -102,14 +118,6 @@ class Kinematics:
         """J_e^T F for block-diagonal J_e, eq. (34): stacked torques (N)."""
         n = self.n
         return np.concatenate([J.T @ wrenches[i * n : (i + 1) * n] for i, J in enumerate(jacobians)])
-
-    def joint_transpose_matrix(self, jacobians: Sequence[np.ndarray]) -> np.ndarray:
-        """blockdiag(J_ei^T), N x mn."""
-        out = np.zeros((self.N, self.m * self.n))
-        for i, (J, sl) in enumerate(zip(jacobians, self.slices)):
-            out[sl, i * self.n : (i + 1) * self.n] = J.T
-        return out
-
 
 def diagonal(name: str, values, size: int, allow_zero: bool = False) -> np.ndarray:
     """A validated diagonal gain: a scalar or ``size`` finite values, > 0 (>= 0 with allow_zero)."""
@@ -135,6 +143,10 @@ class Controller(ABC):
     #: ``atol``, ``step``), used unless the scenario or the user says otherwise;
     #: None for the package default.
     preferred_integrator: dict | None = None
+    #: True when :meth:`law` and :meth:`state_derivative` also accept a batch of
+    #: measurements and states (leading axis B, planar task), as the simulation
+    #: loop uses for finite-difference Jacobians and logged samples.
+    supports_batch: bool = False
 
     def __init__(self, kinematics: Kinematics):
         self.kin = kinematics

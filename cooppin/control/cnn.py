@@ -385,7 +385,7 @@ class CNNController(Controller):
         v = ref.dx - p.lam * e
         dv = ref.ddx - p.lam * de
         J_o = kin.grasp_matrix(meas.pose)
-        JT = kin.joint_transpose_matrix(kin.arm_jacobians(meas.q))
+        JT = kin.joint_jacobian(meas.q).T  # J_e^T = blockdiag(J_ei^T)
         P = kin.grasps.pinv_transpose(J_o, check=False)
         Lambda_phi = JT @ P
         f = self.features

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from cooppin.control.base import ControlLaw, Kinematics
+from cooppin.linalg import mv
 
 
 def internal_force_law(kin: Kinematics, meas, ref, u: np.ndarray, K_I: np.ndarray,
@@ -23,11 +24,11 @@ def internal_force_law(kin: Kinematics, meas, ref, u: np.ndarray, K_I: np.ndarra
     """Eqs. (34)-(35) for an object-space command u.
 
     Singular J_ei or J_o^T J_o are not checked here (the hot path); the
-    simulation loop checks them at every logged sample.
+    simulation loop checks them at every logged sample. With a batch of planar
+    measurements (leading axis B) every output has that axis too.
     """
-    jac = kin.arm_jacobians(meas.q)
+    JT = kin.joint_jacobian(meas.q).mT  # J_e^T = blockdiag(J_ei^T)
     _, P, Nproj = kin.grasps.force_matrices(meas.pose)  # J_o, (J_o^T)^+, N: eqs. (10), (12), (13)
-    JT = kin.joint_transpose_matrix(jac)
-    tau_free = JT @ ((1.0 + K_I) * ref.F_Id + P @ u)
-    gain = -JT @ (K_I[:, None] * Nproj)
+    tau_free = mv(JT, (1.0 + K_I) * ref.F_Id + mv(P, u))
+    gain = JT @ (-K_I[:, None] * Nproj)
     return ControlLaw(tau_free=tau_free, force_gain=gain, state_rate=state_rate)

@@ -46,6 +46,7 @@ class PIDController(Controller):
     name = "pid"
 
     def __init__(self, kinematics: Kinematics, gains: PIDGains | None = None):
+        self.supports_batch = kinematics.task.dim == 3  # planar: every operation below broadcasts
         self.gains = gains if gains is not None else self.default_gains(kinematics)
         super().__init__(kinematics)
 

@@ -22,6 +22,7 @@ For a joint state it gives the terms of the paper's eq. (1),
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,6 +44,7 @@ STANDARD_GRAVITY = 9.81
 DEFAULT_GRAVITY = {"planar": (0.0, -STANDARD_GRAVITY, 0.0), "spatial": (0.0, 0.0, -STANDARD_GRAVITY)}
 #: Tolerance on "this axis is the world z axis" for planar arms [-].
 _AXIS_TOL = 1e-9
+_TWO_PI = 2.0 * math.pi
 #: Elbow branches of the closed-form planar 3R IK, by name.
 BRANCHES = {"positive": 1, "+": 1, "+1": 1, "ccw": 1, "negative": -1, "-": -1, "-1": -1, "cw": -1}
 
@@ -166,6 +168,7 @@ class Arm:
         self._planar_a: np.ndarray | None = None
         self._planar_theta0 = 0.0
         self._p3r: _Planar3R | None = None
+        self._p3r_floats: tuple[float, ...] | None = None  # the same, as Python floats, for one-pose IK
         if self.task is PLANAR:
             self._check_planar()
         self._check_mass_matrix()
@@ -300,9 +303,8 @@ class Arm:
     def jacobian(self, q) -> np.ndarray:
         """J_ei(q) of eq. (19): task rows of the world-aligned frame Jacobian.
 
-        The Jacobian of the latest :meth:`terms` or :meth:`jacobian` call is
-        reused when q is the same (the plant and the controller ask for it at
-        the same state within one closed-loop evaluation).
+        The Jacobian of the latest :meth:`terms`, :meth:`constrained_terms` or
+        :meth:`jacobian` call is reused when q is the same.
         """
         q, _ = self._check_state(q)
         key = q.tobytes()
@@ -371,7 +373,8 @@ class Arm:
         """(D, h, J, dJ dq, pose) for constrained dynamics, with h = C dq + G
         (``pin.nonLinearEffects``): what the full-order plant's KKT system needs,
         in fewer calls than :meth:`terms`. q, dq: float64 arrays of the arm's size
-        (not checked). D is a copy; the others are fresh arrays.
+        (not checked). All results are fresh arrays (:class:`~cooppin.model.arm_stack.ArmStack`
+        gives the same for all arms of a system at once, and for batches of states).
         """
         model, data = self.model, self.data
         D = pin.crba(model, data, q).copy()
@@ -427,7 +430,7 @@ class Arm:
         """
         seed_arr = None if seed is None else self._check_state(seed)[0]
         if self._p3r is not None:
-            q = self._ik_planar_3r(np.asarray(pose, dtype=float).reshape(3), seed_arr, branch)
+            q = self.closed_form_ik(np.asarray(pose, dtype=float).reshape(3), seed_arr, branch)
         else:
             if branch is not None:
                 raise OptionError(f"{self.name}: an IK branch is only defined for planar 3R arms; give a seed")
@@ -440,47 +443,86 @@ class Arm:
     def _fmt(self, pose) -> str:
         return np.array2string(self.task.to_vector(pose), precision=4)
 
-    def _ik_planar_3r(self, pose: np.ndarray, seed, branch) -> np.ndarray:
+    def closed_form_ik(self, pose: np.ndarray, seed: np.ndarray | None = None, branch: int | str | None = None):
+        """The closed-form planar 3R solution of :meth:`ik`, for one pose (3) or a
+        batch (B x 3), without :meth:`ik`'s forward-kinematics residual check
+        (for callers that check the closure themselves). ``seed``: one q (3) or
+        one per pose.
+
+        Raises:
+            KinematicsError: If some pose is out of reach (or the arm is not a planar 3R).
+        """
         g = self._p3r
+        if g is None:
+            raise KinematicsError(f"{self.name}: closed-form IK exists only for planar 3R arms")
+        if pose.ndim == 1 and branch is not None and seed is not None:
+            return self._closed_form_ik_one(pose, seed, _branch_sign(branch))
         s = g.signs
-        total = pose[2] - self._planar_theta0  # sum_j s_j q_j
+        total = pose[..., 2] - self._planar_theta0  # sum_j s_j q_j
         alpha3 = g.phi[2] + total
-        wrist = pose[:2] - g.lengths[2] * np.array([np.cos(alpha3), np.sin(alpha3)])
-        d = wrist - g.origin
-        r2 = float(d @ d)
+        dx = pose[..., 0] - g.lengths[2] * np.cos(alpha3) - g.origin[0]
+        dy = pose[..., 1] - g.lengths[2] * np.sin(alpha3) - g.origin[1]
+        r2 = dx * dx + dy * dy
         l1, l2 = g.lengths[0], g.lengths[1]
         c = (r2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
-        if c > 1.0 + 1e-12 or c < -1.0 - 1e-12:
-            r = np.sqrt(r2)
+        if np.any((c > 1.0 + 1e-12) | (c < -1.0 - 1e-12)):
+            k = int(np.argmax(np.abs(np.ravel(c))))
+            one = np.reshape(pose, (-1, 3))[k]
             raise KinematicsError(
-                f"{self.name}: pose {self._fmt(pose)} is out of reach: the wrist would be {r:.4f} m "
-                f"from the shoulder, the reach is [{abs(l1 - l2):.4f}, {l1 + l2:.4f}] m"
+                f"{self.name}: pose {self._fmt(one)} is out of reach: the wrist would be "
+                f"{np.sqrt(np.ravel(r2)[k]):.4f} m from the shoulder, the reach is [{abs(l1 - l2):.4f}, "
+                f"{l1 + l2:.4f}] m"
             )
-        c = min(1.0, max(-1.0, c))
-        candidates = []
-        for sign in (1, -1):
-            beta = sign * np.arccos(c)
-            alpha1 = np.arctan2(d[1], d[0]) - np.arctan2(l2 * np.sin(beta), l1 + l2 * np.cos(beta))
-            alpha2 = alpha1 + beta
+        acos = np.arccos(np.clip(c, -1.0, 1.0))
+        heading = np.arctan2(dy, dx)
+
+        def candidate(sign: int) -> np.ndarray:
+            beta = sign * acos
+            alpha1 = heading - np.arctan2(l2 * np.sin(beta), l1 + l2 * np.cos(beta))
             q1 = s[0] * (alpha1 - g.phi[0])
-            q2 = s[1] * (alpha2 - g.phi[1] - s[0] * q1)
-            q3 = s[2] * (total - s[0] * q1 - s[1] * q2)
-            candidates.append((sign, np.array([q1, q2, q3])))
-        if branch is not None:
-            want = _branch_sign(branch)
-            candidates = [c for c in candidates if c[0] == want]
-        def settle(q: np.ndarray, ref: np.ndarray) -> np.ndarray:
+            q2 = s[1] * (alpha1 + beta - g.phi[1] - s[0] * q1)
+            return np.stack([q1, q2, s[2] * (total - s[0] * q1 - s[1] * q2)], axis=-1)
+
+        def settle(q: np.ndarray, ref) -> np.ndarray:
             # Joints 1 and 2 by whole turns nearest ref; joint 3 then makes the
             # end-effector angle exactly the (unwrapped) target.
             out = q.copy()
-            out[:2] = ref[:2] + np.mod(q[:2] - ref[:2] + np.pi, 2.0 * np.pi) - np.pi
-            out[2] = s[2] * (total - s[0] * out[0] - s[1] * out[1])
+            out[..., :2] = ref[..., :2] + np.mod(q[..., :2] - ref[..., :2] + np.pi, 2.0 * np.pi) - np.pi
+            out[..., 2] = s[2] * (total - s[0] * out[..., 0] - s[1] * out[..., 1])
             return out
 
+        signs = (1, -1) if branch is None else (_branch_sign(branch),)
         if seed is None:
-            return settle(candidates[0][1], np.zeros(3))
-        shifted = [settle(q, seed) for _, q in candidates]
-        return min(shifted, key=lambda q: float(np.linalg.norm(q - seed)))
+            return settle(candidate(signs[0]), np.zeros(3))
+        shifted = [settle(candidate(sign), seed) for sign in signs]
+        if len(shifted) == 1:
+            return shifted[0]
+        nearer = np.linalg.norm(shifted[0] - seed, axis=-1) <= np.linalg.norm(shifted[1] - seed, axis=-1)
+        return np.where(nearer[..., None], shifted[0], shifted[1])
+
+    def _closed_form_ik_one(self, pose: np.ndarray, seed: np.ndarray, sign: int) -> np.ndarray:
+        # closed_form_ik for one pose on one branch near a seed (the reduced plant's every
+        # evaluation), in scalar arithmetic: the same steps, a tenth of the time.
+        if self._p3r_floats is None:
+            g = self._p3r
+            self._p3r_floats = tuple(float(v) for v in (*g.signs, *g.lengths, *g.phi, *g.origin[:2]))
+        s0, s1, s2, l1, l2, l3, phi1, phi2, phi3, ox, oy = self._p3r_floats
+        x, y, theta = pose.tolist()
+        total = theta - self._planar_theta0
+        alpha3 = phi3 + total
+        dx = x - l3 * math.cos(alpha3) - ox
+        dy = y - l3 * math.sin(alpha3) - oy
+        c = (dx * dx + dy * dy - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+        if c > 1.0 + 1e-12 or c < -1.0 - 1e-12:
+            return self.closed_form_ik(pose[None, :], seed, sign)[0]  # raises with the full message
+        beta = sign * math.acos(min(1.0, max(-1.0, c)))
+        alpha1 = math.atan2(dy, dx) - math.atan2(l2 * math.sin(beta), l1 + l2 * math.cos(beta))
+        q1 = s0 * (alpha1 - phi1)
+        q2 = s1 * (alpha1 + beta - phi2 - s0 * q1)
+        r1, r2, _ = seed.tolist()
+        q1 = r1 + (q1 - r1 + math.pi) % _TWO_PI - math.pi
+        q2 = r2 + (q2 - r2 + math.pi) % _TWO_PI - math.pi
+        return np.array((q1, q2, s2 * (total - s0 * q1 - s1 * q2)))
 
     def _ik_dls(self, pose, seed, tol: float, max_iter: int) -> np.ndarray:
         """Levenberg-Marquardt on the task-space error: damping shrinks after a

@@ -85,7 +85,8 @@ class PlanarTaskSpace(TaskSpace):
         return np.asarray(pose, dtype=float) + np.asarray(delta, dtype=float)
 
     def to_vector(self, pose) -> np.ndarray:
-        return np.array(pose, dtype=float).reshape(3)
+        v = np.array(pose, dtype=float)
+        return v.reshape(3) if v.ndim < 2 else v  # a batch of poses (B x 3) stays one
 
     def from_vector(self, vector) -> np.ndarray:
         return self.to_vector(vector)

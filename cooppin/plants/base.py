@@ -22,6 +22,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from cooppin.linalg import mv
 from cooppin.system.cooperative import CooperativeSystem
 
 
@@ -52,6 +53,9 @@ class PlantOutput:
         F_I: Its internal part, in the null space of J_o^T (mn), eq. (13).
         closure_position: Largest gap between an end effector and its grasp [m, rad].
         closure_velocity: Largest velocity gap ``|J_ei dq_i - J_oi dx_o|`` [m/s, rad/s].
+
+    For a batch of states every field has a leading batch axis (the closures
+    are then one value per state).
     """
 
     derivative: np.ndarray
@@ -81,8 +85,8 @@ class Prepared(ABC):
     force_gain: np.ndarray
 
     def forces(self, tau: np.ndarray) -> np.ndarray:
-        """F_e for torques tau."""
-        return self.force_offset + self.force_gain @ tau
+        """F_e for torques tau (or for each state of a batch)."""
+        return self.force_offset + mv(self.force_gain, tau)
 
     @abstractmethod
     def derivative(self, tau: np.ndarray) -> np.ndarray:
@@ -99,6 +103,9 @@ class Plant(ABC):
 
     #: Short name used in records and on the command line.
     name: str
+    #: True when :meth:`prepare` also accepts a batch of states (B x state_dim)
+    #: and gives a :class:`Prepared` whose every array has that leading axis.
+    supports_batch: bool = False
 
     def __init__(self, system: CooperativeSystem):
         self.system = system

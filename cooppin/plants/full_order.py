@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from cooppin.errors import OptionError
-from cooppin.linalg import solve
+from cooppin.linalg import mv, solve
 from cooppin.plants.base import Measurement, Plant, PlantOutput, Prepared
 from cooppin.system.cooperative import CooperativeSystem
 
@@ -53,6 +53,7 @@ class FullOrderPlant(Plant):
             raise OptionError(f"Baumgarte gains must be finite and >= 0, got {baumgarte}")
         self.baumgarte = (kp, kd)
         s = system
+        self.supports_batch = s.task.dim == 3  # planar: poses are arrays, every step broadcasts
         self._nc = s.task.coord_dim
         self._iq = slice(0, s.N)
         self._ix = slice(s.N, s.N + self._nc)
@@ -81,11 +82,11 @@ class FullOrderPlant(Plant):
         return np.concatenate([np.concatenate(qs), s.task.to_coords(pose0), np.concatenate(dqs), v0])
 
     def split_state(self, state: np.ndarray):
-        """(q, payload coordinates, dq, dx_o) views of a state vector."""
-        return state[self._iq], state[self._ix], state[self._idq], state[self._iv]
+        """(q, payload coordinates, dq, dx_o) views of a state vector (or of each state of a batch)."""
+        return state[..., self._iq], state[..., self._ix], state[..., self._idq], state[..., self._iv]
 
     def payload_coords(self, state: np.ndarray) -> np.ndarray:
-        return state[self._ix]
+        return state[..., self._ix]
 
     def measure(self, state: np.ndarray) -> Measurement:
         q, xc, dq, v = self.split_state(state)
@@ -96,85 +97,94 @@ class FullOrderPlant(Plant):
 
         With torques, ``K z = b + [tau; 0; 0]`` where ``z = [ddq, ddx_o, F_e]``.
         Returns ``(K, b, context)`` with context ``(pose, q, dq, dx_o, position
-        gaps, velocity gaps)``, the gaps per grasp (e_p, e_v of the module docstring).
+        gaps, velocity gaps)``, the gaps stacked over the grasps (e_p, e_v of the
+        module docstring, mn each). With a planar task, ``state`` may be a batch
+        (B x state_dim); every result then has a leading batch axis, and ``tau_d``
+        may be one (N) or B x N.
         """
         s = self.system
-        ts = s.task
         q, xc, dq, v = self.split_state(state)
-        pose = ts.from_coords(xc)
-        J_oi, dJ_oi, targets = s.grasps.kinematics(pose, v)
+        batch = state.shape[:-1]
+        pose = s.task.from_coords(xc)
+        J_o, dJ_o, targets = s.grasps.stacked_kinematics(pose, v)
+        arms = s.stack.terms(q, dq)  # blockdiag D, stacked h, J_e = blockdiag(J_ei), dJ_e dq, end-effector poses
         n, N = s.n, s.N
+        f = N + n  # first force / constraint row
         kp, kd = self.baumgarte
-        io = N  # payload rows
-        K = self._K0.copy()  # zeros, with the planar payload's constant D_o in place
-        b = self._b0.copy()  # zeros, with -G_o in place
+        # zeros, with the planar payload's constant D_o and -G_o in place
+        K = self._K0.copy() if not batch else np.broadcast_to(self._K0, batch + self._K0.shape).copy()
+        b = self._b0.copy() if not batch else np.broadcast_to(self._b0, batch + self._b0.shape).copy()
         if n == 6:
-            K[io : io + n, io : io + n] = s.payload.mass_matrix(pose)
-            b[io : io + n] -= s.payload.coriolis_matrix(pose, v) @ v
-        gaps_p, gaps_v = [], []
-        for i, (arm, sl) in enumerate(zip(s.arms, s.joint_slices)):
-            qi, dqi = q[sl], dq[sl]
-            D, h, J, dJdq, pose_i = arm.constrained_terms(qi, dqi)
-            ic = N + n + i * n  # this grasp's force / constraint rows
-            K[sl, sl] = D
-            K[sl, ic : ic + n] = J.T
-            b[sl] = -h if tau_d is None else tau_d[sl] - h
-            K[io : io + n, ic : ic + n] = -J_oi[i].T
-            K[ic : ic + n, sl] = J
-            K[ic : ic + n, io : io + n] = -J_oi[i]
-            e_p = ts.difference(pose_i, targets[i])
-            e_v = J @ dqi - J_oi[i] @ v
-            b[ic : ic + n] = dJ_oi[i] @ v - dJdq - kd * e_v - kp * e_p
-            gaps_p.append(e_p)
-            gaps_v.append(e_v)
-        return K, b, (pose, q, dq, v, gaps_p, gaps_v)
+            K[N:f, N:f] = s.payload.mass_matrix(pose)
+            b[N:f] -= s.payload.coriolis_matrix(pose, v) @ v
+        K[..., :N, :N] = arms.D
+        K[..., :N, f:] = arms.J.mT
+        K[..., f:, :N] = arms.J
+        K[..., N:f, f:] = -J_o.mT
+        K[..., f:, N:f] = -J_o
+        b[..., :N] = -arms.h if tau_d is None else tau_d - arms.h
+        if n == 3:
+            e_p = (arms.poses - targets).reshape(batch + (-1,))
+        else:
+            e_p = np.concatenate([s.task.difference(p, t) for p, t in zip(arms.poses, targets)])
+        e_v = mv(arms.J, dq) - mv(J_o, v)
+        b[..., f:] = mv(dJ_o, v) - arms.dJdq - kd * e_v - kp * e_p
+        return K, b, (pose, q, dq, v, e_p, e_v)
 
     def prepare(self, t: float, state: np.ndarray, tau_d=None) -> _FullPrepared:
         return _FullPrepared(self, state, tau_d)
+
+
+def _largest(gaps: np.ndarray):
+    """Largest |entry| of the stacked gaps: a float, or one per state of a batch."""
+    worst = np.abs(gaps).max(axis=-1)
+    return float(worst) if worst.ndim == 0 else worst
 
 
 class _FullPrepared(Prepared):
     def __init__(self, plant: FullOrderPlant, state: np.ndarray, tau_d):
         s = plant.system
         K, b, (pose, q, dq, v, gaps_p, gaps_v) = plant.kkt(state, tau_d)
-        rhs = plant._rhs_template.copy()
-        rhs[:, 0] = b
+        batch = state.shape[:-1]
+        rhs = plant._rhs_template.copy() if not batch else np.broadcast_to(
+            plant._rhs_template, batch + plant._rhs_template.shape).copy()
+        rhs[..., 0] = b
         X = solve(K, rhs)
         self._plant = plant
-        self._z0 = X[:, 0]
-        self._Z = X[:, 1:]  # d z / d tau
+        self._z0 = X[..., 0]
+        self._Z = X[..., 1:]  # d z / d tau
         self._N, self._n = s.N, s.n
         self._pose, self._q, self._dq, self._v = pose, q, dq, v
         self._rate = s.task.coords_rate(plant.payload_coords(state), v)
         self._gaps = (gaps_p, gaps_v)  # reduced to their largest entry only for outputs
         f = slice(s.N + s.n, None)
-        self.force_offset = self._z0[f]
-        self.force_gain = self._Z[f]
+        self.force_offset = self._z0[..., f]
+        self.force_gain = self._Z[..., f, :]
         self.measurement = Measurement(q=q.copy(), dq=dq.copy(), pose=pose, velocity=v.copy())
 
     def _unknowns(self, tau):
-        return self._z0 + self._Z @ tau
+        return self._z0 + mv(self._Z, tau)
 
     def derivative(self, tau):
         z = self._unknowns(tau)
-        return np.concatenate([self._dq, self._rate, z[: self._N + self._n]])
+        return np.concatenate([self._dq, self._rate, z[..., : self._N + self._n]], axis=-1)
 
     def output(self, tau):
         s = self._plant.system
         z = self._unknowns(tau)
         N, n = self._N, self._n
-        F_e = z[N + n :]
-        F_I = s.grasps.force_matrices(self._pose)[2] @ F_e  # N F_e, eq. (13)
+        F_e = z[..., N + n :]
+        F_I = mv(s.grasps.force_matrices(self._pose)[2], F_e)  # N F_e, eq. (13)
         return PlantOutput(
-            derivative=np.concatenate([self._dq, self._rate, z[: N + n]]),
+            derivative=np.concatenate([self._dq, self._rate, z[..., : N + n]], axis=-1),
             q=self._q.copy(),
             dq=self._dq.copy(),
-            ddq=z[:N].copy(),
+            ddq=z[..., :N].copy(),
             pose=self._pose,
             velocity=self._v.copy(),
-            acceleration=z[N : N + n].copy(),
+            acceleration=z[..., N : N + n].copy(),
             F_e=F_e.copy(),
             F_I=F_I,
-            closure_position=float(np.abs(np.concatenate(self._gaps[0])).max()),
-            closure_velocity=float(np.abs(np.concatenate(self._gaps[1])).max()),
+            closure_position=_largest(self._gaps[0]),
+            closure_velocity=_largest(self._gaps[1]),
         )

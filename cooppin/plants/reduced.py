@@ -7,18 +7,29 @@ stay continuous), joint velocities from (22), and
 
     M_c ddx_o = u - C_c dx_o - G_c        (25)
 
-with ddq from (23) and the grasp forces from (1) and (12). With ``Abar`` the
-stack of ``A_i = J_ei^-1 J_oi`` (N x n), ``u = Abar^T tau``, so
+with ddq from (23) and the grasp forces from (1) and (12). With ``A_i =
+J_ei^-1 J_oi``, ``dA_i dx_o = J_ei^-1 (dJ_oi dx_o - dJ_ei dq_i)`` and ``h_i =
+C_i dq_i + G_i`` (one ``pin.nonLinearEffects`` call per arm), the right-hand
+side is assembled without forming C_c:
+
+    C_c dx_o + G_c = C_o dx_o + G_o + sum_i A_i^T (D_i dA_i dx_o + h_i - tau_di),
+    u              = sum_i A_i^T tau_i = Abar^T tau,
+
+(:meth:`~cooppin.system.cooperative.CooperativeSystem.terms` builds the same
+M_c, C_c and G_c as matrices; the tests hold the two together). Hence
 
     d ddx_o / d tau = M_c^-1 Abar^T,
     d F_e / d tau   = J_e^-T (I - D Abar M_c^-1 Abar^T)   (J_e, D block diagonal).
+
+The closure gap it reports is the residual of the IK: the distance between
+each end effector, by forward kinematics, and its grasp point.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from cooppin.linalg import inv
+from cooppin.linalg import inv, mv, solve
 from cooppin.plants.base import Measurement, Plant, PlantOutput, Prepared
 from cooppin.system.cooperative import CooperativeSystem
 
@@ -33,6 +44,13 @@ class ReducedPlant(Plant):
         self._nc = system.task.coord_dim
         self._seeds: tuple[np.ndarray, ...] | None = None
         self._branches: tuple | None = None
+        # planar 3R arms: closed-form IK and every other step broadcast over a batch of states
+        self._closed_form = all(a.has_closed_form_ik for a in system.arms)
+        self.supports_batch = system.task.dim == 3 and self._closed_form
+        self._zero_torque, self._eye = np.zeros(system.N), np.eye(system.N)
+        if system.task.dim == 3:
+            self._planar_D_o = system.payload.mass_matrix(None)
+            self._planar_G_o = system.payload.gravity_vector(None)
 
     @property
     def state_dim(self) -> int:
@@ -49,10 +67,28 @@ class ReducedPlant(Plant):
     def payload_coords(self, state: np.ndarray) -> np.ndarray:
         return state[: self._nc]
 
-    def joint_positions(self, pose) -> tuple[np.ndarray, ...]:
-        """q from x_o by IK, on the branches of the initial state, continuous in time."""
-        qs = self.system.joint_positions(pose, seeds=self._seeds, branches=self._branches)
-        self._seeds = qs
+    def joint_positions(self, pose, targets=None) -> tuple[np.ndarray, ...]:
+        """q from x_o by IK, on the branches of the initial state, continuous in time.
+
+        Planar 3R arms use the closed form (a batch of poses, B x 3, gives B x 3
+        angles per arm), whose residual the plant reports as its closure gap;
+        other arms use :meth:`~cooppin.system.cooperative.CooperativeSystem.joint_positions`.
+        The seeds follow the latest single pose (a batch, e.g. the columns of a
+        finite-difference Jacobian, leaves them as they are). ``targets``: the
+        grippers' poses at ``pose``, when the caller has them.
+        """
+        s = self.system
+        if self._closed_form:
+            if targets is None:
+                targets = s.grasps.stacked_kinematics(pose, np.zeros_like(pose))[2]
+            seeds = self._seeds if self._seeds is not None else (None,) * s.m
+            branches = self._branches if self._branches is not None else (None,) * s.m
+            qs = tuple(a.closed_form_ik(targets[..., i, :], seed, branch)
+                       for i, (a, seed, branch) in enumerate(zip(s.arms, seeds, branches)))
+        else:
+            qs = s.joint_positions(pose, seeds=self._seeds, branches=self._branches)
+        if np.ndim(qs[0]) == 1:
+            self._seeds = qs
         return qs
 
     def measure(self, state: np.ndarray) -> Measurement:
@@ -70,55 +106,65 @@ class ReducedPlant(Plant):
 class _ReducedPrepared(Prepared):
     def __init__(self, plant: ReducedPlant, state: np.ndarray, tau_d):
         s = plant.system
-        xc = state[: plant._nc]
-        v = state[plant._nc :].copy()
+        xc = state[..., : plant._nc]
+        v = state[..., plant._nc :].copy()
+        batch = state.shape[:-1]
         pose = s.task.from_coords(xc)
-        qs = plant.joint_positions(pose)
-        terms = s.terms(qs, pose, v, tau_d, check=False)
-        tds = s._per_arm(tau_d)
-        Abar = np.vstack(terms.A)
-        Minv = inv(terms.M_c)
-        ddx0 = Minv @ (-terms.C_c @ v - terms.G_c)
-        ddx_gain = Minv @ Abar.T  # n x N
-        N = s.N
-        ddq0, ddq_gain, F0, Fg = [], [], [], []
-        for t, A, dA, dqi, td, sl in zip(terms.arms, terms.A, terms.dA, terms.dq, tds, s.joint_slices):
-            d0 = A @ ddx0 + dA @ v
-            dg = A @ ddx_gain
-            JinvT = inv(t.J).T
-            sel = np.zeros((len(dqi), N))
-            sel[:, sl] = np.eye(len(dqi))
-            ddq0.append(d0)
-            ddq_gain.append(dg)
-            F0.append(JinvT @ (td - t.D @ d0 - t.C @ dqi - t.G))
-            Fg.append(JinvT @ (sel - t.D @ dg))
+        J_o, dJ_o, targets = s.grasps.stacked_kinematics(pose, v)
+        q = np.concatenate(plant.joint_positions(pose, targets), axis=-1)
+        D, J, poses = s.stack.positions(q)  # blockdiag D, J_e = blockdiag(J_ei), end-effector poses
+        A = solve(J, J_o)  # Abar = J_e^-1 J_o (N x n): dq = Abar dx_o, eq. (22)
+        dq = mv(A, v)
+        h, dJdq = s.stack.rates(q, dq)  # stacked h = C dq + G, dJ_e dq
+        dAv = solve(J, mv(dJ_o, v) - dJdq)  # dAbar dx_o, eq. (23)
+        AT = A.mT
+        tau_d = plant._zero_torque if tau_d is None else tau_d
+        if s.n == 3:  # a planar payload: D_o constant, no Coriolis term
+            D_o, payload_bias = plant._planar_D_o, plant._planar_G_o
+        else:
+            D_o = s.payload.mass_matrix(pose)
+            payload_bias = s.payload.coriolis_matrix(pose, v) @ v + s.payload.gravity_vector(pose)
+        M_c = D_o + AT @ D @ A
+        rhs = mv(AT, tau_d - h - mv(D, dAv)) - payload_bias
+        Minv = inv(M_c)
+        ddx0 = mv(Minv, rhs)  # (25) at tau = 0
+        ddx_gain = Minv @ AT  # M_c^-1 Abar^T
+        ddq0 = mv(A, ddx0) + dAv  # (23)
+        ddq_gain = A @ ddx_gain
+        JinvT = inv(J).mT
         self._system = s
-        self._terms = terms
         self._pose, self._v = pose, v
         self._rate = s.task.coords_rate(xc, v)
         self._ddx0, self._ddx_gain = ddx0, ddx_gain
-        self._ddq0, self._ddq_gain = np.concatenate(ddq0), np.vstack(ddq_gain)
-        self.force_offset = np.concatenate(F0)
-        self.force_gain = np.vstack(Fg)
-        self.measurement = Measurement(q=np.concatenate(qs), dq=np.concatenate(terms.dq), pose=pose, velocity=v)
+        self._ddq0, self._ddq_gain = ddq0, ddq_gain
+        if s.n == 3:
+            gaps = (poses - targets).reshape(batch + (-1,))
+        else:
+            gaps = np.concatenate([s.task.difference(p, t) for p, t in zip(poses, targets)])
+        worst = np.abs(gaps).max(axis=-1)
+        self._closure = float(worst) if not batch else worst
+        self.force_offset = mv(JinvT, tau_d - mv(D, ddq0) - h)  # (1): F_e = J_e^-T (tau + tau_d - D ddq - h)
+        self.force_gain = JinvT @ (plant._eye - D @ ddq_gain)
+        self.measurement = Measurement(q=q, dq=dq, pose=pose, velocity=v)
 
     def derivative(self, tau):
-        return np.concatenate([self._rate, self._ddx0 + self._ddx_gain @ tau])
+        return np.concatenate([self._rate, self._ddx0 + mv(self._ddx_gain, tau)], axis=-1)
 
     def output(self, tau):
         s = self._system
         F_e = self.forces(tau)
-        F_I = s.grasps.force_matrices(self._pose)[2] @ F_e  # N F_e, eq. (13)
+        F_I = mv(s.grasps.force_matrices(self._pose)[2], F_e)  # N F_e, eq. (13)
+        closure_velocity = 0.0 if np.ndim(self._closure) == 0 else np.zeros_like(self._closure)
         return PlantOutput(
             derivative=self.derivative(tau),
             q=self.measurement.q.copy(),
             dq=self.measurement.dq.copy(),
-            ddq=self._ddq0 + self._ddq_gain @ tau,
+            ddq=self._ddq0 + mv(self._ddq_gain, tau),
             pose=self._pose,
             velocity=self._v.copy(),
-            acceleration=self._ddx0 + self._ddx_gain @ tau,
+            acceleration=self._ddx0 + mv(self._ddx_gain, tau),
             F_e=F_e,
             F_I=F_I,
-            closure_position=0.0,
-            closure_velocity=0.0,
+            closure_position=self._closure,
+            closure_velocity=closure_velocity,  # dq = J_e^-1 J_o dx_o closes the velocities exactly
         )

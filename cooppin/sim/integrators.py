@@ -39,6 +39,8 @@ MAX_EVALUATIONS_PER_SECOND = 200_000
 
 ADAPTIVE = {"lsoda": sci.LSODA, "radau": sci.Radau, "bdf": sci.BDF, "rk45": sci.RK45, "dop853": sci.DOP853}
 METHODS = tuple(ADAPTIVE) + ("rk4",)
+#: The methods that use a Jacobian (given to them when the loop can compute one cheaply).
+IMPLICIT = ("lsoda", "radau", "bdf")
 
 
 @dataclass(frozen=True)
@@ -82,6 +84,8 @@ class IntegrationStats:
     nfev: int = 0
     nsteps: int = 0
     t_end: float = 0.0
+    njev: int = 0  # Jacobians asked for by an implicit method (given ``jac``)
+    jacobian_states: int = 0  # states evaluated for those Jacobians
 
 
 class Counted:
@@ -110,9 +114,12 @@ def integrate(
     sample_times: Sequence[float],
     on_sample: Callable[[float, np.ndarray], None],
     on_progress: Callable[[float], None] | None = None,
+    jac: Callable[[float, np.ndarray], np.ndarray] | None = None,
 ) -> IntegrationStats:
     """Integrate ``dy/dt = fun(t, y)`` from 0 to ``duration``, calling
     ``on_sample(t, y)`` at each of ``sample_times`` (ascending, in [0, duration]).
+    ``jac(t, y)``, d fun / dy, is given to the implicit methods (lsoda, radau,
+    bdf), which otherwise make their own finite differences with ``fun``.
 
     Exceptions from ``fun`` or ``on_sample`` propagate; ``stats`` (passed in
     the exception's ``stats`` attribute for cooppin errors) says how far it got.
@@ -129,6 +136,15 @@ def integrate(
         kwargs = {"rtol": spec.rtol, "atol": spec.atol}
         if spec.step > 0:
             kwargs["max_step"] = spec.step
+        if jac is not None and spec.method in IMPLICIT:
+            y_size = len(y0)
+
+            def counted_jac(t, y):
+                stats.njev += 1
+                stats.jacobian_states += y_size + 1
+                return jac(t, y)
+
+            kwargs["jac"] = counted_jac
         solver = cls(counted, 0.0, np.asarray(y0, dtype=float), duration, **kwargs)
         while k < len(samples) and samples[k] <= 0.0:
             on_sample(samples[k], np.array(y0, dtype=float))

@@ -18,6 +18,18 @@ singular (:data:`~cooppin.system.cooperative.JE_COND_MAX`,
 :data:`~cooppin.system.grasp.JOJ_COND_MAX`). A cooppin error (singular
 configuration, IK failure, non-finite state) stops the run cleanly: the
 samples logged so far are kept and the status says why and when.
+
+Batches. When the plant and the controller accept a batch of states (planar
+tasks: both plants, the linear and nonlinear PID), the loop evaluates many
+states in one vectorised pass, so that numpy's per-call cost is paid once for
+the batch rather than once per state (only Pinocchio's calls stay per state):
+
+- the implicit integrators get the closed loop's Jacobian from
+  :meth:`Simulation.jacobian`, all forward-difference columns in one pass,
+  instead of one full evaluation per column (LSODA's own finite differences
+  cost 22 evaluations per Jacobian on the paper's system, 70 % of all);
+- logged samples are evaluated :data:`SAMPLE_BATCH` at a time. A bad sample is
+  still reported at its own time, with every sample before it kept.
 """
 
 from __future__ import annotations
@@ -29,12 +41,21 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cooppin.control.base import Controller, Reference
-from cooppin.errors import CoopPinError, InputError, OptionError, SimulationError
-from cooppin.linalg import solve
+from cooppin.errors import CoopPinError, InputError, OptionError, SimulationError, SingularityError
+from cooppin.linalg import mv, solve
 from cooppin.plants.base import Plant, Prepared
 from cooppin.sim.disturbances import Disturbance
 from cooppin.sim.integrators import DEFAULT, IntegratorSpec, integrate
 from cooppin.sim.trajectories import Trajectory
+from cooppin.system.cooperative import JE_COND_MAX
+from cooppin.system.grasp import JOJ_COND_MAX
+
+#: Logged samples evaluated together in one vectorised pass (when plant and controller support it).
+#: At the default 200 Hz that is 0.2 s of simulated time; a failing sample among them is still
+#: reported at its own time, with the samples before it kept.
+SAMPLE_BATCH = 40
+#: Relative step of the finite-difference Jacobian (about sqrt of the machine epsilon).
+FD_STEP = 1.5e-8
 
 #: Quantities logged per sample, and their width per sample (n task, N joints, mn grasp wrenches).
 LOGGED = (
@@ -107,14 +128,30 @@ class Simulation:
         self._eye = np.eye(s.N)
 
     # ----------------------------------------------------------- one instant
+    @property
+    def batched(self) -> bool:
+        """True when plant and controller evaluate a batch of states in one vectorised pass."""
+        return self.plant.supports_batch and self.controller.supports_batch
+
     def reference(self, t: float) -> Reference:
         x, dx, ddx = self.trajectory.sample(t)
         return Reference(t=t, x=self.system.task.from_vector(x), dx=dx, ddx=ddx, F_Id=self.F_Id)
 
-    def _solve(self, t: float, y: np.ndarray):
-        xp, z = y[: self._np], y[self._np :]
-        ref = self.reference(t)
-        tau_d = self.disturbance(t)
+    def _references(self, times) -> tuple[Reference, np.ndarray]:
+        """The reference and tau_d at each of ``times``, stacked (B x ...), for a batch."""
+        samples = [self.trajectory.sample(t) for t in times]
+        x, dx, ddx = (np.array([sample[k] for sample in samples]) for k in range(3))
+        tau_d = np.array([self.disturbance(t) for t in times])
+        return Reference(t=np.asarray(times, dtype=float), x=x, dx=dx, ddx=ddx, F_Id=self.F_Id), tau_d
+
+    def _solve(self, t: float, y: np.ndarray, ref: Reference | None = None, tau_d: np.ndarray | None = None):
+        """One closed-loop evaluation at (t, y); ``y`` may be a batch (B x dim) when :attr:`batched`,
+        with ``ref`` and ``tau_d`` then one for all rows or stacked per row."""
+        xp, z = y[..., : self._np], y[..., self._np :]
+        if ref is None:
+            ref = self.reference(t)
+        if tau_d is None:
+            tau_d = self.disturbance(t)
         prep: Prepared = self.plant.prepare(t, xp, tau_d)
         meas = prep.measurement
         law = self.controller.law(meas, ref, z)
@@ -122,7 +159,7 @@ class Simulation:
             tau = law.tau_free
         else:
             L = law.force_gain
-            tau = solve(self._eye - L @ prep.force_gain, law.tau_free + L @ prep.force_offset)
+            tau = solve(self._eye - L @ prep.force_gain, law.tau_free + mv(L, prep.force_offset))
         F_e = prep.forces(tau)
         dz = law.state_rate if law.state_rate is not None else self.controller.state_derivative(meas, ref, z, F_e)
         return ref, tau_d, prep, meas, tau, F_e, dz
@@ -131,6 +168,30 @@ class Simulation:
         """d/dt [plant state, z] (a fresh array)."""
         _, _, prep, _, tau, _, dz = self._solve(t, y)
         return np.concatenate([prep.derivative(tau), dz])
+
+    def closed_loop_batch(self, t: float, ys: np.ndarray) -> np.ndarray:
+        """:meth:`closed_loop` at one t for each row of ``ys`` (B x dim): one vectorised
+        pass when :attr:`batched`, else row by row."""
+        if not self.batched:
+            return np.stack([self.closed_loop(t, y) for y in ys])
+        _, _, prep, _, tau, _, dz = self._solve(t, ys)
+        return np.concatenate([prep.derivative(tau), dz], axis=-1)
+
+    def jacobian(self, t: float, y: np.ndarray) -> np.ndarray:
+        """d/dy of :meth:`closed_loop` by forward differences, all columns in one
+        :meth:`closed_loop_batch` (what the implicit integrators' Newton iterations need).
+
+        Column j uses the step ``sqrt(eps) max(|y_j|, 1)``: the truncation error
+        is then about that step times the second derivative, the rounding error
+        about ``sqrt(eps) |f|``, both far below what a Newton iteration notices.
+        """
+        y = np.asarray(y, dtype=float)
+        step = FD_STEP * np.maximum(np.abs(y), 1.0)
+        ys = np.repeat(y[None, :], y.size + 1, axis=0)
+        ys[1:] += np.diag(step)
+        step = ys[1:].diagonal() - y  # the increments as represented in floating point
+        f = self.closed_loop_batch(t, ys)
+        return ((f[1:] - f[0]) / step[:, None]).T
 
     # -------------------------------------------------------------- a run
     def run(self, initial, duration: float, integrator: IntegratorSpec = DEFAULT, log_rate: float = 200.0,
@@ -156,16 +217,32 @@ class Simulation:
         buffers = {name: np.full((count, widths[w]), np.nan) for name, w in LOGGED}
         logged = 0
         worst = {"cp": 0.0, "cv": 0.0, "je": 0.0, "jo": 0.0}
-
         last_y = [y0]
+        pending: list[tuple[float, np.ndarray]] = []
+        chunk = SAMPLE_BATCH if self.batched else 1
+
+        def flush() -> None:
+            # Log the pending samples; on a bad one, keep those before it and raise its error.
+            nonlocal logged
+            if not pending:
+                return
+            ts = [t for t, _ in pending]
+            ys = np.array([y for _, y in pending])
+            pending.clear()
+            rows, error = self._samples(ts, ys, worst)
+            good = len(next(iter(rows.values())))
+            for name, values in rows.items():
+                buffers[name][logged : logged + good] = values
+            logged += good
+            if good:
+                last_y[0] = ys[good - 1]
+            if error is not None:
+                raise error
 
         def on_sample(t: float, y: np.ndarray) -> None:
-            nonlocal logged
-            row = self._sample(t, y, worst)
-            last_y[0] = y
-            for name, values in row.items():
-                buffers[name][logged] = values
-            logged += 1
+            pending.append((t, y))
+            if len(pending) >= chunk:
+                flush()
 
         bar = self._progress_bar(duration, progress)
         last = [0.0]
@@ -175,10 +252,26 @@ class Simulation:
             last[0] = t
 
         status, message = "ok", ""
+        jac = self.jacobian if self.batched else None
         start = time.perf_counter()
         try:
-            stats = integrate(self.closed_loop, y0, duration, integrator, times, on_sample,
-                              on_progress if bar is not None else None)
+            try:
+                stats = integrate(self.closed_loop, y0, duration, integrator, times, on_sample,
+                                  on_progress if bar is not None else None, jac=jac)
+            except CoopPinError as exc:
+                # Samples taken before the failure come first: a bad one among them is the earlier cause.
+                stats = getattr(exc, "stats", None)
+                try:
+                    flush()
+                except CoopPinError as earlier:
+                    earlier.stats = stats  # type: ignore[attr-defined]
+                    raise earlier from exc
+                raise
+            try:
+                flush()
+            except CoopPinError as exc:
+                exc.stats = stats  # type: ignore[attr-defined]
+                raise
             nfev, nsteps, t_stop = stats.nfev, stats.nsteps, stats.t_end
         except InputError:
             raise  # a bad option (e.g. an rk4 step that does not divide the duration), not a stopped run
@@ -187,7 +280,9 @@ class Simulation:
             nfev = stats.nfev if stats else 0
             nsteps = stats.nsteps if stats else 0
             t_stop = float(times[logged - 1]) if logged else 0.0
-            if stats is not None:
+            if getattr(exc, "sample_time", None) is not None:
+                t_stop = exc.sample_time  # a logged sample was bad: the run stops there
+            elif stats is not None:
                 t_stop = max(t_stop, stats.t_end)
             status, message = "stopped", f"{type(exc).__name__} at t = {t_stop:.6g} s: {exc}"
         except np.linalg.LinAlgError as exc:
@@ -200,6 +295,9 @@ class Simulation:
                 bar.close()
         wall = time.perf_counter() - start
         self.controller.state = np.array(last_y[0][self._np :])
+        extra = {}
+        if stats is not None:
+            extra = {"njev": stats.njev, "jacobian_states": stats.jacobian_states}
         return RunResult(
             t=times[:logged],
             data={k: v[:logged] for k, v in buffers.items()},
@@ -213,19 +311,33 @@ class Simulation:
             max_closure_velocity=worst["cv"],
             max_cond_Je=worst["je"],
             max_cond_JoJ=worst["jo"],
+            extra=extra,
         )
 
-    def _sample(self, t: float, y: np.ndarray, worst: dict) -> dict[str, np.ndarray]:
-        ref, tau_d, prep, meas, tau, F_e, _ = self._solve(t, y)
+    def _samples(self, ts: list[float], ys: np.ndarray, worst: dict) -> tuple[dict[str, np.ndarray], Exception | None]:
+        """Logged rows (B x width per quantity) for the states ``ys`` at times ``ts``, up to
+        the first bad one (non-finite, or J_ei or J_o^T J_o singular), and that one's error."""
+        if self.batched:
+            ref, tau_d = self._references(ts)
+            return self._rows(ts, *self._solve(ts[0], ys, ref, tau_d), worst)
+        parts, error = [], None
+        for t, y in zip(ts, ys):
+            rows, error = self._rows([t], *self._solve(t, y), worst)
+            parts.append(rows)
+            if error is not None:
+                break
+        return {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}, error
+
+    def _rows(self, ts, ref, tau_d, prep, meas, tau, F_e, dz, worst: dict):
         out = prep.output(tau)
-        s = self.system
-        kin = self.controller.kin
-        cond_je, cond_jo = kin.check_conditioning(meas.q, meas.pose)
-        worst["je"] = max(worst["je"], cond_je)
-        worst["jo"] = max(worst["jo"], cond_jo)
-        worst["cp"] = max(worst["cp"], out.closure_position)
-        worst["cv"] = max(worst["cv"], out.closure_velocity)
-        task = s.task
+        task = self.system.task
+        conds = np.atleast_2d(self.controller.kin.condition_numbers(meas.q, meas.pose))
+        B = conds.shape[0]
+
+        def rows_of(values) -> np.ndarray:
+            return np.broadcast_to(np.asarray(values, dtype=float).reshape(B if np.ndim(values) > 1 else 1, -1),
+                                   (B, np.shape(values)[-1]))
+
         row = {
             "xd": task.to_vector(ref.x), "dxd": ref.dx, "ddxd": ref.ddx,
             "xo": task.to_vector(out.pose), "dxo": out.velocity, "ddxo": out.acceleration,
@@ -233,10 +345,30 @@ class Simulation:
             "q": out.q, "dq": out.dq, "ddq": out.ddq, "tau": tau, "taud": tau_d,
             "Fe": out.F_e, "FI": out.F_I, "FId": ref.F_Id,
         }
-        if not np.all(np.isfinite(np.concatenate([np.ravel(v) for v in row.values()]))):
-            bad = [name for name, values in row.items() if not np.all(np.isfinite(values))]
-            raise SimulationError(f"non-finite {', '.join(bad)} at t = {t:.6g} s")
-        return row
+        row = {name: rows_of(values) for name, values in row.items()}
+        finite = np.all(np.isfinite(np.concatenate(list(row.values()), axis=1)), axis=1)
+        limits = np.array([JE_COND_MAX] * (conds.shape[1] - 1) + [JOJ_COND_MAX])
+        regular = np.all(conds < limits, axis=1)
+        good = finite & regular
+        k = B if good.all() else int(np.argmin(good))
+        error = None
+        if k < B:
+            t_bad = float(ts[k])
+            if not finite[k]:
+                bad = [name for name, values in row.items() if not np.all(np.isfinite(values[k]))]
+                error = SimulationError(f"non-finite {', '.join(bad)} at t = {t_bad:.6g} s")
+            else:
+                try:
+                    self.controller.kin.raise_if_singular(conds[k])
+                except SingularityError as exc:
+                    error = exc
+            error.sample_time = t_bad  # type: ignore[attr-defined]
+        if k:
+            worst["je"] = max(worst["je"], float(conds[:k, :-1].max()))
+            worst["jo"] = max(worst["jo"], float(conds[:k, -1].max()))
+            worst["cp"] = max(worst["cp"], float(np.max(out.closure_position if B == 1 else out.closure_position[:k])))
+            worst["cv"] = max(worst["cv"], float(np.max(out.closure_velocity if B == 1 else out.closure_velocity[:k])))
+        return {name: values[:k] for name, values in row.items()}, error
 
     @staticmethod
     def _progress_bar(duration: float, progress: bool | None):

@@ -29,6 +29,7 @@ import numpy as np
 from cooppin.errors import ScenarioError, SingularityError
 from cooppin.linalg import solve
 from cooppin.model.arm import Arm, ArmTerms
+from cooppin.model.arm_stack import ArmStack
 from cooppin.system.grasp import GraspMap
 from cooppin.system.payload import Payload
 
@@ -116,6 +117,8 @@ class CooperativeSystem:
             raise ScenarioError(f"arm names must be unique, got {names}")
         self.n = self.task.dim
         self.m = len(self.arms)
+        #: All arms as one Pinocchio model: the stacked D, h, J_e of eq. (3) in one call each.
+        self.stack = ArmStack(self.arms)
         self.dofs = tuple(a.dof for a in self.arms)
         self.N = sum(self.dofs)
         self._slices = []

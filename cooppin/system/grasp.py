@@ -28,12 +28,9 @@ import numpy as np
 import pinocchio as pin
 
 from cooppin.errors import ScenarioError, SingularityError
-from cooppin.linalg import solve
+from cooppin.linalg import solve, transpose
 from cooppin.model.task_space import TaskSpace
 from cooppin.system.payload import skew
-
-_EYE3 = np.eye(3)
-_ZERO3 = np.zeros((3, 3))
 
 #: Largest condition number of J_o^T J_o accepted before a grasp configuration
 #: is called singular (its inverse appears in (J_o^T)^+, eq. (12)).
@@ -79,6 +76,9 @@ class GraspMap:
         self.n = task.dim
         self.grasps = tuple(grasps)
         self._force_key: bytes | None = None
+        self._kin_key: bytes | None = None  # pose of the latest stacked_kinematics, and its J_o
+        self._kin_J_o: np.ndarray | None = None
+        self._eye_mn = np.eye(self.m * self.n)
         self._force: tuple = ()
         self._r = []
         self._rot = []
@@ -96,6 +96,12 @@ class GraspMap:
                 self._r.append(r)
                 rpy = rot if rot.size == 3 else np.array([0.0, 0.0, rot[0]])
                 self._rot.append(pin.rpy.rpyToMatrix(rpy))
+        if self.n == 3:  # the planar grasps as arrays, for stacked_kinematics
+            self._rx = np.array([r[0] for r in self._r])
+            self._ry = np.array([r[1] for r in self._r])
+            self._phi = np.array(self._rot)
+            self._eyes = np.tile(np.eye(3), (self.m, 1))
+            self._planar_grasps = [(float(r[0]), float(r[1]), float(phi)) for r, phi in zip(self._r, self._rot)]
 
     # --------------------------------------------------------- kinematics
     def lever_arms(self, pose) -> list[np.ndarray]:
@@ -155,51 +161,72 @@ class GraspMap:
             out.append(dJ)
         return out
 
-    def kinematics(self, pose, velocity: np.ndarray) -> tuple[list, list, list]:
-        """(J_oi, dJ_oi/dt, gripper poses) for every grasp, in one pass (the hot path)."""
+    def stacked_kinematics(self, pose, velocity: np.ndarray):
+        """(J_o, dJ_o/dt, gripper poses) in one pass (the hot path): J_o of eq. (10) and its time
+        derivative, mn x n each; the gripper poses as an m x 3 array (planar) or a list of ``pin.SE3``.
+
+        Planar poses and velocities may be batches (B x 3): every result then has a leading batch axis.
+        """
         if self.n != 3:
-            return self.jacobians(pose), self.jacobian_derivatives(pose, velocity), self.gripper_poses(pose)
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        w = velocity[2]
-        Js, dJs, targets = [], [], []
-        for r, phi in zip(self._r, self._rot):
-            px, py = c * r[0] - s * r[1], s * r[0] + c * r[1]
-            J = _EYE3.copy()
-            J[0, 2], J[1, 2] = -py, px
-            dJ = _ZERO3.copy()
-            dJ[0, 2], dJ[1, 2] = -w * px, -w * py
-            Js.append(J)
-            dJs.append(dJ)
-            targets.append(np.array((pose[0] + px, pose[1] + py, pose[2] + phi)))
-        return Js, dJs, targets
+            return (np.vstack(self.jacobians(pose)), np.vstack(self.jacobian_derivatives(pose, velocity)),
+                    self.gripper_poses(pose))
+        if pose.ndim == 1:
+            return self._stacked_kinematics_one(pose, velocity)
+        theta = pose[..., 2:3]
+        c, s, w = np.cos(theta), np.sin(theta), velocity[..., 2:3]
+        px = c * self._rx - s * self._ry  # lever arms p_i = R(theta) r_i, (B, m)
+        py = s * self._rx + c * self._ry
+        J_o = np.empty(pose.shape[:-1] + self._eyes.shape)
+        J_o[...] = self._eyes
+        J_o[..., 0::3, 2] = -py
+        J_o[..., 1::3, 2] = px
+        dJ_o = np.zeros_like(J_o)
+        dJ_o[..., 0::3, 2] = -w * px  # dp/dt = w x p = w (-p_y, p_x)
+        dJ_o[..., 1::3, 2] = -w * py
+        targets = np.empty(pose.shape[:-1] + (self.m, 3))
+        targets[..., 0] = pose[..., 0:1] + px
+        targets[..., 1] = pose[..., 1:2] + py
+        targets[..., 2] = theta + self._phi
+        self._kin_key, self._kin_J_o = pose.tobytes(), J_o
+        return J_o, dJ_o, targets
+
+    def _stacked_kinematics_one(self, pose: np.ndarray, velocity: np.ndarray):
+        # One planar pose: the same as the batch above, in scalar arithmetic (a third of the time).
+        x, y, theta = pose.tolist()
+        c, s, w = math.cos(theta), math.sin(theta), float(velocity[2])
+        J, dJ, targets = [], [], []
+        for rx, ry, phi in self._planar_grasps:
+            px, py = c * rx - s * ry, s * rx + c * ry
+            J += ((1.0, 0.0, -py), (0.0, 1.0, px), (0.0, 0.0, 1.0))
+            dJ += ((0.0, 0.0, -w * px), (0.0, 0.0, -w * py), (0.0, 0.0, 0.0))
+            targets.append((x + px, y + py, theta + phi))
+        J_o = np.array(J)
+        self._kin_key, self._kin_J_o = pose.tobytes(), J_o
+        return J_o, np.array(dJ), np.array(targets)
 
     def force_matrices(self, pose) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(J_o, (J_o^T)^+, N) at ``pose``: eqs. (10), (12), (13), without the conditioning check.
 
+        A batch of planar poses (B x 3) gives each with a leading batch axis.
         The last result is reused when the pose is the same (the controller and
         the plant's outputs ask for it at the same instant). Do not modify them.
         """
         key = pose.tobytes() if isinstance(pose, np.ndarray) else pose.homogeneous.tobytes()
         if key == self._force_key:
             return self._force
-        J_o = self.stacked(pose)
-        P = solve(J_o.T @ J_o, J_o.T).T
-        N = np.eye(J_o.shape[0]) - P @ J_o.T
+        J_o = self._kin_J_o if key == self._kin_key else self.stacked(pose)
+        JoT = transpose(J_o)
+        P = transpose(solve(JoT @ J_o, JoT))
+        N = self._eye_mn - P @ JoT
         self._force_key, self._force = key, (J_o, P, N)
         return self._force
 
     def stacked(self, pose) -> np.ndarray:
-        """J_o(x_o) of eq. (10), mn x n."""
+        """J_o(x_o) of eq. (10), mn x n (B x mn x n for a batch of planar poses)."""
         if self.n != 3:
             return np.vstack(self.jacobians(pose))
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        out = np.zeros((3 * self.m, 3))
-        for i, r in enumerate(self._r):
-            k = 3 * i
-            out[k, 0] = out[k + 1, 1] = out[k + 2, 2] = 1.0
-            out[k, 2] = -(s * r[0] + c * r[1])
-            out[k + 1, 2] = c * r[0] - s * r[1]
-        return out
+        pose = np.asarray(pose, dtype=float)
+        return self.stacked_kinematics(pose, np.zeros_like(pose))[0]
 
     # ------------------------------------------------------------- forces
     def pinv_transpose(self, J_o: np.ndarray, check: bool = True) -> np.ndarray:

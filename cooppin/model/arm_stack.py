@@ -1,0 +1,183 @@
+"""Several arms as one Pinocchio model: the stacked terms of the paper's eq. (3).
+
+Eq. (3) stacks the m arms' equations (1) into one, with block-diagonal
+``D = blockdiag(D_i)``, ``C``, ``G`` and ``J_e = blockdiag(J_ei)``. An
+:class:`ArmStack` builds exactly that as a single Pinocchio model, every arm
+appended to the world at its own base (the arms' joint and frame names are
+prefixed, so they never clash). One ``pin.crba`` then gives the whole
+block-diagonal D, one ``pin.nonLinearEffects`` the stacked ``h = C dq + G``,
+and the end-effector frames' Jacobians the block rows of J_e: per closed-loop
+evaluation that is half the per-arm calls, and none of the per-arm slicing
+that assembling the blocks costs in Python. The terms come in two passes,
+:meth:`ArmStack.positions` (D, J_e, poses) and :meth:`ArmStack.rates` (h,
+dJ_e dq), so that the reduced plant can find dq = J_e^-1 J_o dx_o in between.
+
+The arms stay the source of truth: the stack is built from their (reduced,
+placed) models, and the tests hold every block to the arm's own
+:meth:`~cooppin.model.arm.Arm.constrained_terms`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from cooppin.errors import OptionError
+from cooppin.model.arm import Arm
+
+
+class StackedTerms(NamedTuple):
+    """The stacked terms of eq. (3) at one state (or, with a leading batch axis, at each of a batch).
+
+    Attributes:
+        D: Block-diagonal joint-space inertia, N x N.
+        h: ``C dq + G`` stacked, N.
+        J: ``J_e = blockdiag(J_ei)``, mn x N (world-aligned task rows).
+        dJdq: ``dJ_e dq``, mn.
+        poses: End-effector poses: planar, an m x 3 array of ``[x, y, theta]``
+            (theta continuous in q); spatial, a list of ``pin.SE3`` (single state only).
+    """
+
+    D: np.ndarray
+    h: np.ndarray
+    J: np.ndarray
+    dJdq: np.ndarray
+    poses: object
+
+
+class ArmStack:
+    """The arms of a cooperative system as one Pinocchio model (see the module docstring).
+
+    Args:
+        arms: The arms, in order; one task space and one gravity vector for all.
+    """
+
+    def __init__(self, arms: Sequence[Arm]):
+        self.arms = tuple(arms)
+        if not self.arms:
+            raise OptionError("an arm stack needs at least one arm")
+        self.task = self.arms[0].task
+        model = pin.Model()
+        for arm in self.arms:
+            model = pin.appendModel(model, arm.model, 0, pin.SE3.Identity())
+        model.gravity = self.arms[0].model.gravity
+        self.model = model
+        self.data = model.createData()
+        self.m = len(self.arms)
+        self.n = self.task.dim
+        self.N = model.nv
+        self.frame_ids = [model.getFrameId(arm.model.frames[arm.ee_frame_id].name) for arm in self.arms]
+        self._rows = np.array(self.task.rows)
+        self._planar = all(arm._planar_a is not None for arm in self.arms)
+        if self._planar:
+            # theta_i = theta0_i + a_i . q: each arm's end-effector angle is linear in its own joints
+            self._theta0 = np.array([arm._planar_theta0 for arm in self.arms])
+            self._angle = np.zeros((self.m, self.N))
+            start = 0
+            for i, arm in enumerate(self.arms):
+                self._angle[i, start : start + arm.dof] = arm._planar_a
+                start += arm.dof
+        self._jac_key: bytes | None = None
+        self._jac = np.zeros((self.m * self.n, self.N))
+        self._zero = np.zeros(self.N)
+
+    def terms(self, q: np.ndarray, dq: np.ndarray) -> StackedTerms:
+        """:class:`StackedTerms` at (q, dq), stacked N-vectors (float64, not checked), or at
+        each row of batches B x N (planar arms only: results get a leading batch axis)."""
+        D, J, poses = self.positions(q)
+        h, dJdq = self.rates(q, dq)
+        return StackedTerms(D, h, J, dJdq, poses)
+
+    def positions(self, q: np.ndarray):
+        """(D, J_e, end-effector poses) at q, the terms that need no velocity (see :meth:`terms`)."""
+        if q.ndim == 2:
+            return self._positions_batch(q)
+        model, data = self.model, self.data
+        D = pin.crba(model, data, q).copy()
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        rows, lwa = self._rows, pin.LOCAL_WORLD_ALIGNED
+        J = np.concatenate([pin.getFrameJacobian(model, data, f, lwa).take(rows, axis=0) for f in self.frame_ids])
+        self._jac_key, self._jac = q.tobytes(), J
+        return D, J.copy(), self._poses(q)
+
+    def rates(self, q: np.ndarray, dq: np.ndarray):
+        """(h = C dq + G, dJ_e dq) at (q, dq) (see :meth:`terms`).
+
+        dJ_e dq is the end effectors' classical acceleration at zero joint
+        acceleration (world-aligned: the derivative of the origin's velocity, and of
+        the angular velocity), which is exactly the time variation of the
+        world-aligned frame Jacobian times dq.
+        """
+        if q.ndim == 2:
+            return self._rates_batch(q, dq)
+        model, data = self.model, self.data
+        h = pin.nonLinearEffects(model, data, q, dq).copy()
+        pin.forwardKinematics(model, data, q, dq, self._zero)
+        rows, lwa = self._rows, pin.LOCAL_WORLD_ALIGNED
+        dJdq = np.concatenate([pin.getFrameClassicalAcceleration(model, data, f, lwa).vector.take(rows)
+                               for f in self.frame_ids])
+        return h, dJdq
+
+    def _poses(self, q: np.ndarray):
+        oMf = self.data.oMf
+        if not self._planar:
+            return [pin.SE3(oMf[f]) for f in self.frame_ids]
+        out = np.array([oMf[f].translation for f in self.frame_ids])
+        out[:, 2] = self._theta0 + self._angle @ q
+        return out
+
+    def _positions_batch(self, q: np.ndarray):
+        if not self._planar:
+            raise OptionError("batched arm terms are for planar arms only")
+        model, data = self.model, self.data
+        B, N, n = q.shape[0], self.N, self.n
+        D, J, poses = np.empty((B, N, N)), np.empty((B, self.m * n, N)), np.empty((B, self.m, 3))
+        rows, lwa = self._rows, pin.LOCAL_WORLD_ALIGNED
+        oMf = data.oMf
+        for k in range(B):
+            qk = q[k]
+            D[k] = pin.crba(model, data, qk)
+            pin.computeJointJacobians(model, data, qk)
+            pin.updateFramePlacements(model, data)
+            for i, f in enumerate(self.frame_ids):
+                J[k, i * n : (i + 1) * n] = pin.getFrameJacobian(model, data, f, lwa).take(rows, axis=0)
+                poses[k, i, :2] = oMf[f].translation[:2]
+        poses[:, :, 2] = self._theta0 + q @ self._angle.T
+        self._jac_key, self._jac = q.tobytes(), J
+        return D, J.copy(), poses
+
+    def _rates_batch(self, q: np.ndarray, dq: np.ndarray):
+        model, data = self.model, self.data
+        B, n = q.shape[0], self.n
+        h, dJdq = np.empty((B, self.N)), np.empty((B, self.m * n))
+        rows, lwa = self._rows, pin.LOCAL_WORLD_ALIGNED
+        for k in range(B):
+            qk, dqk = q[k], dq[k]
+            h[k] = pin.nonLinearEffects(model, data, qk, dqk)
+            pin.forwardKinematics(model, data, qk, dqk, self._zero)
+            for i, f in enumerate(self.frame_ids):
+                dJdq[k, i * n : (i + 1) * n] = pin.getFrameClassicalAcceleration(model, data, f, lwa).vector.take(rows)
+        return h, dJdq
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """J_e(q) = blockdiag(J_ei), mn x N (B x mn x N for a batch); the latest
+        :meth:`terms`, :meth:`positions` or :meth:`jacobian` result is reused at the same q."""
+        key = q.tobytes()
+        if key != self._jac_key:
+            if q.ndim == 2:
+                J = np.stack([self._jacobian(qk) for qk in q])
+            else:
+                J = self._jacobian(q)
+            self._jac_key, self._jac = key, J
+        return self._jac.copy()
+
+    def _jacobian(self, q: np.ndarray) -> np.ndarray:
+        model, data = self.model, self.data
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        rows, lwa = self._rows, pin.LOCAL_WORLD_ALIGNED
+        return np.concatenate([pin.getFrameJacobian(model, data, f, lwa).take(rows, axis=0) for f in self.frame_ids])

@@ -1,0 +1,224 @@
+"""The vectorised paths against the one-state paths they replace in the hot loop.
+
+The simulation loop evaluates many states at once (finite-difference Jacobians,
+logged samples) and uses a stacked Pinocchio model of all arms. Each test here
+holds one of those to an independent, one-state formulation: the per-arm
+terms, the per-grasp kinematics, Arm.ik, one prepare per state, central
+differences of the one-state closed loop, and a run with batching switched off.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.linalg import block_diag
+
+from cooppin.runner import RunOptions, prepare, simulate
+
+
+def _stack_parts(system, q, dq):
+    parts = [arm.constrained_terms(q[sl].copy(), dq[sl].copy()) for arm, sl in zip(system.arms, system.joint_slices)]
+    return parts, system.stack.terms(q, dq)
+
+
+@pytest.mark.parametrize("scenario", ["paper", "three_arms", "two_ur5"])
+def test_arm_stack_is_the_block_diagonal_of_the_arms(scenario, rng):
+    """D, h, J_e, dJ_e dq and the poses of the stacked model, against each arm's own model (eq. (3))."""
+    system = prepare(RunOptions(scenario=scenario, duration=0.1)).system
+    for _ in range(5):
+        q, dq = rng.uniform(-2, 2, system.N), rng.normal(0, 1, system.N)
+        parts, st = _stack_parts(system, q, dq)
+        np.testing.assert_allclose(st.D, block_diag(*[p[0] for p in parts]), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(st.h, np.concatenate([p[1] for p in parts]), rtol=0, atol=1e-11)
+        np.testing.assert_allclose(st.J, block_diag(*[p[2] for p in parts]), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(st.dJdq, np.concatenate([p[3] for p in parts]), rtol=0, atol=1e-11)
+        np.testing.assert_allclose(system.stack.jacobian(q + 0.0), st.J, rtol=0, atol=0)
+        if system.n == 3:
+            np.testing.assert_allclose(st.poses, np.array([p[4] for p in parts]), rtol=0, atol=1e-12)
+        else:
+            for pose, part in zip(st.poses, parts):
+                np.testing.assert_allclose(pose.homogeneous, part[4].homogeneous, rtol=0, atol=1e-12)
+
+
+def test_arm_stack_batch_equals_its_rows(rng):
+    system = prepare(RunOptions(scenario="three_arms", duration=0.1)).system
+    Q, DQ = rng.uniform(-2, 2, (7, system.N)), rng.normal(0, 1, (7, system.N))
+    batch = system.stack.terms(Q, DQ)
+    for k in range(7):
+        one = system.stack.terms(Q[k].copy(), DQ[k].copy())
+        for name in ("D", "h", "J", "dJdq", "poses"):
+            np.testing.assert_allclose(getattr(batch, name)[k], getattr(one, name), rtol=0, atol=1e-13, err_msg=name)
+    np.testing.assert_allclose(system.stack.jacobian(Q.copy()), batch.J, rtol=0, atol=1e-13)
+
+
+@pytest.mark.parametrize("scenario", ["paper", "three_arms", "two_ur5"])
+def test_stacked_grasp_kinematics_match_each_grasp(scenario, rng):
+    """J_o, dJ_o/dt and the gripper poses, stacked (and batched), against the per-grasp formulas."""
+    run = prepare(RunOptions(scenario=scenario, duration=0.1))
+    grasps, task = run.system.grasps, run.system.task
+    poses = [task.integrate(run.initial.pose0, rng.normal(0, 0.3, task.dim)) for _ in range(4)]
+    velocities = rng.normal(0, 1, (4, task.dim))
+    for pose, v in zip(poses, velocities):
+        J_o, dJ_o, targets = grasps.stacked_kinematics(pose, v)
+        np.testing.assert_allclose(J_o, np.vstack(grasps.jacobians(pose)), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(dJ_o, np.vstack(grasps.jacobian_derivatives(pose, v)), rtol=0, atol=1e-14)
+        for got, want in zip(targets, grasps.gripper_poses(pose)):
+            np.testing.assert_allclose(task.difference(want, got), 0.0, atol=1e-14)
+    if task.dim == 3:
+        J_o, dJ_o, targets = grasps.stacked_kinematics(np.array(poses), velocities)
+        for k, (pose, v) in enumerate(zip(poses, velocities)):
+            one = grasps.stacked_kinematics(pose, v)
+            for got, want in zip((J_o[k], dJ_o[k], targets[k]), one):
+                np.testing.assert_allclose(got, want, rtol=0, atol=1e-14)
+
+
+def test_closed_form_ik_paths_agree(paper_arms, rng):
+    """One pose in scalar arithmetic, a batch in numpy, and Arm.ik (which checks FK): the same angles."""
+    arm = paper_arms[0]
+    qs = rng.uniform(-3, 3, (200, 3))
+    poses = np.array([arm.pose(q) for q in qs])
+    seeds = qs + rng.normal(0, 0.4, qs.shape)
+    for branch in (1, -1):
+        batch = arm.closed_form_ik(poses, seeds, branch)
+        for pose, seed, q_batch in zip(poses, seeds, batch):
+            one = arm.closed_form_ik(pose, seed, branch)
+            np.testing.assert_allclose(one, q_batch, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(arm.ik(pose, seed=seed, branch=branch), one, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(arm.pose(one), pose, rtol=0, atol=1e-9)
+            assert arm.elbow_branch(one) == branch
+
+
+def _perturbed_states(sim, run, rng, count):
+    y0 = np.concatenate([sim.plant.initial_state(run.initial.q0, run.initial.pose0, run.initial.velocity0),
+                         sim.controller.state])
+    ys = y0 + rng.normal(0, 1e-3, (count, y0.size))
+    return ys
+
+
+@pytest.mark.parametrize("plant", ["full", "reduced"])
+def test_batched_prepare_equals_one_state_prepare(plant, rng):
+    """Every quantity of a batched Prepared equals that of the same state prepared alone."""
+    run = prepare(RunOptions(plant=plant, duration=0.1))
+    sim = run.simulation
+    assert sim.plant.supports_batch
+    n_p = sim.plant.state_dim
+    states = _perturbed_states(sim, run, rng, 6)[:, :n_p]
+    tau_d = np.array([sim.disturbance(0.1 * k) for k in range(6)])
+    tau = rng.normal(0, 50, (6, sim.system.N))
+    batch = sim.plant.prepare(0.0, states, tau_d)
+    out_b = batch.output(tau)
+    for k in range(6):
+        if plant == "reduced":  # its IK seeds follow single states: start each from the initial seeds
+            sim.plant.initial_state(run.initial.q0, run.initial.pose0)
+        one = sim.plant.prepare(0.0, states[k].copy(), tau_d[k])
+        np.testing.assert_allclose(batch.force_offset[k], one.force_offset, rtol=1e-10, atol=1e-9)
+        np.testing.assert_allclose(batch.force_gain[k], one.force_gain, rtol=1e-10, atol=1e-10)
+        np.testing.assert_allclose(batch.derivative(tau)[k], one.derivative(tau[k]), rtol=1e-10, atol=1e-9)
+        out = one.output(tau[k])
+        for name in ("q", "dq", "ddq", "pose", "velocity", "acceleration", "F_e", "F_I"):
+            np.testing.assert_allclose(getattr(out_b, name)[k], getattr(out, name), rtol=1e-10, atol=1e-9,
+                                       err_msg=name)
+        assert out_b.closure_position[k] == pytest.approx(out.closure_position, rel=1e-6, abs=1e-15)
+
+
+@pytest.mark.parametrize("controller,plant", [("pid", "full"), ("npid", "full"), ("npid", "reduced")])
+def test_closed_loop_batch_equals_rows(controller, plant, rng):
+    run = prepare(RunOptions(controller=controller, plant=plant, duration=0.1))
+    sim = run.simulation
+    assert sim.batched
+    ys = _perturbed_states(sim, run, rng, 5)
+    batch = sim.closed_loop_batch(0.2, ys)
+    for k in range(5):
+        np.testing.assert_allclose(batch[k], sim.closed_loop(0.2, ys[k].copy()), rtol=1e-10, atol=1e-8)
+
+
+@pytest.mark.parametrize("plant", ["full", "reduced"])
+def test_jacobian_matches_central_differences(plant, rng):
+    """Simulation.jacobian (forward differences, one batch) against central differences of the one-state loop."""
+    run = prepare(RunOptions(controller="npid", plant=plant, duration=0.1))
+    sim = run.simulation
+    y = _perturbed_states(sim, run, rng, 1)[0]
+    J = sim.jacobian(0.2, y)
+    n = y.size
+    central = np.empty((n, n))
+    for j in range(n):
+        h = 1e-6 * max(1.0, abs(y[j]))
+        up, down = y.copy(), y.copy()
+        up[j] += h
+        down[j] -= h
+        central[:, j] = (sim.closed_loop(0.2, up) - sim.closed_loop(0.2, down)) / (2 * h)
+    scale = np.abs(central).max(axis=0)  # per column: entries reach ~1e5 (the stiff gains)
+    assert np.all(np.abs(J - central) <= 1e-5 * scale + 1e-6), np.max(np.abs(J - central) / (scale + 1))
+    # the kinematic rows are exact: d(q)/dt = dq and, planar, d(x_o)/dt = dx_o
+    n_q = sim.system.N if plant == "full" else 0
+    n_x = 3
+    if plant == "full":
+        np.testing.assert_allclose(J[:n_q, n_q + n_x : 2 * n_q + n_x], np.eye(n_q), atol=1e-7)
+    np.testing.assert_allclose(J[n_q : n_q + n_x, 2 * n_q + n_x : 2 * n_q + 2 * n_x], np.eye(3), atol=1e-7)
+
+
+def _unbatched(run):
+    run.simulation.controller.supports_batch = False
+    assert not run.simulation.batched
+    return run
+
+
+@pytest.mark.parametrize("plant", ["full", "reduced"])
+def test_batched_samples_equal_one_by_one(plant, rng):
+    """The logged rows of a batch of samples equal those logged one at a time."""
+    run = prepare(RunOptions(controller="npid", plant=plant, duration=0.1))
+    sim = run.simulation
+    ys = _perturbed_states(sim, run, rng, 7)
+    ts = [0.005 * k for k in range(7)]
+    rows_b, err_b = sim._samples(ts, ys, {"cp": 0.0, "cv": 0.0, "je": 0.0, "jo": 0.0})
+    _unbatched(run)
+    rows_1, err_1 = sim._samples(ts, ys, {"cp": 0.0, "cv": 0.0, "je": 0.0, "jo": 0.0})
+    assert err_b is None and err_1 is None
+    for name in rows_1:
+        np.testing.assert_allclose(rows_b[name], rows_1[name], rtol=1e-10, atol=1e-8, err_msg=name)
+
+
+def test_batched_run_equals_unbatched_run():
+    """A short run with batching on and off: the same record to the integrator's tolerance."""
+    options = RunOptions(controller="npid", duration=0.3)
+    batched = prepare(options)
+    result_b = batched.simulation.run(batched.initial, 0.3, batched.integrator, batched.log_rate, progress=False)
+    plain = _unbatched(prepare(options))
+    result_1 = plain.simulation.run(plain.initial, 0.3, plain.integrator, plain.log_rate, progress=False)
+    assert result_b.ok and result_1.ok and result_b.t.size == result_1.t.size == 61
+    assert result_b.extra["njev"] > 0 and result_1.extra["njev"] == 0  # LSODA's own differences when unbatched
+    e_b, e_1 = result_b.data["e"], result_1.data["e"]
+    assert np.max(np.abs(e_b - e_1)) < 1e-6 and np.max(np.abs(e_1)) > 1e-4
+    np.testing.assert_allclose(result_b.data["tau"], result_1.data["tau"], rtol=1e-4, atol=1e-2)
+
+
+def test_a_bad_sample_in_a_batch_stops_at_its_own_time(tmp_path):
+    """The singular run of test_loop, batched and not: it stops at the same sample with the same samples kept."""
+    from conftest import REPO
+
+    text = (REPO / "scenarios" / "paper.toml").read_text()
+    text = text.replace('kind = "paper_case2" }', 'kind = "constant", value = [0.0, 4.6, 0.0] }')
+    text = text.replace('mode = "ik"', 'mode = "paper"')
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(text)
+    options = RunOptions(scenario=scenario, controller="pid", duration=3.0)
+    runs = []
+    for switch in (False, True):
+        run = prepare(options)
+        if switch:
+            _unbatched(run)
+        runs.append(run.simulation.run(run.initial, 3.0, run.integrator, run.log_rate, progress=False))
+    batched, plain = runs
+    assert not batched.ok and not plain.ok
+    assert batched.t.size == plain.t.size > 0
+    assert batched.message == plain.message
+    np.testing.assert_allclose(batched.data["xo"], plain.data["xo"], rtol=0, atol=1e-5)
+
+
+def test_batching_is_off_where_it_does_not_apply():
+    """The CNN (2,670 states: weights and a force integral; an explicit integrator) and the
+    spatial scenarios evaluate one state at a time."""
+    assert not prepare(RunOptions(controller="cnn", duration=0.1)).simulation.batched
+    assert not prepare(RunOptions(scenario="two_ur5", controller="npid", duration=0.1)).simulation.batched
+    _, result, info = simulate(RunOptions(scenario="two_ur5", controller="npid", duration=0.05), progress=False)
+    assert info["status"] == "ok" and result.extra["njev"] == 0
