@@ -1,13 +1,15 @@
 """Speed measurements: wall time, evaluations and the Pinocchio floor, side by side.
 
 For each (controller, plant) the run is repeated and the median reported:
-wall time of the integration, closed-loop evaluations, microseconds per
-evaluation, real-time factor (simulated / wall seconds), and, measured in the
-same process right after, the time the same number of evaluations spends in
-the Pinocchio calls alone (the per-arm terms a closed-loop evaluation needs:
-crba, Coriolis matrix, gravity, Jacobian and its time variation, frame
-placements). The ratio of the two says how far the Python layer is from the
-library's floor.
+wall time of the integration; the closed-loop evaluations, split into the
+integrator's one-state calls, the Jacobians it asked for (each one batch of
+state_dim + 1 states, :meth:`~cooppin.sim.loop.Simulation.jacobian`) and the
+logged samples; the states evaluated in all; microseconds per state; the
+real-time factor (simulated / wall seconds); and, measured in the same process
+right after, the time the same number of states spends in the Pinocchio calls
+alone (those one evaluation of the stacked arm model needs: crba, non-linear
+effects, the Jacobians and their time variation, the frame placements). The
+ratio of the two says how far the Python layer is from the library's floor.
 """
 
 from __future__ import annotations
@@ -30,68 +32,76 @@ class BenchRow:
     plant: str
     duration: float
     wall_s: float
-    nfev: int
-    us_per_eval: float
+    nfev: int  # the integrator's one-state evaluations
+    njev: int  # Jacobians (batches of state_dim + 1 states)
+    samples: int  # logged samples (evaluated in batches)
+    states: int  # every state evaluated: nfev + the Jacobians' states + samples
     realtime_factor: float
     pinocchio_s: float
     status: str
 
     @property
+    def us_per_state(self) -> float:
+        return 1e6 * self.wall_s / max(self.states, 1)
+
+    @property
     def ratio(self) -> float:
-        """Wall time over the Pinocchio floor for the same evaluations."""
+        """Wall time over the Pinocchio floor for the same states."""
         return self.wall_s / self.pinocchio_s if self.pinocchio_s > 0 else float("inf")
 
 
-def pinocchio_floor(run, evaluations: int, repeats: int = 3) -> float:
-    """Seconds that ``evaluations`` closed-loop evaluations spend in Pinocchio calls alone."""
-    arms = run.system.arms
-    states = [(q, np.full(a.dof, 0.1)) for a, q in zip(arms, run.initial.q0)]
+def pinocchio_floor(run, states: int, repeats: int = 3) -> float:
+    """Seconds that ``states`` closed-loop evaluations spend in Pinocchio calls alone."""
+    stack = run.system.stack
+    m, d = stack.model, stack.data
+    q = np.concatenate([np.asarray(q, dtype=float) for q in run.initial.q0])
+    dq = np.full(stack.N, 0.1)
     lwa = pin.LOCAL_WORLD_ALIGNED
-    calls = min(evaluations, 2000)
+    calls = min(states, 2000)
 
     def once() -> float:
         start = time.perf_counter()
         for _ in range(calls):
-            for arm, (q, dq) in zip(arms, states):
-                m, d = arm.model, arm.data
-                pin.crba(m, d, q)
-                pin.computeCoriolisMatrix(m, d, q, dq)
-                pin.computeGeneralizedGravity(m, d, q)
-                pin.computeJointJacobiansTimeVariation(m, d, q, dq)
-                pin.updateFramePlacements(m, d)
-                pin.getFrameJacobian(m, d, arm.ee_frame_id, lwa)
-                pin.getFrameJacobianTimeVariation(m, d, arm.ee_frame_id, lwa)
+            pin.crba(m, d, q)
+            pin.nonLinearEffects(m, d, q, dq)
+            pin.computeJointJacobiansTimeVariation(m, d, q, dq)
+            pin.updateFramePlacements(m, d)
+            for f in stack.frame_ids:
+                pin.getFrameJacobian(m, d, f, lwa)
+                pin.getFrameJacobianTimeVariation(m, d, f, lwa)
         return (time.perf_counter() - start) / calls
 
-    return statistics.median(once() for _ in range(repeats)) * evaluations
+    return statistics.median(once() for _ in range(repeats)) * states
 
 
 def bench(controller: str, plant: str, duration: float, repeats: int, scenario: str = "paper",
           case: str | None = None, log_rate: float | None = None) -> BenchRow:
     """Run one configuration ``repeats`` times; medians of wall time and evaluations."""
-    walls, evals, status = [], [], "ok"
+    walls, counts, status = [], [], "ok"
     run = None
     for _ in range(repeats):
         run = prepare(RunOptions(scenario=scenario, case=case, controller=controller, plant=plant,
                                  duration=duration, log_rate=log_rate))
         result = run.simulation.run(run.initial, run.duration, run.integrator, run.log_rate, progress=False)
         walls.append(result.wall_time_s)
-        evals.append(result.nfev + result.t.size)  # the integrator's, plus one per logged sample
+        extra = result.extra
+        counts.append((result.nfev, extra.get("njev", 0), result.t.size,
+                       result.nfev + extra.get("jacobian_states", 0) + result.t.size))
         if not result.ok:
             status = result.message
     wall = statistics.median(walls)
-    nfev = int(statistics.median(evals))
-    floor = pinocchio_floor(run, nfev)
-    return BenchRow(controller, plant, duration, wall, nfev, 1e6 * wall / max(nfev, 1), duration / wall, floor,
-                    status)
+    nfev, njev, samples, states = (int(statistics.median(c[k] for c in counts)) for k in range(4))
+    floor = pinocchio_floor(run, states)
+    return BenchRow(controller, plant, duration, wall, nfev, njev, samples, states, duration / wall, floor, status)
 
 
 def format_rows(rows: list[BenchRow]) -> str:
     """A plain-text table of bench rows."""
-    head = (f"{'controller':<10} {'plant':<8} {'sim s':>6} {'wall s':>8} {'evals':>7} {'us/eval':>8} "
-            f"{'x realtime':>10} {'pin s':>7} {'wall/pin':>8}  status")
+    head = (f"{'controller':<10} {'plant':<8} {'sim s':>6} {'wall s':>7} {'evals':>6} {'jacs':>5} {'samples':>7} "
+            f"{'states':>7} {'us/state':>8} {'x realtime':>10} {'pin s':>6} {'wall/pin':>8}  status")
     lines = [head, "-" * len(head)]
     for r in rows:
-        lines.append(f"{r.controller:<10} {r.plant:<8} {r.duration:>6.2f} {r.wall_s:>8.3f} {r.nfev:>7d} "
-                     f"{r.us_per_eval:>8.1f} {r.realtime_factor:>10.2f} {r.pinocchio_s:>7.3f} {r.ratio:>8.1f}  {r.status}")
+        lines.append(f"{r.controller:<10} {r.plant:<8} {r.duration:>6.2f} {r.wall_s:>7.3f} {r.nfev:>6d} {r.njev:>5d} "
+                     f"{r.samples:>7d} {r.states:>7d} {r.us_per_state:>8.1f} {r.realtime_factor:>10.2f} "
+                     f"{r.pinocchio_s:>6.3f} {r.ratio:>8.1f}  {r.status}")
     return "\n".join(lines)

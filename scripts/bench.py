@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """Speed of cooppin: for the default run and each controller and plant, the
-median wall time, evaluations, microseconds per evaluation, real-time factor,
-and the time the same evaluations spend inside Pinocchio calls alone."""
+median wall time; the integrator's evaluations, its Jacobians (one batch of
+states each) and the logged samples; the states evaluated in all and the
+microseconds per state; the real-time factor; and the time the same states
+spend inside Pinocchio calls alone, with the ratio of the two."""
 
 import sys
 from pathlib import Path
