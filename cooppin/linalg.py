@@ -54,3 +54,9 @@ def mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
 def transpose(A: np.ndarray) -> np.ndarray:
     """A^T of a matrix, or of each matrix of a stack (..., r, c) -> (..., c, r)."""
     return A.mT
+
+
+def array_key(a: np.ndarray) -> tuple:
+    """A cache key for an array's value: its shape with its bytes (one state and a batch of
+    one state have the same bytes, not the same shape)."""
+    return a.shape, a.tobytes()

@@ -133,6 +133,20 @@ def test_closed_loop_batch_equals_rows(controller, plant, rng):
 
 
 @pytest.mark.parametrize("plant", ["full", "reduced"])
+def test_a_batch_of_one_after_the_same_state_alone(plant, rng):
+    """The caches keyed on a state's value (J_e, J_o and the force split) tell one state from a
+    batch holding only it: same bytes, not the same shape."""
+    run = prepare(RunOptions(controller="npid", plant=plant, duration=0.1))
+    sim = run.simulation
+    y = _perturbed_states(sim, run, rng, 1)[0]
+    one = sim.closed_loop(0.1, y)
+    np.testing.assert_allclose(sim.closed_loop_batch(0.1, y[None, :])[0], one, rtol=1e-12, atol=1e-9)
+    rows, error = sim._samples([0.1], y[None, :], {"cp": 0.0, "cv": 0.0, "je": 0.0, "jo": 0.0})
+    assert error is None and rows["q"].shape == (1, sim.system.N)
+    np.testing.assert_allclose(sim.closed_loop(0.1, y), one, rtol=0, atol=0)
+
+
+@pytest.mark.parametrize("plant", ["full", "reduced"])
 def test_jacobian_matches_central_differences(plant, rng):
     """Simulation.jacobian (forward differences, one batch) against central differences of the one-state loop."""
     run = prepare(RunOptions(controller="npid", plant=plant, duration=0.1))

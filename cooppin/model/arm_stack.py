@@ -26,6 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from cooppin.errors import OptionError
+from cooppin.linalg import array_key
 from cooppin.model.arm import Arm
 
 
@@ -80,7 +81,7 @@ class ArmStack:
             for i, arm in enumerate(self.arms):
                 self._angle[i, start : start + arm.dof] = arm._planar_a
                 start += arm.dof
-        self._jac_key: bytes | None = None
+        self._jac_key: tuple | None = None
         self._jac = np.zeros((self.m * self.n, self.N))
         self._zero = np.zeros(self.N)
 
@@ -101,8 +102,8 @@ class ArmStack:
         pin.updateFramePlacements(model, data)
         rows, lwa = self._rows, pin.LOCAL_WORLD_ALIGNED
         J = np.concatenate([pin.getFrameJacobian(model, data, f, lwa).take(rows, axis=0) for f in self.frame_ids])
-        self._jac_key, self._jac = q.tobytes(), J
-        return D, J.copy(), self._poses(q)
+        self._jac_key, self._jac = array_key(q), J
+        return D, J, self._poses(q)
 
     def rates(self, q: np.ndarray, dq: np.ndarray):
         """(h = C dq + G, dJ_e dq) at (q, dq) (see :meth:`terms`).
@@ -147,8 +148,8 @@ class ArmStack:
                 J[k, i * n : (i + 1) * n] = pin.getFrameJacobian(model, data, f, lwa).take(rows, axis=0)
                 poses[k, i, :2] = oMf[f].translation[:2]
         poses[:, :, 2] = self._theta0 + q @ self._angle.T
-        self._jac_key, self._jac = q.tobytes(), J
-        return D, J.copy(), poses
+        self._jac_key, self._jac = array_key(q), J
+        return D, J, poses
 
     def _rates_batch(self, q: np.ndarray, dq: np.ndarray):
         model, data = self.model, self.data
@@ -165,15 +166,18 @@ class ArmStack:
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """J_e(q) = blockdiag(J_ei), mn x N (B x mn x N for a batch); the latest
-        :meth:`terms`, :meth:`positions` or :meth:`jacobian` result is reused at the same q."""
-        key = q.tobytes()
+        :meth:`terms`, :meth:`positions` or :meth:`jacobian` result is reused at the same q.
+
+        The array is shared with those calls' results: read it, do not modify it.
+        """
+        key = array_key(q)
         if key != self._jac_key:
             if q.ndim == 2:
                 J = np.stack([self._jacobian(qk) for qk in q])
             else:
                 J = self._jacobian(q)
             self._jac_key, self._jac = key, J
-        return self._jac.copy()
+        return self._jac
 
     def _jacobian(self, q: np.ndarray) -> np.ndarray:
         model, data = self.model, self.data

@@ -160,13 +160,15 @@ class Simulation:
         else:
             L = law.force_gain
             tau = solve(self._eye - L @ prep.force_gain, law.tau_free + mv(L, prep.force_offset))
-        F_e = prep.forces(tau)
-        dz = law.state_rate if law.state_rate is not None else self.controller.state_derivative(meas, ref, z, F_e)
-        return ref, tau_d, prep, meas, tau, F_e, dz
+        if law.state_rate is not None:
+            dz = law.state_rate
+        else:
+            dz = self.controller.state_derivative(meas, ref, z, prep.forces(tau))
+        return ref, tau_d, prep, meas, tau, dz
 
     def closed_loop(self, t: float, y: np.ndarray) -> np.ndarray:
         """d/dt [plant state, z] (a fresh array)."""
-        _, _, prep, _, tau, _, dz = self._solve(t, y)
+        _, _, prep, _, tau, dz = self._solve(t, y)
         return np.concatenate([prep.derivative(tau), dz])
 
     def closed_loop_batch(self, t: float, ys: np.ndarray) -> np.ndarray:
@@ -174,7 +176,7 @@ class Simulation:
         pass when :attr:`batched`, else row by row."""
         if not self.batched:
             return np.stack([self.closed_loop(t, y) for y in ys])
-        _, _, prep, _, tau, _, dz = self._solve(t, ys)
+        _, _, prep, _, tau, dz = self._solve(t, ys)
         return np.concatenate([prep.derivative(tau), dz], axis=-1)
 
     def jacobian(self, t: float, y: np.ndarray) -> np.ndarray:
@@ -328,7 +330,7 @@ class Simulation:
                 break
         return {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}, error
 
-    def _rows(self, ts, ref, tau_d, prep, meas, tau, F_e, dz, worst: dict):
+    def _rows(self, ts, ref, tau_d, prep, meas, tau, dz, worst: dict):
         out = prep.output(tau)
         task = self.system.task
         conds = np.atleast_2d(self.controller.kin.condition_numbers(meas.q, meas.pose))

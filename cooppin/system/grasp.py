@@ -28,7 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 from cooppin.errors import ScenarioError, SingularityError
-from cooppin.linalg import solve, transpose
+from cooppin.linalg import array_key, solve, transpose
 from cooppin.model.task_space import TaskSpace
 from cooppin.system.payload import skew
 
@@ -75,8 +75,8 @@ class GraspMap:
         self.m = len(grasps)
         self.n = task.dim
         self.grasps = tuple(grasps)
-        self._force_key: bytes | None = None
-        self._kin_key: bytes | None = None  # pose of the latest stacked_kinematics, and its J_o
+        self._force_key: tuple | None = None
+        self._kin_key: tuple | None = None  # pose of the latest stacked_kinematics, and its J_o
         self._kin_J_o: np.ndarray | None = None
         self._eye_mn = np.eye(self.m * self.n)
         self._force: tuple = ()
@@ -187,7 +187,7 @@ class GraspMap:
         targets[..., 0] = pose[..., 0:1] + px
         targets[..., 1] = pose[..., 1:2] + py
         targets[..., 2] = theta + self._phi
-        self._kin_key, self._kin_J_o = pose.tobytes(), J_o
+        self._kin_key, self._kin_J_o = array_key(pose), J_o
         return J_o, dJ_o, targets
 
     def _stacked_kinematics_one(self, pose: np.ndarray, velocity: np.ndarray):
@@ -201,7 +201,7 @@ class GraspMap:
             dJ += ((0.0, 0.0, -w * px), (0.0, 0.0, -w * py), (0.0, 0.0, 0.0))
             targets.append((x + px, y + py, theta + phi))
         J_o = np.array(J)
-        self._kin_key, self._kin_J_o = pose.tobytes(), J_o
+        self._kin_key, self._kin_J_o = array_key(pose), J_o
         return J_o, np.array(dJ), np.array(targets)
 
     def force_matrices(self, pose) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -211,7 +211,7 @@ class GraspMap:
         The last result is reused when the pose is the same (the controller and
         the plant's outputs ask for it at the same instant). Do not modify them.
         """
-        key = pose.tobytes() if isinstance(pose, np.ndarray) else pose.homogeneous.tobytes()
+        key = array_key(pose) if isinstance(pose, np.ndarray) else array_key(pose.homogeneous)
         if key == self._force_key:
             return self._force
         J_o = self._kin_J_o if key == self._kin_key else self.stacked(pose)
