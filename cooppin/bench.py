@@ -74,25 +74,57 @@ def pinocchio_floor(run, states: int, repeats: int = 3) -> float:
     return statistics.median(once() for _ in range(repeats)) * states
 
 
-def bench(controller: str, plant: str, duration: float, repeats: int, scenario: str = "paper",
-          case: str | None = None, log_rate: float | None = None) -> BenchRow:
-    """Run one configuration ``repeats`` times; medians of wall time and evaluations."""
-    walls, counts, status = [], [], "ok"
-    run = None
-    for _ in range(repeats):
-        run = prepare(RunOptions(scenario=scenario, case=case, controller=controller, plant=plant,
-                                 duration=duration, log_rate=log_rate))
-        result = run.simulation.run(run.initial, run.duration, run.integrator, run.log_rate, progress=False)
-        walls.append(result.wall_time_s)
-        extra = result.extra
-        counts.append((result.nfev, extra.get("njev", 0), result.t.size,
-                       result.nfev + extra.get("jacobian_states", 0) + result.t.size))
-        if not result.ok:
-            status = result.message
-    wall = statistics.median(walls)
-    nfev, njev, samples, states = (int(statistics.median(c[k] for c in counts)) for k in range(4))
-    floor = pinocchio_floor(run, states)
-    return BenchRow(controller, plant, duration, wall, nfev, njev, samples, states, duration / wall, floor, status)
+def _run_once(controller: str, plant: str, duration: float, scenario: str, case, log_rate):
+    run = prepare(RunOptions(scenario=scenario, case=case, controller=controller, plant=plant, duration=duration,
+                             log_rate=log_rate))
+    result = run.simulation.run(run.initial, run.duration, run.integrator, run.log_rate, progress=False)
+    extra = result.extra
+    counts = (result.nfev, extra.get("njev", 0), result.t.size,
+              result.nfev + extra.get("jacobian_states", 0) + result.t.size)
+    return run, result, counts
+
+
+def bench(configs: list[tuple[str, str]], duration: float, repeats: int, scenario: str = "paper",
+          case: str | None = None, log_rate: float | None = None, on_round=None) -> list[BenchRow]:
+    """Medians over ``repeats`` runs of each (controller, plant) in ``configs``.
+
+    The repeats are interleaved (each round runs every configuration once), so
+    that a shared machine's slow spells fall on all configurations alike and
+    their ratios stay meaningful. ``on_round(k)`` is called after round k.
+    """
+    walls = {c: [] for c in configs}
+    counts = {c: [] for c in configs}
+    status = {c: "ok" for c in configs}
+    runs = {}
+    for k in range(repeats):
+        for config in configs:
+            run, result, count = _run_once(*config, duration, scenario, case, log_rate)
+            runs[config] = run
+            walls[config].append(result.wall_time_s)
+            counts[config].append(count)
+            if not result.ok:
+                status[config] = result.message
+        if on_round is not None:
+            on_round(k)
+    rows = []
+    for config in configs:
+        wall = statistics.median(walls[config])
+        nfev, njev, samples, states = (int(statistics.median(c[i] for c in counts[config])) for i in range(4))
+        floor = pinocchio_floor(runs[config], states)
+        rows.append(BenchRow(*config, duration, wall, nfev, njev, samples, states, duration / wall, floor,
+                             status[config]))
+    return rows
+
+
+def plant_ratios(rows: list[BenchRow]) -> list[str]:
+    """For each controller with both plants: the reduced plant's wall time over the full plant's."""
+    by = {(r.controller, r.plant): r for r in rows}
+    out = []
+    for controller in dict.fromkeys(r.controller for r in rows):
+        full, reduced = by.get((controller, "full")), by.get((controller, "reduced"))
+        if full and reduced:
+            out.append(f"{controller}: reduced / full wall time = {reduced.wall_s / full.wall_s:.2f}")
+    return out
 
 
 def format_rows(rows: list[BenchRow]) -> str:
