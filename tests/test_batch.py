@@ -73,13 +73,20 @@ def test_stacked_grasp_kinematics_match_each_grasp(scenario, rng):
 
 
 def test_closed_form_ik_paths_agree(paper_arms, rng):
-    """One pose in scalar arithmetic, a batch in numpy, and Arm.ik (which checks FK): the same angles."""
+    """One pose on a branch in scalar arithmetic, a batch of them, the vectorised search for the
+    solution nearest a seed (no branch), and Arm.ik (which checks FK): the same angles."""
     arm = paper_arms[0]
     qs = rng.uniform(-3, 3, (200, 3))
     poses = np.array([arm.pose(q) for q in qs])
-    seeds = qs + rng.normal(0, 0.4, qs.shape)
+    seeds = qs + rng.normal(0, 0.05, qs.shape)
+    nearest = arm.closed_form_ik(poses, seeds)  # vectorised, no branch: nearest the seed, here the true q
+    apart = np.linalg.norm(arm.closed_form_ik(poses, seeds, 1) - arm.closed_form_ik(poses, seeds, -1), axis=1) > 0.5
+    assert apart.sum() > 150  # the rest have the elbow within a few degrees of straight: either branch is "nearest"
+    np.testing.assert_allclose(nearest[apart], qs[apart], rtol=0, atol=1e-9)
     for branch in (1, -1):
         batch = arm.closed_form_ik(poses, seeds, branch)
+        on_branch = np.array([arm.elbow_branch(q) == branch for q in qs]) & apart
+        np.testing.assert_allclose(batch[on_branch], nearest[on_branch], rtol=0, atol=1e-9)
         for pose, seed, q_batch in zip(poses, seeds, batch):
             one = arm.closed_form_ik(pose, seed, branch)
             np.testing.assert_allclose(one, q_batch, rtol=0, atol=1e-12)

@@ -1,7 +1,7 @@
 """Controllers: linear PID (28), nonlinear PID (63), and the internal-force law (34)-(35)."""
 
 from cooppin.control.base import ControlLaw, Controller, Kinematics, Reference, tracking_error
-from cooppin.control.internal_force import internal_force_law
+from cooppin.control.internal_force import InternalForceLaw, internal_force_law
 from cooppin.control.npid import NPIDController, NPIDGains, scaled_error
 from cooppin.control.pid import PIDController, PIDGains
 
@@ -14,6 +14,7 @@ __all__ = [
     "PIDController",
     "PIDGains",
     "Reference",
+    "InternalForceLaw",
     "internal_force_law",
     "scaled_error",
     "tracking_error",

@@ -19,16 +19,27 @@ from cooppin.control.base import ControlLaw, Kinematics
 from cooppin.linalg import mv
 
 
-def internal_force_law(kin: Kinematics, meas, ref, u: np.ndarray, K_I: np.ndarray,
-                       state_rate: np.ndarray | None = None) -> ControlLaw:
-    """Eqs. (34)-(35) for an object-space command u.
+class InternalForceLaw:
+    """Eqs. (34)-(35) with a fixed diagonal K_I (mn values): call it with an object-space command u.
 
     Singular J_ei or J_o^T J_o are not checked here (the hot path); the
     simulation loop checks them at every logged sample. With a batch of planar
     measurements (leading axis B) every output has that axis too.
     """
-    JT = kin.joint_jacobian(meas.q).mT  # J_e^T = blockdiag(J_ei^T)
-    _, P, Nproj = kin.grasps.force_matrices(meas.pose)  # J_o, (J_o^T)^+, N: eqs. (10), (12), (13)
-    tau_free = mv(JT, (1.0 + K_I) * ref.F_Id + mv(P, u))
-    gain = JT @ (-K_I[:, None] * Nproj)
-    return ControlLaw(tau_free=tau_free, force_gain=gain, state_rate=state_rate)
+
+    def __init__(self, K_I: np.ndarray):
+        self.K_I = np.asarray(K_I, dtype=float)
+        self._feedback = -self.K_I[:, None]  # d F_Ic / d F_I = -K_I, applied to F_I = N F_e
+        self._feedforward = 1.0 + self.K_I  # F_Ic = K_I (F_Id - F_I) + F_Id
+
+    def __call__(self, kin: Kinematics, meas, ref, u: np.ndarray, state_rate: np.ndarray | None = None) -> ControlLaw:
+        JT = kin.joint_jacobian(meas.q).mT  # J_e^T = blockdiag(J_ei^T)
+        _, P, Nproj = kin.grasps.force_matrices(meas.pose)  # J_o, (J_o^T)^+, N: eqs. (10), (12), (13)
+        tau_free = mv(JT, self._feedforward * ref.F_Id + mv(P, u))
+        return ControlLaw(tau_free=tau_free, force_gain=JT @ (self._feedback * Nproj), state_rate=state_rate)
+
+
+def internal_force_law(kin: Kinematics, meas, ref, u: np.ndarray, K_I: np.ndarray,
+                       state_rate: np.ndarray | None = None) -> ControlLaw:
+    """Eqs. (34)-(35) for an object-space command u (see :class:`InternalForceLaw`)."""
+    return InternalForceLaw(K_I)(kin, meas, ref, u, state_rate)

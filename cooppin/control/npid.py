@@ -48,10 +48,9 @@ class NPIDGains:
 
 def scaled_error(e: np.ndarray, de: np.ndarray, k0: np.ndarray, k1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """g = k(e) e of (65) and its time derivative dg/dt (closed form)."""
-    sech = 1.0 / np.cosh(e)
-    k = k0 + k1 * (1.0 - sech)
-    dk_de = k1 * sech * np.tanh(e)
-    return k * e, (k + dk_de * e) * de
+    k1_sech = k1 / np.cosh(e)
+    k = (k0 + k1) - k1_sech  # k_0 + k_1 (1 - sech e)
+    return k * e, (k + k1_sech * np.tanh(e) * e) * de  # dk/de = k_1 sech(e) tanh(e)
 
 
 class NPIDController(PIDController):

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cooppin.control.base import ControlLaw, Controller, Kinematics, diagonal, tracking_error
-from cooppin.control.internal_force import internal_force_law
+from cooppin.control.internal_force import InternalForceLaw
 
 #: The paper's gains (Section 5), diagonals.
 PAPER_KP, PAPER_KI, PAPER_KD, PAPER_FORCE_KI = 800.0, 100.0, 200.0, 100.0
@@ -48,6 +48,7 @@ class PIDController(Controller):
     def __init__(self, kinematics: Kinematics, gains: PIDGains | None = None):
         self.supports_batch = kinematics.task.dim == 3  # planar: every operation below broadcasts
         self.gains = gains if gains is not None else self.default_gains(kinematics)
+        self._force_law = InternalForceLaw(self.gains.force_ki)
         super().__init__(kinematics)
 
     @staticmethod
@@ -70,7 +71,7 @@ class PIDController(Controller):
 
     def law(self, meas, ref, z) -> ControlLaw:
         g, dg = self.scaled(*tracking_error(self.kin, ref, meas))
-        return internal_force_law(self.kin, meas, ref, self.command(g, dg, z), self.gains.force_ki, state_rate=g)
+        return self._force_law(self.kin, meas, ref, self.command(g, dg, z), state_rate=g)
 
     def state_derivative(self, meas, ref, z, F_e) -> np.ndarray:
         return self.scaled(*tracking_error(self.kin, ref, meas))[0]

@@ -455,8 +455,12 @@ class Arm:
         g = self._p3r
         if g is None:
             raise KinematicsError(f"{self.name}: closed-form IK exists only for planar 3R arms")
-        if pose.ndim == 1 and branch is not None and seed is not None:
-            return self._closed_form_ik_one(pose, seed, _branch_sign(branch))
+        if branch is not None and seed is not None:  # the reduced plant's case: scalar arithmetic per pose
+            sign = _branch_sign(branch)
+            if pose.ndim == 1:
+                return np.array(self.closed_form_ik_floats(pose.tolist(), seed.tolist(), sign))
+            seeds = np.broadcast_to(seed, pose.shape).tolist()
+            return np.array([self.closed_form_ik_floats(p, sd, sign) for p, sd in zip(pose.tolist(), seeds)])
         s = g.signs
         total = pose[..., 2] - self._planar_theta0  # sum_j s_j q_j
         alpha3 = g.phi[2] + total
@@ -500,29 +504,31 @@ class Arm:
         nearer = np.linalg.norm(shifted[0] - seed, axis=-1) <= np.linalg.norm(shifted[1] - seed, axis=-1)
         return np.where(nearer[..., None], shifted[0], shifted[1])
 
-    def _closed_form_ik_one(self, pose: np.ndarray, seed: np.ndarray, sign: int) -> np.ndarray:
-        # closed_form_ik for one pose on one branch near a seed (the reduced plant's every
-        # evaluation), in scalar arithmetic: the same steps, a tenth of the time.
+    def closed_form_ik_floats(self, pose: Sequence[float], seed: Sequence[float], sign: int) -> tuple[float, ...]:
+        """:meth:`closed_form_ik` for one pose [x, y, theta] on elbow branch ``sign`` (+1 or -1)
+        near one seed, all as Python floats: the same steps in scalar arithmetic, which is
+        what the reduced plant does at every evaluation (ten times faster than numpy on
+        3-vectors). Raises KinematicsError out of reach, as :meth:`closed_form_ik`."""
         if self._p3r_floats is None:
             g = self._p3r
             self._p3r_floats = tuple(float(v) for v in (*g.signs, *g.lengths, *g.phi, *g.origin[:2]))
         s0, s1, s2, l1, l2, l3, phi1, phi2, phi3, ox, oy = self._p3r_floats
-        x, y, theta = pose.tolist()
+        x, y, theta = pose
         total = theta - self._planar_theta0
         alpha3 = phi3 + total
         dx = x - l3 * math.cos(alpha3) - ox
         dy = y - l3 * math.sin(alpha3) - oy
         c = (dx * dx + dy * dy - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
-        if c > 1.0 + 1e-12 or c < -1.0 - 1e-12:
-            return self.closed_form_ik(pose[None, :], seed, sign)[0]  # raises with the full message
+        if c > 1.0 + 1e-12 or c < -1.0 - 1e-12:  # the general path raises, with the message
+            return tuple(self.closed_form_ik(np.array([pose]), np.array([seed]))[0])
         beta = sign * math.acos(min(1.0, max(-1.0, c)))
         alpha1 = math.atan2(dy, dx) - math.atan2(l2 * math.sin(beta), l1 + l2 * math.cos(beta))
         q1 = s0 * (alpha1 - phi1)
         q2 = s1 * (alpha1 + beta - phi2 - s0 * q1)
-        r1, r2, _ = seed.tolist()
+        r1, r2 = seed[0], seed[1]
         q1 = r1 + (q1 - r1 + math.pi) % _TWO_PI - math.pi
         q2 = r2 + (q2 - r2 + math.pi) % _TWO_PI - math.pi
-        return np.array((q1, q2, s2 * (total - s0 * q1 - s1 * q2)))
+        return q1, q2, s2 * (total - s0 * q1 - s1 * q2)
 
     def _ik_dls(self, pose, seed, tol: float, max_iter: int) -> np.ndarray:
         """Levenberg-Marquardt on the task-space error: damping shrinks after a

@@ -92,10 +92,11 @@ class ArmStack:
         h, dJdq = self.rates(q, dq)
         return StackedTerms(D, h, J, dJdq, poses)
 
-    def positions(self, q: np.ndarray):
-        """(D, J_e, end-effector poses) at q, the terms that need no velocity (see :meth:`terms`)."""
+    def positions(self, q: np.ndarray, with_poses: bool = True):
+        """(D, J_e, end-effector poses) at q, the terms that need no velocity (see :meth:`terms`);
+        the poses are None unless ``with_poses``."""
         if q.ndim == 2:
-            return self._positions_batch(q)
+            return self._positions_batch(q, with_poses)
         model, data = self.model, self.data
         D = pin.crba(model, data, q).copy()
         pin.computeJointJacobians(model, data, q)
@@ -103,7 +104,21 @@ class ArmStack:
         rows, lwa = self._rows, pin.LOCAL_WORLD_ALIGNED
         J = np.concatenate([pin.getFrameJacobian(model, data, f, lwa).take(rows, axis=0) for f in self.frame_ids])
         self._jac_key, self._jac = array_key(q), J
-        return D, J, self._poses(q)
+        return D, J, self._poses(q) if with_poses else None
+
+    def poses(self, q: np.ndarray):
+        """End-effector poses at q (one state, or a batch of planar ones), as in :class:`StackedTerms`."""
+        model, data = self.model, self.data
+        if q.ndim == 2:
+            if not self._planar:
+                raise OptionError("batched arm poses are for planar arms only")
+            out = np.empty((q.shape[0], self.m, 3))
+            for k, qk in enumerate(q):
+                pin.framesForwardKinematics(model, data, qk)
+                out[k] = self._poses(qk)
+            return out
+        pin.framesForwardKinematics(model, data, q)
+        return self._poses(q)
 
     def rates(self, q: np.ndarray, dq: np.ndarray):
         """(h = C dq + G, dJ_e dq) at (q, dq) (see :meth:`terms`).
@@ -131,7 +146,7 @@ class ArmStack:
         out[:, 2] = self._theta0 + self._angle @ q
         return out
 
-    def _positions_batch(self, q: np.ndarray):
+    def _positions_batch(self, q: np.ndarray, with_poses: bool):
         if not self._planar:
             raise OptionError("batched arm terms are for planar arms only")
         model, data = self.model, self.data
@@ -146,10 +161,11 @@ class ArmStack:
             pin.updateFramePlacements(model, data)
             for i, f in enumerate(self.frame_ids):
                 J[k, i * n : (i + 1) * n] = pin.getFrameJacobian(model, data, f, lwa).take(rows, axis=0)
-                poses[k, i, :2] = oMf[f].translation[:2]
+                if with_poses:
+                    poses[k, i, :2] = oMf[f].translation[:2]
         poses[:, :, 2] = self._theta0 + q @ self._angle.T
         self._jac_key, self._jac = array_key(q), J
-        return D, J, poses
+        return D, J, poses if with_poses else None
 
     def _rates_batch(self, q: np.ndarray, dq: np.ndarray):
         model, data = self.model, self.data

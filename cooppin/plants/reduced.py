@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cooppin.linalg import inv, mv, solve
+from cooppin.linalg import inv, mv
 from cooppin.plants.base import Measurement, Plant, PlantOutput, Prepared
 from cooppin.system.cooperative import CooperativeSystem
 
@@ -78,18 +78,29 @@ class ReducedPlant(Plant):
         grippers' poses at ``pose``, when the caller has them.
         """
         s = self.system
-        if self._closed_form:
-            if targets is None:
-                targets = s.grasps.stacked_kinematics(pose, np.zeros_like(pose))[2]
-            seeds = self._seeds if self._seeds is not None else (None,) * s.m
-            branches = self._branches if self._branches is not None else (None,) * s.m
-            qs = tuple(a.closed_form_ik(targets[..., i, :], seed, branch)
-                       for i, (a, seed, branch) in enumerate(zip(s.arms, seeds, branches)))
+        if not self._closed_form:
+            self._seeds = s.joint_positions(pose, seeds=self._seeds, branches=self._branches)
+            return self._seeds
+        q = self._stacked_positions(pose, targets)
+        return tuple(q[..., sl] for sl in s.joint_slices)
+
+    def _stacked_positions(self, pose, targets=None) -> np.ndarray:
+        """:meth:`joint_positions` stacked (N, or B x N), for planar 3R arms."""
+        s = self.system
+        if targets is None:
+            targets = s.grasps.stacked_kinematics(pose, np.zeros_like(pose))[2]
+        seeds = self._seeds if self._seeds is not None else (None,) * s.m
+        branches = self._branches if self._branches is not None else (None,) * s.m
+        if targets.ndim == 2 and self._seeds is not None and None not in branches:
+            # one pose (every evaluation): scalar arithmetic throughout, one array at the end
+            q = np.array([v for a, target, seed, branch in zip(s.arms, targets.tolist(), seeds, branches)
+                          for v in a.closed_form_ik_floats(target, seed.tolist(), branch)])
         else:
-            qs = s.joint_positions(pose, seeds=self._seeds, branches=self._branches)
-        if np.ndim(qs[0]) == 1:
-            self._seeds = qs
-        return qs
+            q = np.concatenate([a.closed_form_ik(targets[..., i, :], seed, branch)
+                                for i, (a, seed, branch) in enumerate(zip(s.arms, seeds, branches))], axis=-1)
+        if q.ndim == 1:
+            self._seeds = s.split_joints(q)
+        return q
 
     def measure(self, state: np.ndarray) -> Measurement:
         s = self.system
@@ -108,15 +119,18 @@ class _ReducedPrepared(Prepared):
         s = plant.system
         xc = state[..., : plant._nc]
         v = state[..., plant._nc :].copy()
-        batch = state.shape[:-1]
         pose = s.task.from_coords(xc)
         J_o, dJ_o, targets = s.grasps.stacked_kinematics(pose, v)
-        q = np.concatenate(plant.joint_positions(pose, targets), axis=-1)
-        D, J, poses = s.stack.positions(q)  # blockdiag D, J_e = blockdiag(J_ei), end-effector poses
-        A = solve(J, J_o)  # Abar = J_e^-1 J_o (N x n): dq = Abar dx_o, eq. (22)
+        q = plant._stacked_positions(pose, targets) if plant._closed_form else \
+            np.concatenate(plant.joint_positions(pose), axis=-1)
+        # blockdiag D and J_e = blockdiag(J_ei); the end effectors' poses only serve the outputs'
+        # closure gap, which batches (logged samples) ask for: one state leaves them to output()
+        D, J, poses = s.stack.positions(q, with_poses=q.ndim == 2)
+        Jinv = inv(J)  # block diagonal: each block J_ei^-1
+        A = Jinv @ J_o  # Abar = J_e^-1 J_o (N x n): dq = Abar dx_o, eq. (22)
         dq = mv(A, v)
         h, dJdq = s.stack.rates(q, dq)  # stacked h = C dq + G, dJ_e dq
-        dAv = solve(J, mv(dJ_o, v) - dJdq)  # dAbar dx_o, eq. (23)
+        dAv = mv(Jinv, mv(dJ_o, v) - dJdq)  # dAbar dx_o, eq. (23)
         AT = A.mT
         tau_d = plant._zero_torque if tau_d is None else tau_d
         if s.n == 3:  # a planar payload: D_o constant, no Coriolis term
@@ -131,18 +145,13 @@ class _ReducedPrepared(Prepared):
         ddx_gain = Minv @ AT  # M_c^-1 Abar^T
         ddq0 = mv(A, ddx0) + dAv  # (23)
         ddq_gain = A @ ddx_gain
-        JinvT = inv(J).mT
+        JinvT = Jinv.mT
         self._system = s
         self._pose, self._v = pose, v
         self._rate = s.task.coords_rate(xc, v)
         self._ddx0, self._ddx_gain = ddx0, ddx_gain
         self._ddq0, self._ddq_gain = ddq0, ddq_gain
-        if s.n == 3:
-            gaps = (poses - targets).reshape(batch + (-1,))
-        else:
-            gaps = np.concatenate([s.task.difference(p, t) for p, t in zip(poses, targets)])
-        worst = np.abs(gaps).max(axis=-1)
-        self._closure = float(worst) if not batch else worst
+        self._q, self._poses, self._targets = q, poses, targets  # for the IK residual, reported by output()
         self.force_offset = mv(JinvT, tau_d - mv(D, ddq0) - h)  # (1): F_e = J_e^-T (tau + tau_d - D ddq - h)
         self.force_gain = JinvT @ (plant._eye - D @ ddq_gain)
         self.measurement = Measurement(q=q, dq=dq, pose=pose, velocity=v)
@@ -154,7 +163,14 @@ class _ReducedPrepared(Prepared):
         s = self._system
         F_e = self.forces(tau)
         F_I = mv(s.grasps.force_matrices(self._pose)[2], F_e)  # N F_e, eq. (13)
-        closure_velocity = 0.0 if np.ndim(self._closure) == 0 else np.zeros_like(self._closure)
+        poses = self._poses if self._poses is not None else s.stack.poses(self._q)  # forward kinematics
+        if s.n == 3:
+            gaps = (poses - self._targets).reshape(self._targets.shape[:-2] + (-1,))
+        else:
+            gaps = np.concatenate([s.task.difference(p, t) for p, t in zip(poses, self._targets)])
+        worst = np.abs(gaps).max(axis=-1)
+        closure = float(worst) if worst.ndim == 0 else worst
+        closure_velocity = 0.0 if worst.ndim == 0 else np.zeros_like(worst)
         return PlantOutput(
             derivative=self.derivative(tau),
             q=self.measurement.q.copy(),
@@ -165,6 +181,6 @@ class _ReducedPrepared(Prepared):
             acceleration=self._ddx0 + mv(self._ddx_gain, tau),
             F_e=F_e,
             F_I=F_I,
-            closure_position=self._closure,
+            closure_position=closure,
             closure_velocity=closure_velocity,  # dq = J_e^-1 J_o dx_o closes the velocities exactly
         )

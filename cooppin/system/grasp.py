@@ -191,18 +191,21 @@ class GraspMap:
         return J_o, dJ_o, targets
 
     def _stacked_kinematics_one(self, pose: np.ndarray, velocity: np.ndarray):
-        # One planar pose: the same as the batch above, in scalar arithmetic (a third of the time).
+        # One planar pose: the same as the batch above in scalar arithmetic, all three results
+        # written into one array (numpy's per-call cost, not the arithmetic, is what counts here).
         x, y, theta = pose.tolist()
         c, s, w = math.cos(theta), math.sin(theta), float(velocity[2])
         J, dJ, targets = [], [], []
         for rx, ry, phi in self._planar_grasps:
             px, py = c * rx - s * ry, s * rx + c * ry
-            J += ((1.0, 0.0, -py), (0.0, 1.0, px), (0.0, 0.0, 1.0))
-            dJ += ((0.0, 0.0, -w * px), (0.0, 0.0, -w * py), (0.0, 0.0, 0.0))
-            targets.append((x + px, y + py, theta + phi))
-        J_o = np.array(J)
+            J += (1.0, 0.0, -py, 0.0, 1.0, px, 0.0, 0.0, 1.0)
+            dJ += (0.0, 0.0, -w * px, 0.0, 0.0, -w * py, 0.0, 0.0, 0.0)
+            targets += (x + px, y + py, theta + phi)
+        m = self.m
+        out = np.array(J + dJ + targets)
+        J_o, dJ_o = out[: 9 * m].reshape(3 * m, 3), out[9 * m : 18 * m].reshape(3 * m, 3)
         self._kin_key, self._kin_J_o = array_key(pose), J_o
-        return J_o, np.array(dJ), np.array(targets)
+        return J_o, dJ_o, out[18 * m :].reshape(m, 3)
 
     def force_matrices(self, pose) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(J_o, (J_o^T)^+, N) at ``pose``: eqs. (10), (12), (13), without the conditioning check.
