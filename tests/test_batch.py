@@ -43,6 +43,8 @@ def test_arm_stack_is_the_block_diagonal_of_the_arms(scenario, rng):
 def test_arm_stack_batch_equals_its_rows(rng):
     system = prepare(RunOptions(scenario="three_arms", duration=0.1)).system
     Q, DQ = rng.uniform(-2, 2, (7, system.N)), rng.normal(0, 1, (7, system.N))
+    Q[3], DQ[3] = Q[0], DQ[0]  # repeated rows are computed once (as in a Jacobian's batch) ...
+    Q[5] = Q[1]  # ... and a repeated q with another dq shares only the velocity-free terms
     batch = system.stack.terms(Q, DQ)
     for k in range(7):
         one = system.stack.terms(Q[k].copy(), DQ[k].copy())

@@ -460,7 +460,14 @@ class Arm:
             if pose.ndim == 1:
                 return np.array(self.closed_form_ik_floats(pose.tolist(), seed.tolist(), sign))
             seeds = np.broadcast_to(seed, pose.shape).tolist()
-            return np.array([self.closed_form_ik_floats(p, sd, sign) for p, sd in zip(pose.tolist(), seeds)])
+            solved: dict[tuple, tuple] = {}  # poses repeat in a finite-difference Jacobian's batch
+            out = []
+            for p, sd in zip(pose.tolist(), seeds):
+                key = (*p, *sd)
+                if key not in solved:
+                    solved[key] = self.closed_form_ik_floats(p, sd, sign)
+                out.append(solved[key])
+            return np.array(out)
         s = g.signs
         total = pose[..., 2] - self._planar_theta0  # sum_j s_j q_j
         alpha3 = g.phi[2] + total

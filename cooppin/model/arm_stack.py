@@ -147,37 +147,49 @@ class ArmStack:
         return out
 
     def _positions_batch(self, q: np.ndarray, with_poses: bool):
+        # Each distinct q once: the columns of a finite-difference Jacobian that perturb a
+        # velocity, the payload or a controller state share the base state's q.
         if not self._planar:
             raise OptionError("batched arm terms are for planar arms only")
         model, data = self.model, self.data
-        B, N, n = q.shape[0], self.N, self.n
-        D, J, poses = np.empty((B, N, N)), np.empty((B, self.m * n, N)), np.empty((B, self.m, 3))
+        firsts, inverse = _distinct_rows(q)
+        U, N, n = len(firsts), self.N, self.n
+        D, J, pos = np.empty((U, N, N)), np.empty((U, self.m * n, N)), np.empty((U, self.m, 2))
         rows, lwa = self._rows, pin.LOCAL_WORLD_ALIGNED
         oMf = data.oMf
-        for k in range(B):
+        for u, k in enumerate(firsts):
             qk = q[k]
-            D[k] = pin.crba(model, data, qk)
+            D[u] = pin.crba(model, data, qk)
             pin.computeJointJacobians(model, data, qk)
             pin.updateFramePlacements(model, data)
             for i, f in enumerate(self.frame_ids):
-                J[k, i * n : (i + 1) * n] = pin.getFrameJacobian(model, data, f, lwa).take(rows, axis=0)
+                J[u, i * n : (i + 1) * n] = pin.getFrameJacobian(model, data, f, lwa).take(rows, axis=0)
                 if with_poses:
-                    poses[k, i, :2] = oMf[f].translation[:2]
-        poses[:, :, 2] = self._theta0 + q @ self._angle.T
+                    pos[u, i] = oMf[f].translation[:2]
+        if U < len(q):
+            D, J, pos = D[inverse], J[inverse], pos[inverse]
         self._jac_key, self._jac = array_key(q), J
-        return D, J, poses if with_poses else None
+        if not with_poses:
+            return D, J, None
+        poses = np.empty((q.shape[0], self.m, 3))
+        poses[:, :, :2] = pos
+        poses[:, :, 2] = self._theta0 + q @ self._angle.T
+        return D, J, poses
 
     def _rates_batch(self, q: np.ndarray, dq: np.ndarray):
         model, data = self.model, self.data
-        B, n = q.shape[0], self.n
-        h, dJdq = np.empty((B, self.N)), np.empty((B, self.m * n))
+        firsts, inverse = _distinct_rows(q, dq)
+        n = self.n
+        h, dJdq = np.empty((len(firsts), self.N)), np.empty((len(firsts), self.m * n))
         rows, lwa = self._rows, pin.LOCAL_WORLD_ALIGNED
-        for k in range(B):
+        for u, k in enumerate(firsts):
             qk, dqk = q[k], dq[k]
-            h[k] = pin.nonLinearEffects(model, data, qk, dqk)
+            h[u] = pin.nonLinearEffects(model, data, qk, dqk)
             pin.forwardKinematics(model, data, qk, dqk, self._zero)
             for i, f in enumerate(self.frame_ids):
-                dJdq[k, i * n : (i + 1) * n] = pin.getFrameClassicalAcceleration(model, data, f, lwa).vector.take(rows)
+                dJdq[u, i * n : (i + 1) * n] = pin.getFrameClassicalAcceleration(model, data, f, lwa).vector.take(rows)
+        if len(firsts) < len(q):
+            h, dJdq = h[inverse], dJdq[inverse]
         return h, dJdq
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
@@ -201,3 +213,21 @@ class ArmStack:
         pin.updateFramePlacements(model, data)
         rows, lwa = self._rows, pin.LOCAL_WORLD_ALIGNED
         return np.concatenate([pin.getFrameJacobian(model, data, f, lwa).take(rows, axis=0) for f in self.frame_ids])
+
+
+def _distinct_rows(*arrays: np.ndarray) -> tuple[list[int], np.ndarray]:
+    """The first index of each distinct row of the arrays side by side, and for every row the
+    position of its distinct row among those."""
+    table = np.concatenate(arrays, axis=1) if len(arrays) > 1 else np.ascontiguousarray(arrays[0])
+    raw, width = table.tobytes(), table.shape[1] * table.itemsize
+    seen: dict[bytes, int] = {}
+    firsts: list[int] = []
+    inverse = np.empty(table.shape[0], dtype=np.intp)
+    for k in range(table.shape[0]):
+        key = raw[k * width : (k + 1) * width]
+        u = seen.get(key)
+        if u is None:
+            u = seen[key] = len(firsts)
+            firsts.append(k)
+        inverse[k] = u
+    return firsts, inverse

@@ -126,6 +126,7 @@ class Simulation:
             raise OptionError(f"F_Id needs {s.m * s.n} finite values")
         self._np = plant.state_dim
         self._eye = np.eye(s.N)
+        self._instant: tuple = (None, None, None)  # (t, reference, tau_d) of the latest evaluation
 
     # ----------------------------------------------------------- one instant
     @property
@@ -149,9 +150,9 @@ class Simulation:
         with ``ref`` and ``tau_d`` then one for all rows or stacked per row."""
         xp, z = y[..., : self._np], y[..., self._np :]
         if ref is None:
-            ref = self.reference(t)
-        if tau_d is None:
-            tau_d = self.disturbance(t)
+            if t != self._instant[0]:  # implicit methods evaluate several states at one t
+                self._instant = (t, self.reference(t), self.disturbance(t))
+            _, ref, tau_d = self._instant
         prep: Prepared = self.plant.prepare(t, xp, tau_d)
         meas = prep.measurement
         law = self.controller.law(meas, ref, z)
