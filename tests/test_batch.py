@@ -245,3 +245,35 @@ def test_batching_is_off_where_it_does_not_apply():
     assert not prepare(RunOptions(scenario="two_ur5", controller="npid", duration=0.1)).simulation.batched
     _, result, info = simulate(RunOptions(scenario="two_ur5", controller="npid", duration=0.05), progress=False)
     assert info["status"] == "ok" and result.extra["njev"] == 0
+
+
+@pytest.mark.parametrize("error", ["singular", "kinematics"])
+def test_samples_pending_at_a_failure_are_kept(error):
+    """A failure inside the integrator (a singular KKT matrix, an unreachable pose) stops the run;
+    the samples taken before it, still waiting for their batch, are logged: the same ones as
+    when every sample is logged at once."""
+    import numpy.linalg
+
+    from cooppin.errors import KinematicsError
+
+    results = []
+    for batched in (True, False):
+        run = prepare(RunOptions(controller="npid", duration=1.0))
+        if not batched:
+            _unbatched(run)
+        sim = run.simulation
+        healthy = sim.closed_loop
+
+        def failing(t, y, healthy=healthy):
+            if t > 0.13:
+                raise (numpy.linalg.LinAlgError("singular matrix") if error == "singular"
+                       else KinematicsError("out of reach"))
+            return healthy(t, y)
+
+        sim.closed_loop = failing
+        results.append(sim.run(run.initial, 1.0, run.integrator, run.log_rate, progress=False))
+    batched, plain = results
+    assert not batched.ok and batched.t.size >= 26  # every 5 ms up to the last step completed before 0.13 s
+    np.testing.assert_array_equal(batched.t, plain.t)
+    assert ("singular linear system" if error == "singular" else "KinematicsError") in batched.message
+    assert 0.125 <= batched.t_stop <= 0.135 and np.all(np.isfinite(batched.data["tau"]))

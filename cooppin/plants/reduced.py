@@ -9,8 +9,9 @@ stay continuous), joint velocities from (22), and
 
 with ddq from (23) and the grasp forces from (1) and (12). With ``A_i =
 J_ei^-1 J_oi``, ``dA_i dx_o = J_ei^-1 (dJ_oi dx_o - dJ_ei dq_i)`` and ``h_i =
-C_i dq_i + G_i`` (one ``pin.nonLinearEffects`` call per arm), the right-hand
-side is assembled without forming C_c:
+C_i dq_i + G_i`` (for all arms at once from the stacked model,
+:class:`~cooppin.model.arm_stack.ArmStack`: ``Abar = J_e^-1 J_o`` with J_e
+block diagonal), the right-hand side is assembled without forming C_c:
 
     C_c dx_o + G_c = C_o dx_o + G_o + sum_i A_i^T (D_i dA_i dx_o + h_i - tau_di),
     u              = sum_i A_i^T tau_i = Abar^T tau,

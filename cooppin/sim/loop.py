@@ -256,46 +256,35 @@ class Simulation:
 
         status, message = "ok", ""
         jac = self.jacobian if self.batched else None
+        failure: Exception | None = None
         start = time.perf_counter()
         try:
-            try:
-                stats = integrate(self.closed_loop, y0, duration, integrator, times, on_sample,
-                                  on_progress if bar is not None else None, jac=jac)
-            except CoopPinError as exc:
-                # Samples taken before the failure come first: a bad one among them is the earlier cause.
-                stats = getattr(exc, "stats", None)
-                try:
-                    flush()
-                except CoopPinError as earlier:
-                    earlier.stats = stats  # type: ignore[attr-defined]
-                    raise earlier from exc
-                raise
-            try:
-                flush()
-            except CoopPinError as exc:
-                exc.stats = stats  # type: ignore[attr-defined]
-                raise
-            nfev, nsteps, t_stop = stats.nfev, stats.nsteps, stats.t_end
+            stats = integrate(self.closed_loop, y0, duration, integrator, times, on_sample,
+                              on_progress if bar is not None else None, jac=jac)
         except InputError:
             raise  # a bad option (e.g. an rk4 step that does not divide the duration), not a stopped run
-        except CoopPinError as exc:
-            stats = getattr(exc, "stats", None)
-            nfev = stats.nfev if stats else 0
-            nsteps = stats.nsteps if stats else 0
-            t_stop = float(times[logged - 1]) if logged else 0.0
-            if getattr(exc, "sample_time", None) is not None:
-                t_stop = exc.sample_time  # a logged sample was bad: the run stops there
-            elif stats is not None:
-                t_stop = max(t_stop, stats.t_end)
-            status, message = "stopped", f"{type(exc).__name__} at t = {t_stop:.6g} s: {exc}"
-        except np.linalg.LinAlgError as exc:
-            stats = getattr(exc, "stats", None)
-            nfev, nsteps = (stats.nfev, stats.nsteps) if stats else (0, 0)
-            t_stop = float(times[logged - 1]) if logged else 0.0
-            status, message = "stopped", f"singular linear system at t = {t_stop:.6g} s: {exc}"
+        except (CoopPinError, np.linalg.LinAlgError) as exc:
+            failure, stats = exc, getattr(exc, "stats", None)
         finally:
             if bar is not None:
                 bar.close()
+        try:
+            flush()  # the samples before a failure are kept; a bad one among them is the earlier cause
+        except CoopPinError as exc:
+            failure = exc
+        nfev = stats.nfev if stats else 0
+        nsteps = stats.nsteps if stats else 0
+        t_stop = stats.t_end if stats else 0.0
+        if failure is not None:
+            t_stop = float(times[logged - 1]) if logged else 0.0
+            if getattr(failure, "sample_time", None) is not None:
+                t_stop = failure.sample_time  # a logged sample was bad: the run stops there
+            elif stats is not None:
+                t_stop = max(t_stop, stats.t_end)
+            if isinstance(failure, np.linalg.LinAlgError):
+                status, message = "stopped", f"singular linear system at t = {t_stop:.6g} s: {failure}"
+            else:
+                status, message = "stopped", f"{type(failure).__name__} at t = {t_stop:.6g} s: {failure}"
         wall = time.perf_counter() - start
         self.controller.state = np.array(last_y[0][self._np :])
         extra = {}
