@@ -57,7 +57,8 @@ def add_simulate_arguments(p: ArgumentParser) -> None:
                    help="initial q: ik (from x_od(0), default), paper (the paper's vector), q (the scenario's q0)")
     p.add_argument("--urdf", default=None, metavar="PATH",
                    help="replace every arm with this URDF (its only tip link is the end effector)")
-    p.add_argument("--out", default=None, metavar="DIR", help="write the run record (timeseries.csv, summary.json) here")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="write the run record (timeseries.csv, summary.json) here")
     p.add_argument("--quiet", action="store_true", help="no progress bar, print only the metrics line")
     view = p.add_argument_group("viewing (meshcat)")
     view.add_argument("--meshcat", action="store_true",

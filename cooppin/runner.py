@@ -166,7 +166,8 @@ def summary(run: PreparedRun, result: RunResult) -> dict:
             "joints": arm.joint_names,
         })
     ic = run.initial
-    metrics = performance_indices(result.t, result.data["e"]) if result.t.size else {"ISE": None, "IAE": None, "ITAE": None}
+    metrics = (performance_indices(result.t, result.data["e"]) if result.t.size
+               else {"ISE": None, "IAE": None, "ITAE": None})
     plant = {"name": run.plant.name}
     if isinstance(run.plant, FullOrderPlant):
         plant["baumgarte_kp"], plant["baumgarte_kd"] = run.plant.baumgarte

@@ -20,7 +20,8 @@ from cooppin.cli import ArgumentParser, positive_float, run
 def main(argv=None) -> int:
     parser = ArgumentParser(prog="bench.py", description=__doc__)
     parser.add_argument("--duration", type=positive_float, default=6.0, help="simulated seconds per run (default 6)")
-    parser.add_argument("--repeats", type=int, default=3, help="runs per configuration, interleaved; medians reported (default 3)")
+    parser.add_argument("--repeats", type=int, default=3,
+                        help="runs per configuration, interleaved; medians reported (default 3)")
     parser.add_argument("--controllers", default="npid,pid,cnn", help="comma-separated (default npid,pid,cnn)")
     parser.add_argument("--plants", default="full,reduced", help="comma-separated (default full,reduced)")
     args = parser.parse_args(argv)

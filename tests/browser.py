@@ -201,8 +201,8 @@ class Chromium:
 
     def next_frames(self, count: int = 3) -> None:
         """Let the page render ``count`` animation frames."""
-        self.evaluate("new Promise(function (done) { var n = %d; (function tick() {"
-                      " if (n-- <= 0) { done(true); } else { requestAnimationFrame(tick); } })(); })" % count)
+        self.evaluate(f"new Promise(function (done) {{ var n = {count:d}; (function tick() {{"
+                      " if (n-- <= 0) { done(true); } else { requestAnimationFrame(tick); } })(); })")
 
     def screenshot(self, path: str | Path | None = None) -> np.ndarray:
         """The page as an RGB array (height x width x 3, uint8); also saved as PNG at ``path``."""

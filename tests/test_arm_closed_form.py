@@ -27,7 +27,7 @@ def uperp(a):
 
 def closed_form(q, dq, base=(0.0, 0.0)):
     """D, h = C dq, G, J, dJ dq and pose of the paper's planar 3R, by hand."""
-    l = PAPER_LENGTHS
+    lengths = PAPER_LENGTHS
     m = PAPER_MASSES
     inertia = PAPER_INERTIAS
     alpha = np.cumsum(q)
@@ -42,19 +42,19 @@ def closed_form(q, dq, base=(0.0, 0.0)):
         Jc = np.zeros((2, 3))
         bias = np.zeros(2)
         for j in range(k + 1):
-            r = l[j] if j < k else 0.5 * l[j]
+            r = lengths[j] if j < k else 0.5 * lengths[j]
             Jc += np.outer(r * uperp(alpha[j]), A[j])
             bias += -r * dalpha[j] ** 2 * u(alpha[j])
         Jw = A[k]
         D += m[k] * Jc.T @ Jc + inertia[k] * np.outer(Jw, Jw)
         h += m[k] * Jc.T @ bias
         Gv += m[k] * Jc.T @ np.array([0.0, G])
-    tip = np.asarray(base) + sum(l[j] * u(alpha[j]) for j in range(3))
+    tip = np.asarray(base) + sum(lengths[j] * u(alpha[j]) for j in range(3))
     J = np.zeros((3, 3))
     dJdq = np.zeros(3)
     for j in range(3):
-        J[:2] += np.outer(l[j] * uperp(alpha[j]), A[j])
-        dJdq[:2] += -l[j] * dalpha[j] ** 2 * u(alpha[j])
+        J[:2] += np.outer(lengths[j] * uperp(alpha[j]), A[j])
+        dJdq[:2] += -lengths[j] * dalpha[j] ** 2 * u(alpha[j])
     J[2] = 1.0
     pose = np.array([tip[0], tip[1], alpha[2]])
     return D, h, Gv, J, dJdq, pose
@@ -101,7 +101,8 @@ def test_angle_is_continuous_not_wrapped(arm):
 
 def test_describe_json_matches_closed_form(rng):
     q, dq = next(random_states(rng, 1))
-    proc = run_cli("describe", str(PAPER_URDF), "--q", *[repr(float(v)) for v in q], "--dq", *[repr(float(v)) for v in dq], "--json")
+    proc = run_cli("describe", str(PAPER_URDF), "--q", *[repr(float(v)) for v in q],
+                   "--dq", *[repr(float(v)) for v in dq], "--json")
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
     D, h, Gv, J, dJdq, pose = closed_form(q, dq)

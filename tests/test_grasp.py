@@ -21,7 +21,8 @@ def planar_map(m):
 
 def spatial_map(m):
     return GraspMap(
-        [Grasp((0.3 * np.cos(a), 0.3 * np.sin(a), 0.05 * k), (0.1 * k, -0.2, a)) for k, a in enumerate(np.linspace(0, 5, m))],
+        [Grasp((0.3 * np.cos(a), 0.3 * np.sin(a), 0.05 * k), (0.1 * k, -0.2, a))
+         for k, a in enumerate(np.linspace(0, 5, m))],
         SPATIAL,
     )
 
@@ -73,8 +74,8 @@ def test_planar_matches_eq93():
     gm = planar_map(2)
     theta = 0.7
     J1, J2 = gm.jacobians(np.array([0.1, 2.0, theta]))
-    for J, l in ((J1, 0.5), (J2, -0.5)):  # l_1l = +0.5, l_2l = -0.5 (DESIGN.md)
-        expected = np.array([[1, 0, l * np.sin(theta)], [0, 1, -l * np.cos(theta)], [0, 0, 1]])
+    for J, lever in ((J1, 0.5), (J2, -0.5)):  # l_1l = +0.5, l_2l = -0.5 (DESIGN.md)
+        expected = np.array([[1, 0, lever * np.sin(theta)], [0, 1, -lever * np.cos(theta)], [0, 0, 1]])
         np.testing.assert_allclose(J, expected, atol=1e-15)
 
 
@@ -93,7 +94,8 @@ def test_spatial_payload_euler_and_skew(rng):
         pose = random_pose(SPATIAL, rng)
         v = rng.normal(size=6)
         Iw = pose.rotation @ np.diag([0.02, 0.05, 0.07]) @ pose.rotation.T
-        np.testing.assert_allclose(p.coriolis_matrix(pose, v) @ v, np.r_[0, 0, 0, np.cross(v[3:], Iw @ v[3:])], atol=1e-12)
+        np.testing.assert_allclose(p.coriolis_matrix(pose, v) @ v, np.r_[0, 0, 0, np.cross(v[3:], Iw @ v[3:])],
+                                   atol=1e-12)
         dD = (p.mass_matrix(SPATIAL.integrate(pose, H * v)) - p.mass_matrix(SPATIAL.integrate(pose, -H * v))) / (2 * H)
         N = dD - 2 * p.coriolis_matrix(pose, v)
         np.testing.assert_allclose(N + N.T, 0.0, atol=1e-7)

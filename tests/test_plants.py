@@ -98,7 +98,8 @@ def test_energy_conserved_without_torques(paper_setup):
     def energy(x):
         q, xc, dq, v = plant.split_state(x)
         pose = system.task.from_coords(xc)
-        return system.kinetic_energy(q, dq, pose, v) + system.potential_energy(q, pose), system.kinetic_energy(q, dq, pose, v)
+        return (system.kinetic_energy(q, dq, pose, v) + system.potential_energy(q, pose),
+                system.kinetic_energy(q, dq, pose, v))
 
     E = np.array([energy(x) for x in sol.y.T])
     assert E[:, 1].max() > 10.0  # the chain really falls and swings

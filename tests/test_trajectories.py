@@ -15,7 +15,8 @@ TRAJ = [
     PaperCase2(),
     circle((0.0, 2.0), 0.2, 1.5),
     ellipse((0.1, 1.8), 0.3, 0.1, 2.0, theta=0.2),
-    trajectory_from_dict({"kind": "sum_of_sines", "offset": [0, 2, 0], "amplitude": [[0.1, 0.05], [0.1, 0.0], [0.02, 0]],
+    trajectory_from_dict({"kind": "sum_of_sines", "offset": [0, 2, 0],
+                          "amplitude": [[0.1, 0.05], [0.1, 0.0], [0.02, 0]],
                           "omega": [[1, 3], [2, 1], [1, 1]], "phase": [[0, 1], [0.5, 0], [0, 0]]}),
     trajectory_from_dict({"kind": "constant", "value": [0.0, 2.0, 0.1]}),
 ]
@@ -58,7 +59,8 @@ def test_circle_is_a_circle():
 
 @pytest.mark.parametrize("spec,msg", [({"kind": "spiral"}, "unknown trajectory kind"),
                                       ({"kind": "circle", "center": [0, 2]}, "needs parameter 'radius'"),
-                                      ({"kind": "constant", "value": [0, 1, 2], "speed": 2}, "unknown parameters: speed")])
+                                      ({"kind": "constant", "value": [0, 1, 2], "speed": 2},
+                                       "unknown parameters: speed")])
 def test_bad_specs(spec, msg):
     with pytest.raises(ScenarioError, match=msg):
         trajectory_from_dict(spec)

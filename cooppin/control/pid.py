@@ -78,4 +78,5 @@ class PIDController(Controller):
 
     def parameters(self) -> dict[str, list]:
         g = self.gains
-        return {"kappa_p": g.kp.tolist(), "kappa_I": g.ki.tolist(), "kappa_d": g.kd.tolist(), "K_I": g.force_ki.tolist()}
+        return {"kappa_p": g.kp.tolist(), "kappa_I": g.ki.tolist(), "kappa_d": g.kd.tolist(),
+                "K_I": g.force_ki.tolist()}

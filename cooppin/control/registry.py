@@ -46,5 +46,6 @@ def build_controller(name: str, kin: Kinematics, table: Mapping | None = None) -
     table = dict(table or {})
     unknown = set(table) - set(keys)
     if unknown:
-        raise ScenarioError(f"[controllers.{name}]: unknown key(s) {', '.join(sorted(unknown))}; known keys: {', '.join(keys)}")
+        raise ScenarioError(f"[controllers.{name}]: unknown key(s) {', '.join(sorted(unknown))}; "
+                            f"known keys: {', '.join(keys)}")
     return builder(kin, table)

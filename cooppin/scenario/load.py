@@ -216,7 +216,8 @@ def _build(path: Path, raw: dict, case, initial_override) -> Scenario:
         raise ScenarioError("[integrator] must be a table")
     unknown = set(integrator) - {"method", "rtol", "atol", "step"}
     if unknown:
-        raise ScenarioError(f"[integrator]: unknown key(s) {', '.join(sorted(unknown))}; known keys: method, rtol, atol, step")
+        raise ScenarioError(f"[integrator]: unknown key(s) {', '.join(sorted(unknown))}; "
+                            "known keys: method, rtol, atol, step")
     disturbance = top.table("disturbance", required=False) or {"kind": "paper"}
     if not isinstance(disturbance, Mapping):
         raise ScenarioError("[disturbance] must be a table")
@@ -225,7 +226,8 @@ def _build(path: Path, raw: dict, case, initial_override) -> Scenario:
         raise ScenarioError("[controllers] must hold [controllers.NAME] tables")
     unknown = set(controllers) - set(CONTROLLERS)
     if unknown:
-        raise ScenarioError(f"[controllers]: unknown controller(s) {', '.join(sorted(unknown))}; known: {', '.join(CONTROLLERS)}")
+        raise ScenarioError(f"[controllers]: unknown controller(s) {', '.join(sorted(unknown))}; "
+                            f"known: {', '.join(CONTROLLERS)}")
     ft = _Table("[internal_force]", top.table("internal_force", required=False) or {})
     F_Id = ft.vector("F_Id", None, required=False)
     ft.done()

@@ -56,7 +56,8 @@ class PaperDisturbance(Disturbance):
 
     def __post_init__(self):
         if any(d != 3 for d in self.dofs):
-            raise ScenarioError(f"disturbance (98) is defined for 3-joint arms; these arms have {list(self.dofs)} joints")
+            raise ScenarioError("disturbance (98) is defined for 3-joint arms; "
+                                f"these arms have {list(self.dofs)} joints")
         if not np.isfinite(self.scale):
             raise ScenarioError(f"disturbance scale must be finite, got {self.scale}")
 
@@ -90,7 +91,8 @@ class SinusoidalDisturbance(Disturbance):
             object.__setattr__(self, name, tuple(arr.tolist()))
 
     def __call__(self, t):
-        return np.asarray(self.bias) + np.asarray(self.amplitude) * np.sin(np.asarray(self.omega) * t + np.asarray(self.phase))
+        return np.asarray(self.bias) + np.asarray(self.amplitude) * np.sin(
+            np.asarray(self.omega) * t + np.asarray(self.phase))
 
     def to_dict(self):
         return {"kind": self.kind, "bias": list(self.bias), "amplitude": list(self.amplitude),

@@ -109,7 +109,8 @@ class CooperativeSystem:
             raise ScenarioError(f"{len(self.arms)} arms but {grasps.m} grasps")
         for arm in self.arms:
             if arm.task is not self.task:
-                raise ScenarioError(f"{arm.name} works in the {arm.task.name} task space, the payload in {self.task.name}")
+                raise ScenarioError(f"{arm.name} works in the {arm.task.name} task space, "
+                                    f"the payload in {self.task.name}")
             if not np.allclose(arm.gravity_vector, payload.gravity):
                 raise ScenarioError(f"{arm.name} and the payload see different gravity vectors")
         names = [a.name for a in self.arms]

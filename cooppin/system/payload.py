@@ -65,7 +65,8 @@ class Payload:
             if arr.shape == (3,):
                 arr = np.diag(arr)
             if arr.shape != (3, 3) or not np.allclose(arr, arr.T) or np.linalg.eigvalsh(arr)[0] <= 0.0:
-                raise ScenarioError(f"payload inertia must be a 3x3 SPD matrix or 3 positive values, got {self.inertia}")
+                raise ScenarioError("payload inertia must be a 3x3 SPD matrix or 3 positive values, "
+                                    f"got {self.inertia}")
             object.__setattr__(self, "inertia", arr)
         size = np.asarray(self.size, dtype=float)
         if size.shape != (3,) or np.any(~np.isfinite(size)) or np.any(size <= 0):
