@@ -4,20 +4,25 @@ fixed-step classical RK4.
 The paper's closed loop under the nonlinear PID is stiff (fastest eigenvalue
 about -2400 1/s near zero error, DESIGN.md trap 2): explicit RK4 is stable only
 below about 1.2 ms steps. :data:`DEFAULT` is the method and tolerance chosen
-by measurement on 2 s of the default run (Case 2, nonlinear PID, full-order
-plant), evaluations per simulated second and the ISE against the converged
-value (rtol = atol = 1e-9):
+by measurement on the default run (Case 2, nonlinear PID, full-order plant,
+6 s), with the loop's batched Jacobian (:meth:`~cooppin.sim.loop.Simulation.jacobian`,
+one vectorised pass of 22 states); the worst of ISE, IAE, ITAE against the
+converged values (radau, rtol = atol = 1e-10):
 
-    lsoda  rtol 1e-5 atol 1e-5:    510 /s, ISE off by 8e-4 (relative)
-    lsoda  rtol 1e-6 atol 1e-6:    780 /s, ISE off by 4e-6   <- DEFAULT
-    lsoda  rtol 1e-6 atol 1e-8:   2160 /s, ISE off by 1e-4
-    bdf    rtol 1e-6 atol 1e-8:   1140 /s
-    radau  rtol 1e-6 atol 1e-8:   3200 /s (finite-difference Jacobians)
-    rk4    step 0.5 ms:           8000 /s (converged; stable below about 1.2 ms)
+    method  rtol  atol   evaluations/s  Jacobians/s  worst metric  wall (one run here)
+    lsoda   1e-5  1e-5        214           14          3e-4         0.6 s
+    lsoda   1e-6  1e-6        348           20          5e-5         0.85 s  <- DEFAULT
+    lsoda   1e-7  1e-7       7607            0          3e-6        10.6 s   (never switches to BDF)
+    lsoda   1e-6  1e-8        700           81          3e-5         1.9 s
+    bdf     1e-6  1e-6        330           10          6e-5         0.9 s
+    radau   1e-6  1e-6        745           69          9e-7         2.1 s
+    rk4     step 0.5 ms      8000            -          1e-7        10.3 s
 
 LSODA switches between Adams and BDF by itself, which suits a loop that is
-stiff only near zero error. Tightening the default 10x changes every metric
-by less than 0.01 % (tests/test_loop.py checks < 0.5 % on a short run).
+stiff only near zero error; its switching is a heuristic, though, and at
+some tolerances (1e-7 above) it stays with Adams and takes tiny steps.
+Tightening the default 10x changes every metric by less than 0.01 %
+(tests/test_loop.py checks < 0.5 % on a short run).
 
 Integration runs step by step so that a run that must stop (non-finite
 state, singular configuration, IK failure) keeps every sample logged before.
@@ -34,7 +39,7 @@ from scipy import integrate as sci
 from cooppin.errors import OptionError, SimulationError
 
 #: Runaway guard: a run stops once it has made this many closed-loop evaluations per
-#: simulated second (the default run needs about 780 per second; RK4 at 0.1 ms, 40,000).
+#: simulated second (the default run needs about 350 per second; RK4 at 0.1 ms, 40,000).
 MAX_EVALUATIONS_PER_SECOND = 200_000
 
 ADAPTIVE = {"lsoda": sci.LSODA, "radau": sci.Radau, "bdf": sci.BDF, "rk45": sci.RK45, "dop853": sci.DOP853}
