@@ -201,9 +201,11 @@ def test_batched_samples_equal_one_by_one(plant, rng):
         np.testing.assert_allclose(rows_b[name], rows_1[name], rtol=1e-10, atol=1e-8, err_msg=name)
 
 
-def test_batched_run_equals_unbatched_run():
-    """A short run with batching on and off: the same record to the integrator's tolerance."""
-    options = RunOptions(controller="npid", duration=0.3)
+@pytest.mark.parametrize("scenario,plant", [("paper", "full"), ("three_arms", "full"), ("three_arms", "reduced")])
+def test_batched_run_equals_unbatched_run(scenario, plant):
+    """A short run with batching on and off: the same record to the integrator's tolerance
+    (two arms, and three arms whose J_o is 9 x 3)."""
+    options = RunOptions(scenario=scenario, controller="npid", plant=plant, duration=0.3)
     batched = prepare(options)
     result_b = batched.simulation.run(batched.initial, 0.3, batched.integrator, batched.log_rate, progress=False)
     plain = _unbatched(prepare(options))
@@ -213,6 +215,7 @@ def test_batched_run_equals_unbatched_run():
     e_b, e_1 = result_b.data["e"], result_1.data["e"]
     assert np.max(np.abs(e_b - e_1)) < 1e-6 and np.max(np.abs(e_1)) > 1e-4
     np.testing.assert_allclose(result_b.data["tau"], result_1.data["tau"], rtol=1e-4, atol=1e-2)
+    np.testing.assert_allclose(result_b.data["FI"], result_1.data["FI"], rtol=1e-4, atol=1e-3)
 
 
 def test_a_bad_sample_in_a_batch_stops_at_its_own_time(tmp_path):
