@@ -95,6 +95,13 @@ def test_closed_form_ik_paths_agree(paper_arms, rng):
             np.testing.assert_allclose(arm.ik(pose, seed=seed, branch=branch), one, rtol=0, atol=1e-12)
             np.testing.assert_allclose(arm.pose(one), pose, rtol=0, atol=1e-9)
             assert arm.elbow_branch(one) == branch
+    from cooppin.errors import KinematicsError
+
+    far = np.array([10.0, 0.0, 0.0])  # the wrist 9.5 m from the shoulder; the reach is 4.1 m
+    with pytest.raises(KinematicsError, match="out of reach"):
+        arm.closed_form_ik(far, seeds[0], 1)
+    with pytest.raises(KinematicsError, match=r"pose \[10\.\s+0\.\s+0\.\] is out of reach"):
+        arm.closed_form_ik(np.array([poses[0], far]), seeds[0], -1)
 
 
 def _perturbed_states(sim, run, rng, count):
