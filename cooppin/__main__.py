@@ -126,7 +126,9 @@ def simulate_command(args) -> int:
         print(f"scenario {sc.name} case {sc.case}: {run.controller.name} on the {run.plant.name} plant, "
               f"{run.duration:g} s, integrator {run.integrator.method}")
         print(f"status: {info['status']}")
-        print(f"wall time {result.wall_time_s:.3f} s, {result.nfev} evaluations, "
+        jacobians = result.extra.get("njev", 0)
+        batches = f" and {jacobians} Jacobians (one batch of states each)" if jacobians else ""
+        print(f"wall time {result.wall_time_s:.3f} s, {result.nfev} evaluations{batches}, "
               f"max constraint violation {result.max_closure_position:.2e}")
         if args.out:
             print(f"record: {args.out}")

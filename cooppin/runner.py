@@ -183,6 +183,8 @@ def summary(run: PreparedRun, result: RunResult) -> dict:
         "samples": int(result.t.size),
         "wall_time_s": result.wall_time_s,
         "rhs_evaluations": result.nfev,
+        "jacobians": result.extra.get("njev", 0),  # each one batch of state_dim + 1 states
+        "jacobian_states": result.extra.get("jacobian_states", 0),
         "integrator_steps": result.nsteps,
         "max_constraint_violation": {"position": result.max_closure_position, "velocity": result.max_closure_velocity},
         "max_condition_number": {"J_e": result.max_cond_Je, "JoT_Jo": result.max_cond_JoJ},

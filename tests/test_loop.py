@@ -51,6 +51,7 @@ def test_record_round_trip(short_run):
     for key in ("status", "metrics", "controller", "plant", "integrator", "duration_s", "wall_time_s",
                 "max_constraint_violation", "versions", "scenario"):
         assert key in summary
+    assert summary["rhs_evaluations"] == result.nfev and summary["jacobians"] == result.extra["njev"]
     sc = summary["scenario"]
     assert [a["base_xyz"] for a in sc["arms"]] == [[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]]
     assert all(a["urdf"].endswith("planar_3r.urdf") for a in sc["arms"])
