@@ -384,9 +384,8 @@ class CNNController(Controller):
         s = de + p.lam * e
         v = ref.dx - p.lam * e
         dv = ref.ddx - p.lam * de
-        J_o = kin.grasp_matrix(meas.pose)
+        J_o, P, _ = kin.grasps.force_matrices(meas.pose)  # J_o (10), (J_o^T)^+ (12), shared with the plant
         JT = kin.joint_jacobian(meas.q).T  # J_e^T = blockdiag(J_ei^T)
-        P = kin.grasps.pinv_transpose(J_o, check=False)
         Lambda_phi = JT @ P
         f = self.features
         phi_q = f.angle_terms(meas.q)
