@@ -60,3 +60,12 @@ def array_key(a: np.ndarray) -> tuple:
     """A cache key for an array's value: its shape with its bytes (one state and a batch of
     one state have the same bytes, not the same shape)."""
     return a.shape, a.tobytes()
+
+
+def fresh(a: np.ndarray, batch: tuple = ()) -> np.ndarray:
+    """A writable copy of ``a``, or, for a batch shape, one copy per state (``batch + a.shape``)."""
+    if not batch:
+        return a.copy()
+    out = np.empty(batch + a.shape, dtype=a.dtype)
+    out[...] = a
+    return out

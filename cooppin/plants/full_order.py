@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from cooppin.errors import OptionError
-from cooppin.linalg import mv, solve
+from cooppin.linalg import fresh, mv, solve
 from cooppin.plants.base import Measurement, Plant, PlantOutput, Prepared
 from cooppin.system.cooperative import CooperativeSystem
 
@@ -112,8 +112,7 @@ class FullOrderPlant(Plant):
         f = N + n  # first force / constraint row
         kp, kd = self.baumgarte
         # zeros, with the planar payload's constant D_o and -G_o in place
-        K = self._K0.copy() if not batch else np.broadcast_to(self._K0, batch + self._K0.shape).copy()
-        b = self._b0.copy() if not batch else np.broadcast_to(self._b0, batch + self._b0.shape).copy()
+        K, b = fresh(self._K0, batch), fresh(self._b0, batch)
         if n == 6:
             K[N:f, N:f] = s.payload.mass_matrix(pose)
             b[N:f] -= s.payload.coriolis_matrix(pose, v) @ v
@@ -146,8 +145,7 @@ class _FullPrepared(Prepared):
         s = plant.system
         K, b, (pose, q, dq, v, gaps_p, gaps_v) = plant.kkt(state, tau_d)
         batch = state.shape[:-1]
-        rhs = plant._rhs_template.copy() if not batch else np.broadcast_to(
-            plant._rhs_template, batch + plant._rhs_template.shape).copy()
+        rhs = fresh(plant._rhs_template, batch)
         rhs[..., 0] = b
         X = solve(K, rhs)
         self._plant = plant

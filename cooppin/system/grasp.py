@@ -28,7 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 from cooppin.errors import ScenarioError, SingularityError
-from cooppin.linalg import array_key, solve, transpose
+from cooppin.linalg import array_key, fresh, solve, transpose
 from cooppin.model.task_space import TaskSpace
 from cooppin.system.payload import skew
 
@@ -176,8 +176,7 @@ class GraspMap:
         c, s, w = np.cos(theta), np.sin(theta), velocity[..., 2:3]
         px = c * self._rx - s * self._ry  # lever arms p_i = R(theta) r_i, (B, m)
         py = s * self._rx + c * self._ry
-        J_o = np.empty(pose.shape[:-1] + self._eyes.shape)
-        J_o[...] = self._eyes
+        J_o = fresh(self._eyes, pose.shape[:-1])
         J_o[..., 0::3, 2] = -py
         J_o[..., 1::3, 2] = px
         dJ_o = np.zeros_like(J_o)
