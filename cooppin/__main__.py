@@ -13,7 +13,7 @@ import json
 import sys
 from collections.abc import Sequence
 
-from cooppin.cli import ArgumentParser, float_list, positive_float, run
+from cooppin.cli import ArgumentParser, add_scenario_arguments, float_list, positive_float, run
 
 
 def _describe(args) -> int:
@@ -36,9 +36,7 @@ def add_simulate_arguments(p: ArgumentParser) -> None:
     from cooppin.scenario.spec import CONTROLLERS, INITIAL_MODES, PLANTS
     from cooppin.sim.integrators import METHODS
 
-    p.add_argument("--scenario", default="paper", metavar="FILE",
-                   help="scenario TOML file or shipped name (default: paper)")
-    p.add_argument("--case", default=None, help="case of the scenario (paper: 1 or 2; default 2)")
+    add_scenario_arguments(p)
     p.add_argument("--controller", choices=CONTROLLERS, default=None,
                    help="pid (28), npid (63) or cnn (94); default: the scenario's (paper: npid)")
     p.add_argument("--plant", choices=PLANTS, default=None,

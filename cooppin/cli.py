@@ -57,6 +57,13 @@ def float_list(values: Sequence[str]) -> list[float]:
     return out
 
 
+def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
+    """``--scenario`` and ``--case``, the options every scenario-driven command shares."""
+    p.add_argument("--scenario", default="paper", metavar="FILE",
+                   help="scenario TOML file or shipped name (default: paper)")
+    p.add_argument("--case", default=None, help="case of the scenario (paper: 1 or 2; default 2)")
+
+
 class CoopPinErrorFromArgs(CoopPinError):
     """A command-line value that argparse could not check by itself."""
 

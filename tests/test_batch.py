@@ -16,28 +16,29 @@ from scipy.linalg import block_diag
 from cooppin.runner import RunOptions, prepare, simulate
 
 
-def _stack_parts(system, q, dq):
-    parts = [arm.constrained_terms(q[sl].copy(), dq[sl].copy()) for arm, sl in zip(system.arms, system.joint_slices)]
-    return parts, system.stack.terms(q, dq)
-
-
 @pytest.mark.parametrize("scenario", ["paper", "three_arms", "two_ur5"])
 def test_arm_stack_is_the_block_diagonal_of_the_arms(scenario, rng):
-    """D, h, J_e, dJ_e dq and the poses of the stacked model, against each arm's own model (eq. (3))."""
+    """D, h, J_e, dJ_e dq and the poses of the stacked model (eq. (3)), against each arm's own
+    terms: h = C dq + G from Pinocchio's Coriolis matrix and gravity, dJ_e dq from the
+    Jacobian's time variation (the stack uses other algorithms: non-linear effects, classical
+    acceleration)."""
     system = prepare(RunOptions(scenario=scenario, duration=0.1)).system
     for _ in range(5):
         q, dq = rng.uniform(-2, 2, system.N), rng.normal(0, 1, system.N)
-        parts, st = _stack_parts(system, q, dq)
-        np.testing.assert_allclose(st.D, block_diag(*[p[0] for p in parts]), rtol=0, atol=1e-12)
-        np.testing.assert_allclose(st.h, np.concatenate([p[1] for p in parts]), rtol=0, atol=1e-11)
-        np.testing.assert_allclose(st.J, block_diag(*[p[2] for p in parts]), rtol=0, atol=1e-12)
-        np.testing.assert_allclose(st.dJdq, np.concatenate([p[3] for p in parts]), rtol=0, atol=1e-11)
+        parts = [arm.terms(q[sl], dq[sl]) for arm, sl in zip(system.arms, system.joint_slices)]
+        st = system.stack.terms(q, dq)
+        np.testing.assert_allclose(st.D, block_diag(*[p.D for p in parts]), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(st.h, np.concatenate([p.C @ dqi + p.G for p, dqi in
+                                                         zip(parts, system.split_joints(dq))]), rtol=0, atol=1e-11)
+        np.testing.assert_allclose(st.J, block_diag(*[p.J for p in parts]), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(st.dJdq, np.concatenate([p.dJ @ dqi for p, dqi in
+                                                            zip(parts, system.split_joints(dq))]), rtol=0, atol=1e-11)
         np.testing.assert_allclose(system.stack.jacobian(q + 0.0), st.J, rtol=0, atol=0)
         if system.n == 3:
-            np.testing.assert_allclose(st.poses, np.array([p[4] for p in parts]), rtol=0, atol=1e-12)
+            np.testing.assert_allclose(st.poses, np.array([p.pose for p in parts]), rtol=0, atol=1e-12)
         else:
             for pose, part in zip(st.poses, parts):
-                np.testing.assert_allclose(pose.homogeneous, part[4].homogeneous, rtol=0, atol=1e-12)
+                np.testing.assert_allclose(pose.homogeneous, part.pose.homogeneous, rtol=0, atol=1e-12)
 
 
 def test_arm_stack_batch_equals_its_rows(rng):
@@ -75,13 +76,13 @@ def test_stacked_grasp_kinematics_match_each_grasp(scenario, rng):
 
 
 def test_closed_form_ik_paths_agree(paper_arms, rng):
-    """One pose on a branch in scalar arithmetic, a batch of them, the vectorised search for the
-    solution nearest a seed (no branch), and Arm.ik (which checks FK): the same angles."""
+    """One pose on a branch, a batch of them, the solution nearest a seed (no branch), and
+    Arm.ik (which checks FK): the same angles, the true ones where the branches are apart."""
     arm = paper_arms[0]
     qs = rng.uniform(-3, 3, (200, 3))
     poses = np.array([arm.pose(q) for q in qs])
     seeds = qs + rng.normal(0, 0.05, qs.shape)
-    nearest = arm.closed_form_ik(poses, seeds)  # vectorised, no branch: nearest the seed, here the true q
+    nearest = arm.closed_form_ik(poses, seeds)  # no branch: nearest the seed, here the true q
     apart = np.linalg.norm(arm.closed_form_ik(poses, seeds, 1) - arm.closed_form_ik(poses, seeds, -1), axis=1) > 0.5
     assert apart.sum() > 150  # the rest have the elbow within a few degrees of straight: either branch is "nearest"
     np.testing.assert_allclose(nearest[apart], qs[apart], rtol=0, atol=1e-9)

@@ -346,11 +346,31 @@ def test_server_listens_on_loopback_only():
 
 
 # ------------------------------------------------------ other arms, overlays
+def _made_up_record(system, times, pose_at, seeds, force_column: int, force: float):
+    """A record of the payload following ``pose_at(t)`` with the arms closing the chain by IK
+    (continuous from ``seeds``) and every gripper pushing ``force`` along task axis ``force_column``."""
+    from cooppin.record.record import Record, column_names
+
+    n = system.n
+    cols = {c: np.zeros(times.size) for c in column_names(n, system.dofs)}
+    cols["t"] = times
+    for k, t in enumerate(times):
+        pose = pose_at(t)
+        vector = system.task.to_vector(pose)
+        seeds = system.joint_positions(pose, seeds=seeds)
+        for j in range(n):
+            cols[f"xo_{j + 1}"][k] = cols[f"xd_{j + 1}"][k] = vector[j]
+            for i in range(system.m):
+                cols[f"q{i + 1}_{j + 1}"][k] = seeds[i][j]
+        for i in range(system.m):
+            cols[f"Fe{i + 1}_{force_column}"][k] = force
+    return Record(cols, {}, n, system.dofs)
+
+
 def _spatial_ur5_run():
     """Two UR5 arms (example-robot-data meshes) carrying a box in 3-D, and a made-up record of it."""
     from cooppin.model import Arm, placement
     from cooppin.model.task_space import SPATIAL
-    from cooppin.record.record import Record, column_names
     from cooppin.system.cooperative import CooperativeSystem
     from cooppin.system.grasp import Grasp, GraspMap
     from cooppin.system.payload import Payload
@@ -362,22 +382,13 @@ def _spatial_ur5_run():
     grasps = GraspMap([Grasp((-0.2, 0.0, 0.0), (0.0, np.pi / 2, 0.0)), Grasp((0.2, 0.0, 0.0), (0.0, -np.pi / 2, 0.0))],
                       SPATIAL)
     system = CooperativeSystem(arms, payload, grasps)
-    times = np.linspace(0.0, 1.0, 51)
-    cols = {c: np.zeros(times.size) for c in column_names(6, system.dofs)}
-    cols["t"] = times
-    seeds = [np.array([0.0, -1.2, 1.5, -0.3, 1.57, 0.0])] * 2
-    for k, t in enumerate(times):
+    def pose(t):
         turn = np.sin(np.pi * t)
-        pose = pin.SE3(pin.utils.rotate("z", 0.4 * turn), np.array([0.12 * turn, 0.1 * turn, 0.45]))
-        vector = SPATIAL.to_vector(pose)
-        seeds = system.joint_positions(pose, seeds=seeds)
-        for j in range(6):
-            cols[f"xo_{j + 1}"][k] = cols[f"xd_{j + 1}"][k] = vector[j]
-            for i in range(2):
-                cols[f"q{i + 1}_{j + 1}"][k] = seeds[i][j]
-        for i in range(2):
-            cols[f"Fe{i + 1}_3"][k] = 4.9  # each gripper holds half the weight
-    return Record(cols, {}, 6, system.dofs), system
+        return pin.SE3(pin.utils.rotate("z", 0.4 * turn), np.array([0.12 * turn, 0.1 * turn, 0.45]))
+
+    seeds = [np.array([0.0, -1.2, 1.5, -0.3, 1.57, 0.0])] * 2
+    # each gripper holds half the weight
+    return _made_up_record(system, np.linspace(0.0, 1.0, 51), pose, seeds, force_column=3, force=4.9), system
 
 
 def test_any_urdf_spatial_ur5(browser, tmp_path):
@@ -409,7 +420,6 @@ def _three_arm_run():
     """Three planar 3R arms around one bar, and a made-up record of it (any number of arms)."""
     from cooppin.model import Arm, placement
     from cooppin.model.task_space import PLANAR
-    from cooppin.record.record import Record, column_names
     from cooppin.system.cooperative import CooperativeSystem
     from cooppin.system.grasp import Grasp, GraspMap
     from cooppin.system.payload import Payload
@@ -420,20 +430,8 @@ def _three_arm_run():
     payload = Payload(mass=0.3, inertia=0.1, size=(1.0, 0.3, 0.06))
     grasps = GraspMap([Grasp((-0.5, 0.0), 0.0), Grasp((0.5, 0.0), np.pi), Grasp((0.0, 0.15), -np.pi / 2)], PLANAR)
     system = CooperativeSystem(arms, payload, grasps)
-    times = np.linspace(0.0, 0.5, 11)
-    cols = {c: np.zeros(times.size) for c in column_names(3, system.dofs)}
-    cols["t"] = times
-    seeds = None
-    for k, t in enumerate(times):
-        pose = np.array([0.2 * t, 2.0, 0.1 * t])
-        seeds = system.joint_positions(pose, seeds=seeds)
-        for j in range(3):
-            cols[f"xo_{j + 1}"][k] = cols[f"xd_{j + 1}"][k] = pose[j]
-            for i in range(3):
-                cols[f"q{i + 1}_{j + 1}"][k] = seeds[i][j]
-        for i in range(3):
-            cols[f"Fe{i + 1}_2"][k] = 1.0
-    return Record(cols, {}, 3, system.dofs), system
+    return _made_up_record(system, np.linspace(0.0, 0.5, 11), lambda t: np.array([0.2 * t, 2.0, 0.1 * t]), None,
+                           force_column=2, force=1.0), system
 
 
 def _scene_paths(vis) -> set[str]:

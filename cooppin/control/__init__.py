@@ -1,7 +1,7 @@
 """Controllers: linear PID (28), nonlinear PID (63), and the internal-force law (34)-(35)."""
 
 from cooppin.control.base import ControlLaw, Controller, Kinematics, Reference, tracking_error
-from cooppin.control.internal_force import InternalForceLaw, internal_force_law
+from cooppin.control.internal_force import InternalForceLaw
 from cooppin.control.npid import NPIDController, NPIDGains, scaled_error
 from cooppin.control.pid import PIDController, PIDGains
 
@@ -15,7 +15,6 @@ __all__ = [
     "PIDGains",
     "Reference",
     "InternalForceLaw",
-    "internal_force_law",
     "scaled_error",
     "tracking_error",
 ]

@@ -65,12 +65,12 @@ class Kinematics:
     def __init__(self, system: CooperativeSystem):
         self._arms = system.arms
         self._stack = system.stack
+        self._cond_limits = np.array([JE_COND_MAX] * system.m + [JOJ_COND_MAX])
         self.grasps = system.grasps
         self.task = system.task
         self.n, self.m, self.N = system.n, system.m, system.N
         self.dofs = system.dofs
         self.slices = system.joint_slices
-        self._split = system.split_joints
 
     def arm_jacobians(self, q: np.ndarray) -> list[np.ndarray]:
         """J_ei(q_i) for every arm (world-aligned task rows)."""
@@ -92,23 +92,19 @@ class Kinematics:
         small = sv[..., -1]
         return np.where(small > 0, sv[..., 0] / np.where(small > 0, small, 1.0), np.inf)
 
-    def check_conditioning(self, q: np.ndarray, pose) -> tuple[float, float]:
-        """(largest cond(J_ei), cond(J_o^T J_o)) from one batched SVD.
+    def regular(self, conds: np.ndarray) -> np.ndarray:
+        """For rows of :meth:`condition_numbers`: True where every condition number is below its threshold."""
+        return np.all(conds < self._cond_limits, axis=-1)
 
-        Raises:
-            SingularityError: Past :data:`JE_COND_MAX` or :data:`JOJ_COND_MAX`.
-        """
-        conds = self.condition_numbers(q, pose)
-        self.raise_if_singular(conds)
-        return float(np.max(conds[:-1])), float(conds[-1])
-
-    def raise_if_singular(self, conds: np.ndarray) -> None:
-        """Raise SingularityError for a row of :meth:`condition_numbers` past the thresholds."""
+    def singularity(self, conds: np.ndarray) -> SingularityError | None:
+        """The error for a row of :meth:`condition_numbers` past :data:`JE_COND_MAX` or
+        :data:`JOJ_COND_MAX` (None when the configuration is regular)."""
         for arm, c in zip(self._arms, conds[:-1]):
             if not c < JE_COND_MAX:
-                raise SingularityError(f"{arm.name}: J_e is singular (condition number {c:.3g} > {JE_COND_MAX:.0e})")
+                return SingularityError(f"{arm.name}: J_e is singular (condition number {c:.3g} > {JE_COND_MAX:.0e})")
         if not conds[-1] < JOJ_COND_MAX:
-            raise SingularityError(f"J_o^T J_o is singular (condition number {conds[-1]:.3g} > {JOJ_COND_MAX:.0e})")
+            return SingularityError(f"J_o^T J_o is singular (condition number {conds[-1]:.3g} > {JOJ_COND_MAX:.0e})")
+        return None
 
     def grasp_matrix(self, pose) -> np.ndarray:
         """J_o(x_o), eq. (10)."""

@@ -37,9 +37,3 @@ class InternalForceLaw:
         _, P, Nproj = kin.grasps.force_matrices(meas.pose)  # J_o, (J_o^T)^+, N: eqs. (10), (12), (13)
         tau_free = mv(JT, self._feedforward * ref.F_Id + mv(P, u))
         return ControlLaw(tau_free=tau_free, force_gain=JT @ (self._feedback * Nproj), state_rate=state_rate)
-
-
-def internal_force_law(kin: Kinematics, meas, ref, u: np.ndarray, K_I: np.ndarray,
-                       state_rate: np.ndarray | None = None) -> ControlLaw:
-    """Eqs. (34)-(35) for an object-space command u (see :class:`InternalForceLaw`)."""
-    return InternalForceLaw(K_I)(kin, meas, ref, u, state_rate)

@@ -303,8 +303,8 @@ class Arm:
     def jacobian(self, q) -> np.ndarray:
         """J_ei(q) of eq. (19): task rows of the world-aligned frame Jacobian.
 
-        The Jacobian of the latest :meth:`terms`, :meth:`constrained_terms` or
-        :meth:`jacobian` call is reused when q is the same.
+        The Jacobian of the latest :meth:`terms` or :meth:`jacobian` call is
+        reused when q is the same.
         """
         q, _ = self._check_state(q)
         key = q.tobytes()
@@ -369,24 +369,6 @@ class Arm:
         self._jac_key, self._jac = q.tobytes(), J
         return ArmTerms(D=D, C=C, G=G, J=J.copy(), dJ=dJ, pose=self._pose_from_data(q))
 
-    def constrained_terms(self, q: np.ndarray, dq: np.ndarray):
-        """(D, h, J, dJ dq, pose) for constrained dynamics, with h = C dq + G
-        (``pin.nonLinearEffects``): what the full-order plant's KKT system needs,
-        in fewer calls than :meth:`terms`. q, dq: float64 arrays of the arm's size
-        (not checked). All results are fresh arrays (:class:`~cooppin.model.arm_stack.ArmStack`
-        gives the same for all arms of a system at once, and for batches of states).
-        """
-        model, data = self.model, self.data
-        D = pin.crba(model, data, q).copy()
-        h = pin.nonLinearEffects(model, data, q, dq).copy()
-        pin.computeJointJacobiansTimeVariation(model, data, q, dq)
-        pin.updateFramePlacements(model, data)
-        fid, ref = self.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
-        J = pin.getFrameJacobian(model, data, fid, ref).take(self._rows, axis=0)
-        dJdq = pin.getFrameJacobianTimeVariation(model, data, fid, ref).take(self._rows, axis=0) @ dq
-        self._jac_key, self._jac = q.tobytes(), J
-        return D, h, J.copy(), dJdq, self._pose_from_data(q)
-
     def kinetic_energy(self, q, dq) -> float:
         """Kinetic energy 1/2 dq^T D dq [J]."""
         q, dq = self._check_state(q, dq)
@@ -447,95 +429,72 @@ class Arm:
         """The closed-form planar 3R solution of :meth:`ik`, for one pose (3) or a
         batch (B x 3), without :meth:`ik`'s forward-kinematics residual check
         (for callers that check the closure themselves). ``seed``: one q (3) or
-        one per pose.
+        one per pose. Each pose is solved by :meth:`closed_form_ik_floats`
+        (repeated poses once, as in a finite-difference Jacobian's batch).
 
         Raises:
             KinematicsError: If some pose is out of reach (or the arm is not a planar 3R).
         """
-        g = self._p3r
-        if g is None:
+        if self._p3r is None:
             raise KinematicsError(f"{self.name}: closed-form IK exists only for planar 3R arms")
-        if branch is not None and seed is not None:  # the reduced plant's case: scalar arithmetic per pose
-            sign = _branch_sign(branch)
-            if pose.ndim == 1:
-                return np.array(self.closed_form_ik_floats(pose.tolist(), seed.tolist(), sign))
-            seeds = np.broadcast_to(seed, pose.shape).tolist()
-            solved: dict[tuple, tuple] = {}  # poses repeat in a finite-difference Jacobian's batch
-            out = []
-            for p, sd in zip(pose.tolist(), seeds):
-                key = (*p, *sd)
-                if key not in solved:
-                    solved[key] = self.closed_form_ik_floats(p, sd, sign)
-                out.append(solved[key])
-            return np.array(out)
-        s = g.signs
-        total = pose[..., 2] - self._planar_theta0  # sum_j s_j q_j
-        alpha3 = g.phi[2] + total
-        dx = pose[..., 0] - g.lengths[2] * np.cos(alpha3) - g.origin[0]
-        dy = pose[..., 1] - g.lengths[2] * np.sin(alpha3) - g.origin[1]
-        r2 = dx * dx + dy * dy
-        l1, l2 = g.lengths[0], g.lengths[1]
-        c = (r2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
-        if np.any((c > 1.0 + 1e-12) | (c < -1.0 - 1e-12)):
-            k = int(np.argmax(np.abs(np.ravel(c))))
-            one = np.reshape(pose, (-1, 3))[k]
-            raise KinematicsError(
-                f"{self.name}: pose {self._fmt(one)} is out of reach: the wrist would be "
-                f"{np.sqrt(np.ravel(r2)[k]):.4f} m from the shoulder, the reach is [{abs(l1 - l2):.4f}, "
-                f"{l1 + l2:.4f}] m"
-            )
-        acos = np.arccos(np.clip(c, -1.0, 1.0))
-        heading = np.arctan2(dy, dx)
+        sign = None if branch is None else _branch_sign(branch)
+        if pose.ndim == 1:
+            return np.array(self.closed_form_ik_floats(pose.tolist(), None if seed is None else seed.tolist(), sign))
+        seeds = [None] * len(pose) if seed is None else np.broadcast_to(seed, pose.shape).tolist()
+        solved: dict[tuple, tuple] = {}
+        out = []
+        for p, sd in zip(pose.tolist(), seeds):
+            key = (*p, *(sd or ()))
+            if key not in solved:
+                solved[key] = self.closed_form_ik_floats(p, sd, sign)
+            out.append(solved[key])
+        return np.array(out)
 
-        def candidate(sign: int) -> np.ndarray:
-            beta = sign * acos
-            alpha1 = heading - np.arctan2(l2 * np.sin(beta), l1 + l2 * np.cos(beta))
-            q1 = s[0] * (alpha1 - g.phi[0])
-            q2 = s[1] * (alpha1 + beta - g.phi[1] - s[0] * q1)
-            return np.stack([q1, q2, s[2] * (total - s[0] * q1 - s[1] * q2)], axis=-1)
+    def closed_form_ik_floats(self, pose: Sequence[float], seed: Sequence[float] | None,
+                              sign: int | None) -> tuple[float, float, float]:
+        """:meth:`closed_form_ik` for one pose [x, y, theta], as Python floats (ten times
+        faster than numpy on 3-vectors: the reduced plant solves it at every evaluation).
 
-        def settle(q: np.ndarray, ref) -> np.ndarray:
-            # Joints 1 and 2 by whole turns nearest ref; joint 3 then makes the
-            # end-effector angle exactly the (unwrapped) target.
-            out = q.copy()
-            out[..., :2] = ref[..., :2] + np.mod(q[..., :2] - ref[..., :2] + np.pi, 2.0 * np.pi) - np.pi
-            out[..., 2] = s[2] * (total - s[0] * out[..., 0] - s[1] * out[..., 1])
-            return out
+        ``sign``: the elbow branch (+1 or -1), or None for the solution nearest ``seed``
+        (the positive branch without a seed). Joints 1 and 2 are shifted by whole turns
+        to lie nearest ``seed`` (or in [-pi, pi) without one); joint 3 then makes the
+        end-effector angle exactly the target's.
 
-        signs = (1, -1) if branch is None else (_branch_sign(branch),)
-        if seed is None:
-            return settle(candidate(signs[0]), np.zeros(3))
-        shifted = [settle(candidate(sign), seed) for sign in signs]
-        if len(shifted) == 1:
-            return shifted[0]
-        nearer = np.linalg.norm(shifted[0] - seed, axis=-1) <= np.linalg.norm(shifted[1] - seed, axis=-1)
-        return np.where(nearer[..., None], shifted[0], shifted[1])
-
-    def closed_form_ik_floats(self, pose: Sequence[float], seed: Sequence[float], sign: int) -> tuple[float, ...]:
-        """:meth:`closed_form_ik` for one pose [x, y, theta] on elbow branch ``sign`` (+1 or -1)
-        near one seed, all as Python floats: the same steps in scalar arithmetic, which is
-        what the reduced plant does at every evaluation (ten times faster than numpy on
-        3-vectors). Raises KinematicsError out of reach, as :meth:`closed_form_ik`."""
+        Raises:
+            KinematicsError: If the pose is out of reach.
+        """
         if self._p3r_floats is None:
             g = self._p3r
             self._p3r_floats = tuple(float(v) for v in (*g.signs, *g.lengths, *g.phi, *g.origin[:2]))
         s0, s1, s2, l1, l2, l3, phi1, phi2, phi3, ox, oy = self._p3r_floats
         x, y, theta = pose
-        total = theta - self._planar_theta0
+        total = theta - self._planar_theta0  # sum_j s_j q_j
         alpha3 = phi3 + total
         dx = x - l3 * math.cos(alpha3) - ox
         dy = y - l3 * math.sin(alpha3) - oy
         c = (dx * dx + dy * dy - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
-        if c > 1.0 + 1e-12 or c < -1.0 - 1e-12:  # the general path raises, with the message
-            return tuple(self.closed_form_ik(np.array([pose]), np.array([seed]))[0])
-        beta = sign * math.acos(min(1.0, max(-1.0, c)))
-        alpha1 = math.atan2(dy, dx) - math.atan2(l2 * math.sin(beta), l1 + l2 * math.cos(beta))
-        q1 = s0 * (alpha1 - phi1)
-        q2 = s1 * (alpha1 + beta - phi2 - s0 * q1)
-        r1, r2 = seed[0], seed[1]
-        q1 = r1 + (q1 - r1 + math.pi) % _TWO_PI - math.pi
-        q2 = r2 + (q2 - r2 + math.pi) % _TWO_PI - math.pi
-        return q1, q2, s2 * (total - s0 * q1 - s1 * q2)
+        if c > 1.0 + 1e-12 or c < -1.0 - 1e-12:
+            raise KinematicsError(
+                f"{self.name}: pose {self._fmt(np.array(pose, dtype=float))} is out of reach: the wrist would be "
+                f"{math.sqrt(dx * dx + dy * dy):.4f} m from the shoulder, the reach is [{abs(l1 - l2):.4f}, "
+                f"{l1 + l2:.4f}] m"
+            )
+        acos, heading = math.acos(min(1.0, max(-1.0, c))), math.atan2(dy, dx)
+        r1, r2 = (0.0, 0.0) if seed is None else (seed[0], seed[1])
+
+        def solution(branch: int) -> tuple[float, float, float]:
+            beta = branch * acos
+            alpha1 = heading - math.atan2(l2 * math.sin(beta), l1 + l2 * math.cos(beta))
+            q1 = s0 * (alpha1 - phi1)
+            q2 = s1 * (alpha1 + beta - phi2 - s0 * q1)
+            q1 = r1 + (q1 - r1 + math.pi) % _TWO_PI - math.pi  # whole turns nearest the seed
+            q2 = r2 + (q2 - r2 + math.pi) % _TWO_PI - math.pi
+            return q1, q2, s2 * (total - s0 * q1 - s1 * q2)
+
+        if sign is not None or seed is None:
+            return solution(1 if sign is None else sign)
+        up, down = solution(1), solution(-1)
+        return up if math.dist(up, seed) <= math.dist(down, seed) else down
 
     def _ik_dls(self, pose, seed, tol: float, max_iter: int) -> np.ndarray:
         """Levenberg-Marquardt on the task-space error: damping shrinks after a

@@ -14,7 +14,9 @@ dJ_e dq), so that the reduced plant can find dq = J_e^-1 J_o dx_o in between.
 
 The arms stay the source of truth: the stack is built from their (reduced,
 placed) models, and the tests hold every block to the arm's own
-:meth:`~cooppin.model.arm.Arm.constrained_terms`.
+:meth:`~cooppin.model.arm.Arm.terms` (whose C, G and dJ/dt come from other
+Pinocchio algorithms: the Coriolis matrix, the gravity torque and the
+Jacobians' time variation).
 """
 
 from __future__ import annotations

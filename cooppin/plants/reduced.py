@@ -68,48 +68,35 @@ class ReducedPlant(Plant):
     def payload_coords(self, state: np.ndarray) -> np.ndarray:
         return state[: self._nc]
 
-    def joint_positions(self, pose, targets=None) -> tuple[np.ndarray, ...]:
-        """q from x_o by IK, on the branches of the initial state, continuous in time.
+    def joint_positions(self, pose, targets=None) -> np.ndarray:
+        """Stacked q (N, or B x N for a batch of planar poses) from x_o by IK, on the
+        branches of the initial state, continuous in time.
 
-        Planar 3R arms use the closed form (a batch of poses, B x 3, gives B x 3
-        angles per arm), whose residual the plant reports as its closure gap;
-        other arms use :meth:`~cooppin.system.cooperative.CooperativeSystem.joint_positions`.
+        Planar 3R arms use the closed form, whose residual the plant reports as its
+        closure gap; other arms use
+        :meth:`~cooppin.system.cooperative.CooperativeSystem.joint_positions`.
         The seeds follow the latest single pose (a batch, e.g. the columns of a
         finite-difference Jacobian, leaves them as they are). ``targets``: the
-        grippers' poses at ``pose``, when the caller has them.
+        grippers' poses at ``pose`` (m x 3, or B x m x 3), when the caller has them.
         """
         s = self.system
         if not self._closed_form:
             self._seeds = s.joint_positions(pose, seeds=self._seeds, branches=self._branches)
-            return self._seeds
-        q = self._stacked_positions(pose, targets)
-        return tuple(q[..., sl] for sl in s.joint_slices)
-
-    def _stacked_positions(self, pose, targets=None) -> np.ndarray:
-        """:meth:`joint_positions` stacked (N, or B x N), for planar 3R arms."""
-        s = self.system
+            return np.concatenate(self._seeds)
         if targets is None:
             targets = s.grasps.stacked_kinematics(pose, np.zeros_like(pose))[2]
         seeds = self._seeds if self._seeds is not None else (None,) * s.m
         branches = self._branches if self._branches is not None else (None,) * s.m
-        if targets.ndim == 2 and self._seeds is not None and None not in branches:
-            # one pose (every evaluation): scalar arithmetic throughout, one array at the end
+        if targets.ndim == 2:  # one pose (every evaluation): scalar arithmetic throughout, one array at the end
             q = np.array([v for a, target, seed, branch in zip(s.arms, targets.tolist(), seeds, branches)
-                          for v in a.closed_form_ik_floats(target, seed.tolist(), branch)])
-        else:
-            q = np.concatenate([a.closed_form_ik(targets[..., i, :], seed, branch)
-                                for i, (a, seed, branch) in enumerate(zip(s.arms, seeds, branches))], axis=-1)
-        if q.ndim == 1:
+                          for v in a.closed_form_ik_floats(target, None if seed is None else seed.tolist(), branch)])
             self._seeds = s.split_joints(q)
-        return q
+            return q
+        return np.concatenate([a.closed_form_ik(targets[:, i], seed, branch)
+                               for i, (a, seed, branch) in enumerate(zip(s.arms, seeds, branches))], axis=-1)
 
     def measure(self, state: np.ndarray) -> Measurement:
-        s = self.system
-        pose = s.task.from_coords(state[: self._nc])
-        v = state[self._nc :].copy()
-        qs = self.joint_positions(pose)
-        dqs = s.joint_velocities(qs, pose, v)
-        return Measurement(q=np.concatenate(qs), dq=np.concatenate(dqs), pose=pose, velocity=v)
+        return self.prepare(0.0, state).measurement
 
     def prepare(self, t: float, state: np.ndarray, tau_d=None) -> _ReducedPrepared:
         return _ReducedPrepared(self, state, tau_d)
@@ -122,8 +109,7 @@ class _ReducedPrepared(Prepared):
         v = state[..., plant._nc :].copy()
         pose = s.task.from_coords(xc)
         J_o, dJ_o, targets = s.grasps.stacked_kinematics(pose, v)
-        q = plant._stacked_positions(pose, targets) if plant._closed_form else \
-            np.concatenate(plant.joint_positions(pose), axis=-1)
+        q = plant.joint_positions(pose, targets)
         # blockdiag D and J_e = blockdiag(J_ei); the end effectors' poses only serve the outputs'
         # closure gap, which batches (logged samples) ask for: one state leaves them to output()
         D, J, poses = s.stack.positions(q, with_poses=q.ndim == 2)

@@ -41,14 +41,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cooppin.control.base import Controller, Reference
-from cooppin.errors import CoopPinError, InputError, OptionError, SimulationError, SingularityError
+from cooppin.errors import CoopPinError, InputError, OptionError, SimulationError
 from cooppin.linalg import mv, solve
 from cooppin.plants.base import Plant, Prepared
 from cooppin.sim.disturbances import Disturbance
 from cooppin.sim.integrators import DEFAULT, IntegratorSpec, integrate
 from cooppin.sim.trajectories import Trajectory
-from cooppin.system.cooperative import JE_COND_MAX
-from cooppin.system.grasp import JOJ_COND_MAX
 
 #: Logged samples evaluated together in one vectorised pass (when plant and controller support it).
 #: At the default 200 Hz that is 0.2 s of simulated time; a failing sample among them is still
@@ -339,9 +337,7 @@ class Simulation:
         }
         row = {name: rows_of(values) for name, values in row.items()}
         finite = np.all(np.isfinite(np.concatenate(list(row.values()), axis=1)), axis=1)
-        limits = np.array([JE_COND_MAX] * (conds.shape[1] - 1) + [JOJ_COND_MAX])
-        regular = np.all(conds < limits, axis=1)
-        good = finite & regular
+        good = finite & self.controller.kin.regular(conds)
         k = B if good.all() else int(np.argmin(good))
         error = None
         if k < B:
@@ -350,10 +346,7 @@ class Simulation:
                 bad = [name for name, values in row.items() if not np.all(np.isfinite(values[k]))]
                 error = SimulationError(f"non-finite {', '.join(bad)} at t = {t_bad:.6g} s")
             else:
-                try:
-                    self.controller.kin.raise_if_singular(conds[k])
-                except SingularityError as exc:
-                    error = exc
+                error = self.controller.kin.singularity(conds[k])
             error.sample_time = t_bad  # type: ignore[attr-defined]
         if k:
             worst["je"] = max(worst["je"], float(conds[:k, :-1].max()))

@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from cooppin.cli import ArgumentParser, finite_float, positive_float
+from cooppin.cli import ArgumentParser, add_scenario_arguments, finite_float, positive_float
 from cooppin.errors import OptionError
 from cooppin.theory.conditions import (
     MU_MAX,
@@ -76,9 +76,7 @@ def add_check_gains_arguments(p: ArgumentParser) -> None:
     """Options of ``check-gains``."""
     from cooppin.scenario.spec import INITIAL_MODES
 
-    p.add_argument("--scenario", default="paper", metavar="FILE",
-                   help="scenario TOML file or shipped name (default: paper)")
-    p.add_argument("--case", default=None, help="case of the scenario (paper: 1 or 2; default 2)")
+    add_scenario_arguments(p)
     p.add_argument("--controller", choices=CHECKED_CONTROLLERS, default=None,
                    help="pid (28), Theorem 1, or npid (63), Theorem 2; default: the scenario's")
     p.add_argument("--initial", choices=INITIAL_MODES, default=None,
