@@ -481,20 +481,23 @@ class Arm:
             )
         acos, heading = math.acos(min(1.0, max(-1.0, c))), math.atan2(dy, dx)
         r1, r2 = (0.0, 0.0) if seed is None else (seed[0], seed[1])
-
-        def solution(branch: int) -> tuple[float, float, float]:
+        best, best_distance = None, math.inf
+        for branch in ((1,) if seed is None else (1, -1)) if sign is None else (sign,):
             beta = branch * acos
             alpha1 = heading - math.atan2(l2 * math.sin(beta), l1 + l2 * math.cos(beta))
             q1 = s0 * (alpha1 - phi1)
             q2 = s1 * (alpha1 + beta - phi2 - s0 * q1)
             q1 = r1 + (q1 - r1 + math.pi) % _TWO_PI - math.pi  # whole turns nearest the seed
             q2 = r2 + (q2 - r2 + math.pi) % _TWO_PI - math.pi
-            return q1, q2, s2 * (total - s0 * q1 - s1 * q2)
-
-        if sign is not None or seed is None:
-            return solution(1 if sign is None else sign)
-        up, down = solution(1), solution(-1)
-        return up if math.dist(up, seed) <= math.dist(down, seed) else down
+            q = (q1, q2, s2 * (total - s0 * q1 - s1 * q2))
+            if best is None:
+                best = q
+            else:  # no branch given: the solution nearest the seed (the positive one on a tie)
+                if best_distance == math.inf:
+                    best_distance = math.dist(best, seed)
+                if math.dist(q, seed) < best_distance:
+                    best = q
+        return best
 
     def _ik_dls(self, pose, seed, tol: float, max_iter: int) -> np.ndarray:
         """Levenberg-Marquardt on the task-space error: damping shrinks after a
