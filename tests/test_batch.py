@@ -188,21 +188,27 @@ def test_jacobian_matches_central_differences(plant, rng):
     np.testing.assert_allclose(J[n_q : n_q + n_x, 2 * n_q + n_x : 2 * n_q + 2 * n_x], np.eye(3), atol=1e-7)
 
 
-def _unbatched(run):
+def _unbatched(run, plant: bool = True):
+    """No batches at all (plant too), or (plant=False) only the controller evaluated per state."""
     run.simulation.controller.supports_batch = False
-    assert not run.simulation.batched
+    if plant:
+        run.simulation.plant.supports_batch = False
+    assert run.simulation.batched is not plant
+    assert ("per state" in run.simulation.batching) is not plant
     return run
 
 
+@pytest.mark.parametrize("whole", [True, False], ids=["unbatched", "controller-per-state"])
 @pytest.mark.parametrize("plant", ["full", "reduced"])
-def test_batched_samples_equal_one_by_one(plant, rng):
-    """The logged rows of a batch of samples equal those logged one at a time."""
+def test_batched_samples_equal_one_by_one(plant, whole, rng):
+    """The logged rows of a batch of samples equal those logged one at a time, and those of a
+    batch whose controller is called once per state (the fallback for controllers without batches)."""
     run = prepare(RunOptions(controller="npid", plant=plant, duration=0.1))
     sim = run.simulation
     ys = _perturbed_states(sim, run, rng, 7)
     ts = [0.005 * k for k in range(7)]
     rows_b, err_b = sim._samples(ts, ys, {"cp": 0.0, "cv": 0.0, "je": 0.0, "jo": 0.0})
-    _unbatched(run)
+    _unbatched(run, plant=whole)
     rows_1, err_1 = sim._samples(ts, ys, {"cp": 0.0, "cv": 0.0, "je": 0.0, "jo": 0.0})
     assert err_b is None and err_1 is None
     for name in rows_1:
@@ -250,9 +256,10 @@ def test_a_bad_sample_in_a_batch_stops_at_its_own_time(tmp_path):
 
 
 def test_batching_is_off_where_it_does_not_apply():
-    """The CNN (2,670 states: weights and a force integral; an explicit integrator) and the
-    spatial scenarios evaluate one state at a time."""
-    assert not prepare(RunOptions(controller="cnn", duration=0.1)).simulation.batched
+    """The CNN (2,670 states: weights and a force integral; an explicit integrator) is called once
+    per state of the plant's batches, and says so; the spatial scenarios evaluate one state at a time."""
+    cnn = prepare(RunOptions(controller="cnn", duration=0.1)).simulation
+    assert cnn.batched and "controller 'cnn' evaluated per state" in cnn.batching
     assert not prepare(RunOptions(scenario="two_ur5", controller="npid", duration=0.1)).simulation.batched
     _, result, info = simulate(RunOptions(scenario="two_ur5", controller="npid", duration=0.05), progress=False)
     assert info["status"] == "ok" and result.extra["njev"] == 0

@@ -12,7 +12,7 @@ from cooppin.control.base import Kinematics, Reference
 from cooppin.control.cnn import ChebyshevBasis, CNNController, CNNParameters
 from cooppin.control.registry import build_controller
 from cooppin.errors import OptionError
-from cooppin.plants.base import Measurement
+from cooppin.signals import Measurement
 
 #: The paper's basis dimensions (Section 5): Z_M 126 x 3, Z_C 234 x 3, Z_G and Z_tau 42.
 PAPER_ZM, PAPER_ZC, PAPER_ZG = (126, 3), (234, 3), 42

@@ -15,7 +15,8 @@ from cooppin.control import (
     scaled_error,
 )
 from cooppin.errors import OptionError
-from cooppin.plants import FullOrderPlant, Measurement, ReducedPlant
+from cooppin.plants import FullOrderPlant, ReducedPlant
+from cooppin.signals import Measurement
 from cooppin.sim.disturbances import PaperDisturbance
 from cooppin.sim.loop import Simulation
 

@@ -126,10 +126,12 @@ def test_a_failing_controller_is_reported_not_fatal(tmp_path, monkeypatch, error
     assert first.all_ok and (tmp_path / "case2" / "npid" / "timeseries.csv").is_file()
     opts = ReproduceOptions(out=tmp_path, cases=("2",), controllers=("pid", "npid"), duration=0.05, figures=figures)
 
-    def refuse(kin, table):
-        raise error
+    class Refuse(registry.controller_class("npid")):
+        @classmethod
+        def from_parameters(cls, kinematics, table=None, model=None):
+            raise error
 
-    monkeypatch.setitem(registry.BUILDERS, "npid", (refuse, registry.BUILDERS["npid"][1]))
+    monkeypatch.setitem(registry._registered, "npid", Refuse)  # a registered name shadows the built-in
     rep = reproduce(opts)  # same folder: the earlier npid record must not be read back
     assert not rep.all_ok
     status = {r.controller: r.status for r in rep.runs}

@@ -1,20 +1,36 @@
-"""Controllers: linear PID (28), nonlinear PID (63), and the internal-force law (34)-(35)."""
+"""Controllers: the base class, the registry, linear PID (28), nonlinear PID (63), the
+internal-force law (34)-(35); the Chebyshev NN (94) loads from :mod:`cooppin.control.cnn`."""
 
-from cooppin.control.base import ControlLaw, Controller, Kinematics, Reference, tracking_error
+from cooppin.control.base import Controller, diagonal, tracking_error
 from cooppin.control.internal_force import InternalForceLaw
+from cooppin.control.kinematics import Kinematics
 from cooppin.control.npid import NPIDController, NPIDGains, scaled_error
 from cooppin.control.pid import PIDController, PIDGains
+from cooppin.control.registry import (
+    ENTRY_POINT_GROUP,
+    build_controller,
+    controller_class,
+    controller_names,
+    register_controller,
+)
+from cooppin.signals import ControlLaw, Reference
 
 __all__ = [
+    "ENTRY_POINT_GROUP",
     "ControlLaw",
     "Controller",
+    "InternalForceLaw",
     "Kinematics",
     "NPIDController",
     "NPIDGains",
     "PIDController",
     "PIDGains",
     "Reference",
-    "InternalForceLaw",
+    "build_controller",
+    "controller_class",
+    "controller_names",
+    "diagonal",
+    "register_controller",
     "scaled_error",
     "tracking_error",
 ]

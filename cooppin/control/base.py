@@ -1,123 +1,54 @@
-"""The controller interface, and what a controller may know.
+"""The controller interface: the seam a researcher's own controller plugs into.
 
 A controller sees only what a real controller would measure: q, dq, x_o,
-dx_o (:class:`~cooppin.plants.Measurement`), the grasp wrenches F_e, and the
-desired trajectory (:class:`Reference`). It knows the arms' kinematics and the
-grasp geometry (the paper's Assumption 3) through :class:`Kinematics`, never
-the plant's dynamics or tau_d.
+dx_o (:class:`~cooppin.signals.Measurement`), the grasp wrenches F_e, and the
+desired trajectory (:class:`~cooppin.signals.Reference`). It knows the arms'
+kinematics and the grasp geometry (the paper's Assumption 3) through
+:class:`~cooppin.control.kinematics.Kinematics`, never the plant's dynamics or
+tau_d. A controller that needs a dynamic model says so (``needs_model =
+True``) and receives the *nominal* :class:`~cooppin.system.cooperative.CooperativeSystem`
+named by the scenario, which may differ from the plant's truth (a scenario's
+``[truth]`` table).
 
-A controller's own state (integrals, adaptive weights) is a vector ``z``
-integrated with the plant's. Its output is a :class:`ControlLaw`, affine in
-the measured grasp wrenches, ``tau = tau_free + force_gain @ F_e``: that is how
-the paper's internal-force feedback (35), which has no filter, is closed
-instantaneously by the simulation loop (DESIGN.md, trap 1).
+Only :meth:`Controller.law` must be written. A controller's own state
+(integrals, adaptive weights) is a vector ``z`` integrated with the plant's;
+stateless controllers need nothing for it. The output is a
+:class:`~cooppin.signals.ControlLaw`, affine in the measured grasp wrenches,
+``tau = tau_free + force_gain @ F_e``: that is how the paper's internal-force
+feedback (35), which has no filter, is closed instantaneously by the
+simulation loop (see ``docs/design.md``, the first numerical trap).
+
+Gains are the keyword arguments of ``__init__`` after ``kinematics`` (and
+``model``); a scenario's ``[controllers.NAME]`` table supplies them, and
+:meth:`Controller.parameters` reads them back for the run record.
 """
 
 from __future__ import annotations
 
+import inspect
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
-from typing import NamedTuple
+from collections.abc import Mapping
 
 import numpy as np
 
-from cooppin.errors import OptionError, SingularityError
-from cooppin.plants.base import Measurement
-from cooppin.system.cooperative import JE_COND_MAX, CooperativeSystem
-from cooppin.system.grasp import JOJ_COND_MAX
+from cooppin.control.internal_force import InternalForceLaw
+from cooppin.control.kinematics import Kinematics
+from cooppin.errors import OptionError, ScenarioError
+from cooppin.signals import ControlLaw, Measurement, Reference
+from cooppin.system.cooperative import CooperativeSystem
 
+#: Arguments of a controller's ``__init__`` that are not its parameters.
+_NOT_PARAMETERS = ("self", "kinematics", "model")
+#: eq. (34) without force feedback, shared by every controller that asks for it.
+_OBJECT_LAW = InternalForceLaw(None)
 
-class Reference(NamedTuple):
-    """The desired motion at one instant.
-
-    Attributes:
-        t: Time [s].
-        x, dx, ddx: x_od, dx_od, ddx_od (task coordinates / world-aligned rates).
-        F_Id: Desired internal wrenches F_Id (mn).
-    """
-
-    t: float
-    x: object
-    dx: np.ndarray
-    ddx: np.ndarray
-    F_Id: np.ndarray
-
-
-class ControlLaw(NamedTuple):
-    """``tau = tau_free + force_gain @ F_e`` (force_gain None: no force feedback).
-
-    ``state_rate`` is dz/dt when it does not depend on F_e (the PIDs: the
-    integrated error), so the loop need not ask :meth:`Controller.state_derivative`.
-    """
-
-    tau_free: np.ndarray
-    force_gain: np.ndarray | None = None
-    state_rate: np.ndarray | None = None
-
-
-class Kinematics:
-    """The kinematic knowledge a controller has: J_ei(q_i), J_o(x_o) and the force split.
-
-    Built from a :class:`CooperativeSystem`, it exposes only kinematic
-    quantities (no D, C, G, no disturbance).
-    """
-
-    def __init__(self, system: CooperativeSystem):
-        self._arms = system.arms
-        self._stack = system.stack
-        self._cond_limits = np.array([JE_COND_MAX] * system.m + [JOJ_COND_MAX])
-        self.grasps = system.grasps
-        self.task = system.task
-        self.n, self.m, self.N = system.n, system.m, system.N
-        self.dofs = system.dofs
-        self.slices = system.joint_slices
-
-    def arm_jacobians(self, q: np.ndarray) -> list[np.ndarray]:
-        """J_ei(q_i) for every arm (world-aligned task rows)."""
-        return [arm.jacobian(q[sl]) for arm, sl in zip(self._arms, self.slices)]
-
-    def joint_jacobian(self, q: np.ndarray) -> np.ndarray:
-        """J_e = blockdiag(J_ei(q_i)) of eq. (3), mn x N (B x mn x N for a batch of q)."""
-        return self._stack.jacobian(q)
-
-    def condition_numbers(self, q: np.ndarray, pose) -> np.ndarray:
-        """[cond(J_e1), ..., cond(J_em), cond(J_o^T J_o)] from one batched SVD (inf when singular);
-        for a batch of states (planar), one row per state."""
-        J = self.joint_jacobian(q)
-        n = self.n
-        blocks = [J[..., i * n : (i + 1) * n, sl] for i, sl in enumerate(self.slices)]
-        J_o = self.grasps.force_matrices(pose)[0]
-        stack = np.stack([*blocks, J_o.mT @ J_o], axis=-3)
-        sv = np.linalg.svd(stack, compute_uv=False)
-        small = sv[..., -1]
-        return np.where(small > 0, sv[..., 0] / np.where(small > 0, small, 1.0), np.inf)
-
-    def regular(self, conds: np.ndarray) -> np.ndarray:
-        """For rows of :meth:`condition_numbers`: True where every condition number is below its threshold."""
-        return np.all(conds < self._cond_limits, axis=-1)
-
-    def singularity(self, conds: np.ndarray) -> SingularityError | None:
-        """The error for a row of :meth:`condition_numbers` past :data:`JE_COND_MAX` or
-        :data:`JOJ_COND_MAX` (None when the configuration is regular)."""
-        for arm, c in zip(self._arms, conds[:-1]):
-            if not c < JE_COND_MAX:
-                return SingularityError(f"{arm.name}: J_e is singular (condition number {c:.3g} > {JE_COND_MAX:.0e})")
-        if not conds[-1] < JOJ_COND_MAX:
-            return SingularityError(f"J_o^T J_o is singular (condition number {conds[-1]:.3g} > {JOJ_COND_MAX:.0e})")
-        return None
-
-    def grasp_matrix(self, pose) -> np.ndarray:
-        """J_o(x_o), eq. (10)."""
-        return self.grasps.stacked(pose)
-
-    def joint_transpose(self, jacobians: Sequence[np.ndarray], wrenches: np.ndarray) -> np.ndarray:
-        """J_e^T F for block-diagonal J_e, eq. (34): stacked torques (N)."""
-        n = self.n
-        return np.concatenate([J.T @ wrenches[i * n : (i + 1) * n] for i, J in enumerate(jacobians)])
 
 def diagonal(name: str, values, size: int, allow_zero: bool = False) -> np.ndarray:
     """A validated diagonal gain: a scalar or ``size`` finite values, > 0 (>= 0 with allow_zero)."""
-    arr = np.asarray(values, dtype=float).reshape(-1)
+    try:
+        arr = np.asarray(values, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise OptionError(f"gain {name} must be a number or a list of numbers, got {values!r}") from None
     if arr.size == 1:
         arr = np.full(size, arr[0])
     if arr.size != size:
@@ -130,48 +61,157 @@ def diagonal(name: str, values, size: int, allow_zero: bool = False) -> np.ndarr
     return arr
 
 
-class Controller(ABC):
-    """Interface of the controllers (see the module docstring)."""
+def keyword_names(function, skip: tuple[str, ...] = ()) -> tuple[str, ...] | None:
+    """The names ``function`` takes by keyword, less ``skip`` (None when it takes ``**kwargs``)."""
+    params = inspect.signature(function).parameters.values()
+    if any(p.kind is p.VAR_KEYWORD for p in params):
+        return None
+    return tuple(p.name for p in params if p.name not in skip and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY))
 
-    #: Short name used in records and on the command line.
-    name: str
+
+def tracking_error(kin: Kinematics, ref: Reference, meas: Measurement) -> tuple[np.ndarray, np.ndarray]:
+    """e_o = x_od - x_o and de_o = dx_od - dx_o, eq. (26) (SO(3) log for spatial poses)."""
+    return kin.task.difference(ref.x, meas.pose), ref.dx - meas.velocity
+
+
+class Controller(ABC):
+    """Base class of every controller (see the module docstring).
+
+    Args:
+        kinematics: The arms' kinematics and the grasps (always given).
+        model: The nominal closed-chain model, for controllers with
+            ``needs_model = True`` (None otherwise).
+
+    A subclass writes :meth:`law`; the rest has defaults: no state, no force
+    feedback, :meth:`parameters` from the ``__init__`` keyword arguments.
+    """
+
+    #: Name used in records, on the command line and in scenario files (default: the class name).
+    name: str = ""
     #: Integrator settings this controller runs best with (``method``, ``rtol``,
     #: ``atol``, ``step``), used unless the scenario or the user says otherwise;
     #: None for the package default.
     preferred_integrator: dict | None = None
     #: True when :meth:`law` and :meth:`state_derivative` also accept a batch of
-    #: measurements and states (leading axis B, planar task), as the simulation
-    #: loop uses for finite-difference Jacobians and logged samples.
+    #: measurements and states (leading axis B, planar task). Otherwise the loop
+    #: evaluates this controller once per state of a batch (and says so in the record).
     supports_batch: bool = False
+    #: True when the controller needs the nominal dynamic model (``model`` argument).
+    needs_model: bool = False
 
-    def __init__(self, kinematics: Kinematics):
+    def __init__(self, kinematics: Kinematics, model: CooperativeSystem | None = None):
+        if self.needs_model and model is None:
+            raise OptionError(f"controller {self.label()!r} needs a model (needs_model = True) and got none")
         self.kin = kinematics
-        self.state = self.initial_state()
+        self.model = model
+        self._state: np.ndarray | None = None
 
+    # ------------------------------------------------------------ building
+    @classmethod
+    def label(cls) -> str:
+        """The controller's name: :attr:`name`, or the class name when that is empty."""
+        return cls.name or cls.__name__
+
+    @classmethod
+    def accepted_parameters(cls) -> tuple[str, ...] | None:
+        """The keys a ``[controllers.NAME]`` table may hold (None: any, for ``**kwargs``)."""
+        return keyword_names(cls.__init__, skip=_NOT_PARAMETERS)
+
+    @classmethod
+    def checked_table(cls, table: Mapping | None) -> dict:
+        """``table`` as a dict, once every key is one of :meth:`accepted_parameters`.
+
+        Raises:
+            ScenarioError: A key the controller does not take.
+        """
+        table = dict(table or {})
+        keys = cls.accepted_parameters()
+        unknown = [] if keys is None else sorted(set(table) - set(keys))
+        if unknown:
+            raise ScenarioError(f"[controllers.{cls.label()}]: unknown key(s) {', '.join(unknown)}; "
+                                f"known keys: {', '.join(keys or ()) or 'none'}")
+        return table
+
+    @classmethod
+    def from_parameters(cls, kinematics: Kinematics, table: Mapping | None = None,
+                        model: CooperativeSystem | None = None) -> Controller:
+        """Build from a gain table (a scenario's ``[controllers.NAME]``); unknown keys are refused.
+
+        Raises:
+            ScenarioError: A key the controller does not take.
+            OptionError: A value it refuses.
+        """
+        table = cls.checked_table(table)
+        if cls.needs_model:
+            return cls(kinematics, model=model, **table)
+        return cls(kinematics, **table)
+
+    # --------------------------------------------------------------- state
     @property
-    @abstractmethod
     def state_dim(self) -> int:
-        """Length of the controller's state vector z."""
+        """Length of the controller's state vector z (0: stateless)."""
+        return 0
 
     def initial_state(self) -> np.ndarray:
         """z at t = 0 (zeros: integrals and adaptive weights start at zero)."""
         return np.zeros(self.state_dim)
 
+    @property
+    def state(self) -> np.ndarray:
+        """The controller's state z (set to :meth:`initial_state` until a run changes it)."""
+        if self._state is None:
+            self._state = self.initial_state()
+        return self._state
+
+    @state.setter
+    def state(self, value: np.ndarray) -> None:
+        self._state = np.asarray(value, dtype=float)
+
     def reset(self) -> None:
         """Forget the integrals and adapted weights."""
-        self.state = self.initial_state()
+        self._state = self.initial_state()
 
+    # ----------------------------------------------------------------- law
     @abstractmethod
     def law(self, meas: Measurement, ref: Reference, z: np.ndarray) -> ControlLaw:
-        """The torque law at this instant (see :class:`ControlLaw`)."""
+        """The torque law at this instant (see :class:`~cooppin.signals.ControlLaw`)."""
 
-    @abstractmethod
     def state_derivative(self, meas: Measurement, ref: Reference, z: np.ndarray, F_e: np.ndarray) -> np.ndarray:
-        """dz/dt given the measured grasp wrenches F_e."""
+        """dz/dt given the measured grasp wrenches F_e (needed only when :meth:`law` gives no ``state_rate``)."""
+        if self.state_dim:
+            raise NotImplementedError(f"{self.label()}: a controller with state must return ControlLaw.state_rate "
+                                      "or define state_derivative")
+        return np.zeros(np.shape(meas.q)[:-1] + (0,))
 
-    @abstractmethod
+    # ------------------------------------------------------------- helpers
+    def tracking_error(self, meas: Measurement, ref: Reference) -> tuple[np.ndarray, np.ndarray]:
+        """e_o = x_od - x_o and de_o = dx_od - dx_o, eq. (26) (SO(3) log for spatial poses)."""
+        return tracking_error(self.kin, ref, meas)
+
+    def object_law(self, meas: Measurement, ref: Reference, u: np.ndarray, force_ki=None,
+                   state_rate: np.ndarray | None = None) -> ControlLaw:
+        """The torques that apply the object-space wrench ``u`` [N, N m] through the grasps, eq. (34):
+        ``tau = J_e^T [F_Id + (J_o^T)^+ u]``; with ``force_ki`` (K_I, 1 or mn values) also the
+        internal-force feedback (35), ``- J_e^T K_I (F_I - F_Id)``."""
+        if force_ki is None:
+            law = _OBJECT_LAW
+        else:
+            law = InternalForceLaw(diagonal("K_I", force_ki, self.kin.m * self.kin.n, allow_zero=True))
+        return law(self.kin, meas, ref, u, state_rate=state_rate)
+
+    # -------------------------------------------------------------- record
     def parameters(self) -> dict[str, list]:
-        """The adjustable parameters (Table 1), name -> values."""
+        """The adjustable parameters (Table 1), name -> values: by default the ``__init__``
+        keyword arguments, read back from the attributes of the same name."""
+        out = {}
+        for key in self.accepted_parameters() or ():
+            if hasattr(self, key):
+                value = getattr(self, key)
+                try:
+                    out[key] = np.asarray(value, dtype=float).reshape(-1).tolist()
+                except (TypeError, ValueError):
+                    out[key] = [str(value)]
+        return out
 
     def parameter_count(self) -> int:
         """Number of adjustable scalars (Table 1, counted from :meth:`parameters`)."""
@@ -179,10 +219,7 @@ class Controller(ABC):
 
     def describe(self) -> dict:
         """JSON-ready description for run records."""
-        return {"name": self.name, "parameters": {k: np.asarray(v).tolist() for k, v in self.parameters().items()},
-                "parameter_count": self.parameter_count(), "state_dim": self.state_dim}
-
-
-def tracking_error(kin: Kinematics, ref: Reference, meas: Measurement) -> tuple[np.ndarray, np.ndarray]:
-    """e_o = x_od - x_o and de_o = dx_od - dx_o, eq. (26) (SO(3) log for spatial poses)."""
-    return kin.task.difference(ref.x, meas.pose), ref.dx - meas.velocity
+        return {"name": self.label(), "class": f"{type(self).__module__}.{type(self).__qualname__}",
+                "parameters": {k: np.asarray(v).tolist() for k, v in self.parameters().items()},
+                "parameter_count": self.parameter_count(), "state_dim": self.state_dim,
+                "needs_model": self.needs_model}

@@ -64,9 +64,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cooppin.control.base import ControlLaw, Controller, Kinematics, Reference, diagonal, tracking_error
+from cooppin.control.base import Controller, diagonal, keyword_names, tracking_error
+from cooppin.control.kinematics import Kinematics
 from cooppin.errors import OptionError
-from cooppin.plants.base import Measurement
+from cooppin.signals import ControlLaw, Measurement, Reference
 
 #: Highest Chebyshev degree of the angle terms (velocity terms: one less). Gives
 #: the paper's 42 / 78 terms per block for two 3-DOF arms.
@@ -363,6 +364,7 @@ class CNNController(Controller):
     preferred_integrator = {"method": "dop853", "rtol": 1e-4, "atol": 1e-6}
 
     def __init__(self, kinematics: Kinematics, params: CNNParameters | None = None):
+        super().__init__(kinematics)
         self.params = params if params is not None else CNNParameters.make(kinematics)
         p = self.params
         self.features = FunctionalLinkFeatures(kinematics.n, p.angle_scale, p.velocity_scale, p.order)
@@ -370,7 +372,14 @@ class CNNController(Controller):
         self._q_inv = {"M": 1.0 / p.q_m, "C": 1.0 / p.q_c, "G": 1.0 / p.q_g, "tau": 1.0 / p.q_tau}
         self._sigma = {"M": p.sigma_m, "C": p.sigma_c, "G": p.sigma_g, "tau": p.sigma_tau}
         self._cache: tuple | None = None
-        super().__init__(kinematics)
+
+    @classmethod
+    def accepted_parameters(cls) -> tuple[str, ...] | None:
+        return keyword_names(CNNParameters.make, skip=("kin",))
+
+    @classmethod
+    def from_parameters(cls, kinematics, table=None, model=None):
+        return cls(kinematics, CNNParameters.make(kinematics, **cls.checked_table(table)))
 
     @property
     def state_dim(self) -> int:

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cooppin.control.base import Kinematics, diagonal
+from cooppin.control.base import diagonal
 from cooppin.control.pid import PAPER_FORCE_KI, PAPER_KD, PAPER_KI, PAPER_KP, PIDController
 
 #: The paper's nonlinear-gain parameters (Section 5), diagonals.
@@ -58,13 +58,7 @@ class NPIDController(PIDController):
     :class:`~cooppin.control.pid.PIDController` acting on g = k(e) e, with z = int g."""
 
     name = "npid"
-
-    def __init__(self, kinematics: Kinematics, gains: NPIDGains | None = None):
-        super().__init__(kinematics, gains)
-
-    @staticmethod
-    def default_gains(kinematics: Kinematics):
-        return NPIDGains.make(kinematics.n, kinematics.m)
+    gains_type = NPIDGains
 
     def scaled(self, e: np.ndarray, de: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """g = k(e) e of (65) and dg/dt."""

@@ -12,8 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cooppin.control.base import ControlLaw, Controller, Kinematics, diagonal, tracking_error
+from cooppin.control.base import Controller, diagonal, keyword_names, tracking_error
 from cooppin.control.internal_force import InternalForceLaw
+from cooppin.control.kinematics import Kinematics
+from cooppin.signals import ControlLaw
 
 #: The paper's gains (Section 5), diagonals.
 PAPER_KP, PAPER_KI, PAPER_KD, PAPER_FORCE_KI = 800.0, 100.0, 200.0, 100.0
@@ -44,17 +46,22 @@ class PIDController(Controller):
     """
 
     name = "pid"
+    #: The gains' type: its ``make(n, m, **table)`` validates a ``[controllers.NAME]`` table.
+    gains_type: type = PIDGains
 
     def __init__(self, kinematics: Kinematics, gains: PIDGains | None = None):
-        self.supports_batch = kinematics.task.dim == 3  # planar: every operation below broadcasts
-        self.gains = gains if gains is not None else self.default_gains(kinematics)
-        self._force_law = InternalForceLaw(self.gains.force_ki)
         super().__init__(kinematics)
+        self.supports_batch = kinematics.task.batchable  # every operation below broadcasts
+        self.gains = gains if gains is not None else self.gains_type.make(kinematics.n, kinematics.m)
+        self._force_law = InternalForceLaw(self.gains.force_ki)
 
-    @staticmethod
-    def default_gains(kinematics: Kinematics):
-        """The paper's gains for this task dimension and number of arms."""
-        return PIDGains.make(kinematics.n, kinematics.m)
+    @classmethod
+    def accepted_parameters(cls) -> tuple[str, ...] | None:
+        return keyword_names(cls.gains_type.make, skip=("n", "m"))
+
+    @classmethod
+    def from_parameters(cls, kinematics, table=None, model=None):
+        return cls(kinematics, cls.gains_type.make(kinematics.n, kinematics.m, **cls.checked_table(table)))
 
     @property
     def state_dim(self) -> int:

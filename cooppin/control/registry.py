@@ -1,51 +1,156 @@
-"""Build a controller by name from a gain table (a scenario's ``[controllers.NAME]``)."""
+"""The one controller registry: find a controller class by name, entry point or file.
+
+Python, the command line (``--controller``), scenario files (``[simulation]
+controller = ...``) and ``check-gains`` all resolve a controller here. A
+controller is named by
+
+- a registered name: the built-in ``pid`` (28), ``npid`` (63) and ``cnn`` (94),
+  and any class passed to :func:`register_controller`;
+- an entry point of an installed package, in the group ``cooppin.controllers``
+  (``[project.entry-points."cooppin.controllers"] mine = "pkg.module:Class"``);
+- a file: ``path/to/file.py:ClassName``;
+- a module: ``package.module:ClassName``;
+- or, from Python, the class itself.
+
+Its gains come from the scenario's ``[controllers.NAME]`` table, NAME being the
+class's :meth:`~cooppin.control.base.Controller.label`.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+import hashlib
+import importlib
+import importlib.util
+import sys
+from collections.abc import Mapping
+from importlib import metadata
+from pathlib import Path
 
-from cooppin.control.base import Controller, Kinematics
-from cooppin.control.npid import NPIDController, NPIDGains
-from cooppin.control.pid import PIDController, PIDGains
-from cooppin.errors import OptionError, ScenarioError
+from cooppin.control.base import Controller
+from cooppin.control.kinematics import Kinematics
+from cooppin.errors import OptionError
+from cooppin.system.cooperative import CooperativeSystem
 
-
-def _pid(kin: Kinematics, table: dict) -> Controller:
-    return PIDController(kin, PIDGains.make(kin.n, kin.m, **table))
-
-
-def _npid(kin: Kinematics, table: dict) -> Controller:
-    return NPIDController(kin, NPIDGains.make(kin.n, kin.m, **table))
-
-
-def _cnn(kin: Kinematics, table: dict) -> Controller:
-    from cooppin.control.cnn import CNNController, CNNParameters
-
-    return CNNController(kin, CNNParameters.make(kin, **table))
-
-
-#: name -> (builder, accepted keys of its gain table)
-BUILDERS: dict[str, tuple[Callable[[Kinematics, dict], Controller], tuple[str, ...]]] = {
-    "pid": (_pid, ("kp", "ki", "kd", "force_ki")),
-    "npid": (_npid, ("kp", "ki", "kd", "k0", "k1", "force_ki")),
-    "cnn": (_cnn, ("lam", "kd", "force_ki", "q_m", "q_c", "q_g", "q_tau", "sigma_m", "sigma_c", "sigma_g",
-                   "sigma_tau", "angle_scale", "velocity_scale", "order")),
+#: Entry-point group under which installed packages offer controllers.
+ENTRY_POINT_GROUP = "cooppin.controllers"
+#: The built-in controllers, "module:Class" (imported when first asked for: the CNN is large).
+BUILTIN = {
+    "pid": "cooppin.control.pid:PIDController",
+    "npid": "cooppin.control.npid:NPIDController",
+    "cnn": "cooppin.control.cnn:CNNController",
 }
+_registered: dict[str, type[Controller]] = {}
+_from_files: dict[tuple[str, float], object] = {}
 
 
-def build_controller(name: str, kin: Kinematics, table: Mapping | None = None) -> Controller:
-    """The controller ``name`` with gains from ``table`` (defaults: the paper's).
+def register_controller(cls: type[Controller], name: str | None = None) -> type[Controller]:
+    """Make ``cls`` known by ``name`` (default: its label); usable as a class decorator."""
+    _check_class(cls, repr(cls))
+    _registered[name or cls.label()] = cls
+    return cls
+
+
+def _entry_points() -> dict[str, metadata.EntryPoint]:
+    return {ep.name: ep for ep in metadata.entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def controller_names() -> list[str]:
+    """Every controller known by name: built-in, registered, and from entry points."""
+    names = list(BUILTIN)
+    names += [n for n in _registered if n not in names]
+    names += [n for n in _entry_points() if n not in names]
+    return names
+
+
+def _check_class(obj: object, spec: str) -> type[Controller]:
+    if not (isinstance(obj, type) and issubclass(obj, Controller)):
+        raise OptionError(f"controller {spec}: {obj!r} is not a subclass of cooppin.Controller")
+    if getattr(obj, "__abstractmethods__", None):
+        missing = ", ".join(sorted(obj.__abstractmethods__))
+        raise OptionError(f"controller {spec}: {obj.__name__} does not define {missing}")
+    return obj
+
+
+def _load_file(path: Path, spec: str):
+    """Import a controller file once per version of it (its own module name, kept in sys.modules)."""
+    if not path.is_file():
+        raise OptionError(f"controller {spec}: file {path} not found")
+    resolved = path.resolve()
+    key = (str(resolved), resolved.stat().st_mtime)
+    if key in _from_files:
+        return _from_files[key]
+    digest = hashlib.sha1(str(resolved).encode()).hexdigest()[:10]
+    name = f"cooppin_controller_{resolved.stem}_{digest}"
+    module_spec = importlib.util.spec_from_file_location(name, resolved)
+    if module_spec is None or module_spec.loader is None:
+        raise OptionError(f"controller {spec}: {path} is not a Python file")
+    module = importlib.util.module_from_spec(module_spec)
+    sys.modules[name] = module
+    try:
+        module_spec.loader.exec_module(module)
+    except Exception as exc:  # the user's file: any failure is reported in one line
+        sys.modules.pop(name, None)
+        raise OptionError(f"controller {spec}: importing {path} failed: {type(exc).__name__}: {exc}") from None
+    _from_files[key] = module
+    return module
+
+
+def _from_target(target: str, spec: str) -> type[Controller]:
+    """``file.py:Class`` or ``package.module:Class``."""
+    where, _, attr = target.rpartition(":")
+    if not where or not attr:
+        raise OptionError(f"controller {spec}: write FILE.py:CLASS or MODULE:CLASS")
+    if where.endswith(".py") or "/" in where or "\\" in where:
+        module = _load_file(Path(where).expanduser(), spec)
+    else:
+        try:
+            module = importlib.import_module(where)
+        except Exception as exc:
+            raise OptionError(f"controller {spec}: cannot import {where}: {type(exc).__name__}: {exc}") from None
+    if not hasattr(module, attr):
+        raise OptionError(f"controller {spec}: {where} has no {attr!r}")
+    return _check_class(getattr(module, attr), spec)
+
+
+def controller_class(spec: str | type[Controller]) -> type[Controller]:
+    """The controller class a name, entry point, ``file.py:Class`` or ``module:Class`` names.
 
     Raises:
-        OptionError: Unknown controller name or a bad gain value.
+        OptionError: Nothing by that name, or not a usable Controller subclass (one line).
+    """
+    if isinstance(spec, type):
+        return _check_class(spec, spec.__name__)
+    text = str(spec)
+    if text in _registered:
+        return _registered[text]
+    if text in BUILTIN:
+        return _from_target(BUILTIN[text], text)
+    if ":" in text:
+        return _from_target(text, text)
+    entry = _entry_points().get(text)
+    if entry is not None:
+        try:
+            return _check_class(entry.load(), text)
+        except OptionError:
+            raise
+        except Exception as exc:
+            raise OptionError(f"controller {text}: entry point {entry.value} failed to load: {exc}") from None
+    raise OptionError(f"unknown controller {text!r}; choose one of: {', '.join(controller_names())}, "
+                      "or give FILE.py:CLASS")
+
+
+def build_controller(spec: str | type[Controller], kinematics: Kinematics, table: Mapping | None = None,
+                     model: CooperativeSystem | None = None) -> Controller:
+    """The controller ``spec`` names, with gains from ``table`` (defaults: its own).
+
+    Args:
+        spec: See :func:`controller_class`.
+        kinematics: What the controller knows of the arms and grasps.
+        table: Its gain table (a scenario's ``[controllers.NAME]``).
+        model: The nominal model, for controllers that need one.
+
+    Raises:
+        OptionError: Unknown controller or a bad gain value.
         ScenarioError: Unknown keys in the gain table.
     """
-    if name not in BUILDERS:
-        raise OptionError(f"unknown controller {name!r}; choose one of: {', '.join(BUILDERS)}")
-    builder, keys = BUILDERS[name]
-    table = dict(table or {})
-    unknown = set(table) - set(keys)
-    if unknown:
-        raise ScenarioError(f"[controllers.{name}]: unknown key(s) {', '.join(sorted(unknown))}; "
-                            f"known keys: {', '.join(keys)}")
-    return builder(kin, table)
+    return controller_class(spec).from_parameters(kinematics, table, model=model)

@@ -32,6 +32,10 @@ class TaskSpace(ABC):
     name: str
     #: Task dimension n.
     dim: int
+    #: True when a batch of poses is one array with a leading axis, so that the
+    #: plants and controllers can evaluate many states in one vectorised pass
+    #: (planar poses are 3-vectors; spatial poses are ``pin.SE3`` objects, one per state).
+    batchable: bool
     #: Rows of the 6-D world-aligned spatial velocity that make the task velocity.
     rows: tuple[int, ...]
 
@@ -76,6 +80,7 @@ class PlanarTaskSpace(TaskSpace):
 
     name = "planar"
     dim = 3
+    batchable = True
     rows = (0, 1, 5)
 
     def difference(self, target, current) -> np.ndarray:
@@ -108,6 +113,7 @@ class SpatialTaskSpace(TaskSpace):
 
     name = "spatial"
     dim = 6
+    batchable = False
     rows = (0, 1, 2, 3, 4, 5)
 
     def difference(self, target: pin.SE3, current: pin.SE3) -> np.ndarray:

@@ -18,27 +18,12 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 
 from cooppin.linalg import mv
+from cooppin.signals import Measurement
 from cooppin.system.cooperative import CooperativeSystem
-
-
-class Measurement(NamedTuple):
-    """What sensors give a controller: joint and payload positions and velocities.
-
-    Attributes:
-        q, dq: Stacked joint positions [rad] and velocities [rad/s] of all arms (N).
-        pose: Payload pose x_o (planar: 3-vector; spatial: ``pin.SE3``).
-        velocity: Payload velocity dx_o, world-aligned (n).
-    """
-
-    q: np.ndarray
-    dq: np.ndarray
-    pose: object
-    velocity: np.ndarray
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,8 @@ import numpy as np
 
 from cooppin.errors import OptionError
 from cooppin.linalg import fresh, mv, solve
-from cooppin.plants.base import Measurement, Plant, PlantOutput, Prepared
+from cooppin.plants.base import Plant, PlantOutput, Prepared
+from cooppin.signals import Measurement
 from cooppin.system.cooperative import CooperativeSystem
 
 #: Default Baumgarte gains: critically damped at 50 rad/s (K_p [1/s^2], K_d [1/s]). Measured on
@@ -53,7 +54,7 @@ class FullOrderPlant(Plant):
             raise OptionError(f"Baumgarte gains must be finite and >= 0, got {baumgarte}")
         self.baumgarte = (kp, kd)
         s = system
-        self.supports_batch = s.task.dim == 3  # planar: poses are arrays, every step broadcasts
+        self.supports_batch = s.task.batchable  # every step below broadcasts over a batch
         self._nc = s.task.coord_dim
         self._iq = slice(0, s.N)
         self._ix = slice(s.N, s.N + self._nc)

@@ -31,7 +31,8 @@ from __future__ import annotations
 import numpy as np
 
 from cooppin.linalg import inv, mv
-from cooppin.plants.base import Measurement, Plant, PlantOutput, Prepared
+from cooppin.plants.base import Plant, PlantOutput, Prepared
+from cooppin.signals import Measurement
 from cooppin.system.cooperative import CooperativeSystem
 
 
@@ -47,7 +48,7 @@ class ReducedPlant(Plant):
         self._branches: tuple | None = None
         # planar 3R arms: closed-form IK and every other step broadcast over a batch of states
         self._closed_form = all(a.has_closed_form_ik for a in system.arms)
-        self.supports_batch = system.task.dim == 3 and self._closed_form
+        self.supports_batch = system.task.batchable and self._closed_form
         self._zero_torque, self._eye = np.zeros(system.N), np.eye(system.N)
         if system.task.dim == 3:
             self._planar_D_o = system.payload.mass_matrix(None)

@@ -19,10 +19,10 @@ singular (:data:`~cooppin.system.cooperative.JE_COND_MAX`,
 configuration, IK failure, non-finite state) stops the run cleanly: the
 samples logged so far are kept and the status says why and when.
 
-Batches. When the plant and the controller accept a batch of states (planar
-tasks: both plants, the linear and nonlinear PID), the loop evaluates many
-states in one vectorised pass, so that numpy's per-call cost is paid once for
-the batch rather than once per state (only Pinocchio's calls stay per state):
+Batches. When the plant accepts a batch of states (planar tasks: both
+plants), the loop evaluates many states in one vectorised pass, so that
+numpy's per-call cost is paid once for the batch rather than once per state
+(only Pinocchio's calls stay per state):
 
 - the implicit integrators get the closed loop's Jacobian from
   :meth:`Simulation.jacobian`, all forward-difference columns in one pass,
@@ -30,6 +30,11 @@ the batch rather than once per state (only Pinocchio's calls stay per state):
   cost 22 evaluations per Jacobian on the paper's system, 70 % of all);
 - logged samples are evaluated :data:`SAMPLE_BATCH` at a time. A bad sample is
   still reported at its own time, with every sample before it kept.
+
+A controller that accepts batches too (``supports_batch``: the linear and
+nonlinear PID) is called once per batch; any other controller is called once
+per state of the batch, and :attr:`Simulation.batching` (written to the run
+summary) says so.
 """
 
 from __future__ import annotations
@@ -40,10 +45,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cooppin.control.base import Controller, Reference
+from cooppin.control.base import Controller
 from cooppin.errors import CoopPinError, InputError, OptionError, SimulationError
 from cooppin.linalg import mv, solve
 from cooppin.plants.base import Plant, Prepared
+from cooppin.signals import ControlLaw, Measurement, Reference
 from cooppin.sim.disturbances import Disturbance
 from cooppin.sim.integrators import DEFAULT, IntegratorSpec, integrate
 from cooppin.sim.trajectories import Trajectory
@@ -129,8 +135,41 @@ class Simulation:
     # ----------------------------------------------------------- one instant
     @property
     def batched(self) -> bool:
-        """True when plant and controller evaluate a batch of states in one vectorised pass."""
-        return self.plant.supports_batch and self.controller.supports_batch
+        """True when the plant evaluates a batch of states in one vectorised pass (the
+        controller too, or else once per state of the batch: see :attr:`batching`)."""
+        return self.plant.supports_batch
+
+    @property
+    def batching(self) -> str:
+        """How a batch of states flows, as the run summary states it."""
+        if not self.plant.supports_batch:
+            return f"none: the {self.plant.name} plant evaluates one state at a time here"
+        if not self.controller.supports_batch:
+            return (f"plant vectorised; controller {self.controller.label()!r} evaluated per state "
+                    "(it does not set supports_batch)")
+        return "vectorised: plant and controller"
+
+    @staticmethod
+    def _row(meas: Measurement, ref: Reference, i: int, shared_ref: bool) -> tuple[Measurement, Reference]:
+        """State i of a batch: its measurement and reference (``shared_ref``: one reference for all rows)."""
+        row_ref = ref if shared_ref else Reference(ref.t[i], ref.x[i], ref.dx[i], ref.ddx[i], ref.F_Id)
+        return Measurement(*(f[i] for f in meas)), row_ref
+
+    def _law(self, meas: Measurement, ref: Reference, z: np.ndarray, shared_ref: bool) -> ControlLaw:
+        """The controller's law; for a batch and a controller without batch support, row by row."""
+        if np.ndim(z) < 2 or self.controller.supports_batch:
+            return self.controller.law(meas, ref, z)
+        laws = [self.controller.law(*self._row(meas, ref, i, shared_ref), z[i]) for i in range(z.shape[0])]
+        return ControlLaw(*(None if any(getattr(law, f) is None for law in laws)
+                            else np.stack([getattr(law, f) for law in laws]) for f in ControlLaw._fields))
+
+    def _state_rate(self, meas: Measurement, ref: Reference, z: np.ndarray, F_e: np.ndarray,
+                    shared_ref: bool) -> np.ndarray:
+        """The controller's dz/dt; row by row as :meth:`_law`."""
+        if np.ndim(z) < 2 or self.controller.supports_batch:
+            return self.controller.state_derivative(meas, ref, z, F_e)
+        return np.stack([self.controller.state_derivative(*self._row(meas, ref, i, shared_ref), z[i], F_e[i])
+                         for i in range(z.shape[0])])
 
     def reference(self, t: float) -> Reference:
         x, dx, ddx = self.trajectory.sample(t)
@@ -147,13 +186,14 @@ class Simulation:
         """One closed-loop evaluation at (t, y); ``y`` may be a batch (B x dim) when :attr:`batched`,
         with ``ref`` and ``tau_d`` then one for all rows or stacked per row."""
         xp, z = y[..., : self._np], y[..., self._np :]
+        shared_ref = ref is None
         if ref is None:
             if t != self._instant[0]:  # implicit methods evaluate several states at one t
                 self._instant = (t, self.reference(t), self.disturbance(t))
             _, ref, tau_d = self._instant
         prep: Prepared = self.plant.prepare(t, xp, tau_d)
         meas = prep.measurement
-        law = self.controller.law(meas, ref, z)
+        law = self._law(meas, ref, z, shared_ref)
         if law.force_gain is None:
             tau = law.tau_free
         else:
@@ -162,7 +202,7 @@ class Simulation:
         if law.state_rate is not None:
             dz = law.state_rate
         else:
-            dz = self.controller.state_derivative(meas, ref, z, prep.forces(tau))
+            dz = self._state_rate(meas, ref, z, prep.forces(tau), shared_ref)
         return ref, tau_d, prep, meas, tau, dz
 
     def closed_loop(self, t: float, y: np.ndarray) -> np.ndarray:
@@ -285,9 +325,9 @@ class Simulation:
                 status, message = "stopped", f"{type(failure).__name__} at t = {t_stop:.6g} s: {failure}"
         wall = time.perf_counter() - start
         self.controller.state = np.array(last_y[0][self._np :])
-        extra = {}
+        extra: dict = {"batching": self.batching}
         if stats is not None:
-            extra = {"njev": stats.njev, "jacobian_states": stats.jacobian_states}
+            extra.update(njev=stats.njev, jacobian_states=stats.jacobian_states)
         return RunResult(
             t=times[:logged],
             data={k: v[:logged] for k, v in buffers.items()},
@@ -321,7 +361,7 @@ class Simulation:
     def _rows(self, ts, ref, tau_d, prep, meas, tau, dz, worst: dict):
         out = prep.output(tau)
         task = self.system.task
-        conds = np.atleast_2d(self.controller.kin.condition_numbers(meas.q, meas.pose))
+        conds = np.atleast_2d(self.system.condition_numbers(meas.q, meas.pose))
         B = conds.shape[0]
 
         def rows_of(values) -> np.ndarray:
@@ -337,7 +377,7 @@ class Simulation:
         }
         row = {name: rows_of(values) for name, values in row.items()}
         finite = np.all(np.isfinite(np.concatenate(list(row.values()), axis=1)), axis=1)
-        good = finite & self.controller.kin.regular(conds)
+        good = finite & self.system.regular(conds)
         k = B if good.all() else int(np.argmin(good))
         error = None
         if k < B:
@@ -346,7 +386,7 @@ class Simulation:
                 bad = [name for name, values in row.items() if not np.all(np.isfinite(values[k]))]
                 error = SimulationError(f"non-finite {', '.join(bad)} at t = {t_bad:.6g} s")
             else:
-                error = self.controller.kin.singularity(conds[k])
+                error = self.system.singularity(conds[k])
             error.sample_time = t_bad  # type: ignore[attr-defined]
         if k:
             worst["je"] = max(worst["je"], float(conds[:k, :-1].max()))

@@ -30,7 +30,7 @@ from cooppin.errors import ScenarioError, SingularityError
 from cooppin.linalg import solve
 from cooppin.model.arm import Arm, ArmTerms
 from cooppin.model.arm_stack import ArmStack
-from cooppin.system.grasp import GraspMap
+from cooppin.system.grasp import JOJ_COND_MAX, GraspMap
 from cooppin.system.payload import Payload
 
 #: Largest condition number of an arm's task Jacobian J_ei accepted before the
@@ -39,6 +39,10 @@ from cooppin.system.payload import Payload
 #: straight; J_e^-1 then amplifies task-space errors ten-thousandfold and the
 #: paper's Assumption 3 no longer holds in any practical sense.
 JE_COND_MAX = 1e4
+
+
+def _je_singular(arm: Arm, cond: float) -> SingularityError:
+    return SingularityError(f"{arm.name}: J_e is singular (condition number {cond:.3g} > {JE_COND_MAX:.0e})")
 
 
 @dataclass(frozen=True)
@@ -175,11 +179,47 @@ class CooperativeSystem:
         J_oi = self.grasps.jacobians(pose)
         return tuple(self._solve_je(arm, arm.jacobian(qi), Jo @ velocity) for arm, qi, Jo in zip(self.arms, qs, J_oi))
 
+    # ------------------------------------------------------------ health
+    def condition_numbers(self, q: np.ndarray, pose) -> np.ndarray:
+        """[cond(J_e1), ..., cond(J_em), cond(J_o^T J_o)] from one batched SVD (inf when singular).
+
+        ``q`` is the stacked joint vector (or B x N for a batch of planar
+        states, giving one row per state). This is the one conditioning check
+        of the package: the simulation loop applies it at every logged sample.
+        """
+        J = self.stack.jacobian(q)
+        n = self.n
+        blocks = [J[..., i * n : (i + 1) * n, sl] for i, sl in enumerate(self._slices)]
+        J_o = self.grasps.force_matrices(pose)[0]
+        stack = np.stack([*blocks, J_o.mT @ J_o], axis=-3)
+        sv = np.linalg.svd(stack, compute_uv=False)
+        small = sv[..., -1]
+        return np.where(small > 0, sv[..., 0] / np.where(small > 0, small, 1.0), np.inf)
+
+    @property
+    def condition_limits(self) -> np.ndarray:
+        """The thresholds of :meth:`condition_numbers`' entries (:data:`JE_COND_MAX`, :data:`JOJ_COND_MAX`)."""
+        return np.array([JE_COND_MAX] * self.m + [JOJ_COND_MAX])
+
+    def regular(self, conds: np.ndarray) -> np.ndarray:
+        """For rows of :meth:`condition_numbers`: True where every condition number is below its threshold."""
+        return np.all(conds < self.condition_limits, axis=-1)
+
+    def singularity(self, conds: np.ndarray) -> SingularityError | None:
+        """The error for a row of :meth:`condition_numbers` past its threshold (None when regular)."""
+        for arm, c in zip(self.arms, conds[:-1]):
+            if not c < JE_COND_MAX:
+                return _je_singular(arm, c)
+        if not conds[-1] < JOJ_COND_MAX:
+            return SingularityError(f"J_o^T J_o is singular (condition number {conds[-1]:.3g} > {JOJ_COND_MAX:.0e})")
+        return None
+
     @staticmethod
     def _check_je(arm: Arm, J: np.ndarray) -> None:
-        cond = np.linalg.cond(J)
+        sv = np.linalg.svd(J, compute_uv=False)
+        cond = sv[0] / sv[-1] if sv[-1] > 0 else np.inf
         if not cond < JE_COND_MAX:
-            raise SingularityError(f"{arm.name}: J_e is singular (condition number {cond:.3g} > {JE_COND_MAX:.0e})")
+            raise _je_singular(arm, cond)
 
     def _solve_je(self, arm: Arm, J: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         self._check_je(arm, J)
