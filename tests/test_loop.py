@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,6 +13,7 @@ import pytest
 from cooppin.record import column_names, load_record, performance_indices
 from cooppin.record.check import check_record
 from cooppin.runner import RunOptions, simulate
+from cooppin.scenario import scenario_from_dict
 
 DURATION = 0.4  # [s]
 
@@ -54,8 +58,16 @@ def test_record_round_trip(short_run):
     assert summary["rhs_evaluations"] == result.nfev and summary["jacobians"] == result.extra["njev"]
     sc = summary["scenario"]
     assert [a["base_xyz"] for a in sc["arms"]] == [[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]]
-    assert all(a["urdf"].endswith("planar_3r.urdf") for a in sc["arms"])
     assert sc["trajectory"] == {"kind": "paper_case2"} and sc["initial"]["mode"] == "ik"
+    assert sc["scenario"]["case"] == "2" and summary["initial"]["mode"] == "ik"
+    # the record holds its URDFs, named relative to it, with their content hashes
+    for arm in summary["system"]["arms"]:
+        copy = out / arm["urdf"]
+        assert not Path(arm["urdf"]).is_absolute() and copy.name.endswith("planar_3r.urdf")
+        assert hashlib.sha256(copy.read_bytes()).hexdigest() == arm["urdf_sha256"]
+    # the resolved scenario is read back by the scenario reader into the same scenario
+    assert scenario_from_dict(sc, source=out / "summary.json") == dataclasses.replace(run.scenario,
+                                                                                       source=out / "summary.json")
     assert summary["metrics"] == pytest.approx(performance_indices(rec.t, rec.task("e")), rel=1e-12)
 
 

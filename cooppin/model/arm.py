@@ -118,6 +118,10 @@ class Arm:
         gravity: Gravity vector in the world [m/s^2]; :data:`DEFAULT_GRAVITY`
             of the task space when omitted.
         robots_dir: Override of example-robot-data's ``robots`` folder.
+        mass_scale, inertia_scale, com_scale: Factors on every link's mass, its
+            rotational inertia about the centre of mass, and the centre of
+            mass's position in the link frame (to model a plant that differs
+            from the nominal URDF; 1 keeps the URDF's values).
 
     Raises:
         URDFError: If the URDF is missing, malformed, unsafe, or does not
@@ -133,6 +137,9 @@ class Arm:
         name: str = "arm",
         gravity: Sequence[float] | None = None,
         robots_dir: str | Path | None = None,
+        mass_scale: float = 1.0,
+        inertia_scale: float = 1.0,
+        com_scale: float = 1.0,
     ):
         self.task: TaskSpace = task_space(task)
         self.source: RobotSource = resolve_robot(robot, robots_dir)
@@ -144,6 +151,7 @@ class Arm:
         self.base = pin.SE3.Identity() if base is None else pin.SE3(base)
         self._full_model, self._locked = self._build_full()
         self.model = self._place(self._reduce(self._full_model))
+        self._scale_inertias(mass_scale, inertia_scale, com_scale)
         g = DEFAULT_GRAVITY[self.task.name] if gravity is None else gravity
         self.gravity_vector = np.asarray(g, dtype=float).reshape(3)
         if not np.all(np.isfinite(self.gravity_vector)):
@@ -187,6 +195,16 @@ class Arm:
         if not self._locked:
             return full
         return pin.buildReducedModel(full, self._locked, pin.neutral(full))
+
+    def _scale_inertias(self, mass: float, inertia: float, com: float) -> None:
+        for name, value in (("mass", mass), ("inertia", inertia), ("centre-of-mass", com)):
+            if not (math.isfinite(value) and value > 0):
+                raise OptionError(f"link {name} scale must be a finite number > 0, got {value!r}")
+        if mass == inertia == com == 1.0:
+            return
+        for i in range(1, self.model.njoints):
+            I = self.model.inertias[i]  # noqa: E741 - the paper's symbol
+            self.model.inertias[i] = pin.Inertia(I.mass * mass, I.lever * com, I.inertia * inertia)
 
     def _prefix_names(self, model: pin.Model) -> None:
         """Prefix every joint and frame name (in place) so copies of one URDF coexist."""

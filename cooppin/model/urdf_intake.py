@@ -78,6 +78,8 @@ class ChainInfo:
             (fixed ones included).
         links: Mass properties of every link of the file.
         frames: Every link and joint name of the file (candidate frames).
+        meshes: Every mesh file name the links' visuals and collisions give
+            (as written: a relative path or a ``package://`` URI).
     """
 
     path: Path
@@ -88,6 +90,7 @@ class ChainInfo:
     joints: tuple[JointInfo, ...]
     links: tuple[LinkInfo, ...]
     frames: tuple[str, ...]
+    meshes: tuple[str, ...] = ()
 
     @property
     def actuated_joints(self) -> tuple[JointInfo, ...]:
@@ -293,6 +296,9 @@ def read_urdf(path: str | Path, ee_frame: str | None, task_dim: int | None = Non
         joints=tuple(infos),
         links=link_infos,
         frames=frames,
+        meshes=tuple(dict.fromkeys(
+            g.geometry.mesh.filename for link in robot.links for g in (*link.visuals, *link.collisions)
+            if g.geometry is not None and g.geometry.mesh is not None and g.geometry.mesh.filename)),
     )
     if task_dim is not None and info.dof != task_dim:
         names = ", ".join(j.name for j in info.actuated_joints)

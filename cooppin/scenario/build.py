@@ -69,6 +69,9 @@ def build_arms(scenario: Scenario) -> tuple[Arm, ...]:
             base=placement(spec.base_xyz, spec.base_rpy),
             name=spec.name,
             gravity=scenario.gravity,
+            mass_scale=spec.link_mass_scale,
+            inertia_scale=spec.link_inertia_scale,
+            com_scale=spec.link_com_scale,
         )
         for spec in scenario.arms
     )

@@ -1,8 +1,16 @@
-"""Read a scenario TOML file (stdlib ``tomllib``) into a validated :class:`Scenario`.
+"""Read a scenario TOML file (stdlib ``tomllib``) into a validated :class:`Scenario`,
+and write a resolved scenario back into the same layout.
+
+:func:`scenario_from_dict` is the one reader of that layout (a parsed TOML
+file, or the resolved scenario a run record holds) and :func:`scenario_to_dict`
+its one writer: a resolved scenario has its case chosen (the trajectory and
+the paper's vector inline) and every default filled in, so that
+``scenario_from_dict(scenario_to_dict(s))`` gives ``s`` back.
 
 Every problem is a one-line :class:`~cooppin.errors.ScenarioError` naming the
 file and the key: unknown keys (with the known ones listed), wrong types or
-shapes, non-finite numbers, values out of range.
+shapes, non-finite numbers, values out of range. Relative paths in a scenario
+file (URDFs, controller files) are taken relative to that file.
 """
 
 from __future__ import annotations
@@ -13,12 +21,12 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from cooppin.errors import ScenarioError
+from cooppin.plants import PLANTS
 from cooppin.resources import shipped_scenarios
+from cooppin.scenario.overrides import flatten
 from cooppin.scenario.spec import (
-    CONTROLLERS,
     ELBOW_CHOICES,
     INITIAL_MODES,
-    PLANTS,
     ArmSpec,
     InitialSpec,
     PayloadSpec,
@@ -26,6 +34,9 @@ from cooppin.scenario.spec import (
     SimulationSpec,
 )
 from cooppin.sim.trajectories import trajectory_from_dict
+
+#: What a scenario's [truth] table may change: the physical system, not the controllers or the run.
+TRUTH_PREFIXES = ("payload.", "arms.", "scenario.gravity")
 
 
 class _Table:
@@ -122,11 +133,77 @@ def load_scenario(spec: str | Path, case: str | int | None = None, initial: str 
         raise ScenarioError(f"{path}: invalid TOML: {exc}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(f"{path}: cannot read: {exc}") from None
+    return scenario_from_dict(raw, source=path, case=case, initial=initial)
+
+
+def scenario_from_dict(raw: Mapping, source: str | Path | None = None, case: str | int | None = None,
+                       initial: str | None = None) -> Scenario:
+    """A validated :class:`Scenario` from the layout of a scenario file (see the module docstring).
+
+    Args:
+        raw: The parsed file, or :func:`scenario_to_dict`'s output.
+        source: The file it came from (names it in errors; relative paths start there).
+        case, initial: As for :func:`load_scenario`.
+    """
+    path = None if source is None else Path(source)
     try:
-        return _build(path, raw, case, initial)
+        return _build(path, dict(raw), case, initial)
     except ScenarioError as exc:
         msg = str(exc)
-        raise ScenarioError(msg if msg.startswith(str(path)) else f"{path}: {msg}") from None
+        if path is None or msg.startswith(str(path)):
+            raise
+        raise ScenarioError(f"{path}: {msg}") from None
+
+
+def _drop_none(table: dict) -> dict:
+    return {k: v for k, v in table.items() if v is not None}
+
+
+def scenario_to_dict(scenario: Scenario) -> dict:
+    """The resolved ``scenario`` in the layout of a scenario file (TOML- and JSON-ready)."""
+    sc = scenario
+    inertia = sc.payload.inertia
+    if isinstance(inertia, (tuple, list)) and inertia and isinstance(inertia[0], (tuple, list)):
+        inertia = [float(v) for row in inertia for v in row]
+    elif isinstance(inertia, (tuple, list)):
+        inertia = [float(v) for v in inertia]
+    arms = []
+    for a in sc.arms:
+        arms.append(_drop_none({
+            "name": a.name, "robot": a.robot, "ee_frame": a.ee_frame, "base_xyz": list(a.base_xyz),
+            "base_rpy": list(a.base_rpy), "grasp_xyz": list(a.grasp_xyz), "grasp_rpy": list(a.grasp_rpy),
+            "elbow": a.elbow, "q_seed": None if a.q_seed is None else list(a.q_seed),
+            "link_mass_scale": a.link_mass_scale, "link_inertia_scale": a.link_inertia_scale,
+            "link_com_scale": a.link_com_scale,
+        }))
+    return _drop_none({
+        "scenario": _drop_none({"name": sc.name, "task": sc.task, "gravity": list(sc.gravity), "case": sc.case}),
+        "payload": {"mass": sc.payload.mass, "inertia": inertia, "size": list(sc.payload.size)},
+        "arms": arms,
+        "initial": _drop_none({"mode": sc.initial.mode,
+                               "q0": None if sc.initial.q0 is None else list(sc.initial.q0),
+                               "paper_q0": None if sc.paper_q0 is None else list(sc.paper_q0)}),
+        "trajectory": dict(sc.trajectory),
+        "simulation": {"duration": sc.simulation.duration, "plant": sc.simulation.plant,
+                       "controller": sc.simulation.controller, "log_rate": sc.simulation.log_rate},
+        "integrator": dict(sc.integrator),
+        "disturbance": dict(sc.disturbance),
+        "controllers": {k: dict(v) for k, v in sc.controllers.items()},
+        "internal_force": {} if sc.F_Id is None else {"F_Id": list(sc.F_Id)},
+        "truth": dict(sc.truth),
+    })
+
+
+def _relative_to(path: Path | None, text: str) -> str:
+    """A relative file path in a scenario, taken relative to the scenario's folder."""
+    p = Path(text).expanduser()
+    if path is None or p.is_absolute():
+        return str(p) if text.startswith("~") else text
+    return str((path.parent / p).resolve())
+
+
+def _looks_like_path(text: str) -> bool:
+    return text.lower().endswith((".urdf", ".xml")) or "/" in text or "\\" in text
 
 
 def _build(path: Path, raw: dict, case, initial_override) -> Scenario:
@@ -136,6 +213,7 @@ def _build(path: Path, raw: dict, case, initial_override) -> Scenario:
     task = head.string("task", choices=("planar", "spatial"))
     gravity = head.vector("gravity", 3)
     default_case = head._get("default_case", False, None)
+    label = head._get("case", False, None)  # a resolved scenario's chosen case
     head.done()
 
     pt = _Table("[payload]", top.table("payload"))
@@ -156,10 +234,11 @@ def _build(path: Path, raw: dict, case, initial_override) -> Scenario:
     arms = []
     for k, entry in enumerate(arms_raw, start=1):
         at = _Table(f"[[arms]] #{k}", entry)
+        robot = at.string("robot")
         arms.append(
             ArmSpec(
                 name=at.string("name", required=False, default=f"arm{k}"),
-                robot=at.string("robot"),
+                robot=_relative_to(path, robot) if _looks_like_path(robot) else robot,
                 ee_frame=at.string("ee_frame", required=False),
                 base_xyz=at.vector("base_xyz", 3, required=False, default=[0.0, 0.0, 0.0]),
                 base_rpy=at.vector("base_rpy", 3, required=False, default=[0.0, 0.0, 0.0]),
@@ -167,6 +246,9 @@ def _build(path: Path, raw: dict, case, initial_override) -> Scenario:
                 grasp_rpy=at.vector("grasp_rpy", 3, required=False, default=[0.0, 0.0, 0.0]),
                 elbow=at.string("elbow", required=False, default="outward", choices=ELBOW_CHOICES),
                 q_seed=at.vector("q_seed", None, required=False),
+                link_mass_scale=at.number("link_mass_scale", required=False, default=1.0, positive=True),
+                link_inertia_scale=at.number("link_inertia_scale", required=False, default=1.0, positive=True),
+                link_com_scale=at.number("link_com_scale", required=False, default=1.0, positive=True),
             )
         )
         at.done()
@@ -177,13 +259,16 @@ def _build(path: Path, raw: dict, case, initial_override) -> Scenario:
     it = _Table("[initial]", top.table("initial", required=False) or {})
     mode = it.string("mode", required=False, default="ik", choices=INITIAL_MODES)
     q0 = it.vector("q0", None, required=False)
+    paper_q0 = it.vector("paper_q0", None, required=False)  # a resolved scenario's
     it.done()
 
     trajectory = top.table("trajectory", required=False)
     cases = top.table("cases", required=False)
-    paper_q0 = None
-    chosen = None
+    chosen = None if label is None else str(label)
     if cases is not None:
+        if label is not None or paper_q0 is not None:
+            raise ScenarioError("[scenario].case and [initial].paper_q0 belong to resolved scenarios, "
+                                "which have no [cases]")
         if not isinstance(cases, Mapping) or not cases:
             raise ScenarioError("[cases] must hold at least one [cases.NAME] table")
         chosen = str(case if case is not None else default_case if default_case is not None else next(iter(cases)))
@@ -194,7 +279,7 @@ def _build(path: Path, raw: dict, case, initial_override) -> Scenario:
         paper_q0 = ct.vector("paper_q0", None, required=False)
         ct.done()
         trajectory = case_traj if case_traj is not None else trajectory
-    elif case is not None:
+    elif case is not None and str(case) != chosen:
         raise ScenarioError(f"case {case!r} asked for, but the scenario has no [cases]")
     if trajectory is None:
         raise ScenarioError("no [trajectory] (or [cases.N].trajectory) given")
@@ -204,10 +289,14 @@ def _build(path: Path, raw: dict, case, initial_override) -> Scenario:
 
     st = _Table("[simulation]", top.table("simulation", required=False) or {})
     default_sim = SimulationSpec()
+    controller = st.string("controller", required=False, default=default_sim.controller)
+    if ".py:" in controller:  # a controller class in a file, relative to the scenario
+        file, _, cls = controller.rpartition(":")
+        controller = f"{_relative_to(path, file)}:{cls}"
     simulation = SimulationSpec(
         duration=st.number("duration", required=False, default=default_sim.duration, positive=True),
-        plant=st.string("plant", required=False, default=default_sim.plant, choices=PLANTS),
-        controller=st.string("controller", required=False, default=default_sim.controller, choices=CONTROLLERS),
+        plant=st.string("plant", required=False, default=default_sim.plant, choices=tuple(PLANTS)),
+        controller=controller,
         log_rate=st.number("log_rate", required=False, default=default_sim.log_rate, positive=True),
     )
     st.done()
@@ -224,13 +313,16 @@ def _build(path: Path, raw: dict, case, initial_override) -> Scenario:
     controllers = top.table("controllers", required=False) or {}
     if not isinstance(controllers, Mapping) or any(not isinstance(v, Mapping) for v in controllers.values()):
         raise ScenarioError("[controllers] must hold [controllers.NAME] tables")
-    unknown = set(controllers) - set(CONTROLLERS)
-    if unknown:
-        raise ScenarioError(f"[controllers]: unknown controller(s) {', '.join(sorted(unknown))}; "
-                            f"known: {', '.join(CONTROLLERS)}")
     ft = _Table("[internal_force]", top.table("internal_force", required=False) or {})
     F_Id = ft.vector("F_Id", None, required=False)
     ft.done()
+    truth_raw = top.table("truth", required=False) or {}
+    if not isinstance(truth_raw, Mapping):
+        raise ScenarioError("[truth] must be a table of dotted keys")
+    truth = flatten(truth_raw)
+    for key in truth:
+        if not key.startswith(TRUTH_PREFIXES):
+            raise ScenarioError(f"[truth].{key}: the plant's truth may differ in {', '.join(TRUTH_PREFIXES)}* only")
     top.done()
 
     if initial_override is not None:
@@ -259,4 +351,5 @@ def _build(path: Path, raw: dict, case, initial_override) -> Scenario:
         disturbance=dict(disturbance),
         controllers={k: dict(v) for k, v in controllers.items()},
         F_Id=F_Id,
+        truth=truth,
     )

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+import dataclasses
+from dataclasses import dataclass, field
 from pathlib import Path
 
 #: IK branch choices for an arm's starting configuration.
@@ -24,6 +25,9 @@ class ArmSpec:
         elbow: Starting IK branch of a planar 3R (see :data:`ELBOW_CHOICES`).
         q_seed: Starting guess [rad] for numeric IK (arms without closed-form
             IK, e.g. a UR5): it picks the branch the run starts on.
+        link_mass_scale, link_inertia_scale, link_com_scale: Factors on every
+            link's mass, rotational inertia about its centre of mass, and
+            centre-of-mass position in its joint frame (1: the URDF's values).
     """
 
     name: str
@@ -35,6 +39,9 @@ class ArmSpec:
     grasp_rpy: tuple[float, float, float]
     elbow: str | None = "outward"
     q_seed: tuple[float, ...] | None = None
+    link_mass_scale: float = 1.0
+    link_inertia_scale: float = 1.0
+    link_com_scale: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -58,11 +65,6 @@ class InitialSpec:
 
     mode: str = "ik"
     q0: tuple[float, ...] | None = None
-
-
-#: Plants, controllers by name.
-PLANTS = ("full", "reduced")
-CONTROLLERS = ("pid", "npid", "cnn")
 
 
 @dataclass(frozen=True)
@@ -95,6 +97,10 @@ class Scenario:
         disturbance: Disturbance table (kind plus parameters).
         controllers: Per-controller gain tables (name -> parameters).
         F_Id: Desired internal wrenches (mn), None for zeros.
+        truth: Where the plant differs from this (nominal) scenario: dotted
+            keys into ``payload`` and ``arms`` (``"payload.mass"``,
+            ``"arms.*.link_mass_scale"``) -> values. Controllers know the
+            nominal scenario; the plant simulates it with these applied.
     """
 
     name: str
@@ -112,9 +118,18 @@ class Scenario:
     disturbance: dict = field(default_factory=lambda: {"kind": "paper"})
     controllers: dict = field(default_factory=dict)
     F_Id: tuple[float, ...] | None = None
+    truth: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        """JSON-ready form (for run records)."""
-        out = asdict(self)
-        out["source"] = None if self.source is None else str(self.source)
-        return out
+        """The resolved scenario in the layout of a scenario file (see
+        :func:`~cooppin.scenario.load.scenario_to_dict`; read back by
+        :func:`~cooppin.scenario.load.scenario_from_dict`)."""
+        from cooppin.scenario.load import scenario_to_dict
+
+        return scenario_to_dict(self)
+
+    def plant_scenario(self) -> Scenario:
+        """This scenario with :attr:`truth` applied: what the plant simulates."""
+        from cooppin.scenario.overrides import apply_overrides
+
+        return apply_overrides(dataclasses.replace(self, truth={}), self.truth, where="[truth]")
