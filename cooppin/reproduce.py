@@ -36,13 +36,15 @@ from pathlib import Path
 import numpy as np
 
 from cooppin.errors import CoopPinError, InputError, OptionError
+from cooppin.plants import PLANTS
 from cooppin.record.metrics import performance_indices
 from cooppin.record.record import SUMMARY, TIMESERIES, Record, load_record
 from cooppin.runner import RunOptions, prepare, simulate
-from cooppin.scenario.spec import CONTROLLERS, PLANTS
 
 #: The paper's two cases and the first figure number of each.
 CASES = ("1", "2")
+#: The paper's three controllers, in its legend order: linear PID (28), nonlinear PID (63), Chebyshev NN (94).
+PAPER_CONTROLLERS = ("pid", "npid", "cnn")
 FIRST_FIGURE = {"1": 4, "2": 12}
 #: The project's duration [s]; the paper does not state one (DESIGN.md).
 DEFAULT_DURATION = 6.0
@@ -85,7 +87,7 @@ class ReproduceOptions:
     Attributes:
         out: Output folder (created).
         cases: Paper cases, from ``"1"``, ``"2"``.
-        controllers: From :data:`cooppin.scenario.spec.CONTROLLERS`, in legend order.
+        controllers: From :data:`PAPER_CONTROLLERS`, in legend order.
         duration: Simulated time per run [s].
         plant: ``"full"`` or ``"reduced"``.
         scenario: Scenario file or shipped name (default the paper's).
@@ -94,7 +96,7 @@ class ReproduceOptions:
 
     out: Path
     cases: tuple[str, ...] = CASES
-    controllers: tuple[str, ...] = CONTROLLERS
+    controllers: tuple[str, ...] = PAPER_CONTROLLERS
     duration: float = DEFAULT_DURATION
     plant: str = "full"
     scenario: str | Path = "paper"
@@ -105,7 +107,7 @@ class ReproduceOptions:
         object.__setattr__(self, "cases", tuple(str(c) for c in self.cases))
         object.__setattr__(self, "controllers", tuple(self.controllers))
         _check_choices("case", self.cases, CASES)
-        _check_choices("controller", self.controllers, CONTROLLERS)
+        _check_choices("controller", self.controllers, PAPER_CONTROLLERS)
         if not (isinstance(self.duration, (int, float)) and math.isfinite(self.duration) and self.duration > 0):
             raise OptionError(f"duration must be a finite number > 0 s, got {self.duration!r}")
         if self.plant not in PLANTS:
@@ -448,7 +450,7 @@ def readme_text(rep: Reproduction, command: str | None = None) -> str:
     for run in rep.runs:
         s = run.summary
         viol = (s.get("max_constraint_violation") or {}).get("position")
-        initial = ((s.get("scenario") or {}).get("initial") or {}).get("mode", "-")
+        initial = (s.get("initial") or {}).get("mode", "-")
         body.append([run.case, run.controller, run.status, _integrator_text(s), initial, s.get("samples", "-"),
                      _fmt(s.get("wall_time_s"), 3), _fmt(viol, 3),
                      f"`{run.directory.relative_to(o.out)}/`" if run.record is not None

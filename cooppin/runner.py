@@ -1,29 +1,41 @@
 """One run, end to end: scenario -> system, plant, controller -> simulation -> run record.
 
-This is what ``scripts/simulate.py`` and ``python -m cooppin simulate`` call;
-it only assembles the layers below it.
+This is the public run path (``cooppin.prepare``, ``cooppin.simulate``) that
+``cooppin simulate``, the paper reproduction, the sweeps and ``check-gains``
+all use; it only assembles the layers below it.
+
+A scenario describes the *nominal* system, which the controllers know. Its
+``[truth]`` table (and :attr:`RunOptions.truth`) says where the plant differs:
+the plant simulates the scenario with those dotted keys applied, its initial
+state closes the plant's chain, and the run record states both.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import platform
 import sys
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from functools import cached_property
 from importlib import metadata
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from cooppin.control.base import Controller, Kinematics
-from cooppin.control.registry import build_controller
+from cooppin.control.base import Controller
+from cooppin.control.kinematics import Kinematics
+from cooppin.control.registry import controller_class
 from cooppin.errors import OptionError
-from cooppin.plants import FullOrderPlant, Plant, ReducedPlant
+from cooppin.plants import PLANTS, FullOrderPlant, Plant
 from cooppin.record.metrics import performance_indices
 from cooppin.record.record import write_record
 from cooppin.scenario import (
     InitialCondition,
     Scenario,
+    apply_overrides,
     build_system,
     build_trajectory,
     initial_condition,
@@ -35,27 +47,37 @@ from cooppin.sim.loop import RunResult, Simulation
 from cooppin.sim.trajectories import Trajectory
 from cooppin.system.cooperative import CooperativeSystem
 
+#: Folder of a run record that holds copies of the URDFs the run used.
+URDF_DIR = "urdf"
+
 
 @dataclass(frozen=True)
 class RunOptions:
-    """What a user may change on the command line (None: the scenario's value).
+    """What a user may change for one run (None: the scenario's value).
 
     Attributes:
-        scenario: Scenario path or shipped name (default ``"paper"``).
+        scenario: A :class:`~cooppin.scenario.Scenario`, a scenario file, or a
+            shipped name (default ``"paper"``).
         case: Case of the scenario.
         initial: Initial-state mode override (``ik``, ``paper``, ``q``).
-        controller, plant: Overrides of the scenario's choice.
+        controller: A controller name, ``file.py:Class``, ``module:Class`` or
+            class (see :func:`~cooppin.control.registry.controller_class`).
+        plant: ``"full"``, ``"reduced"`` or a :class:`~cooppin.plants.Plant` subclass.
         duration: Simulated time [s].
         integrator: Method override; ``rtol``, ``atol``, ``step`` its settings.
         urdf: Replace every arm's robot with this URDF (its only tip is the end effector).
         log_rate: Samples per second [Hz].
+        overrides: Dotted keys into the scenario (``"payload.mass"``,
+            ``"controllers.npid.k1"``) set for the controllers and the plant alike.
+        truth: Dotted keys into ``payload`` and ``arms`` set for the plant only,
+            on top of the scenario's own ``[truth]``.
     """
 
-    scenario: str | Path = "paper"
+    scenario: str | Path | Scenario = "paper"
     case: str | None = None
     initial: str | None = None
-    controller: str | None = None
-    plant: str | None = None
+    controller: str | type[Controller] | None = None
+    plant: str | type[Plant] | None = None
     duration: float | None = None
     integrator: str | None = None
     rtol: float | None = None
@@ -63,14 +85,28 @@ class RunOptions:
     step: float | None = None
     urdf: str | None = None
     log_rate: float | None = None
+    overrides: Mapping[str, Any] = field(default_factory=dict)
+    truth: Mapping[str, Any] = field(default_factory=dict)
 
 
-@dataclass
+@dataclass(frozen=True)
 class PreparedRun:
-    """Everything a run needs, built and checked, before simulating."""
+    """Everything a run needs, built and checked, before simulating.
+
+    Attributes:
+        scenario: The resolved (nominal) scenario, with its ``truth``.
+        nominal: The nominal system the controller knows.
+        plant: The plant (``plant.system`` is the truth it simulates).
+        controller: The controller.
+        trajectory, disturbance, initial: x_od(t), tau_d(t) and the start.
+        integrator, duration, log_rate: How the run is integrated and logged.
+        options: The options it was prepared from.
+
+    Swap the controller or the plant with :meth:`replace`; never by assignment.
+    """
 
     scenario: Scenario
-    system: CooperativeSystem
+    nominal: CooperativeSystem
     plant: Plant
     controller: Controller
     trajectory: Trajectory
@@ -79,16 +115,53 @@ class PreparedRun:
     integrator: IntegratorSpec
     duration: float
     log_rate: float
-    simulation: Simulation
+    options: RunOptions = RunOptions()
+
+    @property
+    def system(self) -> CooperativeSystem:
+        """The system the plant simulates (the truth)."""
+        return self.plant.system
+
+    @cached_property
+    def simulation(self) -> Simulation:
+        """The simulation loop of this plant and controller."""
+        F_Id = None if self.scenario.F_Id is None else np.asarray(self.scenario.F_Id)
+        return Simulation(self.plant, self.controller, self.trajectory, self.disturbance, F_Id=F_Id)
+
+    def replace(self, controller: str | type[Controller] | Controller | None = None,
+                plant: str | type[Plant] | Plant | None = None, **changes) -> PreparedRun:
+        """A copy with another controller and/or plant (names, classes or built objects), or other fields.
+
+        A controller given by name or class is built on this run's nominal
+        model with the scenario's gain table; the integrator is chosen again for
+        it unless the options fixed it.
+        """
+        if plant is not None:
+            changes["plant"] = plant if isinstance(plant, Plant) else make_plant(plant, self.system)
+        if controller is not None:
+            if not isinstance(controller, Controller):
+                controller = _build_controller(controller, self.scenario, self.nominal)
+            changes["controller"] = controller
+            if "integrator" not in changes:
+                changes["integrator"] = _integrator(self.scenario, self.options, controller)
+        return dataclasses.replace(self, **changes)
+
+    def run(self, progress: bool | None = None) -> RunResult:
+        """Simulate (see :meth:`~cooppin.sim.loop.Simulation.run`)."""
+        return self.simulation.run(self.initial, self.duration, self.integrator, self.log_rate, progress=progress)
+
+    def summary(self, result: RunResult) -> dict:
+        """The ``summary.json`` of a run of this preparation (see :func:`summary`)."""
+        return summary(self, result)
 
 
-def make_plant(name: str, system: CooperativeSystem) -> Plant:
-    """The plant ``"full"`` or ``"reduced"``."""
-    if name == "full":
-        return FullOrderPlant(system)
-    if name == "reduced":
-        return ReducedPlant(system)
-    raise OptionError(f"unknown plant {name!r}; choose one of: full, reduced")
+def make_plant(spec: str | type[Plant], system: CooperativeSystem) -> Plant:
+    """The plant ``"full"``, ``"reduced"`` (see :data:`~cooppin.plants.PLANTS`) or of a given class."""
+    if isinstance(spec, type) and issubclass(spec, Plant):
+        return spec(system)
+    if spec not in PLANTS:
+        raise OptionError(f"unknown plant {spec!r}; choose one of: {', '.join(PLANTS)}")
+    return PLANTS[spec](system)
 
 
 def _integrator(scenario: Scenario, opts: RunOptions, controller: Controller) -> IntegratorSpec:
@@ -110,29 +183,55 @@ def _integrator(scenario: Scenario, opts: RunOptions, controller: Controller) ->
         raise OptionError(f"bad integrator setting: {exc}") from None
 
 
-def prepare(opts: RunOptions = RunOptions()) -> PreparedRun:
-    """Load and build everything for one run (raises cooppin errors on bad input)."""
-    scenario = load_scenario(opts.scenario, case=opts.case, initial=opts.initial)
+def _build_controller(spec, scenario: Scenario, nominal: CooperativeSystem) -> Controller:
+    cls = controller_class(spec)
+    name = spec if isinstance(spec, str) and spec in scenario.controllers else cls.label()
+    return cls.from_parameters(Kinematics(nominal), scenario.controllers.get(name), model=nominal)
+
+
+def _scenario(opts: RunOptions) -> Scenario:
+    if isinstance(opts.scenario, Scenario):
+        if opts.case is not None or opts.initial is not None:
+            raise OptionError("case and initial apply to a scenario file; set them on the Scenario object instead")
+        scenario = opts.scenario
+    else:
+        scenario = load_scenario(opts.scenario, case=opts.case, initial=opts.initial)
     if opts.urdf is not None:
-        arms = tuple(dataclasses.replace(a, robot=str(opts.urdf), ee_frame=None) for a in scenario.arms)
+        urdf = str(Path(opts.urdf).expanduser().resolve()) if Path(opts.urdf).exists() else str(opts.urdf)
+        arms = tuple(dataclasses.replace(a, robot=urdf, ee_frame=None) for a in scenario.arms)
         scenario = dataclasses.replace(scenario, arms=arms)
+    scenario = apply_overrides(scenario, opts.overrides, where="override")
+    if opts.truth:
+        scenario = dataclasses.replace(scenario, truth={**scenario.truth, **opts.truth})
+    return scenario
+
+
+def prepare(opts: RunOptions = RunOptions(), **options) -> PreparedRun:
+    """Load and build everything for one run (raises cooppin errors on bad input).
+
+    ``prepare(controller="pid", duration=2)`` is ``prepare(RunOptions(controller="pid", duration=2))``.
+    """
+    if options:
+        opts = dataclasses.replace(opts, **options)
+    scenario = _scenario(opts)
     sim_spec = scenario.simulation
     duration = sim_spec.duration if opts.duration is None else float(opts.duration)
     if not (np.isfinite(duration) and duration > 0):
         raise OptionError(f"duration must be > 0 s, got {duration}")
     log_rate = sim_spec.log_rate if opts.log_rate is None else float(opts.log_rate)
-    system = build_system(scenario)
+    nominal = build_system(scenario)
+    truth = scenario.plant_scenario() if scenario.truth else scenario
+    system = nominal if truth is scenario else build_system(truth)
     trajectory = build_trajectory(scenario)
-    initial = initial_condition(scenario, system, trajectory)
+    initial = initial_condition(truth, system, trajectory)
     plant = make_plant(opts.plant or sim_spec.plant, system)
-    name = opts.controller or sim_spec.controller
-    controller = build_controller(name, Kinematics(system), scenario.controllers.get(name))
+    controller = _build_controller(opts.controller or sim_spec.controller, scenario, nominal)
     disturbance = disturbance_from_dict(scenario.disturbance, system.dofs)
     integrator = _integrator(scenario, opts, controller)
-    F_Id = None if scenario.F_Id is None else np.asarray(scenario.F_Id)
-    simulation = Simulation(plant, controller, trajectory, disturbance, F_Id=F_Id)
-    return PreparedRun(scenario, system, plant, controller, trajectory, disturbance, initial, integrator, duration,
-                       log_rate, simulation)
+    run = PreparedRun(scenario, nominal, plant, controller, trajectory, disturbance, initial, integrator, duration,
+                      log_rate, opts)
+    run.simulation  # noqa: B018 - builds the loop now, so that a bad F_Id fails here
+    return run
 
 
 def versions() -> dict[str, str]:
@@ -146,16 +245,83 @@ def versions() -> dict[str, str]:
     return out
 
 
-def summary(run: PreparedRun, result: RunResult) -> dict:
-    """The ``summary.json`` of a run (DESIGN.md: enough to check and re-run it)."""
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _mesh_entries(arm) -> list[dict]:
+    """Each mesh the arm's URDF names, with the content hash of the file it resolves to here."""
+    out = []
+    for uri in arm.info.meshes:
+        path = _mesh_path(uri, arm.source)
+        out.append({"uri": uri, "sha256": _sha256(path) if path is not None else None})
+    return out
+
+
+def _mesh_path(uri: str, source) -> Path | None:
+    if uri.startswith("package://"):
+        rel = uri[len("package://"):]
+        for root in source.package_dirs:
+            if (Path(root) / rel).is_file():
+                return Path(root) / rel
+        return None
+    p = Path(uri[len("file://"):] if uri.startswith("file://") else uri)
+    p = p if p.is_absolute() else Path(source.urdf).parent / p
+    return p if p.is_file() else None
+
+
+def _robots(run: PreparedRun) -> tuple[dict[str, dict], dict[str, Path]]:
+    """Per distinct URDF of the run (nominal and plant): its record copy, hash and meshes; and
+    the files to copy into the record (record-relative name -> source)."""
+    robots: dict[str, dict] = {}
+    files: dict[str, Path] = {}
+    for arm in (*run.nominal.arms, *run.system.arms):
+        src = Path(arm.source.urdf)
+        key = str(src.resolve())
+        if key in robots:
+            continue
+        digest = _sha256(src)
+        rel = f"{URDF_DIR}/{digest[:12]}-{src.name}"
+        files[rel] = src
+        robots[key] = {"file": rel, "sha256": digest, "meshes": _mesh_entries(arm)}
+    return robots, files
+
+
+def _is_path(robot: str) -> bool:
+    return Path(robot).suffix.lower() in (".urdf", ".xml") or "/" in robot or "\\" in robot
+
+
+def _portable(scenario_dict: dict, robots: dict[str, dict], arms) -> dict:
+    """The scenario's arms with URDF paths replaced by the record's copies (names kept)."""
+    for entry, arm in zip(scenario_dict["arms"], arms):
+        if _is_path(entry["robot"]):
+            entry["robot"] = robots[str(Path(arm.source.urdf).resolve())]["file"]
+    return scenario_dict
+
+
+def summary(run: PreparedRun, result: RunResult, robots: dict[str, dict] | None = None) -> dict:
+    """The ``summary.json`` of a run: enough to check, replay and re-run it on another machine.
+
+    ``scenario`` is the resolved nominal scenario in the layout of a scenario
+    file (:func:`~cooppin.scenario.scenario_to_dict`; URDF paths point at the
+    record's copies), ``system`` the plant's resolved arms, payload and grasps
+    (what :func:`~cooppin.record.check.check_record` re-derives from), and
+    ``initial`` the consistent start.
+    """
+    if robots is None:
+        robots = _robots(run)[0]
     s = run.system
     sc = run.scenario
+    truth = sc.plant_scenario() if sc.truth else sc
     arms = []
-    for spec, arm in zip(sc.arms, s.arms):
+    for spec, arm in zip(truth.arms, s.arms):
+        robot = robots[str(Path(arm.source.urdf).resolve())]
         arms.append({
             "name": arm.name,
-            "robot": spec.robot,
-            "urdf": str(Path(arm.source.urdf).resolve()),
+            "robot": robot["file"] if _is_path(spec.robot) else spec.robot,
+            "urdf": robot["file"],
+            "urdf_sha256": robot["sha256"],
+            "meshes": robot["meshes"],
             "ee_frame": arm.ee_frame,
             "dof": arm.dof,
             "base_xyz": list(spec.base_xyz),
@@ -163,12 +329,15 @@ def summary(run: PreparedRun, result: RunResult) -> dict:
             "grasp_xyz": list(spec.grasp_xyz),
             "grasp_rpy": list(spec.grasp_rpy),
             "elbow": spec.elbow,
+            "link_mass_scale": spec.link_mass_scale,
+            "link_inertia_scale": spec.link_inertia_scale,
+            "link_com_scale": spec.link_com_scale,
             "joints": arm.joint_names,
         })
     ic = run.initial
     metrics = (performance_indices(result.t, result.data["e"]) if result.t.size
                else {"ISE": None, "IAE": None, "ITAE": None})
-    plant = {"name": run.plant.name}
+    plant: dict = {"name": run.plant.name}
     if isinstance(run.plant, FullOrderPlant):
         plant["baumgarte_kp"], plant["baumgarte_kd"] = run.plant.baumgarte
     return {
@@ -178,6 +347,7 @@ def summary(run: PreparedRun, result: RunResult) -> dict:
         "controller": run.controller.describe(),
         "plant": plant,
         "integrator": run.integrator.to_dict(),
+        "batching": result.extra.get("batching"),
         "duration_s": run.duration,
         "log_rate_hz": run.log_rate,
         "samples": int(result.t.size),
@@ -190,36 +360,46 @@ def summary(run: PreparedRun, result: RunResult) -> dict:
         "max_condition_number": {"J_e": result.max_cond_Je, "JoT_Jo": result.max_cond_JoJ},
         "versions": versions(),
         "layout": {"n": s.n, "m": s.m, "dofs": list(s.dofs), "task": s.task.name},
-        "scenario": {
-            "name": sc.name,
-            "source": None if sc.source is None else str(Path(sc.source).resolve()),
-            "case": sc.case,
-            "task": sc.task,
-            "gravity": list(sc.gravity),
-            "payload": dataclasses.asdict(sc.payload),
+        "scenario": _portable(sc.to_dict(), robots, run.nominal.arms),
+        "scenario_file": None if sc.source is None else Path(sc.source).name,
+        "system": {
+            "task": truth.task,
+            "gravity": list(truth.gravity),
+            "payload": dataclasses.asdict(truth.payload),
             "arms": arms,
-            "trajectory": run.trajectory.to_dict(),
-            "disturbance": run.disturbance.to_dict(),
-            "F_Id": run.simulation.F_Id.tolist(),
-            "initial": {
-                "mode": ic.mode,
-                "q0": ic.q0_stacked.tolist(),
-                "given_q0": None if ic.given_q0 is None else ic.given_q0.tolist(),
-                "pose0": s.task.to_vector(ic.pose0).tolist(),
-                "velocity0": ic.velocity0.tolist(),
-                "elbow_branches": list(ic.branches),
-            },
+            "differs_from_nominal": bool(sc.truth),
         },
-        "command": sys.argv,
+        "trajectory": run.trajectory.to_dict(),
+        "disturbance": run.disturbance.to_dict(),
+        "F_Id": run.simulation.F_Id.tolist(),
+        "initial": {
+            "mode": ic.mode,
+            "q0": ic.q0_stacked.tolist(),
+            "given_q0": None if ic.given_q0 is None else ic.given_q0.tolist(),
+            "pose0": s.task.to_vector(ic.pose0).tolist(),
+            "velocity0": ic.velocity0.tolist(),
+            "elbow_branches": list(ic.branches),
+        },
+        "command": [Path(sys.argv[0]).name, *sys.argv[1:]] if sys.argv and sys.argv[0] else [],
     }
 
 
 def simulate(opts: RunOptions = RunOptions(), out: str | Path | None = None,
-             progress: bool | None = None) -> tuple[PreparedRun, RunResult, dict]:
-    """Prepare, run and (with ``out``) write the record. Returns (run, result, summary)."""
-    run = prepare(opts)
-    result = run.simulation.run(run.initial, run.duration, run.integrator, run.log_rate, progress=progress)
-    info = summary(run, result)
+             progress: bool | None = None, **options) -> tuple[PreparedRun, RunResult, dict]:
+    """Prepare, run and (with ``out``) write the record. Returns (run, result, summary).
+
+    ``simulate(controller="pid", out="runs/pid")`` is ``simulate(RunOptions(controller="pid"), out=...)``.
+    """
+    run = prepare(opts, **options)
+    return run_prepared(run, out=out, progress=progress)
+
+
+def run_prepared(run: PreparedRun, out: str | Path | None = None,
+                 progress: bool | None = None) -> tuple[PreparedRun, RunResult, dict]:
+    """Run a :class:`PreparedRun` and (with ``out``) write its record, URDF copies included."""
+    result = run.run(progress=progress)
+    robots, files = _robots(run)
+    info = summary(run, result, robots)
     if out is not None:
-        write_record(out, result.t, result.data, run.system.n, run.system.dofs, info)
+        write_record(out, result.t, result.data, run.system.n, run.system.dofs, info, files=files)
     return run, result, info

@@ -1,7 +1,7 @@
 """Re-check a run record independently of the simulator.
 
-From ``summary.json`` alone (URDF paths, base placements, end-effector
-frames, grasp offsets, payload, gravity) this rebuilds each arm with Pinocchio
+From ``summary.json`` and the URDF copies a record holds (base placements,
+end-effector frames, grasp offsets, link scales, payload, gravity) this rebuilds each arm with Pinocchio
 directly (not through :class:`cooppin.model.Arm`) and evaluates, at every
 logged sample of ``timeseries.csv``:
 
@@ -16,11 +16,14 @@ Residuals are reported relative to the size of the terms they balance.
 
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
+from cooppin.errors import InputError
+from cooppin.model.urdf_intake import read_urdf
 from cooppin.record.metrics import performance_indices
 from cooppin.record.record import Record, load_record
 
@@ -32,8 +35,13 @@ def _skew(v):
 
 
 class _ArmCheck:
-    def __init__(self, spec: dict, gravity: np.ndarray, task: str):
-        full = pin.buildModelFromUrdf(spec["urdf"])
+    def __init__(self, spec: dict, urdf: Path, gravity: np.ndarray, task: str):
+        read_urdf(urdf, spec["ee_frame"])  # the one URDF intake: refuses unsafe or malformed files
+        full = pin.buildModelFromUrdf(str(urdf))
+        for i in range(1, full.njoints):  # the plant's truth: the record's link scales
+            I = full.inertias[i]  # noqa: E741
+            full.inertias[i] = pin.Inertia(I.mass * spec["link_mass_scale"], I.lever * spec["link_com_scale"],
+                                           I.inertia * spec["link_inertia_scale"])
         names = [j.split(":", 1)[1] for j in spec["joints"]]
         lock = [i for i in range(1, full.njoints) if full.names[i] not in names]
         model = pin.buildReducedModel(full, lock, pin.neutral(full)) if lock else full
@@ -71,7 +79,7 @@ def _payload_terms(task, mass, inertia, gravity, xo, dxo):
 
 
 def _grasp(task, xo, spec):
-    """(J_oi, gripper pose) for a grasp at spec's offset (DESIGN.md conventions)."""
+    """(J_oi, gripper pose) for a grasp at spec's offset (the conventions of cooppin.system.grasp)."""
     r = np.array(spec["grasp_xyz"], dtype=float)
     rpy = np.array(spec["grasp_rpy"], dtype=float)
     if task == "planar":
@@ -97,11 +105,19 @@ def check_record(record: Record | str | Path, every: int = 1) -> dict:
         ``{"eq1", "eq9", "closure", "split", "null_space", "error", "metrics"}`` -> largest residual.
     """
     rec = load_record(record) if not isinstance(record, Record) else record
-    sc = rec.summary["scenario"]
-    task = sc["task"]
+    sc = rec.summary.get("system")
+    try:
+        task = sc["task"]
+        gravity = np.array(sc["gravity"], dtype=float)
+        arms = []
+        for a in sc["arms"]:
+            urdf = rec.file(a["urdf"])
+            if hashlib.sha256(urdf.read_bytes()).hexdigest() != a["urdf_sha256"]:
+                raise InputError(f"{urdf}: its content differs from the URDF the run used (sha256 mismatch)")
+            arms.append(_ArmCheck(a, urdf, gravity, task))
+    except (KeyError, TypeError) as exc:
+        raise InputError(f"{rec.path}: summary.json lacks the resolved system ({exc})") from None
     n = rec.n
-    gravity = np.array(sc["gravity"], dtype=float)
-    arms = [_ArmCheck(a, gravity, task) for a in sc["arms"]]
     payload = sc["payload"]
     xd, xo, dxo, ddxo, e = (rec.task(k) for k in ("xd", "xo", "dxo", "ddxo", "e"))
     worst = dict.fromkeys(("eq1", "eq9", "closure", "split", "null_space", "error"), 0.0)

@@ -20,7 +20,8 @@ from __future__ import annotations
 import csv
 import json
 import math
-from collections.abc import Sequence
+import shutil
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -84,13 +85,22 @@ def _clean(value):
 
 
 def write_record(directory: str | Path, t: np.ndarray, data: dict[str, np.ndarray], n: int, dofs: Sequence[int],
-                 summary: dict) -> Path:
-    """Write ``timeseries.csv`` and ``summary.json`` into ``directory`` (created if needed)."""
+                 summary: dict, files: Mapping[str, str | Path] | None = None) -> Path:
+    """Write ``timeseries.csv`` and ``summary.json`` into ``directory`` (created if needed).
+
+    Args:
+        files: Record-relative name -> file to copy into the record (the URDFs
+            the run used, so that the record checks and replays on another machine).
+    """
     out = Path(directory)
     try:
         out.mkdir(parents=True, exist_ok=True)
+        for rel, src in (files or {}).items():
+            target = out / rel
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(src, target)
     except OSError as exc:
-        raise InputError(f"cannot create output folder {out}: {exc.strerror}") from None
+        raise InputError(f"cannot write the run record in {out}: {exc.strerror or exc}") from None
     header = column_names(n, dofs)
     table = _table(t, data, n, dofs)
     with open(out / TIMESERIES, "w", newline="") as fh:
@@ -116,6 +126,39 @@ class Record:
     summary: dict
     n: int
     dofs: tuple[int, ...]
+    path: Path | None = None
+
+    def __repr__(self) -> str:
+        sc = self.summary.get("scenario") or {}
+        name = (sc.get("scenario") or {}).get("name", "?") if isinstance(sc, dict) else "?"
+        controller = (self.summary.get("controller") or {}).get("name", "?")
+        span = f"{self.t[-1]:g} s" if self.t.size else "no samples"
+        where = f" at {self.path}" if self.path is not None else ""
+        return (f"Record({name}, {controller}, {self.m} arms, n={self.n}, {self.t.size} samples over {span}, "
+                f"status {self.summary.get('status', '?')!r}{where})")
+
+    def file(self, relative: str) -> Path:
+        """A file the record holds (e.g. a URDF copy), from its record-relative name.
+
+        Raises:
+            InputError: If the record has no folder or the file is missing.
+        """
+        if self.path is None:
+            raise InputError(f"the record has no folder to find {relative} in")
+        target = self.path / relative
+        if not target.is_file():
+            raise InputError(f"{self.path}: the record's {relative} is missing (copy the whole record folder)")
+        return target
+
+    def to_frame(self):
+        """The time series as a pandas DataFrame indexed by ``t`` (pandas is an optional extra)."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise InputError("Record.to_frame needs pandas: pip install 'cooppin[pandas]'") from None
+        frame = pd.DataFrame({k: v for k, v in self.columns.items() if k != "t"}, index=pd.Index(self.t, name="t"))
+        frame.attrs["summary"] = self.summary
+        return frame
 
     @property
     def t(self) -> np.ndarray:
@@ -179,4 +222,4 @@ def load_record(directory: str | Path) -> Record:
     if header != column_names(n, dofs):
         raise InputError(f"{csv_path}: columns do not match the layout in {SUMMARY} (n={n}, dofs={list(dofs)})")
     table = np.array(rows, dtype=float).reshape(-1, len(header))
-    return Record({name: table[:, k] for k, name in enumerate(header)}, summary, n, dofs)
+    return Record({name: table[:, k] for k, name in enumerate(header)}, summary, n, dofs, folder)

@@ -191,23 +191,19 @@ def simulate_case(args, controller: str, duration: float, gains: Gains | None = 
 
     Returns (prepared run, result, summary) like :func:`cooppin.runner.simulate`.
     """
-    from cooppin.runner import RunOptions, prepare, simulate, summary
+    from cooppin.runner import simulate
 
-    opts = RunOptions(scenario=args.scenario, case=args.case, initial=args.initial, controller=controller,
-                      duration=duration)
-    if gains is None:
-        return simulate(opts, progress=False)
-    from cooppin.control.base import Kinematics
-    from cooppin.control.registry import build_controller
-    from cooppin.sim.loop import Simulation
+    overrides = {}
+    if gains is not None:
+        overrides = {f"controllers.{controller}.{key}": getattr(gains, key).tolist() for key in ("kp", "ki", "kd")}
+    return simulate(_options(args, controller, duration, overrides), progress=False)
 
-    run = prepare(opts)
-    new_table = dict(table or {})
-    new_table.update({"kp": gains.kp.tolist(), "ki": gains.ki.tolist(), "kd": gains.kd.tolist()})
-    run.controller = build_controller(controller, Kinematics(run.system), new_table)
-    run.simulation = Simulation(run.plant, run.controller, run.trajectory, run.disturbance, F_Id=run.simulation.F_Id)
-    result = run.simulation.run(run.initial, run.duration, run.integrator, run.log_rate, progress=False)
-    return run, result, summary(run, result)
+
+def _options(args, controller: str | None, duration: float | None, overrides: dict | None = None):
+    from cooppin.runner import RunOptions
+
+    return RunOptions(scenario=args.scenario, case=args.case, initial=args.initial, controller=controller,
+                      duration=duration, overrides=overrides or {})
 
 
 def simulation_check(simulated, region: Region, varpi: float | None, transient: float) -> dict:
@@ -267,10 +263,8 @@ def region_covering(simulated, region: Region, factor: float = REGION_FROM_RUN_F
 
 def check_gains(args) -> dict:
     """Everything the command reports, as one JSON-ready dict."""
-    from cooppin.control.base import Kinematics
-    from cooppin.control.registry import build_controller
-    from cooppin.scenario import build_system, build_trajectory, initial_condition, load_scenario
-    from cooppin.sim.disturbances import disturbance_from_dict
+    from cooppin.runner import prepare
+    from cooppin.scenario import load_scenario
     from cooppin.theory.bounds import DEFAULT_TOLERANCE, Region, estimate_bounds
 
     clock = {"start": time.perf_counter()}
@@ -278,12 +272,10 @@ def check_gains(args) -> dict:
     name = args.controller or sc.simulation.controller
     if name not in CHECKED_CONTROLLERS:
         raise OptionError(f"the scenario's controller is {name!r}; check-gains covers pid and npid: give --controller")
-    duration = sc.simulation.duration if args.duration is None else float(args.duration)
-    system = build_system(sc)
-    trajectory = build_trajectory(sc)
-    initial = initial_condition(sc, system, trajectory)
-    disturbance = disturbance_from_dict(sc.disturbance, system.dofs)
-    controller = build_controller(name, Kinematics(system), sc.controllers.get(name))
+    run = prepare(_options(args, name, args.duration))
+    duration = run.duration
+    system, trajectory, disturbance, initial, controller = (run.system, run.trajectory, run.disturbance, run.initial,
+                                                           run.controller)
     gains = theory_gains(controller)
     region = Region(horizon=duration, position_margin=args.position_margin, angle_margin=args.angle_margin)
     simulated = None

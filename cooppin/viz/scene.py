@@ -279,41 +279,48 @@ class Overlays:
 
 # ------------------------------------------------------------- record intake
 def system_from_record(record: Record) -> CooperativeSystem:
-    """Rebuild the arms, payload and grasps of a run from its ``summary.json`` alone.
+    """Rebuild the plant's arms, payload and grasps of a run from its record alone.
 
-    Uses the fully resolved scenario the record holds (every arm's robot or
-    URDF, base placement, end-effector frame and grasp offsets; the payload;
-    gravity; the task space), not the scenario file, which may have moved or
-    changed since the run.
+    Reads the resolved scenario ``summary.json`` holds (with the record's own
+    URDF copies, so the record replays after the files it was made from are
+    gone) and applies its ``truth``: the viewer shows what the plant did.
+    A robot named by example-robot-data (meshes) is used from this machine's
+    installation when its URDF is the one the run used; else the record's copy
+    is drawn, and meshes that cannot be found are named in one line.
 
     Raises:
         InputError: If the summary lacks the resolved scenario.
     """
-    from cooppin.scenario import ArmSpec, PayloadSpec, Scenario, build_system
+    import dataclasses
+
+    from cooppin.scenario import build_system, scenario_from_dict
 
     sc = record.summary.get("scenario")
-    if not isinstance(sc, dict) or not sc.get("arms") or "payload" not in sc:
+    if not isinstance(sc, dict) or not sc.get("arms") or "payload" not in sc or record.path is None:
         raise InputError("the run record's summary.json holds no resolved scenario (scenario.arms, scenario.payload)")
+    scenario = scenario_from_dict(sc, source=record.path / "summary.json")
+    scenario = scenario.plant_scenario() if scenario.truth else scenario
+    system = (record.summary.get("system") or {}).get("arms") or []
     arms = []
-    for a in sc["arms"]:
-        robot = str(a["robot"])
-        urdf = a.get("urdf")
-        looks_like_path = robot.lower().endswith((".urdf", ".xml")) or "/" in robot or "\\" in robot
-        if looks_like_path and urdf and Path(urdf).is_file():
-            robot = urdf  # the same file, found from any working directory
-        arms.append(ArmSpec(
-            name=str(a["name"]), robot=robot, ee_frame=a.get("ee_frame"),
-            base_xyz=tuple(a["base_xyz"]), base_rpy=tuple(a["base_rpy"]),
-            grasp_xyz=tuple(a["grasp_xyz"]), grasp_rpy=tuple(a["grasp_rpy"]), elbow=a.get("elbow"),
-        ))
-    p = sc["payload"]
-    inertia = p["inertia"]
-    scenario = Scenario(
-        name=str(sc.get("name", "record")), source=None, task=str(sc.get("task", "planar")),
-        gravity=tuple(sc["gravity"]), payload=PayloadSpec(mass=p["mass"], inertia=inertia, size=tuple(p["size"])),
-        arms=tuple(arms), case=sc.get("case"), trajectory=dict(sc.get("trajectory") or {}),
-    )
-    return build_system(scenario)
+    for spec, entry in zip(scenario.arms, system):
+        if not _same_urdf(spec.robot, entry.get("urdf_sha256")) and entry.get("urdf"):
+            spec = dataclasses.replace(spec, robot=str(record.file(entry["urdf"])))
+        arms.append(spec)
+    return build_system(dataclasses.replace(scenario, arms=tuple(arms)))
+
+
+def _same_urdf(robot: str, sha256: str | None) -> bool:
+    """True when ``robot`` resolves here to the URDF file with this content hash."""
+    import hashlib
+
+    from cooppin.errors import CoopPinError
+    from cooppin.model.robots import resolve_robot
+
+    try:
+        path = resolve_robot(robot).urdf
+        return sha256 is not None and path.is_file() and hashlib.sha256(path.read_bytes()).hexdigest() == sha256
+    except CoopPinError:
+        return False
 
 
 def _as_record(source: Record | str | Path) -> Record:
@@ -925,7 +932,7 @@ class RunScene:
         g = _mc().g
         hud = root["labels"]
         summary = self.record.summary if isinstance(self.record.summary, dict) else {}
-        sc = summary.get("scenario") or {}
+        sc = (summary.get("scenario") or {}).get("scenario") or {}
         controller = (summary.get("controller") or {}).get("name")
         title = " ".join(str(p) for p in (sc.get("name"), f"case {sc['case']}" if sc.get("case") else None,
                                           controller) if p)
