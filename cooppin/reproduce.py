@@ -46,7 +46,7 @@ CASES = ("1", "2")
 #: The paper's three controllers, in its legend order: linear PID (28), nonlinear PID (63), Chebyshev NN (94).
 PAPER_CONTROLLERS = ("pid", "npid", "cnn")
 FIRST_FIGURE = {"1": 4, "2": 12}
-#: The project's duration [s]; the paper does not state one (DESIGN.md).
+#: The project's duration [s]; the paper does not state one (docs/design.md).
 DEFAULT_DURATION = 6.0
 METRICS = ("ISE", "IAE", "ITAE")
 
@@ -442,7 +442,7 @@ def readme_text(rep: Reproduction, command: str | None = None) -> str:
         lines.append(f"- command: `{command}`")
     lines += ["", "Initial joint angles: `ik` means solved by inverse kinematics from x_od(0) with the "
               "scenario's elbow branches (for the paper's Case 2 this is the paper's q(0); the paper's Case 1 "
-              "q(0) holds the bar at -x_od(0), see DESIGN.md), `paper` the paper's vector.",
+              "q(0) holds the bar at -x_od(0), see docs/design.md), `paper` the paper's vector.",
               "", "## Runs", ""]
     header = ["Case", "Controller", "Status", "Integrator", "Initial q", "Samples", "Sim wall time [s]",
               "Max closure violation [m]", "Record"]

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Install what cooppin's tests need into .venv (created if missing) and run them.
+# Install what cooppin's tests need into .venv (created if missing), run them, and build the docs.
 # Usage: bash scripts/test.sh [pytest arguments]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -10,7 +10,7 @@ fi
 # shellcheck disable=SC1091
 . .venv/bin/activate
 python -m pip install --quiet --upgrade pip
-python -m pip install --quiet -e ".[test]"
+python -m pip install --quiet -e ".[test,docs]"
 
 # The viewer's browser tests drive Debian's headless chromium.
 if ! command -v chromium >/dev/null 2>&1; then
@@ -22,3 +22,9 @@ if ! command -v chromium >/dev/null 2>&1; then
 fi
 
 python -m pytest -q "$@"
+
+# The documentation site (docs/, mkdocs.yml) must build without a warning.
+site=$(mktemp -d)
+trap 'rm -rf "$site"' EXIT
+NO_MKDOCS_2_WARNING=1 python -m mkdocs build --strict --quiet --site-dir "$site"
+echo "scripts/test.sh: docs built (mkdocs build --strict)"

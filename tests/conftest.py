@@ -29,7 +29,7 @@ def rng() -> np.random.Generator:
 
 @pytest.fixture(scope="session")
 def paper_arms():
-    """The paper's two arms, bases at (-1, 0) and (+1, 0) (DESIGN.md)."""
+    """The paper's two arms, bases at (-1, 0) and (+1, 0) (docs/design.md)."""
     from cooppin.model import Arm, placement
 
     arm1 = Arm(PAPER_URDF, base=placement((-1.0, 0.0, 0.0)), name="arm1")

@@ -153,7 +153,8 @@ def test_instantaneous_force_loop_gives_eq62(setup, plant_cls, rng):
 
 
 def test_stale_force_feedback_diverges(setup):
-    """DESIGN.md trap 1: feeding back the previous step's F_I is a discrete loop with gain about -K_I."""
+    """The first numerical trap (docs/design.md): feeding back the previous step's F_I is a discrete
+    loop with gain about -K_I."""
     system, traj, ic, kin = setup
     plant = FullOrderPlant(system)
     ctrl = PIDController(kin)

@@ -74,7 +74,7 @@ def test_planar_matches_eq93():
     gm = planar_map(2)
     theta = 0.7
     J1, J2 = gm.jacobians(np.array([0.1, 2.0, theta]))
-    for J, lever in ((J1, 0.5), (J2, -0.5)):  # l_1l = +0.5, l_2l = -0.5 (DESIGN.md)
+    for J, lever in ((J1, 0.5), (J2, -0.5)):  # l_1l = +0.5, l_2l = -0.5 (docs/design.md)
         expected = np.array([[1, 0, lever * np.sin(theta)], [0, 1, -lever * np.cos(theta)], [0, 0, 1]])
         np.testing.assert_allclose(J, expected, atol=1e-15)
 

@@ -8,7 +8,7 @@ import pytest
 from cooppin.errors import KinematicsError
 from cooppin.model import Arm
 
-HALF_BAR = 0.5  # [m] grasp offset from the payload's centre (DESIGN.md)
+HALF_BAR = 0.5  # [m] grasp offset from the payload's centre (docs/design.md)
 
 
 def case1(t):
@@ -26,7 +26,7 @@ def case2(t):
 
 
 def grasp_poses(xo):
-    """End-effector poses of arm 1 and arm 2 holding the bar at x_o (DESIGN.md)."""
+    """End-effector poses of arm 1 and arm 2 holding the bar at x_o (docs/design.md)."""
     c, s = np.cos(xo[2]), np.sin(xo[2])
     p1 = np.array([xo[0] - HALF_BAR * c, xo[1] - HALF_BAR * s, xo[2]])
     p2 = np.array([xo[0] + HALF_BAR * c, xo[1] + HALF_BAR * s, xo[2] + np.pi])
@@ -49,7 +49,7 @@ def test_planar_round_trip_along_paper_paths(paper_arms, traj, branch):
 
 
 def test_paper_case2_vector_is_the_outward_solution(paper_arms):
-    """DESIGN.md: the paper's Case 2 q(0) is exactly consistent with x_od(0)."""
+    """docs/design.md: the paper's Case 2 q(0) is exactly consistent with x_od(0)."""
     arm1, arm2 = paper_arms
     p1, p2 = grasp_poses(case2(0.0))
     q1 = arm1.ik(p1, branch=-1)
@@ -58,7 +58,7 @@ def test_paper_case2_vector_is_the_outward_solution(paper_arms):
 
 
 def test_paper_case1_vector_holds_the_mirrored_payload(paper_arms):
-    """DESIGN.md: the paper's Case 1 q(0) puts the payload at -x_od(0)."""
+    """docs/design.md: the paper's Case 1 q(0) puts the payload at -x_od(0)."""
     arm1, arm2 = paper_arms
     q = np.array([-0.2272, -2.2961, 2.5233, -2.5233, 2.2961, 3.3688])
     g1, g2 = arm1.pose(q[:3]), arm2.pose(q[3:])

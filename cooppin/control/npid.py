@@ -10,7 +10,7 @@ the measured de_o: for each coordinate,
 
 since d sech(e)/de = -sech(e) tanh(e). The effective gains reach
 (k_0 + k_1) kbar = 220 x 800 with the paper's values: the closed loop is stiff
-(DESIGN.md, trap 2). The controller's state is the integral of g.
+(docs/design.md, the second numerical trap). The controller's state is the integral of g.
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ depends on the state (and tau_d) and returns a :class:`Prepared`: the
 wrenches as an affine function of the torques, ``F_e = force_offset +
 force_gain @ tau``. At a given state every acceleration and every constraint
 force is affine in tau, which is what lets the simulation loop close the
-paper's instantaneous internal-force loop (35) exactly (DESIGN.md, trap 1).
+paper's instantaneous internal-force loop (35) exactly (docs/design.md, the first numerical trap).
 Then ``Prepared.derivative(tau)`` and ``Prepared.output(tau)`` are cheap.
 """
 

@@ -1,4 +1,4 @@
-"""The run record, a public format (DESIGN.md): ``timeseries.csv`` + ``summary.json``.
+"""The run record, a public format (docs/run-record.md): ``timeseries.csv`` + ``summary.json``.
 
 ``timeseries.csv`` has a header row and one row per logged sample. Columns,
 in this order: ``t``; for each task coordinate k = 1..n: ``xd_k``, ``dxd_k``,

@@ -44,3 +44,8 @@ def shipped_urdf(name: str) -> Path | None:
 def shipped_scenarios() -> dict[str, Path]:
     """Map of shipped scenario names (file stem) to their paths."""
     return {p.stem: p for p in sorted(resource_dir("scenarios").glob("*.toml"))}
+
+
+def shipped_sweeps() -> dict[str, Path]:
+    """Map of shipped study (sweep spec) names (file stem) to their paths."""
+    return {p.stem: p for p in sorted(resource_dir("sweeps").glob("*.toml"))}

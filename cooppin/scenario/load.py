@@ -35,9 +35,6 @@ from cooppin.scenario.spec import (
 )
 from cooppin.sim.trajectories import trajectory_from_dict
 
-#: What a scenario's [truth] table may change: the physical system, not the controllers or the run.
-TRUTH_PREFIXES = ("payload.", "arms.", "scenario.gravity")
-
 
 class _Table:
     """Take keys from one TOML table, checking types; complain about leftovers."""
@@ -320,9 +317,6 @@ def _build(path: Path, raw: dict, case, initial_override) -> Scenario:
     if not isinstance(truth_raw, Mapping):
         raise ScenarioError("[truth] must be a table of dotted keys")
     truth = flatten(truth_raw)
-    for key in truth:
-        if not key.startswith(TRUTH_PREFIXES):
-            raise ScenarioError(f"[truth].{key}: the plant's truth may differ in {', '.join(TRUTH_PREFIXES)}* only")
     top.done()
 
     if initial_override is not None:
@@ -335,7 +329,7 @@ def _build(path: Path, raw: dict, case, initial_override) -> Scenario:
         q0 = paper_q0
     elif mode == "q" and q0 is None:
         raise ScenarioError("initial mode 'q' needs [initial].q0")
-    return Scenario(
+    scenario = Scenario(
         name=name,
         source=path,
         task=task,
@@ -353,3 +347,6 @@ def _build(path: Path, raw: dict, case, initial_override) -> Scenario:
         F_Id=F_Id,
         truth=truth,
     )
+    if truth:
+        scenario.plant_scenario()  # refuse a bad [truth] now, naming this file
+    return scenario

@@ -8,6 +8,8 @@ from pathlib import Path
 
 #: IK branch choices for an arm's starting configuration.
 ELBOW_CHOICES = ("outward", "inward", "positive", "negative")
+#: What a scenario's truth may change: the physical system, not the controllers or the run.
+TRUTH_PREFIXES = ("payload.", "arms.", "scenario.gravity")
 #: How the initial joint angles are obtained.
 INITIAL_MODES = ("ik", "paper", "q")
 
@@ -130,6 +132,11 @@ class Scenario:
 
     def plant_scenario(self) -> Scenario:
         """This scenario with :attr:`truth` applied: what the plant simulates."""
+        from cooppin.errors import ScenarioError
         from cooppin.scenario.overrides import apply_overrides
 
+        for key in self.truth:
+            if not str(key).startswith(TRUTH_PREFIXES):
+                raise ScenarioError(f"[truth].{key}: the plant's truth may differ in "
+                                    f"{', '.join(TRUTH_PREFIXES)}* only")
         return apply_overrides(dataclasses.replace(self, truth={}), self.truth, where="[truth]")

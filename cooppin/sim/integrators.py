@@ -2,7 +2,7 @@
 fixed-step classical RK4.
 
 The paper's closed loop under the nonlinear PID is stiff (fastest eigenvalue
-about -2400 1/s near zero error, DESIGN.md trap 2): explicit RK4 is stable only
+about -2400 1/s near zero error, docs/design.md, the second numerical trap): explicit RK4 is stable only
 below about 1.2 ms steps. :data:`DEFAULT` is the method and tolerance chosen
 by measurement on the default run (Case 2, nonlinear PID, full-order plant,
 6 s), with the loop's batched Jacobian (:meth:`~cooppin.sim.loop.Simulation.jacobian`,

@@ -8,7 +8,7 @@ evaluation of the closed loop:
    only), which gives the measurement and ``F_e = a + B tau``;
 3. the controller gives ``tau = tau_free + L F_e`` from the measurement;
 4. the two are solved together, ``(I - L B) tau = tau_free + L a`` (the
-   instantaneous internal-force loop of eq. (35); DESIGN.md trap 1);
+   instantaneous internal-force loop of eq. (35); docs/design.md, the first numerical trap);
 5. the plant's derivative at tau, and the controller's dz/dt at the
    resulting F_e.
 
