@@ -341,7 +341,8 @@ def summary(run: PreparedRun, result: RunResult, robots: dict[str, dict] | None 
     if isinstance(run.plant, FullOrderPlant):
         plant["baumgarte_kp"], plant["baumgarte_kd"] = run.plant.baumgarte
     return {
-        "status": result.status if result.ok else f"stopped: {result.message}",
+        "status": result.status if result.status in ("ok", "interrupted") else f"stopped: {result.message}",
+        "stop_reason": None if result.ok else result.message,
         "stopped_at_s": None if result.ok else result.t_stop,
         "metrics": metrics,
         "controller": run.controller.describe(),

@@ -149,3 +149,27 @@ def test_runaway_guard_stops_cleanly(monkeypatch, tmp_path):
     assert not result.ok and "evaluations" in info["status"]
     assert 0 < result.t.size < 101
     assert load_record(tmp_path / "r").t.size == result.t.size
+
+
+def test_an_interrupted_run_keeps_its_samples(tmp_path, monkeypatch):
+    """Ctrl-C in the middle of a run: the samples before it are kept, the status says interrupted."""
+    from cooppin.runner import prepare, run_prepared
+
+    run = prepare(RunOptions(controller="pid", duration=1.0))
+    sim = run.simulation
+    original = sim.closed_loop
+    calls = {"n": 0}
+
+    def interrupt_later(t, y):
+        calls["n"] += 1
+        if t > 0.5:
+            raise KeyboardInterrupt
+        return original(t, y)
+
+    monkeypatch.setattr(sim, "closed_loop", interrupt_later)
+    _, result, info = run_prepared(run, out=tmp_path / "r", progress=False)
+    assert result.status == "interrupted" and info["status"] == "interrupted"
+    assert result.extra["exit_code"] == 130 and info["stop_reason"].startswith("interrupted at t = ")
+    rec = load_record(tmp_path / "r")
+    assert 0.45 <= rec.t[-1] <= 0.5 + 1e-12 and rec.t.size == int(round(rec.t[-1] * 200)) + 1
+    assert np.all(np.isfinite(rec.task("e")))

@@ -134,6 +134,10 @@ def simulate_command(args) -> int:
         finally:
             if scratch is not None:
                 scratch.cleanup()
+    if result.status == "interrupted":
+        kept = f"; the record in {args.out} keeps the {result.t.size} samples before it" if args.out else ""
+        print(f"cooppin: {result.message}{kept}", file=sys.stderr)
+        return int(result.extra.get("exit_code", 130))
     if not result.ok:
         print(f"cooppin: error: run {info['status']}", file=sys.stderr)
         return 3

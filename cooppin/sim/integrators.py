@@ -172,7 +172,7 @@ def integrate(
             if on_progress is not None:
                 on_progress(solver.t)
         return stats
-    except Exception as exc:
+    except (Exception, KeyboardInterrupt) as exc:  # an interrupt also says how far the run got
         stats.nfev = counted.count
         exc.stats = stats  # type: ignore[attr-defined]
         raise

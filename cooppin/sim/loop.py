@@ -76,7 +76,8 @@ class RunResult:
     Attributes:
         t: Sample times (T).
         data: Quantity name (see :data:`LOGGED`) -> array T x width.
-        status: ``"ok"``, or ``"stopped"`` with ``message`` saying why.
+        status: ``"ok"``; ``"stopped"`` with ``message`` saying why; or ``"interrupted"``
+            (Ctrl-C or SIGTERM; every sample before it is kept).
         message: Why the run stopped ("" when ok).
         t_stop: Time reached [s].
         nfev: Closed-loop evaluations made by the integrator.
@@ -303,6 +304,8 @@ class Simulation:
             raise  # a bad option (e.g. an rk4 step that does not divide the duration), not a stopped run
         except (CoopPinError, np.linalg.LinAlgError) as exc:
             failure, stats = exc, getattr(exc, "stats", None)
+        except KeyboardInterrupt as exc:  # Ctrl-C (or SIGTERM, which cooppin.cli turns into one): keep what was done
+            failure, stats = exc, getattr(exc, "stats", None)
         finally:
             if bar is not None:
                 bar.close()
@@ -319,13 +322,17 @@ class Simulation:
                 t_stop = failure.sample_time  # a logged sample was bad: the run stops there
             elif stats is not None:
                 t_stop = max(t_stop, stats.t_end)
-            if isinstance(failure, np.linalg.LinAlgError):
+            if isinstance(failure, KeyboardInterrupt):
+                status, message = "interrupted", f"interrupted at t = {t_stop:.6g} s"
+            elif isinstance(failure, np.linalg.LinAlgError):
                 status, message = "stopped", f"singular linear system at t = {t_stop:.6g} s: {failure}"
             else:
                 status, message = "stopped", f"{type(failure).__name__} at t = {t_stop:.6g} s: {failure}"
         wall = time.perf_counter() - start
         self.controller.state = np.array(last_y[0][self._np :])
         extra: dict = {"batching": self.batching}
+        if isinstance(failure, KeyboardInterrupt):
+            extra["exit_code"] = int(getattr(failure, "exit_code", 130))  # 130 for SIGINT, 143 for SIGTERM
         if stats is not None:
             extra.update(njev=stats.njev, jacobian_states=stats.jacobian_states)
         return RunResult(
