@@ -14,8 +14,8 @@ evaluation of the closed loop:
 
 At every logged sample the same evaluation is made once more for the logged
 quantities, and the run is checked: finite numbers, J_ei and J_o^T J_o not
-singular (:data:`~cooppin.system.cooperative.JE_COND_MAX`,
-:data:`~cooppin.system.grasp.JOJ_COND_MAX`). A cooppin error (singular
+singular (:data:`~cooppin.system.conditioning.JE_COND_MAX`,
+:data:`~cooppin.system.conditioning.JOJ_COND_MAX`). A cooppin error (singular
 configuration, IK failure, non-finite state) stops the run cleanly: the
 samples logged so far are kept and the status says why and when.
 

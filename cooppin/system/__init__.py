@@ -1,13 +1,13 @@
 """The closed-chain layer: payload (9), grasp map (10)-(14), and the
 object-space model (25) of m arms holding one payload."""
 
+from cooppin.system.conditioning import JE_COND_MAX, JOJ_COND_MAX, condition_numbers
 from cooppin.system.cooperative import (
-    JE_COND_MAX,
     ClosedChainResponse,
     ClosedChainTerms,
     CooperativeSystem,
 )
-from cooppin.system.grasp import JOJ_COND_MAX, Grasp, GraspMap
+from cooppin.system.grasp import Grasp, GraspMap
 from cooppin.system.payload import Payload, skew
 
 __all__ = [
@@ -19,5 +19,6 @@ __all__ = [
     "JE_COND_MAX",
     "JOJ_COND_MAX",
     "Payload",
+    "condition_numbers",
     "skew",
 ]

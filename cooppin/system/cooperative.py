@@ -30,19 +30,9 @@ from cooppin.errors import ScenarioError, SingularityError
 from cooppin.linalg import solve
 from cooppin.model.arm import Arm, ArmTerms
 from cooppin.model.arm_stack import ArmStack
-from cooppin.system.grasp import JOJ_COND_MAX, GraspMap
+from cooppin.system.conditioning import JE_COND_MAX, JOJ_COND_MAX, condition_numbers, singular
+from cooppin.system.grasp import GraspMap
 from cooppin.system.payload import Payload
-
-#: Largest condition number of an arm's task Jacobian J_ei accepted before the
-#: configuration is called singular (J_ei^-1 appears in eqs. (21)-(25)). At 1e4
-#: a planar 3R of the paper's size has its elbow within about 1e-3 rad of
-#: straight; J_e^-1 then amplifies task-space errors ten-thousandfold and the
-#: paper's Assumption 3 no longer holds in any practical sense.
-JE_COND_MAX = 1e4
-
-
-def _je_singular(arm: Arm, cond: float) -> SingularityError:
-    return SingularityError(f"{arm.name}: J_e is singular (condition number {cond:.3g} > {JE_COND_MAX:.0e})")
 
 
 @dataclass(frozen=True)
@@ -191,10 +181,7 @@ class CooperativeSystem:
         n = self.n
         blocks = [J[..., i * n : (i + 1) * n, sl] for i, sl in enumerate(self._slices)]
         J_o = self.grasps.force_matrices(pose)[0]
-        stack = np.stack([*blocks, J_o.mT @ J_o], axis=-3)
-        sv = np.linalg.svd(stack, compute_uv=False)
-        small = sv[..., -1]
-        return np.where(small > 0, sv[..., 0] / np.where(small > 0, small, 1.0), np.inf)
+        return condition_numbers(np.stack([*blocks, J_o.mT @ J_o], axis=-3))
 
     @property
     def condition_limits(self) -> np.ndarray:
@@ -209,17 +196,16 @@ class CooperativeSystem:
         """The error for a row of :meth:`condition_numbers` past its threshold (None when regular)."""
         for arm, c in zip(self.arms, conds[:-1]):
             if not c < JE_COND_MAX:
-                return _je_singular(arm, c)
+                return singular(f"{arm.name}: J_e", c, JE_COND_MAX)
         if not conds[-1] < JOJ_COND_MAX:
-            return SingularityError(f"J_o^T J_o is singular (condition number {conds[-1]:.3g} > {JOJ_COND_MAX:.0e})")
+            return singular("J_o^T J_o", conds[-1], JOJ_COND_MAX)
         return None
 
     @staticmethod
     def _check_je(arm: Arm, J: np.ndarray) -> None:
-        sv = np.linalg.svd(J, compute_uv=False)
-        cond = sv[0] / sv[-1] if sv[-1] > 0 else np.inf
+        cond = float(condition_numbers(J))
         if not cond < JE_COND_MAX:
-            raise _je_singular(arm, cond)
+            raise singular(f"{arm.name}: J_e", cond, JE_COND_MAX)
 
     def _solve_je(self, arm: Arm, J: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         self._check_je(arm, J)

@@ -27,14 +27,11 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from cooppin.errors import ScenarioError, SingularityError
+from cooppin.errors import ScenarioError
 from cooppin.linalg import array_key, fresh, solve, transpose
 from cooppin.model.task_space import TaskSpace
+from cooppin.system.conditioning import JOJ_COND_MAX, condition_numbers, singular
 from cooppin.system.payload import skew
-
-#: Largest condition number of J_o^T J_o accepted before a grasp configuration
-#: is called singular (its inverse appears in (J_o^T)^+, eq. (12)).
-JOJ_COND_MAX = 1e8
 
 
 @dataclass(frozen=True)
@@ -244,10 +241,9 @@ class GraspMap:
 
     def check_conditioning(self, J_o: np.ndarray) -> float:
         """cond(J_o^T J_o); raises SingularityError past :data:`JOJ_COND_MAX`."""
-        sv = np.linalg.svd(J_o.T @ J_o, compute_uv=False)
-        cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")
+        cond = float(condition_numbers(J_o.T @ J_o))
         if not cond < JOJ_COND_MAX:
-            raise SingularityError(f"J_o^T J_o is singular (condition number {cond:.3g} > {JOJ_COND_MAX:.0e})")
+            raise singular("J_o^T J_o", cond, JOJ_COND_MAX)
         return cond
 
     def null_projector(self, J_o: np.ndarray) -> np.ndarray:

@@ -1,0 +1,35 @@
+"""The one conditioning check of the package: when J_ei or J_o^T J_o is too ill-conditioned to invert.
+
+Every check (the simulation loop's at each logged sample, a user's call of
+:meth:`~cooppin.system.cooperative.CooperativeSystem.terms`, the force split
+(12)) computes condition numbers with :func:`condition_numbers` and turns one
+past its threshold into an error with :func:`singular`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cooppin.errors import SingularityError
+
+#: Largest condition number of an arm's task Jacobian J_ei accepted before the
+#: configuration is called singular (J_ei^-1 appears in eqs. (21)-(25)). At 1e4
+#: a planar 3R of the paper's size has its elbow within about 1e-3 rad of
+#: straight; J_e^-1 then amplifies task-space errors ten-thousandfold and the
+#: paper's Assumption 3 no longer holds in any practical sense.
+JE_COND_MAX = 1e4
+#: Largest condition number of J_o^T J_o accepted before a grasp configuration
+#: is called singular (its inverse appears in (J_o^T)^+, eq. (12)).
+JOJ_COND_MAX = 1e8
+
+
+def condition_numbers(matrices: np.ndarray) -> np.ndarray:
+    """sigma_max / sigma_min of a matrix or of each matrix of a stack (inf when singular), one batched SVD."""
+    sv = np.linalg.svd(matrices, compute_uv=False)
+    small = sv[..., -1]
+    return np.where(small > 0, sv[..., 0] / np.where(small > 0, small, 1.0), np.inf)
+
+
+def singular(what: str, cond: float, limit: float) -> SingularityError:
+    """The error for ``what`` (``"arm1: J_e"``, ``"J_o^T J_o"``) whose condition number passed ``limit``."""
+    return SingularityError(f"{what} is singular (condition number {cond:.3g} > {limit:.0e})")
