@@ -61,6 +61,18 @@ def diagonal(name: str, values, size: int, allow_zero: bool = False) -> np.ndarr
     return arr
 
 
+def finite_diagonal(name: str, values) -> np.ndarray:
+    """A diagonal as a 1-D float array of finite values (no range check: the theory also takes
+    gains that no controller would run with)."""
+    try:
+        arr = np.asarray(values, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise OptionError(f"gain {name} must be a number or a list of numbers, got {values!r}") from None
+    if arr.size == 0 or not np.all(np.isfinite(arr)):
+        raise OptionError(f"gain {name} must hold finite values, got {arr.tolist()}")
+    return arr
+
+
 def keyword_names(function, skip: tuple[str, ...] = ()) -> tuple[str, ...] | None:
     """The names ``function`` takes by keyword, less ``skip`` (None when it takes ``**kwargs``)."""
     params = inspect.signature(function).parameters.values()

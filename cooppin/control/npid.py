@@ -15,11 +15,12 @@ since d sech(e)/de = -sech(e) tanh(e). The effective gains reach
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
-from cooppin.control.base import diagonal
+from cooppin.control.base import diagonal, finite_diagonal
 from cooppin.control.pid import PAPER_FORCE_KI, PAPER_KD, PAPER_KI, PAPER_KP, PIDController
 
 #: The paper's nonlinear-gain parameters (Section 5), diagonals.
@@ -28,14 +29,22 @@ PAPER_K0, PAPER_K1 = 20.0, 200.0
 
 @dataclass(frozen=True)
 class NPIDGains:
-    """Gains of eqs. (63), (65) and (35): kbar_p, kbar_I, kbar_d, k_0, k_1 (n values each), K_I (mn)."""
+    """Gains of eqs. (63), (65) and (35): kbar_p, kbar_I, kbar_d, k_0, k_1 (n values each), K_I (mn;
+    None: no internal-force feedback). The same object carries them into Theorem 2 (:mod:`cooppin.theory`)."""
 
     kp: np.ndarray
     ki: np.ndarray
     kd: np.ndarray
     k0: np.ndarray
     k1: np.ndarray
-    force_ki: np.ndarray
+    force_ki: np.ndarray | None = None
+
+    #: Which theorem covers these gains (Theorem 2: the nonlinear PID).
+    kind = "npid"
+
+    def __post_init__(self):
+        for name in ("kp", "ki", "kd", "k0", "k1"):
+            object.__setattr__(self, name, finite_diagonal(name, getattr(self, name)))
 
     @classmethod
     def make(cls, n: int, m: int, kp=PAPER_KP, ki=PAPER_KI, kd=PAPER_KD, k0=PAPER_K0, k1=PAPER_K1,
@@ -44,6 +53,31 @@ class NPIDGains:
         return cls(diagonal("kbar_p", kp, n), diagonal("kbar_I", ki, n), diagonal("kbar_d", kd, n),
                    diagonal("k_0", k0, n), diagonal("k_1", k1, n, allow_zero=True),
                    diagonal("K_I", force_ki, m * n, allow_zero=True))
+
+    @property
+    def n(self) -> int:
+        """Task dimension (number of diagonal entries)."""
+        return self.kp.size
+
+    def effective(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(Gamma_p, Gamma_I, Gamma_d) of (68): ``Gamma_x = kbar_x (k_0 + k_1)``, per coordinate."""
+        kmax = self.k0 + self.k1
+        return self.kp * kmax, self.ki * kmax, self.kd * kmax
+
+    def scaled(self, c: float) -> NPIDGains:
+        """kbar_p, kbar_I, kbar_d times c (k_0, k_1 and K_I unchanged)."""
+        return dataclasses.replace(self, kp=c * self.kp, ki=c * self.ki, kd=c * self.kd)
+
+    def with_kp(self, kp) -> NPIDGains:
+        """The same gains with another kbar_p (a scalar or n values)."""
+        return dataclasses.replace(self, kp=np.broadcast_to(np.asarray(kp, dtype=float), self.kp.shape).copy())
+
+    def to_dict(self) -> dict[str, list[float]]:
+        """kbar_p, kbar_I, kbar_d, k_0, k_1 by the paper's names, and the Gamma's of (68)."""
+        gp, gi, gd = self.effective()
+        return {"kbar_p": self.kp.tolist(), "kbar_I": self.ki.tolist(), "kbar_d": self.kd.tolist(),
+                "k_0": self.k0.tolist(), "k_1": self.k1.tolist(),
+                "Gamma_p": gp.tolist(), "Gamma_I": gi.tolist(), "Gamma_d": gd.tolist()}
 
 
 def scaled_error(e: np.ndarray, de: np.ndarray, k0: np.ndarray, k1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -66,5 +100,6 @@ class NPIDController(PIDController):
 
     def parameters(self) -> dict[str, list]:
         g = self.gains
-        return {"kbar_p": g.kp.tolist(), "kbar_I": g.ki.tolist(), "kbar_d": g.kd.tolist(), "k_0": g.k0.tolist(),
-                "k_1": g.k1.tolist(), "K_I": g.force_ki.tolist()}
+        out = {"kbar_p": g.kp.tolist(), "kbar_I": g.ki.tolist(), "kbar_d": g.kd.tolist(), "k_0": g.k0.tolist(),
+               "k_1": g.k1.tolist()}
+        return out if g.force_ki is None else {**out, "K_I": g.force_ki.tolist()}

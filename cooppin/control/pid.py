@@ -8,11 +8,12 @@ with e_o = x_od - x_o (26). The controller's state is the integral of e_o.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
-from cooppin.control.base import Controller, diagonal, keyword_names, tracking_error
+from cooppin.control.base import Controller, diagonal, finite_diagonal, keyword_names, tracking_error
 from cooppin.control.internal_force import InternalForceLaw
 from cooppin.control.kinematics import Kinematics
 from cooppin.signals import ControlLaw
@@ -24,18 +25,51 @@ PAPER_KP, PAPER_KI, PAPER_KD, PAPER_FORCE_KI = 800.0, 100.0, 200.0, 100.0
 @dataclass(frozen=True)
 class PIDGains:
     """Gains of eq. (28) and (35): kappa_p [N/m], kappa_I [N/(m s)], kappa_d [N s/m]
-    (per task coordinate, n values) and K_I [-] (per grasp wrench component, mn values)."""
+    (per task coordinate, n values) and K_I [-] (per grasp wrench component, mn values;
+    None: no internal-force feedback).
+
+    The same object carries the gains into the stability conditions of
+    :mod:`cooppin.theory` (Lemma 1, Theorem 1), which use kappa_p, kappa_I, kappa_d.
+    """
 
     kp: np.ndarray
     ki: np.ndarray
     kd: np.ndarray
-    force_ki: np.ndarray
+    force_ki: np.ndarray | None = None
+
+    #: Which theorem covers these gains (Theorem 1: the linear PID).
+    kind = "pid"
+
+    def __post_init__(self):
+        for name in ("kp", "ki", "kd"):
+            object.__setattr__(self, name, finite_diagonal(name, getattr(self, name)))
 
     @classmethod
     def make(cls, n: int, m: int, kp=PAPER_KP, ki=PAPER_KI, kd=PAPER_KD, force_ki=PAPER_FORCE_KI) -> PIDGains:
         """Validated gains (scalars broadcast); the paper's by default."""
         return cls(diagonal("kappa_p", kp, n), diagonal("kappa_I", ki, n), diagonal("kappa_d", kd, n),
                    diagonal("K_I", force_ki, m * n, allow_zero=True))
+
+    @property
+    def n(self) -> int:
+        """Task dimension (number of diagonal entries)."""
+        return self.kp.size
+
+    def effective(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The (kappa_p, kappa_I, kappa_d) that enter P (37), H (49) and Lemma 1."""
+        return self.kp, self.ki, self.kd
+
+    def scaled(self, c: float) -> PIDGains:
+        """kappa_p, kappa_I, kappa_d times c (K_I unchanged)."""
+        return dataclasses.replace(self, kp=c * self.kp, ki=c * self.ki, kd=c * self.kd)
+
+    def with_kp(self, kp) -> PIDGains:
+        """The same gains with another kappa_p (a scalar or n values)."""
+        return dataclasses.replace(self, kp=np.broadcast_to(np.asarray(kp, dtype=float), self.kp.shape).copy())
+
+    def to_dict(self) -> dict[str, list[float]]:
+        """kappa_p, kappa_I, kappa_d by the paper's names."""
+        return {"kappa_p": self.kp.tolist(), "kappa_I": self.ki.tolist(), "kappa_d": self.kd.tolist()}
 
 
 class PIDController(Controller):
@@ -85,5 +119,4 @@ class PIDController(Controller):
 
     def parameters(self) -> dict[str, list]:
         g = self.gains
-        return {"kappa_p": g.kp.tolist(), "kappa_I": g.ki.tolist(), "kappa_d": g.kd.tolist(),
-                "K_I": g.force_ki.tolist()}
+        return {**g.to_dict(), **({} if g.force_ki is None else {"K_I": g.force_ki.tolist()})}

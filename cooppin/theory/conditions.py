@@ -39,6 +39,9 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from cooppin.control.npid import NPIDGains
+from cooppin.control.pid import PIDGains
+
 #: mu must lie strictly inside (0, MU_MAX), conditions (39) and (72).
 MU_MAX = 0.5
 
@@ -90,86 +93,9 @@ class Bounds:
         return out
 
 
-def _diag(name: str, values) -> np.ndarray:
-    arr = np.asarray(values, dtype=float).reshape(-1)
-    if arr.size == 0 or not np.all(np.isfinite(arr)):
-        raise ValueError(f"gain {name} must hold finite values, got {arr.tolist()}")
-    return arr
-
-
-@dataclass(frozen=True)
-class LinearGains:
-    """kappa_p, kappa_I, kappa_d of (28), (38): diagonals, one value per task coordinate."""
-
-    kp: np.ndarray
-    ki: np.ndarray
-    kd: np.ndarray
-
-    kind = "pid"
-
-    def __post_init__(self):
-        for name in ("kp", "ki", "kd"):
-            object.__setattr__(self, name, _diag(name, getattr(self, name)))
-
-    @property
-    def n(self) -> int:
-        return self.kp.size
-
-    def effective(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The (kappa_p, kappa_I, kappa_d) that enter P (37), H (49) and Lemma 1."""
-        return self.kp, self.ki, self.kd
-
-    def scaled(self, c: float) -> LinearGains:
-        """All three gains times c."""
-        return LinearGains(c * self.kp, c * self.ki, c * self.kd)
-
-    def with_kp(self, kp) -> LinearGains:
-        return LinearGains(np.broadcast_to(np.asarray(kp, dtype=float), self.kp.shape).copy(), self.ki, self.kd)
-
-    def to_dict(self) -> dict[str, list[float]]:
-        return {"kappa_p": self.kp.tolist(), "kappa_I": self.ki.tolist(), "kappa_d": self.kd.tolist()}
-
-
-@dataclass(frozen=True)
-class NonlinearGains:
-    """kbar_p, kbar_I, kbar_d of (63), (64) and k_0, k_1 of (65): diagonals (n values)."""
-
-    kp: np.ndarray
-    ki: np.ndarray
-    kd: np.ndarray
-    k0: np.ndarray
-    k1: np.ndarray
-
-    kind = "npid"
-
-    def __post_init__(self):
-        for name in ("kp", "ki", "kd", "k0", "k1"):
-            object.__setattr__(self, name, _diag(name, getattr(self, name)))
-
-    @property
-    def n(self) -> int:
-        return self.kp.size
-
-    def effective(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(Gamma_p, Gamma_I, Gamma_d) of (68): ``Gamma_x = kbar_x (k_0 + k_1)``, per coordinate."""
-        kmax = self.k0 + self.k1
-        return self.kp * kmax, self.ki * kmax, self.kd * kmax
-
-    def scaled(self, c: float) -> NonlinearGains:
-        """kbar_p, kbar_I, kbar_d times c (k_0, k_1 unchanged)."""
-        return NonlinearGains(c * self.kp, c * self.ki, c * self.kd, self.k0, self.k1)
-
-    def with_kp(self, kp) -> NonlinearGains:
-        kp = np.broadcast_to(np.asarray(kp, dtype=float), self.kp.shape).copy()
-        return NonlinearGains(kp, self.ki, self.kd, self.k0, self.k1)
-
-    def to_dict(self) -> dict[str, list[float]]:
-        gp, gi, gd = self.effective()
-        return {"kbar_p": self.kp.tolist(), "kbar_I": self.ki.tolist(), "kbar_d": self.kd.tolist(),
-                "k_0": self.k0.tolist(), "k_1": self.k1.tolist(),
-                "Gamma_p": gp.tolist(), "Gamma_I": gi.tolist(), "Gamma_d": gd.tolist()}
-
-
+#: The gains the conditions take are the controllers' own (one definition of each gain set).
+LinearGains = PIDGains
+NonlinearGains = NPIDGains
 Gains = LinearGains | NonlinearGains
 
 #: Equation numbers of (mu range, s1 > 0, s2 > 0, theorem's three conditions) per controller.

@@ -108,12 +108,10 @@ def _nonnegative(text: str) -> float:
 
 # ---------------------------------------------------------------- assembling
 def theory_gains(controller) -> Gains:
-    """The gains of a built PID / NPID controller as the pure :mod:`conditions` types."""
-    g = controller.gains
-    if controller.name == "pid":
-        return LinearGains(g.kp, g.ki, g.kd)
-    if controller.name == "npid":
-        return NonlinearGains(g.kp, g.ki, g.kd, g.k0, g.k1)
+    """The gains of a built PID / NPID controller (the types the conditions take)."""
+    gains = getattr(controller, "gains", None)
+    if isinstance(gains, (LinearGains, NonlinearGains)):
+        return gains
     raise OptionError(f"check-gains covers the paper's pid and npid controllers, not {controller.name!r}")
 
 
