@@ -24,14 +24,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
-from cooppin.errors import KinematicsError, OptionError, URDFError
+from cooppin.errors import OptionError, URDFError
+from cooppin.model import ik
 from cooppin.model.robots import RobotSource, resolve_robot
 from cooppin.model.task_space import PLANAR, TaskSpace, task_space
 from cooppin.model.urdf_intake import ChainInfo, read_urdf
@@ -44,9 +44,6 @@ STANDARD_GRAVITY = 9.81
 DEFAULT_GRAVITY = {"planar": (0.0, -STANDARD_GRAVITY, 0.0), "spatial": (0.0, 0.0, -STANDARD_GRAVITY)}
 #: Tolerance on "this axis is the world z axis" for planar arms [-].
 _AXIS_TOL = 1e-9
-_TWO_PI = 2.0 * math.pi
-#: Elbow branches of the closed-form planar 3R IK, by name.
-BRANCHES = {"positive": 1, "+": 1, "+1": 1, "ccw": 1, "negative": -1, "-": -1, "-1": -1, "cw": -1}
 
 
 def placement(xyz: Sequence[float] = (0.0, 0.0, 0.0), rpy: Sequence[float] = (0.0, 0.0, 0.0)) -> pin.SE3:
@@ -56,17 +53,6 @@ def placement(xyz: Sequence[float] = (0.0, 0.0, 0.0), rpy: Sequence[float] = (0.
     if not (np.all(np.isfinite(xyz)) and np.all(np.isfinite(rpy))):
         raise OptionError(f"base placement has non-finite values: xyz={xyz.tolist()}, rpy={rpy.tolist()}")
     return pin.SE3(pin.rpy.rpyToMatrix(rpy), xyz)
-
-
-def _branch_sign(branch: int | str) -> int:
-    """+1 or -1 from a branch given as a number or a name of :data:`BRANCHES`."""
-    if isinstance(branch, str):
-        sign = BRANCHES.get(branch.strip().lower())
-    else:
-        sign = int(branch) if branch in (1, -1) else None
-    if sign is None:
-        raise OptionError(f"unknown elbow branch {branch!r}; use +1/-1 or positive/negative")
-    return sign
 
 
 class ArmTerms(NamedTuple):
@@ -87,20 +73,6 @@ class ArmTerms(NamedTuple):
     J: np.ndarray
     dJ: np.ndarray
     pose: object
-
-
-@dataclass(frozen=True)
-class _Planar3R:
-    """Geometry of a planar 3R chain for closed-form IK, measured at q = 0.
-
-    Absolute link angles are ``alpha_k = phi[k] + sum_{j<=k} s[j] q[j]``;
-    joint k+1 sits at ``o_k + l[k] (cos alpha_k, sin alpha_k)``.
-    """
-
-    origin: np.ndarray  # first joint's position in the world x-y plane [m]
-    lengths: np.ndarray  # l1, l2, l3 [m]
-    phi: np.ndarray  # link angles at q = 0 [rad]
-    signs: np.ndarray  # +1 if a joint turns about +z in the world, -1 about -z
 
 
 class Arm:
@@ -175,7 +147,7 @@ class Arm:
         self._jac = np.zeros((self.task.dim, self.dof))
         self._planar_a: np.ndarray | None = None
         self._planar_theta0 = 0.0
-        self._p3r: _Planar3R | None = None
+        self._p3r: ik.Planar3R | None = None
         self._p3r_floats: tuple[float, ...] | None = None  # the same, as Python floats, for one-pose IK
         if self.task is PLANAR:
             self._check_planar()
@@ -272,12 +244,13 @@ class Arm:
             vec = [o[k + 1] - o[k] for k in range(3)]
             lengths = np.array([np.hypot(*v) for v in vec])
             if np.all(lengths > 1e-9):
-                self._p3r = _Planar3R(
+                self._p3r = ik.Planar3R(
                     origin=o[0],
                     lengths=lengths,
                     phi=np.array([np.arctan2(v[1], v[0]) for v in vec]),
                     signs=np.sign(self._planar_a),
                 )
+                self._p3r_floats = self._p3r.floats()
 
     def _check_mass_matrix(self) -> None:
         q = 0.5 * (np.clip(self.lower, -np.pi, np.pi) + np.clip(self.upper, -np.pi, np.pi))
@@ -413,148 +386,25 @@ class Arm:
 
     def ik(self, pose, seed=None, branch: int | str | None = None, tol: float = 1e-10,
            max_iter: int = 200) -> np.ndarray:
-        """Joint angles that put the end effector at ``pose``.
-
-        A planar 3R is solved in closed form, on the elbow ``branch`` (+1 /
-        ``"positive"``: link 2 turns counter-clockwise from link 1; -1 /
-        ``"negative"``), or, without a branch, on the solution nearest ``seed``.
-        Joints 1 and 2 are shifted by whole turns to lie nearest ``seed``
-        (continuity along a run), or in (-pi, pi] without one; joint 3 then
-        makes the end-effector angle exactly the target's (angles are never
-        wrapped). Other arms use damped least
-        squares from ``seed`` (default: mid-range of the joint limits).
+        """Joint angles that put the end effector at ``pose`` (see :func:`cooppin.model.ik.solve`).
 
         Raises:
-            KinematicsError: If the pose is out of reach or DLS does not converge
-                to ``tol`` (norm of the task-space error) in ``max_iter`` steps.
+            KinematicsError: If the pose is out of reach or the iteration does not converge.
         """
-        seed_arr = None if seed is None else self._check_state(seed)[0]
-        if self._p3r is not None:
-            q = self.closed_form_ik(np.asarray(pose, dtype=float).reshape(3), seed_arr, branch)
-        else:
-            if branch is not None:
-                raise OptionError(f"{self.name}: an IK branch is only defined for planar 3R arms; give a seed")
-            q = self._ik_dls(pose, seed_arr, tol, max_iter)
-        residual = np.linalg.norm(self.task.difference(pose, self.pose(q)))
-        if not residual <= max(tol, 1e-9) * 10:
-            raise KinematicsError(f"{self.name}: IK residual {residual:.3g} after solving for {self._fmt(pose)}")
-        return q
-
-    def _fmt(self, pose) -> str:
-        return np.array2string(self.task.to_vector(pose), precision=4)
+        return ik.solve(self, pose, seed, branch, tol, max_iter)
 
     def closed_form_ik(self, pose: np.ndarray, seed: np.ndarray | None = None, branch: int | str | None = None):
-        """The closed-form planar 3R solution of :meth:`ik`, for one pose (3) or a
-        batch (B x 3), without :meth:`ik`'s forward-kinematics residual check
-        (for callers that check the closure themselves). ``seed``: one q (3) or
-        one per pose. Each pose is solved by :meth:`closed_form_ik_floats`
-        (repeated poses once, as in a finite-difference Jacobian's batch).
-
-        Raises:
-            KinematicsError: If some pose is out of reach (or the arm is not a planar 3R).
-        """
-        if self._p3r is None:
-            raise KinematicsError(f"{self.name}: closed-form IK exists only for planar 3R arms")
-        sign = None if branch is None else _branch_sign(branch)
-        if pose.ndim == 1:
-            return np.array(self.closed_form_ik_floats(pose.tolist(), None if seed is None else seed.tolist(), sign))
-        seeds = [None] * len(pose) if seed is None else np.broadcast_to(seed, pose.shape).tolist()
-        solved: dict[tuple, tuple] = {}
-        out = []
-        for p, sd in zip(pose.tolist(), seeds):
-            key = (*p, *(sd or ()))
-            if key not in solved:
-                solved[key] = self.closed_form_ik_floats(p, sd, sign)
-            out.append(solved[key])
-        return np.array(out)
+        """The closed-form planar 3R solution for one pose (3) or a batch (B x 3), without the
+        residual check (see :func:`cooppin.model.ik.closed_form`)."""
+        return ik.closed_form(self, pose, seed, branch)
 
     def closed_form_ik_floats(self, pose: Sequence[float], seed: Sequence[float] | None,
                               sign: int | None) -> tuple[float, float, float]:
-        """:meth:`closed_form_ik` for one pose [x, y, theta], as Python floats (ten times
-        faster than numpy on 3-vectors: the reduced plant solves it at every evaluation).
+        """:meth:`closed_form_ik` for one pose, in Python floats (see :func:`cooppin.model.ik.closed_form_floats`)."""
+        return ik.closed_form_floats(self, pose, seed, sign)
 
-        ``sign``: the elbow branch (+1 or -1), or None for the solution nearest ``seed``
-        (the positive branch without a seed). Joints 1 and 2 are shifted by whole turns
-        to lie nearest ``seed`` (or in [-pi, pi) without one); joint 3 then makes the
-        end-effector angle exactly the target's.
-
-        Raises:
-            KinematicsError: If the pose is out of reach.
-        """
-        if self._p3r_floats is None:
-            g = self._p3r
-            self._p3r_floats = tuple(float(v) for v in (*g.signs, *g.lengths, *g.phi, *g.origin[:2]))
-        s0, s1, s2, l1, l2, l3, phi1, phi2, phi3, ox, oy = self._p3r_floats
-        x, y, theta = pose
-        total = theta - self._planar_theta0  # sum_j s_j q_j
-        alpha3 = phi3 + total
-        dx = x - l3 * math.cos(alpha3) - ox
-        dy = y - l3 * math.sin(alpha3) - oy
-        c = (dx * dx + dy * dy - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
-        if c > 1.0 + 1e-12 or c < -1.0 - 1e-12:
-            raise KinematicsError(
-                f"{self.name}: pose {self._fmt(np.array(pose, dtype=float))} is out of reach: the wrist would be "
-                f"{math.sqrt(dx * dx + dy * dy):.4f} m from the shoulder, the reach is [{abs(l1 - l2):.4f}, "
-                f"{l1 + l2:.4f}] m"
-            )
-        acos, heading = math.acos(min(1.0, max(-1.0, c))), math.atan2(dy, dx)
-        r1, r2 = (0.0, 0.0) if seed is None else (seed[0], seed[1])
-        best, best_distance = None, math.inf
-        for branch in ((1,) if seed is None else (1, -1)) if sign is None else (sign,):
-            beta = branch * acos
-            alpha1 = heading - math.atan2(l2 * math.sin(beta), l1 + l2 * math.cos(beta))
-            q1 = s0 * (alpha1 - phi1)
-            q2 = s1 * (alpha1 + beta - phi2 - s0 * q1)
-            q1 = r1 + (q1 - r1 + math.pi) % _TWO_PI - math.pi  # whole turns nearest the seed
-            q2 = r2 + (q2 - r2 + math.pi) % _TWO_PI - math.pi
-            q = (q1, q2, s2 * (total - s0 * q1 - s1 * q2))
-            if best is None:
-                best = q
-            else:  # no branch given: the solution nearest the seed (the positive one on a tie)
-                if best_distance == math.inf:
-                    best_distance = math.dist(best, seed)
-                if math.dist(q, seed) < best_distance:
-                    best = q
-        return best
-
-    def _ik_dls(self, pose, seed, tol: float, max_iter: int) -> np.ndarray:
-        """Levenberg-Marquardt on the task-space error: damping shrinks after a
-        step that lowers the error and grows after one that does not."""
-        if seed is None:
-            lo = np.where(np.isfinite(self.lower), self.lower, -np.pi)
-            hi = np.where(np.isfinite(self.upper), self.upper, np.pi)
-            seed = 0.5 * (np.clip(lo, -np.pi, np.pi) + np.clip(hi, -np.pi, np.pi))
-        q = seed.copy()
-        err = self.task.difference(pose, self.pose(q))
-        norm = float(np.linalg.norm(err))
-        damping = 1e-2
-        eye = np.eye(self.task.dim)
-        for _ in range(max_iter):
-            if norm < tol:
-                return q
-            J = self.jacobian(q)
-            JJt = J @ J.T
-            while damping < 1e6:
-                step = J.T @ np.linalg.solve(JJt + damping**2 * eye, err)
-                biggest = float(np.max(np.abs(step)))
-                if biggest > 0.5:
-                    step *= 0.5 / biggest
-                trial = q + step
-                trial_err = self.task.difference(pose, self.pose(trial))
-                trial_norm = float(np.linalg.norm(trial_err))
-                if trial_norm < norm:
-                    q, err, norm = trial, trial_err, trial_norm
-                    damping = max(1e-9, damping / 3.0)
-                    break
-                damping *= 4.0
-            else:
-                break  # no descent even with heavy damping: a local minimum
-        if norm < tol:
-            return q
-        raise KinematicsError(
-            f"{self.name}: IK did not converge to {self._fmt(pose)}: task error {norm:.3g} "
-            f"after {max_iter} iterations (unreachable, or a bad seed)"
-        )
+    def _fmt(self, pose) -> str:
+        return np.array2string(self.task.to_vector(pose), precision=4)
 
     def __repr__(self) -> str:
         return (
