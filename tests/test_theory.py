@@ -14,6 +14,7 @@ import math
 import numpy as np
 import pytest
 
+from cooppin.model import PLANAR
 from cooppin.theory.conditions import (
     Bounds,
     H_matrix,
@@ -317,7 +318,7 @@ def test_paper_trajectory_bounds_match_closed_forms(paper_bounds):
 def test_paper_bounds_cover_random_states(paper_case2, paper_bounds):
     system, trajectory, initial, _ = paper_case2
     b = paper_bounds.bounds
-    margins = paper_bounds.region.margins(3)
+    margins = paper_bounds.region.margins(PLANAR)
     rng = np.random.default_rng(5)
     for _ in range(40):
         t = rng.uniform(0.0, HORIZON)

@@ -66,8 +66,8 @@ class FullOrderPlant(Plant):
         self._rhs_template[: s.N, 1:] = np.eye(s.N)
         # Constant parts of the KKT matrix and right-hand side (a planar payload's D_o, and -G_o).
         self._K0 = np.zeros((self._size, self._size))
-        if s.n == 3:
-            self._K0[s.N : s.N + 3, s.N : s.N + 3] = s.payload.mass_matrix(None)
+        if s.payload.constant_dynamics:
+            self._K0[s.N : s.N + s.n, s.N : s.N + s.n] = s.payload.mass_matrix(None)
         self._b0 = np.zeros(self._size)
         self._b0[s.N : s.N + s.n] = -s.payload.gravity_vector(None)
 
@@ -114,7 +114,7 @@ class FullOrderPlant(Plant):
         kp, kd = self.baumgarte
         # zeros, with the planar payload's constant D_o and -G_o in place
         K, b = fresh(self._K0, batch), fresh(self._b0, batch)
-        if n == 6:
+        if not s.payload.constant_dynamics:
             K[N:f, N:f] = s.payload.mass_matrix(pose)
             b[N:f] -= s.payload.coriolis_matrix(pose, v) @ v
         K[..., :N, :N] = arms.D
@@ -123,10 +123,7 @@ class FullOrderPlant(Plant):
         K[..., N:f, f:] = -J_o.mT
         K[..., f:, N:f] = -J_o
         b[..., :N] = -arms.h if tau_d is None else tau_d - arms.h
-        if n == 3:
-            e_p = (arms.poses - targets).reshape(batch + (-1,))
-        else:
-            e_p = np.concatenate([s.task.difference(p, t) for p, t in zip(arms.poses, targets)])
+        e_p = s.task.closure_gaps(arms.poses, targets)
         e_v = mv(arms.J, dq) - mv(J_o, v)
         b[..., f:] = mv(dJ_o, v) - arms.dJdq - kd * e_v - kp * e_p
         return K, b, (pose, q, dq, v, e_p, e_v)

@@ -50,9 +50,9 @@ class ReducedPlant(Plant):
         self._closed_form = all(a.has_closed_form_ik for a in system.arms)
         self.supports_batch = system.task.batchable and self._closed_form
         self._zero_torque, self._eye = np.zeros(system.N), np.eye(system.N)
-        if system.task.dim == 3:
-            self._planar_D_o = system.payload.mass_matrix(None)
-            self._planar_G_o = system.payload.gravity_vector(None)
+        if system.payload.constant_dynamics:
+            self._constant_D_o = system.payload.mass_matrix(None)
+            self._constant_G_o = system.payload.gravity_vector(None)
 
     @property
     def state_dim(self) -> int:
@@ -121,8 +121,8 @@ class _ReducedPrepared(Prepared):
         dAv = mv(Jinv, mv(dJ_o, v) - dJdq)  # dAbar dx_o, eq. (23)
         AT = A.mT
         tau_d = plant._zero_torque if tau_d is None else tau_d
-        if s.n == 3:  # a planar payload: D_o constant, no Coriolis term
-            D_o, payload_bias = plant._planar_D_o, plant._planar_G_o
+        if s.payload.constant_dynamics:  # e.g. a planar payload: D_o constant, no Coriolis term
+            D_o, payload_bias = plant._constant_D_o, plant._constant_G_o
         else:
             D_o = s.payload.mass_matrix(pose)
             payload_bias = s.payload.coriolis_matrix(pose, v) @ v + s.payload.gravity_vector(pose)
@@ -152,10 +152,7 @@ class _ReducedPrepared(Prepared):
         F_e = self.forces(tau)
         F_I = mv(s.grasps.force_matrices(self._pose)[2], F_e)  # N F_e, eq. (13)
         poses = self._poses if self._poses is not None else s.stack.poses(self._q)  # forward kinematics
-        if s.n == 3:
-            gaps = (poses - self._targets).reshape(self._targets.shape[:-2] + (-1,))
-        else:
-            gaps = np.concatenate([s.task.difference(p, t) for p, t in zip(poses, self._targets)])
+        gaps = s.task.closure_gaps(poses, self._targets)
         worst = np.abs(gaps).max(axis=-1)
         closure = float(worst) if worst.ndim == 0 else worst
         closure_velocity = 0.0 if worst.ndim == 0 else np.zeros_like(worst)

@@ -20,12 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cooppin.errors import ScenarioError
-from cooppin.model.task_space import PLANAR, TaskSpace, task_space
-
-
-def skew(v: np.ndarray) -> np.ndarray:
-    """S(v), the matrix with S(v) x = v x x."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+from cooppin.model.task_space import PLANAR, TaskSpace, skew, task_space  # noqa: F401 - skew: public here too
 
 
 @dataclass(frozen=True)
@@ -55,31 +50,22 @@ class Payload:
         g = np.asarray(self.gravity, dtype=float)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
             raise ScenarioError(f"gravity must be 3 finite numbers [m/s^2], got {self.gravity}")
-        if self.task.dim == 3:
-            inertia = float(np.asarray(self.inertia, dtype=float).reshape(()))
-            if not (np.isfinite(inertia) and inertia > 0.0):
-                raise ScenarioError(f"planar payload inertia must be > 0 kg m^2, got {self.inertia}")
-            object.__setattr__(self, "inertia", inertia)
-        else:
-            arr = np.asarray(self.inertia, dtype=float)
-            if arr.shape == (3,):
-                arr = np.diag(arr)
-            if arr.shape != (3, 3) or not np.allclose(arr, arr.T) or np.linalg.eigvalsh(arr)[0] <= 0.0:
-                raise ScenarioError("payload inertia must be a 3x3 SPD matrix or 3 positive values, "
-                                    f"got {self.inertia}")
-            object.__setattr__(self, "inertia", arr)
+        try:
+            object.__setattr__(self, "inertia", self.task.payload_inertia(self.inertia))
+        except ValueError as exc:
+            raise ScenarioError(str(exc)) from None
         size = np.asarray(self.size, dtype=float)
         if size.shape != (3,) or np.any(~np.isfinite(size)) or np.any(size <= 0):
             raise ScenarioError(f"payload size must be 3 positive lengths [m], got {self.size}")
-        gvec = np.asarray(self.gravity, dtype=float)
-        if self.task.dim == 3:
-            weight = np.array([-self.mass * gvec[0], -self.mass * gvec[1], 0.0])
-            inertia_matrix = np.diag([self.mass, self.mass, self.inertia])
-        else:
-            weight = np.concatenate([-self.mass * gvec, np.zeros(3)])
-            inertia_matrix = None
-        object.__setattr__(self, "_weight", weight)
-        object.__setattr__(self, "_planar_D", inertia_matrix)
+        object.__setattr__(self, "_weight", self.task.payload_weight(self.mass, g))
+        constant = self.task.payload_dynamics_constant
+        object.__setattr__(self, "_constant_D", self.task.payload_mass_matrix(self.mass, self.inertia, None)
+                           if constant else None)
+
+    @property
+    def constant_dynamics(self) -> bool:
+        """True when D_o is constant and C_o zero (the planar payload): the plants fold them in once."""
+        return self._constant_D is not None
 
     @property
     def dim(self) -> int:
@@ -87,24 +73,13 @@ class Payload:
 
     def mass_matrix(self, pose) -> np.ndarray:
         """D_o(x_o) of eqs. (9), (92)."""
-        if self.dim == 3:
-            return self._planar_D.copy()
-        R = pose.rotation
-        D = np.zeros((6, 6))
-        D[:3, :3] = self.mass * np.eye(3)
-        D[3:, 3:] = R @ self.inertia @ R.T
-        return D
+        if self._constant_D is not None:
+            return self._constant_D.copy()
+        return self.task.payload_mass_matrix(self.mass, self.inertia, pose)
 
     def coriolis_matrix(self, pose, velocity: np.ndarray) -> np.ndarray:
         """C_o(x_o, dx_o) of eq. (9) (zero for the planar payload)."""
-        if self.dim == 3:
-            return np.zeros((3, 3))
-        R = pose.rotation
-        Iw = R @ self.inertia @ R.T
-        w = np.asarray(velocity, dtype=float)[3:]
-        C = np.zeros((6, 6))
-        C[3:, 3:] = 0.5 * (skew(w) @ Iw - Iw @ skew(w) - skew(Iw @ w))
-        return C
+        return self.task.payload_coriolis(self.inertia, pose, velocity)
 
     def gravity_vector(self, pose=None) -> np.ndarray:
         """G_o of eqs. (9), (92): the weight's generalized force, moved to the left side."""
@@ -117,6 +92,6 @@ class Payload:
 
     def potential_energy(self, pose) -> float:
         """-m_o g . p_o [J] (zero at the world origin)."""
-        p = np.asarray(pose, dtype=float)[:2] if self.dim == 3 else pose.translation
+        p = self.task.position(pose)
         g = np.asarray(self.gravity, dtype=float)[: p.size]
         return -self.mass * float(g @ p)

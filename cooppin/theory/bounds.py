@@ -98,11 +98,9 @@ class Region:
         if self.horizon <= 0.0:
             raise OptionError(f"region horizon must be > 0 s, got {self.horizon}")
 
-    def margins(self, n: int) -> np.ndarray:
-        """Half-widths of the pose box per task coordinate (planar x, y, theta; spatial v, w)."""
-        if n == 3:
-            return np.array([self.position_margin, self.position_margin, self.angle_margin])
-        return np.array([self.position_margin] * 3 + [self.angle_margin] * 3)
+    def margins(self, task) -> np.ndarray:
+        """Half-widths of the pose box per task coordinate of ``task`` (positions, then angles)."""
+        return np.array([self.position_margin] * task.position_dims + [self.angle_margin] * task.angle_dims)
 
     def velocity_half_widths(self, dx: np.ndarray) -> np.ndarray:
         return self.velocity_fraction * np.abs(dx) + self.velocity_offset
@@ -304,7 +302,7 @@ class _Tube:
         self.q0 = tuple(np.asarray(qi, dtype=float) for qi in q0)
         self.branches = branches
         self.N = int(base_intervals)
-        self.margins = region.margins(system.n)
+        self.margins = region.margins(system.task)
         self._nominal: dict[float, tuple] = {}
         self._cache: dict[tuple, _PoseSample] = {}
 
@@ -458,8 +456,8 @@ def estimate_bounds(system: CooperativeSystem, trajectory: Trajectory, disturban
         return {"V_M": vm, "A_M": am, "xi_tau": xt}, {"V_M": {"t": tv}, "A_M": {"t": ta}, "xi_tau": {"t": tt}}
 
     if base_intervals is None:
-        n = system.n
-        steps = np.array([PATH_STEP_POSITION] * (2 if n == 3 else 3) + [PATH_STEP_ANGLE] * (1 if n == 3 else 3))
+        task = system.task
+        steps = np.array([PATH_STEP_POSITION] * task.position_dims + [PATH_STEP_ANGLE] * task.angle_dims)
         rate = max(np.max(np.abs(trajectory.sample(float(s))[1]) / steps) for s in np.linspace(0.0, T, 201))
         base_intervals = max(32, int(math.ceil(T * rate)))
     tube = _Tube(system, trajectory, region, q0, branches, base_intervals)

@@ -221,7 +221,7 @@ def simulation_check(simulated, region: Region, varpi: float | None, transient: 
     i = int(np.argmax(np.where(mask, norm, -np.inf)))
     e = np.asarray(d["e"])
     de = np.asarray(d["dxd"]) - np.asarray(d["dxo"])
-    margins = region.margins(e.shape[1])
+    margins = region.margins(run.system.task)
     half = region.velocity_half_widths(np.asarray(d["dxd"]))
     max_e = np.max(np.abs(e), axis=0)
     out.update({
@@ -246,14 +246,13 @@ def region_covering(simulated, region: Region, factor: float = REGION_FROM_RUN_F
     """``region`` widened so that its pose box holds ``factor`` x the run's largest |e_k|."""
     from cooppin.theory.bounds import Region
 
-    _, result, _ = simulated
+    run, result, _ = simulated
     e = np.abs(np.asarray(result.data["e"]))
     if e.size == 0:
         return region
     peak = e.max(axis=0)
-    n = peak.size
-    pos = float(peak[:2].max() if n == 3 else peak[:3].max())
-    ang = float(peak[2] if n == 3 else peak[3:].max())
+    split = run.system.task.position_dims  # positions first, then angles
+    pos, ang = float(peak[:split].max()), float(peak[split:].max())
     return Region(horizon=region.horizon, position_margin=max(region.position_margin, factor * pos),
                   angle_margin=max(region.angle_margin, factor * ang),
                   velocity_fraction=region.velocity_fraction, velocity_offset=region.velocity_offset)

@@ -1,0 +1,156 @@
+"""The task-space interface: everything that differs between task spaces, in one place.
+
+A task space selects rows of Pinocchio's 6-D frame Jacobian in the
+world-aligned frame (``pin.LOCAL_WORLD_ALIGNED``: linear velocity of the frame
+origin first, angular velocity last) and says how poses are written,
+subtracted and advanced. It also holds the rigid-body formulas whose form
+depends on it, so that no layer above asks which task space it is in:
+
+- the grasp kinematics of eqs. (10), (20), (93): a :class:`GraspSet` made by
+  :meth:`TaskSpace.grasp_set`;
+- the payload's D_o, C_o, G_o of eqs. (9), (92);
+- the gaps between poses that the plants report as the closure violation.
+
+A new task space is one subclass in this folder, registered in ``__init__``.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+
+import numpy as np
+
+
+class TaskSpace(ABC):
+    """Interface of a task space."""
+
+    #: Short name used in files and on the command line.
+    name: str
+    #: Task dimension n.
+    dim: int
+    #: True when a batch of poses is one array with a leading axis, so that the
+    #: plants and controllers can evaluate many states in one vectorised pass
+    #: (planar poses are 3-vectors; spatial poses are ``pin.SE3`` objects, one per state).
+    batchable: bool
+    #: Rows of the 6-D world-aligned spatial velocity that make the task velocity.
+    rows: tuple[int, ...]
+
+    @abstractmethod
+    def difference(self, target, current) -> np.ndarray:
+        """``target - current`` as an n-vector in world-aligned axes [m, rad]."""
+
+    @abstractmethod
+    def integrate(self, pose, delta: np.ndarray):
+        """The pose reached from ``pose`` by the world-aligned displacement ``delta``."""
+
+    @abstractmethod
+    def to_vector(self, pose) -> np.ndarray:
+        """Task coordinates as an n-vector, for records and JSON."""
+
+    @abstractmethod
+    def from_vector(self, vector) -> object:
+        """Inverse of :meth:`to_vector`."""
+
+    #: Number of coordinates used to integrate a pose (3 planar; 7 spatial:
+    #: position and a unit quaternion x, y, z, w).
+    coord_dim: int
+
+    @abstractmethod
+    def to_coords(self, pose) -> np.ndarray:
+        """Integration coordinates of a pose."""
+
+    @abstractmethod
+    def from_coords(self, coords) -> object:
+        """The pose of integration coordinates (a quaternion is normalised)."""
+
+    @abstractmethod
+    def coords_rate(self, coords, velocity: np.ndarray) -> np.ndarray:
+        """Time derivative of the coordinates for a world-aligned task velocity."""
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}()"
+
+    #: Numbers of position and of angle coordinates of a task vector (positions first).
+    position_dims: int
+    angle_dims: int
+    #: True when the payload's D_o is constant and C_o zero (a body turning about one fixed axis).
+    payload_dynamics_constant: bool
+
+    # ------------------------------------------------------------ payload (9), (92)
+    @abstractmethod
+    def payload_inertia(self, inertia) -> object:
+        """The payload's rotational inertia in this task space's form, validated.
+
+        Raises:
+            ValueError: If it is not a valid inertia (the caller names the source).
+        """
+
+    @abstractmethod
+    def payload_mass_matrix(self, mass: float, inertia, pose) -> np.ndarray:
+        """D_o(x_o) of eqs. (9), (92) (``pose`` may be None when :attr:`payload_dynamics_constant`)."""
+
+    @abstractmethod
+    def payload_coriolis(self, inertia, pose, velocity: np.ndarray) -> np.ndarray:
+        """C_o(x_o, dx_o) of eq. (9)."""
+
+    @abstractmethod
+    def payload_weight(self, mass: float, gravity: np.ndarray) -> np.ndarray:
+        """G_o of eqs. (9), (92): the weight's generalized force, on the left side."""
+
+    @abstractmethod
+    def position(self, pose) -> np.ndarray:
+        """The pose's position in the world (2 planar coordinates, or 3) [m]."""
+
+    # --------------------------------------------------------------- grasps, closure
+    @abstractmethod
+    def grasp_set(self, offsets: Sequence[np.ndarray], rotations: Sequence[np.ndarray]) -> GraspSet:
+        """The grasp kinematics of grippers held at ``offsets`` (3-vectors, payload frame [m]) and
+        ``rotations`` (roll-pitch-yaw [rad], 3-vectors) on the payload.
+
+        Raises:
+            ValueError: If a grasp cannot be expressed in this task space.
+        """
+
+    @abstractmethod
+    def closure_gaps(self, current, targets) -> np.ndarray:
+        """``current - target`` for each gripper, stacked (mn; B x mn for a batch), from the
+        end-effector poses and their grasp poses (as :meth:`GraspSet.kinematics` gives them)."""
+
+    @abstractmethod
+    def pose_key(self, pose) -> tuple:
+        """A hashable key of a pose (or of a batch of poses), for caches keyed on value."""
+
+
+class GraspSet(ABC):
+    """The m grasps of one payload, in one task space: eqs. (10), (20), (93).
+
+    With ``p_i = R(x_o) r_i`` the lever arm in world axes, ``dx_ei = J_oi(x_o) dx_o``.
+    """
+
+    m: int
+
+    @abstractmethod
+    def lever_arms(self, pose) -> list[np.ndarray]:
+        """p_i = R(x_o) r_i, each grasp point relative to the payload centre, world axes [m]."""
+
+    @abstractmethod
+    def gripper_poses(self, pose) -> list:
+        """Pose of every gripper's end-effector frame when the payload is at ``pose``."""
+
+    @abstractmethod
+    def payload_pose_from_gripper(self, i: int, gripper_pose):
+        """The payload pose implied by gripper i's pose (inverse of :meth:`gripper_poses`)."""
+
+    @abstractmethod
+    def jacobians(self, pose) -> list[np.ndarray]:
+        """J_oi(x_o) of eqs. (20), (93), one n x n matrix per grasp."""
+
+    @abstractmethod
+    def jacobian_derivatives(self, pose, velocity: np.ndarray) -> list[np.ndarray]:
+        """dJ_oi/dt at (x_o, dx_o)."""
+
+    @abstractmethod
+    def kinematics(self, pose, velocity: np.ndarray):
+        """(J_o, dJ_o/dt, gripper poses) in one pass (the hot path): J_o of eq. (10) and its
+        time derivative, mn x n each, and the gripper poses (for :meth:`TaskSpace.closure_gaps`)."""

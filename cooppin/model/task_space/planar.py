@@ -1,0 +1,169 @@
+"""The planar task space: x, y [m] and the rotation angle about z [rad] of a body moving in the
+world's x-y plane, continuous (never wrapped to (-pi, pi]); velocities (vx, vy, wz).
+
+Poses are arrays, so a batch of poses is one array with a leading axis and every
+formula here broadcasts over it. The grasp Jacobian is eq. (93):
+``J_oi = [[1, 0, -p_iy], [0, 1, p_ix], [0, 0, 1]]`` with ``p_i = R(theta) r_i``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from cooppin.linalg import array_key, fresh
+from cooppin.model.task_space.base import GraspSet, TaskSpace
+
+
+class PlanarTaskSpace(TaskSpace):
+    """x, y and rotation about z of a body moving in the world's x-y plane."""
+
+    name = "planar"
+    dim = 3
+    batchable = True
+    rows = (0, 1, 5)
+
+    def difference(self, target, current) -> np.ndarray:
+        return np.asarray(target, dtype=float) - np.asarray(current, dtype=float)
+
+    def integrate(self, pose, delta: np.ndarray) -> np.ndarray:
+        return np.asarray(pose, dtype=float) + np.asarray(delta, dtype=float)
+
+    def to_vector(self, pose) -> np.ndarray:
+        v = np.array(pose, dtype=float)
+        return v.reshape(3) if v.ndim < 2 else v  # a batch of poses (B x 3) stays one
+
+    def from_vector(self, vector) -> np.ndarray:
+        return self.to_vector(vector)
+
+    coord_dim = 3
+
+    def to_coords(self, pose) -> np.ndarray:
+        return self.to_vector(pose)
+
+    def from_coords(self, coords) -> np.ndarray:
+        return np.asarray(coords, dtype=float)
+
+    def coords_rate(self, coords, velocity: np.ndarray) -> np.ndarray:
+        return np.asarray(velocity, dtype=float)
+
+    position_dims = 2
+    angle_dims = 1
+    payload_dynamics_constant = True
+
+    def payload_inertia(self, inertia) -> float:
+        value = float(np.asarray(inertia, dtype=float).reshape(()))
+        if not (np.isfinite(value) and value > 0.0):
+            raise ValueError(f"planar payload inertia must be > 0 kg m^2, got {inertia}")
+        return value
+
+    def payload_mass_matrix(self, mass: float, inertia, pose) -> np.ndarray:
+        return np.diag([mass, mass, inertia])
+
+    def payload_coriolis(self, inertia, pose, velocity: np.ndarray) -> np.ndarray:
+        return np.zeros((3, 3))
+
+    def payload_weight(self, mass: float, gravity: np.ndarray) -> np.ndarray:
+        return np.array([-mass * gravity[0], -mass * gravity[1], 0.0])
+
+    def position(self, pose) -> np.ndarray:
+        return np.asarray(pose, dtype=float)[..., :2]
+
+    def grasp_set(self, offsets: Sequence[np.ndarray], rotations: Sequence[np.ndarray]) -> PlanarGrasps:
+        return PlanarGrasps(offsets, rotations)
+
+    def closure_gaps(self, current, targets) -> np.ndarray:
+        return (current - targets).reshape(np.shape(targets)[:-2] + (-1,))
+
+    def pose_key(self, pose) -> tuple:
+        return array_key(pose)
+
+
+class PlanarGrasps(GraspSet):
+    """Planar grasps: an offset r_i in the payload's x-y plane and an angle phi_i about z."""
+
+    def __init__(self, offsets: Sequence[np.ndarray], rotations: Sequence[np.ndarray]):
+        self.m = len(offsets)
+        self._r, self._rot = [], []
+        for r, rot in zip(offsets, rotations):
+            if not np.allclose(rot[:2], 0.0):
+                raise ValueError(f"a planar grasp turns about z only; got roll-pitch-yaw {rot.tolist()}")
+            self._r.append(np.asarray(r, dtype=float)[:2])
+            self._rot.append(float(rot[2]))
+        # the grasps as arrays (batches) and as floats (one pose), for kinematics()
+        self._rx = np.array([r[0] for r in self._r])
+        self._ry = np.array([r[1] for r in self._r])
+        self._phi = np.array(self._rot)
+        self._eyes = np.tile(np.eye(3), (self.m, 1))
+        self._floats = [(float(r[0]), float(r[1]), float(phi)) for r, phi in zip(self._r, self._rot)]
+
+    def lever_arms(self, pose) -> list[np.ndarray]:
+        c, s = np.cos(pose[2]), np.sin(pose[2])
+        return [np.array([c * r[0] - s * r[1], s * r[0] + c * r[1]]) for r in self._r]
+
+    def gripper_poses(self, pose) -> list:
+        return [np.array([pose[0] + p[0], pose[1] + p[1], pose[2] + phi])
+                for p, phi in zip(self.lever_arms(pose), self._rot)]
+
+    def payload_pose_from_gripper(self, i: int, gripper_pose):
+        theta = gripper_pose[2] - self._rot[i]
+        c, s = np.cos(theta), np.sin(theta)
+        r = self._r[i]
+        return np.array([gripper_pose[0] - (c * r[0] - s * r[1]), gripper_pose[1] - (s * r[0] + c * r[1]), theta])
+
+    def jacobians(self, pose) -> list[np.ndarray]:
+        out = []
+        for p in self.lever_arms(pose):
+            J = np.eye(3)
+            J[0, 2] = -p[1]
+            J[1, 2] = p[0]
+            out.append(J)
+        return out
+
+    def jacobian_derivatives(self, pose, velocity: np.ndarray) -> list[np.ndarray]:
+        v = np.asarray(velocity, dtype=float)
+        out = []
+        for p in self.lever_arms(pose):
+            dJ = np.zeros((3, 3))
+            dJ[0, 2] = -v[2] * p[0]  # dp/dt = w x p = w (-p_y, p_x)
+            dJ[1, 2] = -v[2] * p[1]
+            out.append(dJ)
+        return out
+
+    def kinematics(self, pose, velocity: np.ndarray):
+        """See :meth:`GraspSet.kinematics`; the gripper poses as an m x 3 array. Poses and
+        velocities may be batches (B x 3): every result then has a leading batch axis."""
+        if pose.ndim == 1:
+            return self._kinematics_one(pose, velocity)
+        theta = pose[..., 2:3]
+        c, s, w = np.cos(theta), np.sin(theta), velocity[..., 2:3]
+        px = c * self._rx - s * self._ry  # lever arms p_i = R(theta) r_i, (B, m)
+        py = s * self._rx + c * self._ry
+        J_o = fresh(self._eyes, pose.shape[:-1])
+        J_o[..., 0::3, 2] = -py
+        J_o[..., 1::3, 2] = px
+        dJ_o = np.zeros_like(J_o)
+        dJ_o[..., 0::3, 2] = -w * px  # dp/dt = w x p = w (-p_y, p_x)
+        dJ_o[..., 1::3, 2] = -w * py
+        targets = np.empty(pose.shape[:-1] + (self.m, 3))
+        targets[..., 0] = pose[..., 0:1] + px
+        targets[..., 1] = pose[..., 1:2] + py
+        targets[..., 2] = theta + self._phi
+        return J_o, dJ_o, targets
+
+    def _kinematics_one(self, pose: np.ndarray, velocity: np.ndarray):
+        # One pose: the same as the batch above in scalar arithmetic, all three results written
+        # into one array (numpy's per-call cost, not the arithmetic, is what counts here).
+        x, y, theta = pose.tolist()
+        c, s, w = math.cos(theta), math.sin(theta), float(velocity[2])
+        J, dJ, targets = [], [], []
+        for rx, ry, phi in self._floats:
+            px, py = c * rx - s * ry, s * rx + c * ry
+            J += (1.0, 0.0, -py, 0.0, 1.0, px, 0.0, 0.0, 1.0)
+            dJ += (0.0, 0.0, -w * px, 0.0, 0.0, -w * py, 0.0, 0.0, 0.0)
+            targets += (x + px, y + py, theta + phi)
+        m = self.m
+        out = np.array(J + dJ + targets)
+        return out[: 9 * m].reshape(3 * m, 3), out[9 * m : 18 * m].reshape(3 * m, 3), out[18 * m :].reshape(m, 3)
