@@ -80,3 +80,27 @@ def test_response_satisfies_eqs_1_9_11_12_14(case, rng):
         np.testing.assert_allclose(terms.J_o.T @ r.F_I, 0.0, atol=1e-9)
         pinv = system.grasps.pinv_transpose(terms.J_o)
         np.testing.assert_allclose(r.F_e, r.F_I + pinv @ F_o, atol=1e-9)
+
+
+def test_matrix_and_stacked_forms_of_eq25_agree(case, rng):
+    """terms() builds C_c and G_c as matrices from each arm's Pinocchio terms; the reduced plant's
+    hot path forms C_c dx_o + G_c from the stacked model without them. Both go through
+    object_space_dynamics for M_c; the right sides must agree too."""
+    from cooppin.system.cooperative import object_space_dynamics, velocity_map
+
+    _, system, traj, ic = case
+    p = system.payload
+    for _, q, x, dx, _ in states_along(system, traj, np.linspace(0, 6, 8), branches=ic.branches):
+        tau_d = rng.normal(scale=2.0, size=system.N)
+        terms = system.terms(q, x, dx, tau_d)
+        qq = np.concatenate(q)
+        D, J, _ = system.stack.positions(qq, with_poses=False)
+        J_o, dJ_o, _ = system.grasps.stacked_kinematics(np.asarray(x, dtype=float), dx)
+        Jinv, A, dq = velocity_map(J, J_o, dx)
+        h, dJdq = system.stack.rates(qq, dq)
+        bias_o = p.coriolis_matrix(x, dx) @ dx + p.gravity_vector(x)
+        dyn = object_space_dynamics(Jinv, A, dq, D, h, dJdq, dJ_o, dx, tau_d, p.mass_matrix(x), bias_o)
+        scale = np.abs(terms.M_c).max()
+        np.testing.assert_allclose(dyn.M_c, terms.M_c, rtol=0, atol=1e-12 * scale)
+        rhs = terms.C_c @ dx + terms.G_c
+        np.testing.assert_allclose(-dyn.rhs0, rhs, rtol=0, atol=1e-11 * max(1.0, np.abs(rhs).max()))

@@ -16,8 +16,9 @@ block diagonal), the right-hand side is assembled without forming C_c:
     C_c dx_o + G_c = C_o dx_o + G_o + sum_i A_i^T (D_i dA_i dx_o + h_i - tau_di),
     u              = sum_i A_i^T tau_i = Abar^T tau,
 
-(:meth:`~cooppin.system.cooperative.CooperativeSystem.terms` builds the same
-M_c, C_c and G_c as matrices; the tests hold the two together). Hence
+assembled once, by :func:`~cooppin.system.cooperative.object_space_dynamics`, which
+:meth:`~cooppin.system.cooperative.CooperativeSystem.terms` calls too (adding the
+matrices C_c and G_c for its users). Hence
 
     d ddx_o / d tau = M_c^-1 Abar^T,
     d F_e / d tau   = J_e^-T (I - D Abar M_c^-1 Abar^T)   (J_e, D block diagonal).
@@ -33,7 +34,7 @@ import numpy as np
 from cooppin.linalg import inv, mv
 from cooppin.plants.base import Plant, PlantOutput, Prepared
 from cooppin.signals import Measurement
-from cooppin.system.cooperative import CooperativeSystem
+from cooppin.system.cooperative import CooperativeSystem, object_space_dynamics, velocity_map
 
 
 class ReducedPlant(Plant):
@@ -114,23 +115,19 @@ class _ReducedPrepared(Prepared):
         # blockdiag D and J_e = blockdiag(J_ei); the end effectors' poses only serve the outputs'
         # closure gap, which batches (logged samples) ask for: one state leaves them to output()
         D, J, poses = s.stack.positions(q, with_poses=q.ndim == 2)
-        Jinv = inv(J)  # block diagonal: each block J_ei^-1
-        A = Jinv @ J_o  # Abar = J_e^-1 J_o (N x n): dq = Abar dx_o, eq. (22)
-        dq = mv(A, v)
+        Jinv, A, dq = velocity_map(J, J_o, v)  # dq = A dx_o, eq. (22)
         h, dJdq = s.stack.rates(q, dq)  # stacked h = C dq + G, dJ_e dq
-        dAv = mv(Jinv, mv(dJ_o, v) - dJdq)  # dAbar dx_o, eq. (23)
-        AT = A.mT
         tau_d = plant._zero_torque if tau_d is None else tau_d
         if s.payload.constant_dynamics:  # e.g. a planar payload: D_o constant, no Coriolis term
             D_o, payload_bias = plant._constant_D_o, plant._constant_G_o
         else:
             D_o = s.payload.mass_matrix(pose)
             payload_bias = s.payload.coriolis_matrix(pose, v) @ v + s.payload.gravity_vector(pose)
-        M_c = D_o + AT @ D @ A
-        rhs = mv(AT, tau_d - h - mv(D, dAv)) - payload_bias
-        Minv = inv(M_c)
-        ddx0 = mv(Minv, rhs)  # (25) at tau = 0
-        ddx_gain = Minv @ AT  # M_c^-1 Abar^T
+        dyn = object_space_dynamics(Jinv, A, dq, D, h, dJdq, dJ_o, v, tau_d, D_o, payload_bias)  # eq. (25)
+        dAv, AT = dyn.dAv, A.mT
+        Minv = inv(dyn.M_c)
+        ddx0 = mv(Minv, dyn.rhs0)  # (25) at tau = 0
+        ddx_gain = Minv @ AT  # M_c^-1 A^T
         ddq0 = mv(A, ddx0) + dAv  # (23)
         ddq_gain = A @ ddx_gain
         JinvT = Jinv.mT

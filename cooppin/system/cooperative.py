@@ -25,9 +25,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import block_diag
 
 from cooppin.errors import ScenarioError, SingularityError
-from cooppin.linalg import solve
+from cooppin.linalg import inv, mv, solve
 from cooppin.model.arm import Arm, ArmTerms
 from cooppin.model.arm_stack import ArmStack
 from cooppin.system.conditioning import JE_COND_MAX, JOJ_COND_MAX, condition_numbers, singular
@@ -78,6 +79,56 @@ class ClosedChainResponse:
     F_e: np.ndarray  # mn, wrench each gripper applies to the payload, task coordinates
     F_I: np.ndarray  # mn, internal part (null space of J_o^T)
     F_o: np.ndarray  # n, J_o^T F_e
+
+
+@dataclass(frozen=True)
+class ObjectSpaceDynamics:
+    """Eq. (25) at one state, stacked over the arms (every array may carry a leading batch axis).
+
+    Attributes:
+        J_e_inv: blockdiag(J_ei^-1), N x mn.
+        A: ``J_e^-1 J_o`` (N x n), so that dq = A dx_o, eq. (22).
+        dq: The joint velocities of eq. (22) (N).
+        dAv: ``(dA/dt) dx_o`` (N), so that ddq = A ddx_o + dAv, eq. (23).
+        M_c: ``D_o + A^T D A``, eq. (25).
+        rhs0: Eq. (25)'s right side at tau = 0, ``-(C_c dx_o + G_c)`` with tau_d in G_c.
+    """
+
+    J_e_inv: np.ndarray
+    A: np.ndarray
+    dq: np.ndarray
+    dAv: np.ndarray
+    M_c: np.ndarray
+    rhs0: np.ndarray
+
+    def u(self, tau: np.ndarray) -> np.ndarray:
+        """u = J_o^T J_e^-T tau = A^T tau of eq. (25)."""
+        return mv(self.A.mT, tau)
+
+
+def velocity_map(J_e: np.ndarray, J_o: np.ndarray, velocity: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(J_e^-1, A = J_e^-1 J_o, dq = A dx_o) of eqs. (21)-(22), for block-diagonal J_e (or a batch)."""
+    J_e_inv = inv(J_e)  # block diagonal: each block J_ei^-1
+    A = J_e_inv @ J_o
+    return J_e_inv, A, mv(A, velocity)
+
+
+def object_space_dynamics(J_e_inv: np.ndarray, A: np.ndarray, dq: np.ndarray, D: np.ndarray, h: np.ndarray,
+                          dJdq: np.ndarray, dJ_o: np.ndarray, velocity: np.ndarray, tau_d: np.ndarray,
+                          D_o: np.ndarray, payload_bias: np.ndarray) -> ObjectSpaceDynamics:
+    """Eq. (25) assembled from the stacked arm terms: the one place that forms M_c and its right side.
+
+    Args:
+        J_e_inv, A, dq: From :func:`velocity_map`.
+        D: blockdiag(D_i) [kg m^2]; ``h``: stacked C_i dq_i + G_i [N m]; ``dJdq``: stacked dJ_ei dq_i.
+        dJ_o: dJ_o/dt (mn x n); ``velocity``: dx_o; ``tau_d``: stacked disturbance torques (N).
+        D_o: The payload's D_o; ``payload_bias``: its C_o dx_o + G_o.
+    """
+    dAv = mv(J_e_inv, mv(dJ_o, velocity) - dJdq)  # dA dx_o, eq. (23)
+    AT = A.mT
+    M_c = D_o + AT @ D @ A
+    rhs0 = mv(AT, tau_d - h - mv(D, dAv)) - payload_bias
+    return ObjectSpaceDynamics(J_e_inv=J_e_inv, A=A, dq=dq, dAv=dAv, M_c=M_c, rhs0=rhs0)
 
 
 class CooperativeSystem:
@@ -229,40 +280,37 @@ class CooperativeSystem:
         """
         qs = self._per_arm(q)
         v = np.asarray(velocity, dtype=float)
-        tds = self._per_arm(tau_d)
+        td = np.concatenate(self._per_arm(tau_d))
         payload = self.payload
         J_oi = self.grasps.jacobians(pose)
         dJ_oi = self.grasps.jacobian_derivatives(pose, v)
+        J_o, dJ_o = np.vstack(J_oi), np.vstack(dJ_oi)
         D_o = payload.mass_matrix(pose)
         C_o = payload.coriolis_matrix(pose, v)
         G_o = payload.gravity_vector(pose)
-        M_c, C_c, G_c = D_o.copy(), C_o.copy(), G_o.copy()
-        dqs, arm_terms, As, dAs = [], [], [], []
-        for arm, qi, Jo, dJo, td in zip(self.arms, qs, J_oi, dJ_oi, tds):
-            J = arm.jacobian(qi)
-            if check:
+        jacobians = [arm.jacobian(qi) for arm, qi in zip(self.arms, qs)]
+        if check:
+            for arm, J in zip(self.arms, jacobians):
                 self._check_je(arm, J)
-            A = solve(J, Jo)
-            dqi = A @ v
-            t = arm.terms(qi, dqi)
-            dA = solve(t.J, dJo - t.dJ @ A)
-            M_c += A.T @ t.D @ A
-            C_c += A.T @ (t.D @ dA + t.C @ A)
-            G_c += A.T @ (t.G - td)
-            dqs.append(dqi)
-            arm_terms.append(t)
-            As.append(A)
-            dAs.append(dA)
+        J_e_inv, A, dq = velocity_map(block_diag(*jacobians), J_o, v)
+        dqs = self.split_joints(dq)
+        arm_terms = tuple(arm.terms(qi, dqi) for arm, qi, dqi in zip(self.arms, qs, dqs))
+        D, C, dJ = (block_diag(*(getattr(t, k) for t in arm_terms)) for k in ("D", "C", "dJ"))
+        G = np.concatenate([t.G for t in arm_terms])
+        dyn = object_space_dynamics(J_e_inv, A, dq, D, C @ dq + G, dJ @ dq, dJ_o, v, td, D_o, C_o @ v + G_o)
+        dA = J_e_inv @ (dJ_o - dJ @ A)  # d/dt (J_e^-1 J_o), so that dyn.dAv = dA dx_o
+        C_c = C_o + A.T @ (D @ dA + C @ A)
+        G_c = G_o + A.T @ (G - td)
         return ClosedChainTerms(
             q=tuple(qs),
             dq=tuple(dqs),
-            arms=tuple(arm_terms),
+            arms=arm_terms,
             J_oi=tuple(J_oi),
             dJ_oi=tuple(dJ_oi),
-            J_o=np.vstack(J_oi),
-            A=tuple(As),
-            dA=tuple(dAs),
-            M_c=M_c,
+            J_o=J_o,
+            A=self.split_joints(A),
+            dA=self.split_joints(dA),
+            M_c=dyn.M_c,
             C_c=C_c,
             G_c=G_c,
             D_o=D_o,
