@@ -12,6 +12,10 @@ that assembling the blocks costs in Python. The terms come in two passes,
 :meth:`ArmStack.positions` (D, J_e, poses) and :meth:`ArmStack.rates` (h,
 dJ_e dq), so that the reduced plant can find dq = J_e^-1 J_o dx_o in between.
 
+Each has a one-state path and a batch path for a measured reason: a state as a
+batch of one costs 5.6 us in ``positions`` and 6.3 us in ``rates`` against 3.6
+and 3.9 us, and the integrator asks for single states far more often.
+
 The arms stay the source of truth: the stack is built from their (reduced,
 placed) models, and the tests hold every block to the arm's own
 :meth:`~cooppin.model.arm.Arm.terms` (whose C, G and dJ/dt come from other
