@@ -12,7 +12,7 @@ For a batch of states (planar tasks) every array carries a leading batch axis.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -29,7 +29,7 @@ class Measurement(NamedTuple):
 
     q: np.ndarray
     dq: np.ndarray
-    pose: object
+    pose: Any
     velocity: np.ndarray
 
 
@@ -44,8 +44,8 @@ class Reference(NamedTuple):
         F_Id: Desired internal wrenches F_Id (mn), task coordinates.
     """
 
-    t: float
-    x: object
+    t: Any  # float, or an array of times for a batch
+    x: Any
     dx: np.ndarray
     ddx: np.ndarray
     F_Id: np.ndarray

@@ -32,8 +32,11 @@ class InternalForceLaw:
 
     def __init__(self, K_I: np.ndarray | None = None):
         self.K_I = None if K_I is None else np.asarray(K_I, dtype=float)
-        self._feedback = None if K_I is None else -self.K_I[:, None]  # d F_Ic / d F_I = -K_I, on F_I = N F_e
-        self._feedforward = 1.0 if K_I is None else 1.0 + self.K_I  # F_Ic = K_I (F_Id - F_I) + F_Id
+        self._feedback: np.ndarray | None = None
+        self._feedforward: float | np.ndarray = 1.0  # F_Ic = K_I (F_Id - F_I) + F_Id
+        if self.K_I is not None:
+            self._feedback = -self.K_I[:, None]  # d F_Ic / d F_I = -K_I, applied to F_I = N F_e
+            self._feedforward = 1.0 + self.K_I
 
     def __call__(self, kin: Kinematics, meas, ref, u: np.ndarray, state_rate: np.ndarray | None = None) -> ControlLaw:
         JT = kin.joint_jacobian(meas.q).mT  # J_e^T = blockdiag(J_ei^T)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -81,12 +82,12 @@ class PIDController(Controller):
 
     name = "pid"
     #: The gains' type: its ``make(n, m, **table)`` validates a ``[controllers.NAME]`` table.
-    gains_type: type = PIDGains
+    gains_type: Any = PIDGains  # NPIDGains for the nonlinear PID (not a subclass: other fields)
 
     def __init__(self, kinematics: Kinematics, gains: PIDGains | None = None):
         super().__init__(kinematics)
         self.supports_batch = kinematics.task.batchable  # every operation below broadcasts
-        self.gains = gains if gains is not None else self.gains_type.make(kinematics.n, kinematics.m)
+        self.gains: Any = gains if gains is not None else self.gains_type.make(kinematics.n, kinematics.m)
         self._force_law = InternalForceLaw(self.gains.force_ki)
 
     @classmethod

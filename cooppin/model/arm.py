@@ -48,11 +48,11 @@ _AXIS_TOL = 1e-9
 
 def placement(xyz: Sequence[float] = (0.0, 0.0, 0.0), rpy: Sequence[float] = (0.0, 0.0, 0.0)) -> pin.SE3:
     """A ``pin.SE3`` from a position [m] and roll-pitch-yaw angles [rad] (URDF convention)."""
-    xyz = np.asarray(xyz, dtype=float).reshape(3)
-    rpy = np.asarray(rpy, dtype=float).reshape(3)
-    if not (np.all(np.isfinite(xyz)) and np.all(np.isfinite(rpy))):
-        raise OptionError(f"base placement has non-finite values: xyz={xyz.tolist()}, rpy={rpy.tolist()}")
-    return pin.SE3(pin.rpy.rpyToMatrix(rpy), xyz)
+    position = np.asarray(xyz, dtype=float).reshape(3)
+    angles = np.asarray(rpy, dtype=float).reshape(3)
+    if not (np.all(np.isfinite(position)) and np.all(np.isfinite(angles))):
+        raise OptionError(f"base placement has non-finite values: xyz={position.tolist()}, rpy={angles.tolist()}")
+    return pin.SE3(pin.rpy.rpyToMatrix(angles), position)
 
 
 class ArmTerms(NamedTuple):

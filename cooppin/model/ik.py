@@ -133,7 +133,9 @@ def closed_form_floats(arm: Arm, pose: Sequence[float], seed: Sequence[float] | 
     Raises:
         KinematicsError: If the pose is out of reach.
     """
-    s0, s1, s2, l1, l2, l3, phi1, phi2, phi3, ox, oy = arm._p3r_floats
+    floats = arm._p3r_floats
+    assert floats is not None  # callers check has_closed_form_ik
+    s0, s1, s2, l1, l2, l3, phi1, phi2, phi3, ox, oy = floats
     x, y, theta = pose
     total = theta - arm._planar_theta0  # sum_j s_j q_j
     alpha3 = phi3 + total
@@ -160,10 +162,12 @@ def closed_form_floats(arm: Arm, pose: Sequence[float], seed: Sequence[float] | 
         if best is None:
             best = q
         else:  # no branch given: the solution nearest the seed (the positive one on a tie)
+            assert seed is not None  # two branches are tried only with a seed
             if best_distance == math.inf:
                 best_distance = math.dist(best, seed)
             if math.dist(q, seed) < best_distance:
                 best = q
+    assert best is not None
     return best
 
 

@@ -110,4 +110,5 @@ def disturbance_from_dict(spec: Mapping | None, dofs: Sequence[int]) -> Disturba
         "sines": lambda p: SinusoidalDisturbance(dofs, p.pop("bias", 0.0), p.pop("amplitude"), p.pop("omega"),
                                                  p.pop("phase", 0.0)),
     }
-    return build_from_table("disturbance", kind, spec, builders)
+    disturbance: Disturbance = build_from_table("disturbance", kind, spec, builders)  # type: ignore[assignment]
+    return disturbance

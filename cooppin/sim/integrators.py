@@ -32,6 +32,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 from scipy import integrate as sci
@@ -116,7 +117,7 @@ def integrate(
     y0: np.ndarray,
     duration: float,
     spec: IntegratorSpec,
-    sample_times: Sequence[float],
+    sample_times: Sequence[float] | np.ndarray,
     on_sample: Callable[[float, np.ndarray], None],
     on_progress: Callable[[float], None] | None = None,
     jac: Callable[[float, np.ndarray], np.ndarray] | None = None,
@@ -138,7 +139,7 @@ def integrate(
             _rk4(counted, y0, duration, spec.step, samples, on_sample, stats, on_progress)
             return stats
         cls = ADAPTIVE[spec.method]
-        kwargs = {"rtol": spec.rtol, "atol": spec.atol}
+        kwargs: dict[str, Any] = {"rtol": spec.rtol, "atol": spec.atol}
         if spec.step > 0:
             kwargs["max_step"] = spec.step
         if jac is not None and spec.method in IMPLICIT:
@@ -174,7 +175,7 @@ def integrate(
         return stats
     except (Exception, KeyboardInterrupt) as exc:  # an interrupt also says how far the run got
         stats.nfev = counted.count
-        exc.stats = stats  # type: ignore[attr-defined]
+        exc.stats = stats  # type: ignore[union-attr]
         raise
 
 
@@ -182,7 +183,7 @@ def _rk4(fun, y0, duration, h, samples, on_sample, stats, on_progress) -> None:
     steps = int(round(duration / h))
     if abs(steps * h - duration) > 1e-9 * max(1.0, duration):
         raise OptionError(f"rk4 step {h} s does not divide the duration {duration} s")
-    index = {}
+    index: dict[int, list[float]] = {}
     for ts in samples:
         k = ts / h
         if abs(k - round(k)) > 1e-6:

@@ -42,6 +42,7 @@ from __future__ import annotations
 import sys
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -51,7 +52,7 @@ from cooppin.linalg import mv, solve
 from cooppin.plants.base import Plant, Prepared
 from cooppin.signals import ControlLaw, Measurement, Reference
 from cooppin.sim.disturbances import Disturbance
-from cooppin.sim.integrators import DEFAULT, IntegratorSpec, integrate
+from cooppin.sim.integrators import DEFAULT, IntegrationStats, IntegratorSpec, integrate
 from cooppin.sim.trajectories import Trajectory
 
 #: Logged samples evaluated together in one vectorised pass (when plant and controller support it).
@@ -161,7 +162,7 @@ class Simulation:
         if np.ndim(z) < 2 or self.controller.supports_batch:
             return self.controller.law(meas, ref, z)
         laws = [self.controller.law(*self._row(meas, ref, i, shared_ref), z[i]) for i in range(z.shape[0])]
-        return ControlLaw(*(None if any(getattr(law, f) is None for law in laws)
+        return ControlLaw(*(None if any(getattr(law, f) is None for law in laws)  # type: ignore[arg-type]
                             else np.stack([getattr(law, f) for law in laws]) for f in ControlLaw._fields))
 
     def _state_rate(self, meas: Measurement, ref: Reference, z: np.ndarray, F_e: np.ndarray,
@@ -183,7 +184,8 @@ class Simulation:
         tau_d = np.array([self.disturbance(t) for t in times])
         return Reference(t=np.asarray(times, dtype=float), x=x, dx=dx, ddx=ddx, F_Id=self.F_Id), tau_d
 
-    def _solve(self, t: float, y: np.ndarray, ref: Reference | None = None, tau_d: np.ndarray | None = None):
+    def _solve(self, t: float, y: np.ndarray, ref: Reference | None = None,
+               tau_d: np.ndarray | None = None) -> tuple[Reference, Any, Prepared, Measurement, np.ndarray, np.ndarray]:
         """One closed-loop evaluation at (t, y); ``y`` may be a batch (B x dim) when :attr:`batched`,
         with ``ref`` and ``tau_d`` then one for all rows or stacked per row."""
         xp, z = y[..., : self._np], y[..., self._np :]
@@ -295,7 +297,8 @@ class Simulation:
 
         status, message = "ok", ""
         jac = self.jacobian if self.batched else None
-        failure: Exception | None = None
+        failure: BaseException | None = None
+        stats: IntegrationStats | None = None
         start = time.perf_counter()
         try:
             stats = integrate(self.closed_loop, y0, duration, integrator, times, on_sample,
@@ -318,8 +321,9 @@ class Simulation:
         t_stop = stats.t_end if stats else 0.0
         if failure is not None:
             t_stop = float(times[logged - 1]) if logged else 0.0
-            if getattr(failure, "sample_time", None) is not None:
-                t_stop = failure.sample_time  # a logged sample was bad: the run stops there
+            sample_time = getattr(failure, "sample_time", None)
+            if sample_time is not None:
+                t_stop = sample_time  # a logged sample was bad: the run stops there
             elif stats is not None:
                 t_stop = max(t_stop, stats.t_end)
             if isinstance(failure, KeyboardInterrupt):
@@ -386,7 +390,7 @@ class Simulation:
         finite = np.all(np.isfinite(np.concatenate(list(row.values()), axis=1)), axis=1)
         good = finite & self.system.regular(conds)
         k = B if good.all() else int(np.argmin(good))
-        error = None
+        error: CoopPinError | None = None
         if k < B:
             t_bad = float(ts[k])
             if not finite[k]:
@@ -394,7 +398,8 @@ class Simulation:
                 error = SimulationError(f"non-finite {', '.join(bad)} at t = {t_bad:.6g} s")
             else:
                 error = self.system.singularity(conds[k])
-            error.sample_time = t_bad  # type: ignore[attr-defined]
+            assert error is not None  # the row is bad: non-finite or singular
+            error.sample_time = t_bad  # type: ignore[union-attr]
         if k:
             worst["je"] = max(worst["je"], float(conds[:k, :-1].max()))
             worst["jo"] = max(worst["jo"], float(conds[:k, -1].max()))

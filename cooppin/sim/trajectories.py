@@ -270,4 +270,5 @@ def trajectory_from_dict(spec: Mapping) -> Trajectory:
                                               float(p.pop("yaw", 0.0)), float(p.pop("omega_yaw", 0.0)),
                                               tuple(p.pop("rpy", (0.0, 0.0, 0.0)))),
     }
-    return build_from_table("trajectory", kind, spec, builders)
+    trajectory: Trajectory = build_from_table("trajectory", kind, spec, builders)  # type: ignore[assignment]
+    return trajectory

@@ -129,7 +129,7 @@ class GraspMap:
         key = self.task.pose_key(pose)
         if key == self._force_key:
             return self._force
-        J_o = self._kin_J_o if key == self._kin_key else self.stacked(pose)
+        J_o = self._kin_J_o if key == self._kin_key and self._kin_J_o is not None else self.stacked(pose)
         JoT = transpose(J_o)
         P = transpose(solve(JoT @ J_o, JoT))
         N = self._eye_mn - P @ JoT

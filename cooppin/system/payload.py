@@ -42,6 +42,8 @@ class Payload:
     gravity: tuple[float, float, float] = (0.0, -9.81, 0.0)
     size: tuple[float, float, float] = (1.0, 0.05, 0.05)
     task: TaskSpace = field(default=PLANAR)
+    _weight: np.ndarray = field(init=False, repr=False, compare=False)
+    _constant_D: np.ndarray | None = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         object.__setattr__(self, "task", task_space(self.task))

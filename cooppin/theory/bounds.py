@@ -133,8 +133,8 @@ def box_offsets(margins: np.ndarray, level: int) -> np.ndarray:
 def unit_directions(k: int) -> np.ndarray:
     """The nonzero points of {-1, 0, 1}^k up to sign, normalised (13 for k = 3)."""
     out = []
-    for p in itertools.product((-1, 0, 1), repeat=k):
-        p = np.array(p, dtype=float)
+    for point in itertools.product((-1, 0, 1), repeat=k):
+        p = np.array(point, dtype=float)
         nz = np.flatnonzero(p)
         if nz.size and p[nz[0]] > 0:
             out.append(p / np.linalg.norm(p))

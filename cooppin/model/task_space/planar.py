@@ -158,7 +158,9 @@ class PlanarGrasps(GraspSet):
         # into one array (numpy's per-call cost, not the arithmetic, is what counts here).
         x, y, theta = pose.tolist()
         c, s, w = math.cos(theta), math.sin(theta), float(velocity[2])
-        J, dJ, targets = [], [], []
+        J: list[float] = []
+        dJ: list[float] = []
+        targets: list[float] = []
         for rx, ry, phi in self._floats:
             px, py = c * rx - s * ry, s * rx + c * ry
             J += (1.0, 0.0, -py, 0.0, 1.0, px, 0.0, 0.0, 1.0)
