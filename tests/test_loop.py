@@ -173,3 +173,16 @@ def test_an_interrupted_run_keeps_its_samples(tmp_path, monkeypatch):
     rec = load_record(tmp_path / "r")
     assert 0.45 <= rec.t[-1] <= 0.5 + 1e-12 and rec.t.size == int(round(rec.t[-1] * 200)) + 1
     assert np.all(np.isfinite(rec.task("e")))
+
+
+def test_on_logged_sees_every_sample_once_in_order():
+    """The hook a live viewer uses: every logged row, once, in time order, equal to the record's."""
+    from cooppin.runner import prepare
+
+    run = prepare(RunOptions(controller="pid", duration=0.5))
+    seen_t, seen_e = [], []
+    result = run.simulation.run(run.initial, run.duration, run.integrator, run.log_rate, progress=False,
+                                on_logged=lambda t, rows: (seen_t.append(t.copy()), seen_e.append(rows["e"].copy())))
+    assert len(seen_t) > 1  # logged in several batches
+    np.testing.assert_array_equal(np.concatenate(seen_t), result.t)
+    np.testing.assert_array_equal(np.concatenate(seen_e), result.data["e"])

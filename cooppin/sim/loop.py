@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -138,7 +139,8 @@ class Simulation:
     @property
     def batched(self) -> bool:
         """True when the plant evaluates a batch of states in one vectorised pass (the
-        controller too, or else once per state of the batch: see :attr:`batching`)."""
+        controller too, or else once per state of the batch: see :attr:`batching`).
+        """
         return self.plant.supports_batch
 
     @property
@@ -187,7 +189,8 @@ class Simulation:
     def _solve(self, t: float, y: np.ndarray, ref: Reference | None = None,
                tau_d: np.ndarray | None = None) -> tuple[Reference, Any, Prepared, Measurement, np.ndarray, np.ndarray]:
         """One closed-loop evaluation at (t, y); ``y`` may be a batch (B x dim) when :attr:`batched`,
-        with ``ref`` and ``tau_d`` then one for all rows or stacked per row."""
+        with ``ref`` and ``tau_d`` then one for all rows or stacked per row.
+        """
         xp, z = y[..., : self._np], y[..., self._np :]
         shared_ref = ref is None
         if ref is None:
@@ -215,7 +218,8 @@ class Simulation:
 
     def closed_loop_batch(self, t: float, ys: np.ndarray) -> np.ndarray:
         """:meth:`closed_loop` at one t for each row of ``ys`` (B x dim): one vectorised
-        pass when :attr:`batched`, else row by row."""
+        pass when :attr:`batched`, else row by row.
+        """
         if not self.batched:
             return np.stack([self.closed_loop(t, y) for y in ys])
         _, _, prep, _, tau, dz = self._solve(t, ys)
@@ -239,13 +243,20 @@ class Simulation:
 
     # -------------------------------------------------------------- a run
     def run(self, initial, duration: float, integrator: IntegratorSpec = DEFAULT, log_rate: float = 200.0,
-            progress: bool | None = None) -> RunResult:
+            progress: bool | None = None,
+            on_logged: Callable[[np.ndarray, dict[str, np.ndarray]], None] | None = None) -> RunResult:
         """Simulate from ``initial`` (an InitialCondition) for ``duration`` seconds.
 
         Args:
+            initial: The start (joint angles closing the chain, payload pose and velocity).
+            duration: Simulated time [s].
+            integrator: Method and tolerances.
             log_rate: Samples per second logged [Hz] (samples at k / log_rate).
             progress: Show a tqdm bar (after 1 s of wall time); default when
                 stderr is a terminal.
+            on_logged: Called with ``(t, rows)`` each time samples are logged: their
+                times (1-D) and ``{quantity: len(t) x width}`` (see :data:`LOGGED`), as
+                they enter the record; for watching a run while it is simulated.
         """
         if not (np.isfinite(duration) and duration > 0):
             raise OptionError(f"duration must be > 0 s, got {duration}")
@@ -277,6 +288,8 @@ class Simulation:
             good = len(next(iter(rows.values())))
             for name, values in rows.items():
                 buffers[name][logged : logged + good] = values
+            if good and on_logged is not None:
+                on_logged(times[logged : logged + good], {name: buffers[name][logged : logged + good] for name in rows})
             logged += good
             if good:
                 last_y[0] = ys[good - 1]
@@ -357,7 +370,8 @@ class Simulation:
 
     def _samples(self, ts: list[float], ys: np.ndarray, worst: dict) -> tuple[dict[str, np.ndarray], Exception | None]:
         """Logged rows (B x width per quantity) for the states ``ys`` at times ``ts``, up to
-        the first bad one (non-finite, or J_ei or J_o^T J_o singular), and that one's error."""
+        the first bad one (non-finite, or J_ei or J_o^T J_o singular), and that one's error.
+        """
         if self.batched:
             ref, tau_d = self._references(ts)
             return self._rows(ts, *self._solve(ts[0], ys, ref, tau_d), worst)
