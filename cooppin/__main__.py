@@ -39,8 +39,10 @@ def _command(name: str):
 
 
 def build_parser(selected: str | None = None) -> ArgumentParser:
-    """The ``cooppin`` parser with every subcommand; only ``selected``'s options are loaded
-    (importing one command's module, not every command's: start-up stays short)."""
+    """The ``cooppin`` parser with every subcommand; only ``selected``'s options are loaded.
+
+    Loading them imports one command's module, not every command's: start-up stays short.
+    """
     parser = ArgumentParser(prog="cooppin", description="Cooperative manipulation on Pinocchio: several arms "
                                                         "rigidly carrying one payload.")
     from cooppin import __version__

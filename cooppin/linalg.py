@@ -1,5 +1,4 @@
-"""Small dense linear algebra without numpy.linalg's per-call overhead, for one
-matrix or a batch of them.
+"""Small dense linear algebra without numpy.linalg's per-call overhead, for one matrix or a batch of them.
 
 The closed loop solves a handful of small systems (3x3 to 15x15) at every
 evaluation; ``numpy.linalg`` spends most of its time there on argument
@@ -24,9 +23,11 @@ _dgesv = lapack.dgesv
 
 
 def solve(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """X with A X = B. A: (n, n) or a stack (..., n, n); B: a vector (n) / matrix (n, k),
-    or, with a stacked A, a stack of vectors (..., n) or matrices (..., n, k).
-    A and B are not modified."""
+    """X with A X = B.
+
+    A: (n, n) or a stack (..., n, n); B: a vector (n) / matrix (n, k), or, with a stacked A,
+    a stack of vectors (..., n) or matrices (..., n, k). A and B are not modified.
+    """
     if A.ndim == 2:
         _, _, x, info = _dgesv(A, B)
         if info != 0:
@@ -57,8 +58,10 @@ def transpose(A: np.ndarray) -> np.ndarray:
 
 
 def array_key(a: np.ndarray) -> tuple:
-    """A cache key for an array's value: its shape with its bytes (one state and a batch of
-    one state have the same bytes, not the same shape)."""
+    """A cache key for an array's value: its shape with its bytes.
+
+    One state and a batch of one state have the same bytes, not the same shape.
+    """
     return a.shape, a.tobytes()
 
 

@@ -16,8 +16,10 @@ def add_plot_arguments(p: ArgumentParser) -> None:
 
 
 def plot_command(args) -> int:
-    """Figures of one or more run records: the payload path, the tracking errors, and per arm the
-    joint angles, torques and internal wrench."""
+    """Figures of one or more run records.
+
+    The payload path, the tracking errors, and per arm the joint angles, torques and internal wrench.
+    """
     from cooppin.record import load_record
     from cooppin.viz.figures import record_figures, require_matplotlib
 

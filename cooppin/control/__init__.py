@@ -1,5 +1,8 @@
-"""Controllers: the base class, the registry, linear PID (28), nonlinear PID (63), the
-internal-force law (34)-(35); the Chebyshev NN (94) loads from :mod:`cooppin.control.cnn`."""
+"""Controllers: the base class, the registry and the paper's control laws.
+
+Linear PID (28), nonlinear PID (63), the internal-force law (34)-(35); the Chebyshev
+NN (94) loads from :mod:`cooppin.control.cnn`.
+"""
 
 from cooppin.control.base import Controller, diagonal, tracking_error
 from cooppin.control.internal_force import InternalForceLaw

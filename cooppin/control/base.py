@@ -62,8 +62,10 @@ def diagonal(name: str, values, size: int, allow_zero: bool = False) -> np.ndarr
 
 
 def finite_diagonal(name: str, values) -> np.ndarray:
-    """A diagonal as a 1-D float array of finite values (no range check: the theory also takes
-    gains that no controller would run with)."""
+    """A diagonal as a 1-D float array of finite values, with no range check.
+
+    The theory also takes gains that no controller would run with.
+    """
     try:
         arr = np.asarray(values, dtype=float).reshape(-1)
     except (TypeError, ValueError):
@@ -165,7 +167,7 @@ class Controller(ABC):
         return 0
 
     def initial_state(self) -> np.ndarray:
-        """z at t = 0 (zeros: integrals and adaptive weights start at zero)."""
+        """The state z at t = 0 (zeros: integrals and adaptive weights start at zero)."""
         return np.zeros(self.state_dim)
 
     @property
@@ -202,9 +204,11 @@ class Controller(ABC):
 
     def object_law(self, meas: Measurement, ref: Reference, u: np.ndarray, force_ki=None,
                    state_rate: np.ndarray | None = None) -> ControlLaw:
-        """The torques that apply the object-space wrench ``u`` [N, N m] through the grasps, eq. (34):
+        """The torques that apply the object-space wrench ``u`` [N, N m] through the grasps, eq. (34).
+
         ``tau = J_e^T [F_Id + (J_o^T)^+ u]``; with ``force_ki`` (K_I, 1 or mn values) also the
-        internal-force feedback (35), ``- J_e^T K_I (F_I - F_Id)``."""
+        internal-force feedback (35), ``- J_e^T K_I (F_I - F_Id)``.
+        """
         if force_ki is None:
             law = _OBJECT_LAW
         else:
@@ -213,8 +217,10 @@ class Controller(ABC):
 
     # -------------------------------------------------------------- record
     def parameters(self) -> dict[str, list]:
-        """The adjustable parameters (Table 1), name -> values: by default the ``__init__``
-        keyword arguments, read back from the attributes of the same name."""
+        """The adjustable parameters (Table 1), name -> values.
+
+        By default the ``__init__`` keyword arguments, read back from the attributes of the same name.
+        """
         out = {}
         for key in self.accepted_parameters() or ():
             if hasattr(self, key):

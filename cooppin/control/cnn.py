@@ -98,7 +98,8 @@ DEFAULT_SIGMA_TAU = LEAK_RATE * DEFAULT_Q_TAU
 
 
 class ChebyshevBasis:
-    """Chebyshev polynomials of the first kind T_0..T_p, by the recurrence
+    """Chebyshev polynomials of the first kind T_0..T_p, by their recurrence.
+
     T_0 = 1, T_1 = x, T_(k+1) = 2 x T_k - T_(k-1).
 
     Args:
@@ -173,11 +174,11 @@ class FunctionalLinkFeatures:
         return np.kron(np.eye(self.n), phi.reshape(-1, 1))
 
     def Z_M(self, q: np.ndarray) -> np.ndarray:
-        """Z_M(q) of (94) (126 x 3 for the paper)."""
+        """The block-diagonal basis Z_M of (94) at the joint angles q (126 x 3 for the paper)."""
         return self.block_diagonal(self.angle_terms(q))
 
     def Z_C(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """Z_C(q, dq) of (94) (234 x 3 for the paper)."""
+        """The block-diagonal basis Z_C of (94) at the joint angles and rates q, dq (234 x 3 for the paper)."""
         return self.block_diagonal(self.coriolis_terms(q, dq))
 
 
@@ -375,14 +376,17 @@ class CNNController(Controller):
 
     @classmethod
     def accepted_parameters(cls) -> tuple[str, ...] | None:
+        """The keyword names of :meth:`CNNParameters.make`, less ``kin``."""
         return keyword_names(CNNParameters.make, skip=("kin",))
 
     @classmethod
     def from_parameters(cls, kinematics, table=None, model=None):
+        """Build with ``CNNParameters.make(kinematics, **table)`` once :meth:`checked_table` passes (no model used)."""
         return cls(kinematics, CNNParameters.make(kinematics, **cls.checked_table(table)))
 
     @property
     def state_dim(self) -> int:
+        """Length of z: the weights W_M, W_C, W_G, W_tau, then the force integral (2670 for the paper)."""
         return self.layout.size
 
     def signals(self, meas: Measurement, ref: Reference) -> CNNSignals:

@@ -22,8 +22,9 @@ from cooppin.signals import ControlLaw
 
 
 class InternalForceLaw:
-    """Eqs. (34)-(35) with a fixed diagonal K_I (mn values, or None for no force feedback):
-    call it with an object-space command u [N, N m].
+    """Eqs. (34)-(35) with a fixed diagonal K_I (mn values, or None for no force feedback).
+
+    Call it with an object-space command u [N, N m].
 
     Singular J_ei or J_o^T J_o are not checked here (the hot path); the
     simulation loop checks them at every logged sample. With a batch of planar
@@ -39,6 +40,11 @@ class InternalForceLaw:
             self._feedforward = 1.0 + self.K_I
 
     def __call__(self, kin: Kinematics, meas, ref, u: np.ndarray, state_rate: np.ndarray | None = None) -> ControlLaw:
+        """The :class:`~cooppin.signals.ControlLaw` of (34)-(35) for the command ``u`` [N, N m].
+
+        ``tau_free = J_e^T [(I + K_I) F_Id + (J_o^T)^+ u]`` and ``force_gain = -J_e^T K_I N`` (None
+        without K_I); ``state_rate`` is passed through unchanged.
+        """
         JT = kin.joint_jacobian(meas.q).mT  # J_e^T = blockdiag(J_ei^T)
         _, P, Nproj = kin.grasps.force_matrices(meas.pose)  # J_o, (J_o^T)^+, N: eqs. (10), (12), (13)
         tau_free = mv(JT, self._feedforward * ref.F_Id + mv(P, u))

@@ -29,8 +29,11 @@ PAPER_K0, PAPER_K1 = 20.0, 200.0
 
 @dataclass(frozen=True)
 class NPIDGains:
-    """Gains of eqs. (63), (65) and (35): kbar_p, kbar_I, kbar_d, k_0, k_1 (n values each), K_I (mn;
-    None: no internal-force feedback). The same object carries them into Theorem 2 (:mod:`cooppin.theory`)."""
+    """Gains of eqs. (63), (65) and (35).
+
+    kbar_p, kbar_I, kbar_d, k_0, k_1 (n values each), K_I (mn; None: no internal-force feedback).
+    The same object carries them into Theorem 2 (:mod:`cooppin.theory`).
+    """
 
     kp: np.ndarray
     ki: np.ndarray
@@ -81,24 +84,27 @@ class NPIDGains:
 
 
 def scaled_error(e: np.ndarray, de: np.ndarray, k0: np.ndarray, k1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """g = k(e) e of (65) and its time derivative dg/dt (closed form)."""
+    """The scaled error g = k(e) e of (65) and its time derivative dg/dt (closed form)."""
     k1_sech = k1 / np.cosh(e)
     k = (k0 + k1) - k1_sech  # k_0 + k_1 (1 - sech e)
     return k * e, (k + k1_sech * np.tanh(e) * e) * de  # dk/de = k_1 sech(e) tanh(e)
 
 
 class NPIDController(PIDController):
-    """Nonlinear PID (63), (65) with the internal-force law (34)-(35): the PID of
-    :class:`~cooppin.control.pid.PIDController` acting on g = k(e) e, with z = int g."""
+    """Nonlinear PID (63), (65) with the internal-force law (34)-(35).
+
+    The PID of :class:`~cooppin.control.pid.PIDController` acting on g = k(e) e, with z = int g.
+    """
 
     name = "npid"
     gains_type = NPIDGains
 
     def scaled(self, e: np.ndarray, de: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """g = k(e) e of (65) and dg/dt."""
+        """The scaled error g = k(e) e of (65) and dg/dt, per task coordinate."""
         return scaled_error(e, de, self.gains.k0, self.gains.k1)
 
     def parameters(self) -> dict[str, list]:
+        """The gains kbar_p, kbar_I, kbar_d, k_0, k_1 by the paper's names (no Gammas), and K_I when it is set."""
         g = self.gains
         out = {"kbar_p": g.kp.tolist(), "kbar_I": g.ki.tolist(), "kbar_d": g.kd.tolist(), "k_0": g.k0.tolist(),
                "k_1": g.k1.tolist()}

@@ -25,9 +25,10 @@ PAPER_KP, PAPER_KI, PAPER_KD, PAPER_FORCE_KI = 800.0, 100.0, 200.0, 100.0
 
 @dataclass(frozen=True)
 class PIDGains:
-    """Gains of eq. (28) and (35): kappa_p [N/m], kappa_I [N/(m s)], kappa_d [N s/m]
-    (per task coordinate, n values) and K_I [-] (per grasp wrench component, mn values;
-    None: no internal-force feedback).
+    """Gains of eq. (28) and (35).
+
+    kappa_p [N/m], kappa_I [N/(m s)], kappa_d [N s/m] (per task coordinate, n values)
+    and K_I [-] (per grasp wrench component, mn values; None: no internal-force feedback).
 
     The same object carries the gains into the stability conditions of
     :mod:`cooppin.theory` (Lemma 1, Theorem 1), which use kappa_p, kappa_I, kappa_d.
@@ -92,14 +93,17 @@ class PIDController(Controller):
 
     @classmethod
     def accepted_parameters(cls) -> tuple[str, ...] | None:
+        """The keyword names of ``gains_type.make`` less ``n`` and ``m`` (the gains, K_I included)."""
         return keyword_names(cls.gains_type.make, skip=("n", "m"))
 
     @classmethod
     def from_parameters(cls, kinematics, table=None, model=None):
+        """Build with ``gains_type.make(n, m, **table)`` once :meth:`checked_table` passes (no model used)."""
         return cls(kinematics, cls.gains_type.make(kinematics.n, kinematics.m, **cls.checked_table(table)))
 
     @property
     def state_dim(self) -> int:
+        """n: z is the integral of the (scaled) tracking error, one entry per task coordinate."""
         return self.kin.n
 
     def scaled(self, e: np.ndarray, de: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -107,17 +111,20 @@ class PIDController(Controller):
         return e, de
 
     def command(self, g, dg, z) -> np.ndarray:
-        """u = kappa_d dg + kappa_p g + kappa_I z: eq. (28) with g = e, eq. (63) with g = k(e) e."""
+        """The wrench u = kappa_d dg + kappa_p g + kappa_I z [N, N m]: eq. (28) with g = e, (63) with g = k(e) e."""
         gains = self.gains
         return gains.kd * dg + gains.kp * g + gains.ki * z
 
     def law(self, meas, ref, z) -> ControlLaw:
+        """The :meth:`command` on the scaled error, applied through (34)-(35), with dz/dt = g as ``state_rate``."""
         g, dg = self.scaled(*tracking_error(self.kin, ref, meas))
         return self._force_law(self.kin, meas, ref, self.command(g, dg, z), state_rate=g)
 
     def state_derivative(self, meas, ref, z, F_e) -> np.ndarray:
+        """The rate dz/dt = g, the scaled tracking error (e itself for the linear PID); F_e is not used."""
         return self.scaled(*tracking_error(self.kin, ref, meas))[0]
 
     def parameters(self) -> dict[str, list]:
+        """The gains by the paper's names (:meth:`PIDGains.to_dict`), and K_I when force feedback is on."""
         g = self.gains
         return {**g.to_dict(), **({} if g.force_ki is None else {"K_I": g.force_ki.tolist()})}

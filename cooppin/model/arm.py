@@ -394,8 +394,10 @@ class Arm:
         return ik.solve(self, pose, seed, branch, tol, max_iter)
 
     def closed_form_ik(self, pose: np.ndarray, seed: np.ndarray | None = None, branch: int | str | None = None):
-        """The closed-form planar 3R solution for one pose (3) or a batch (B x 3), without the
-        residual check (see :func:`cooppin.model.ik.closed_form`)."""
+        """The closed-form planar 3R solution for one pose (3) or a batch (B x 3).
+
+        Without the residual check (see :func:`cooppin.model.ik.closed_form`).
+        """
         return ik.closed_form(self, pose, seed, branch)
 
     def closed_form_ik_floats(self, pose: Sequence[float], seed: Sequence[float] | None,

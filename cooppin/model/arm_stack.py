@@ -92,15 +92,19 @@ class ArmStack:
         self._zero = np.zeros(self.N)
 
     def terms(self, q: np.ndarray, dq: np.ndarray) -> StackedTerms:
-        """:class:`StackedTerms` at (q, dq), stacked N-vectors (float64, not checked), or at
-        each row of batches B x N (planar arms only: results get a leading batch axis)."""
+        """:class:`StackedTerms` at (q, dq), stacked N-vectors (float64, not checked).
+
+        Or at each row of batches B x N (planar arms only: results get a leading batch axis).
+        """
         D, J, poses = self.positions(q)
         h, dJdq = self.rates(q, dq)
         return StackedTerms(D, h, J, dJdq, poses)
 
     def positions(self, q: np.ndarray, with_poses: bool = True):
-        """(D, J_e, end-effector poses) at q, the terms that need no velocity (see :meth:`terms`);
-        the poses are None unless ``with_poses``."""
+        """(D, J_e, end-effector poses) at q, the terms that need no velocity (see :meth:`terms`).
+
+        The poses are None unless ``with_poses``.
+        """
         if q.ndim == 2:
             return self._positions_batch(q, with_poses)
         model, data = self.model, self.data
@@ -199,10 +203,10 @@ class ArmStack:
         return h, dJdq
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
-        """J_e(q) = blockdiag(J_ei), mn x N (B x mn x N for a batch); the latest
-        :meth:`terms`, :meth:`positions` or :meth:`jacobian` result is reused at the same q.
+        """J_e(q) = blockdiag(J_ei), mn x N (B x mn x N for a batch).
 
-        The array is shared with those calls' results: read it, do not modify it.
+        The latest :meth:`terms`, :meth:`positions` or :meth:`jacobian` result is reused at
+        the same q. The array is shared with those calls' results: read it, do not modify it.
         """
         key = array_key(q)
         if key != self._jac_key:
@@ -222,8 +226,10 @@ class ArmStack:
 
 
 def _distinct_rows(*arrays: np.ndarray) -> tuple[list[int], np.ndarray]:
-    """The first index of each distinct row of the arrays side by side, and for every row the
-    position of its distinct row among those."""
+    """The first index of each distinct row of the arrays side by side, and each row's distinct row.
+
+    The second result gives, for every row, the position of its distinct row among those firsts.
+    """
     table = np.concatenate(arrays, axis=1) if len(arrays) > 1 else np.ascontiguousarray(arrays[0])
     raw, width = table.tobytes(), table.shape[1] * table.itemsize
     seen: dict[bytes, int] = {}

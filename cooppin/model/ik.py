@@ -97,8 +97,9 @@ def solve(arm: Arm, pose, seed=None, branch: int | str | None = None, tol: float
 
 
 def closed_form(arm: Arm, pose: np.ndarray, seed: np.ndarray | None = None, branch: int | str | None = None):
-    """The closed-form planar 3R solution of :func:`solve`, for one pose (3) or a batch (B x 3),
-    without the forward-kinematics residual check (for callers that check the closure
+    """The closed-form planar 3R solution of :func:`solve`, for one pose (3) or a batch (B x 3).
+
+    Without the forward-kinematics residual check (for callers that check the closure
     themselves). ``seed``: one q (3) or one per pose. Each distinct pose is solved once by
     :func:`closed_form_floats` (a finite-difference Jacobian's batch repeats poses).
 
@@ -172,8 +173,9 @@ def closed_form_floats(arm: Arm, pose: Sequence[float], seed: Sequence[float] | 
 
 
 def damped_least_squares(arm: Arm, pose, seed, tol: float, max_iter: int) -> np.ndarray:
-    """Levenberg-Marquardt on the task-space error: damping shrinks after a
-    step that lowers the error and grows after one that does not.
+    """Levenberg-Marquardt on the task-space error.
+
+    The damping shrinks after a step that lowers the error and grows after one that does not.
 
     Raises:
         KinematicsError: If it does not converge (unreachable, or a bad seed).

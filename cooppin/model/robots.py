@@ -1,5 +1,4 @@
-"""Find a robot's URDF: a file path, a URDF shipped with cooppin, or a robot of
-example-robot-data.
+"""Find a robot's URDF: a file path, a URDF shipped with cooppin, or a robot of example-robot-data.
 
 example-robot-data 6 ships data only (its Python loaders were removed), under
 ``<site-packages>/cmeel.prefix/share/example-robot-data/robots``. cooppin finds

@@ -83,8 +83,10 @@ class Prepared(ABC):
 
 
 class Plant(ABC):
-    """Interface shared by :class:`~cooppin.plants.FullOrderPlant` and
-    :class:`~cooppin.plants.ReducedPlant`."""
+    """Interface shared by the plants.
+
+    :class:`~cooppin.plants.FullOrderPlant` and :class:`~cooppin.plants.ReducedPlant` implement it.
+    """
 
     #: Short name used in records and on the command line.
     name: str
@@ -102,8 +104,10 @@ class Plant(ABC):
 
     @abstractmethod
     def initial_state(self, q0, pose0, velocity0=None) -> np.ndarray:
-        """State for joint positions ``q0`` (closing the chain at ``pose0``) and
-        payload velocity ``velocity0`` (default zero; joint velocities follow (22))."""
+        """State for joint positions ``q0`` (closing the chain at ``pose0``).
+
+        The payload velocity is ``velocity0`` (default zero); the joint velocities follow (22).
+        """
 
     @abstractmethod
     def prepare(self, t: float, state: np.ndarray, tau_d=None) -> Prepared:

@@ -1,6 +1,7 @@
-"""The full-order plant: every joint of every arm plus the payload, the grasps
-as bilateral constraints. It is the independent truth: it never uses M_c, C_c
-or G_c of eq. (25), and its constraint forces are the grasp wrenches F_e.
+"""The full-order plant: every joint of every arm plus the payload, the grasps as bilateral constraints.
+
+It is the independent truth: it never uses M_c, C_c or G_c of eq. (25), and its
+constraint forces are the grasp wrenches F_e.
 
 At each evaluation it solves the constrained equations of motion (a KKT
 system built from each arm's D_i, C_i, G_i, J_ei, dJ_ei from Pinocchio and the
@@ -73,9 +74,11 @@ class FullOrderPlant(Plant):
 
     @property
     def state_dim(self) -> int:
+        """2N + coord_dim + n: ``[q, payload coordinates (3 planar, 7 spatial), dq, dx_o]``."""
         return 2 * self.system.N + self._nc + self.system.n
 
     def initial_state(self, q0, pose0, velocity0=None) -> np.ndarray:
+        """``[q0, coordinates of pose0, dq0, velocity0]``, with dq0 from (22) for the payload velocity."""
         s = self.system
         v0 = np.zeros(s.n) if velocity0 is None else np.asarray(velocity0, dtype=float)
         qs = s._per_arm(q0)
@@ -87,9 +90,11 @@ class FullOrderPlant(Plant):
         return state[..., self._iq], state[..., self._ix], state[..., self._idq], state[..., self._iv]
 
     def payload_coords(self, state: np.ndarray) -> np.ndarray:
+        """The entries after q (3 planar, 7 spatial), a view; of each state of a batch too."""
         return state[..., self._ix]
 
     def measure(self, state: np.ndarray) -> Measurement:
+        """Copies of q, dq and dx_o from the state, and the payload pose of its coordinates."""
         q, xc, dq, v = self.split_state(state)
         return Measurement(q=q.copy(), dq=dq.copy(), pose=self.system.task.from_coords(xc), velocity=v.copy())
 
@@ -129,6 +134,7 @@ class FullOrderPlant(Plant):
         return K, b, (pose, q, dq, v, e_p, e_v)
 
     def prepare(self, t: float, state: np.ndarray, tau_d=None) -> _FullPrepared:
+        """The :meth:`kkt` system at ``state`` solved for tau = 0 and each unit torque (``t`` is not used)."""
         return _FullPrepared(self, state, tau_d)
 
 

@@ -57,9 +57,11 @@ class ReducedPlant(Plant):
 
     @property
     def state_dim(self) -> int:
+        """coord_dim + n: ``[payload coordinates (3 planar, 7 spatial), dx_o]``."""
         return self._nc + self.system.n
 
     def initial_state(self, q0, pose0, velocity0=None) -> np.ndarray:
+        """``[coordinates of pose0, velocity0]``; q0 sets the IK seeds and the elbow branches kept from then on."""
         s = self.system
         qs = s._per_arm(q0)
         self._seeds = tuple(q.copy() for q in qs)
@@ -68,11 +70,13 @@ class ReducedPlant(Plant):
         return np.concatenate([s.task.to_coords(pose0), v0])
 
     def payload_coords(self, state: np.ndarray) -> np.ndarray:
+        """The first coord_dim entries of one state vector (a view)."""
         return state[: self._nc]
 
     def joint_positions(self, pose, targets=None) -> np.ndarray:
-        """Stacked q (N, or B x N for a batch of planar poses) from x_o by IK, on the
-        branches of the initial state, continuous in time.
+        """Stacked q (N, or B x N for a batch of planar poses) from x_o by IK.
+
+        On the branches of the initial state, continuous in time.
 
         Planar 3R arms use the closed form, whose residual the plant reports as its
         closure gap; other arms use
@@ -98,9 +102,11 @@ class ReducedPlant(Plant):
                                for i, (a, seed, branch) in enumerate(zip(s.arms, seeds, branches))], axis=-1)
 
     def measure(self, state: np.ndarray) -> Measurement:
+        """The measurement of :meth:`prepare` at ``state``: q by IK, dq by (22) (the IK seeds move as in a run)."""
         return self.prepare(0.0, state).measurement
 
     def prepare(self, t: float, state: np.ndarray, tau_d=None) -> _ReducedPrepared:
+        """Eq. (25) at ``state``, q by IK and dq by (22): ddx_o and F_e affine in tau (``t`` is not used)."""
         return _ReducedPrepared(self, state, tau_d)
 
 

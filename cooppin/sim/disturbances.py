@@ -1,5 +1,7 @@
-"""Disturbance torques tau_d(t), injected on every arm (the plant's truth only;
-controllers never see them)."""
+"""Disturbance torques tau_d(t), injected on every arm.
+
+They are the plant's truth only: controllers never see them.
+"""
 
 from __future__ import annotations
 
@@ -36,15 +38,18 @@ class NoDisturbance(Disturbance):
     kind = "none"
 
     def __call__(self, t):
+        """Zeros, one per joint of every arm (N) [N m]."""
         return np.zeros(sum(self.dofs))
 
     def to_dict(self):
+        """``{"kind": "none"}`` (the joint counts come from the arms)."""
         return {"kind": self.kind}
 
 
 @dataclass(frozen=True)
 class PaperDisturbance(Disturbance):
-    """Eq. (98) on every arm, times ``scale``:
+    """Eq. (98) on every arm, times ``scale``.
+
     ``tau_d,i(t) = scale [2 + cos 2t, sin t + cos t, 2 + 2 sin 2t]`` [N m].
 
     Defined for 3-joint arms (the paper's); other arms need another kind.
@@ -62,10 +67,12 @@ class PaperDisturbance(Disturbance):
             raise ScenarioError(f"disturbance scale must be finite, got {self.scale}")
 
     def __call__(self, t):
+        """Eq. (98) times ``scale``, the same three torques on every arm [N m]."""
         one = [2.0 + math.cos(2 * t), math.sin(t) + math.cos(t), 2.0 + 2.0 * math.sin(2 * t)]
         return self.scale * np.array(one * len(self.dofs))
 
     def to_dict(self):
+        """``{"kind": "paper", "scale": scale}`` (the joint counts come from the arms)."""
         return {"kind": self.kind, "scale": self.scale}
 
 
@@ -91,10 +98,12 @@ class SinusoidalDisturbance(Disturbance):
             object.__setattr__(self, name, tuple(arr.tolist()))
 
     def __call__(self, t):
+        """``bias + amplitude sin(omega t + phase)``, joint by joint (N) [N m]."""
         return np.asarray(self.bias) + np.asarray(self.amplitude) * np.sin(
             np.asarray(self.omega) * t + np.asarray(self.phase))
 
     def to_dict(self):
+        """The kind and the N values of bias, amplitude, omega [rad/s] and phase [rad], as lists."""
         return {"kind": self.kind, "bias": list(self.bias), "amplitude": list(self.amplitude),
                 "omega": list(self.omega), "phase": list(self.phase)}
 

@@ -1,5 +1,4 @@
-"""Integrators: scipy's adaptive solvers (stepped one step at a time) and a
-fixed-step classical RK4.
+"""Integrators: scipy's adaptive solvers (stepped one step at a time) and a fixed-step classical RK4.
 
 The paper's closed loop under the nonlinear PID is stiff (fastest eigenvalue
 about -2400 1/s near zero error, docs/design.md, the second numerical trap): explicit RK4 is stable only
@@ -77,6 +76,7 @@ class IntegratorSpec:
             raise OptionError("integrator rk4 needs a step > 0 s (e.g. --step 2e-4)")
 
     def to_dict(self) -> dict:
+        """The method, tolerances and step as a plain dict (for run records)."""
         return asdict(self)
 
 
@@ -103,6 +103,7 @@ class Counted:
         self.limit = limit
 
     def __call__(self, t, y):
+        """``fun(t, y)``, counted; SimulationError once the count passes ``limit``."""
         self.count += 1
         if self.limit is not None and self.count > self.limit:
             raise SimulationError(
@@ -122,13 +123,14 @@ def integrate(
     on_progress: Callable[[float], None] | None = None,
     jac: Callable[[float, np.ndarray], np.ndarray] | None = None,
 ) -> IntegrationStats:
-    """Integrate ``dy/dt = fun(t, y)`` from 0 to ``duration``, calling
-    ``on_sample(t, y)`` at each of ``sample_times`` (ascending, in [0, duration]).
+    """Integrate ``dy/dt = fun(t, y)`` from 0 to ``duration`` [s].
+
+    ``on_sample(t, y)`` is called at each of ``sample_times`` (ascending, in [0, duration]).
     ``jac(t, y)``, d fun / dy, is given to the implicit methods (lsoda, radau,
     bdf), which otherwise make their own finite differences with ``fun``.
 
-    Exceptions from ``fun`` or ``on_sample`` propagate; ``stats`` (passed in
-    the exception's ``stats`` attribute for cooppin errors) says how far it got.
+    Exceptions from ``fun`` or ``on_sample`` propagate, interrupts included; each carries
+    a ``stats`` attribute that says how far the integration got.
     """
     counted = Counted(fun, limit=int(MAX_EVALUATIONS_PER_SECOND * max(duration, 0.05)))
     stats = IntegrationStats()

@@ -106,6 +106,7 @@ class RunResult:
 
     @property
     def ok(self) -> bool:
+        """True when the run reached its end (status ``"ok"``)."""
         return self.status == "ok"
 
 
@@ -138,8 +139,9 @@ class Simulation:
     # ----------------------------------------------------------- one instant
     @property
     def batched(self) -> bool:
-        """True when the plant evaluates a batch of states in one vectorised pass (the
-        controller too, or else once per state of the batch: see :attr:`batching`).
+        """True when the plant evaluates a batch of states in one vectorised pass.
+
+        The controller too, or else once per state of the batch: see :attr:`batching`.
         """
         return self.plant.supports_batch
 
@@ -176,6 +178,7 @@ class Simulation:
                          for i in range(z.shape[0])])
 
     def reference(self, t: float) -> Reference:
+        """The reference at t [s]: x_od as a task-space pose, dx_od, ddx_od of the trajectory, and F_Id."""
         x, dx, ddx = self.trajectory.sample(t)
         return Reference(t=t, x=self.system.task.from_vector(x), dx=dx, ddx=ddx, F_Id=self.F_Id)
 
@@ -188,8 +191,10 @@ class Simulation:
 
     def _solve(self, t: float, y: np.ndarray, ref: Reference | None = None,
                tau_d: np.ndarray | None = None) -> tuple[Reference, Any, Prepared, Measurement, np.ndarray, np.ndarray]:
-        """One closed-loop evaluation at (t, y); ``y`` may be a batch (B x dim) when :attr:`batched`,
-        with ``ref`` and ``tau_d`` then one for all rows or stacked per row.
+        """One closed-loop evaluation at (t, y).
+
+        ``y`` may be a batch (B x dim) when :attr:`batched`, with ``ref`` and ``tau_d`` then one
+        for all rows or stacked per row.
         """
         xp, z = y[..., : self._np], y[..., self._np :]
         shared_ref = ref is None
@@ -217,8 +222,9 @@ class Simulation:
         return np.concatenate([prep.derivative(tau), dz])
 
     def closed_loop_batch(self, t: float, ys: np.ndarray) -> np.ndarray:
-        """:meth:`closed_loop` at one t for each row of ``ys`` (B x dim): one vectorised
-        pass when :attr:`batched`, else row by row.
+        """:meth:`closed_loop` at one t for each row of ``ys`` (B x dim).
+
+        One vectorised pass when :attr:`batched`, else row by row.
         """
         if not self.batched:
             return np.stack([self.closed_loop(t, y) for y in ys])
@@ -226,9 +232,9 @@ class Simulation:
         return np.concatenate([prep.derivative(tau), dz], axis=-1)
 
     def jacobian(self, t: float, y: np.ndarray) -> np.ndarray:
-        """d/dy of :meth:`closed_loop` by forward differences, all columns in one
-        :meth:`closed_loop_batch` (what the implicit integrators' Newton iterations need).
+        """d/dy of :meth:`closed_loop` by forward differences, all columns in one :meth:`closed_loop_batch`.
 
+        This is what the implicit integrators' Newton iterations need.
         Column j uses the step ``sqrt(eps) max(|y_j|, 1)``: the truncation error
         is then about that step times the second derivative, the rounding error
         about ``sqrt(eps) |f|``, both far below what a Newton iteration notices.
@@ -369,8 +375,10 @@ class Simulation:
         )
 
     def _samples(self, ts: list[float], ys: np.ndarray, worst: dict) -> tuple[dict[str, np.ndarray], Exception | None]:
-        """Logged rows (B x width per quantity) for the states ``ys`` at times ``ts``, up to
-        the first bad one (non-finite, or J_ei or J_o^T J_o singular), and that one's error.
+        """Logged rows (B x width per quantity) for the states ``ys`` at times ``ts``, up to the first bad one.
+
+        A bad state is non-finite, or has J_ei or J_o^T J_o singular; its error is returned
+        with the rows (None when every state is good).
         """
         if self.batched:
             ref, tau_d = self._references(ts)

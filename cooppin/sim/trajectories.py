@@ -35,6 +35,7 @@ class Trajectory(ABC):
         """The parameters that rebuild this trajectory (for run records)."""
 
     def to_dict(self) -> dict:
+        """``{"kind": kind, **params()}``: the scenario table that rebuilds this trajectory."""
         return {"kind": self.kind, **self.params()}
 
 
@@ -45,6 +46,7 @@ class PaperCase1(Trajectory):
     kind = "paper_case1"
 
     def sample(self, t):
+        """Eq. (99) with its derivatives by the quotient rule [m, m/s, m/s^2]; theta stays 0."""
         s, c = math.sin(t), math.cos(t)
         s4, c4 = math.sin(t + 4.0), math.cos(t + 4.0)
         # x = N / M with N = 0.5 cos(t+4), M = 1 + sin^2 t
@@ -60,6 +62,7 @@ class PaperCase1(Trajectory):
         return np.array([x, y + 1.65, 0.0]), np.array([dx, dy, 0.0]), np.array([ddx, ddy, 0.0])
 
     def params(self):
+        """No parameters: eq. (99) is fixed."""
         return {}
 
 
@@ -70,6 +73,7 @@ class PaperCase2(Trajectory):
     kind = "paper_case2"
 
     def sample(self, t):
+        """Eq. (100) with its derivatives, term by term [m, m/s, m/s^2]; theta stays 0."""
         a = 0.125
         s11, c11 = math.sin(11 * t), math.cos(11 * t)
         s2, c2 = math.sin(2 * t), math.cos(2 * t)
@@ -82,11 +86,12 @@ class PaperCase2(Trajectory):
         )
 
     def params(self):
+        """No parameters: eq. (100) is fixed."""
         return {}
 
 
 def _quotient(N, dN, ddN, M, dM, ddM):
-    """f = N/M and its first two derivatives."""
+    """The quotient f = N/M and its first two derivatives in t."""
     f = N / M
     df = (dN - f * dM) / M
     ddf = (ddN - 2.0 * df * dM - f * ddM) / M
@@ -105,10 +110,12 @@ class Constant(Trajectory):
         object.__setattr__(self, "dim", len(self.value))
 
     def sample(self, t):
+        """The constant value, with zero velocity and acceleration, at every t."""
         x = np.array(self.value)
         return x, np.zeros_like(x), np.zeros_like(x)
 
     def params(self):
+        """``{"value": [...]}``, the constant pose."""
         return {"value": list(self.value)}
 
 
@@ -145,6 +152,7 @@ class SumOfSines(Trajectory):
         object.__setattr__(self, "_arrays", (off, *arrays))
 
     def sample(self, t):
+        """The sums and their derivatives, term by term (per coordinate: its unit, per s, per s^2)."""
         off, amp, om, ph = self._arrays
         arg = om * t + ph
         x = off + np.sum(amp * np.sin(arg), axis=1)
@@ -153,6 +161,7 @@ class SumOfSines(Trajectory):
         return x, dx, ddx
 
     def params(self):
+        """The offset, amplitude, omega [rad/s] and phase [rad] as lists (the last three n x J)."""
         off, amp, om, ph = self._arrays
         return {"offset": off.tolist(), "amplitude": amp.tolist(), "omega": om.tolist(), "phase": ph.tolist()}
 
@@ -207,6 +216,7 @@ class FigureEight(Trajectory):
         object.__setattr__(self, "_R0", pin.rpy.rpyToMatrix(np.asarray(self.rpy, dtype=float)))
 
     def sample(self, t):
+        """(position [m], rotation vector of R(t) [rad]), then the world-aligned (v, psi' z) and (a, psi'' z)."""
         import pinocchio as pin
 
         w = self.omega
@@ -225,6 +235,7 @@ class FigureEight(Trajectory):
         return x, np.concatenate([v, [0.0, 0.0, dpsi]]), np.concatenate([acc, [0.0, 0.0, ddpsi]])
 
     def params(self):
+        """Every field, with ``center`` and ``rpy`` as lists."""
         return {"center": list(self.center), "a": self.a, "b": self.b, "omega": self.omega, "tilt": self.tilt,
                 "yaw": self.yaw, "omega_yaw": self.omega_yaw, "rpy": list(self.rpy)}
 

@@ -1,5 +1,7 @@
-"""The closed-chain layer: payload (9), grasp map (10)-(14), and the
-object-space model (25) of m arms holding one payload."""
+"""The closed-chain layer of m arms holding one payload.
+
+Payload (9), grasp map (10)-(14), and the object-space model (25).
+"""
 
 from cooppin.system.conditioning import JE_COND_MAX, JOJ_COND_MAX, condition_numbers
 from cooppin.system.cooperative import (

@@ -1,5 +1,6 @@
-"""The closed chain of m arms rigidly holding one payload, reduced to object
-space: eqs. (19)-(25) and the grasp forces of (1), (9), (11)-(14).
+"""The closed chain of m arms rigidly holding one payload, reduced to object space.
+
+Eqs. (19)-(25) and the grasp forces of (1), (9), (11)-(14).
 
 For arm i let ``A_i = J_ei^-1 J_oi`` (n_i x n), so that eq. (22) is
 ``dq_i = A_i dx_o`` and eq. (23) is ``ddq_i = A_i ddx_o + dA_i dx_o`` with
@@ -66,7 +67,7 @@ class ClosedChainTerms:
     G_o: np.ndarray
 
     def u(self, tau: Sequence[np.ndarray]) -> np.ndarray:
-        """u = J_o^T J_e^-T tau of eq. (25)."""
+        """The object-space wrench u = J_o^T J_e^-T tau of eq. (25), from per-arm torques [N, N m]."""
         return sum(A.T @ t for A, t in zip(self.A, tau))
 
 
@@ -102,7 +103,7 @@ class ObjectSpaceDynamics:
     rhs0: np.ndarray
 
     def u(self, tau: np.ndarray) -> np.ndarray:
-        """u = J_o^T J_e^-T tau = A^T tau of eq. (25)."""
+        """The object-space wrench u = J_o^T J_e^-T tau = A^T tau of eq. (25), from stacked torques [N, N m]."""
         return mv(self.A.mT, tau)
 
 
@@ -119,10 +120,17 @@ def object_space_dynamics(J_e_inv: np.ndarray, A: np.ndarray, dq: np.ndarray, D:
     """Eq. (25) assembled from the stacked arm terms: the one place that forms M_c and its right side.
 
     Args:
-        J_e_inv, A, dq: From :func:`velocity_map`.
-        D: blockdiag(D_i) [kg m^2]; ``h``: stacked C_i dq_i + G_i [N m]; ``dJdq``: stacked dJ_ei dq_i.
-        dJ_o: dJ_o/dt (mn x n); ``velocity``: dx_o; ``tau_d``: stacked disturbance torques (N).
-        D_o: The payload's D_o; ``payload_bias``: its C_o dx_o + G_o.
+        J_e_inv: blockdiag(J_ei^-1), N x mn, from :func:`velocity_map`.
+        A: ``J_e^-1 J_o`` (N x n), from :func:`velocity_map`.
+        dq: The joint velocities A dx_o of eq. (22) (N), from :func:`velocity_map`.
+        D: blockdiag(D_i) [kg m^2].
+        h: Stacked C_i dq_i + G_i [N m].
+        dJdq: Stacked dJ_ei dq_i [m/s^2, rad/s^2].
+        dJ_o: dJ_o/dt (mn x n).
+        velocity: The payload velocity dx_o [m/s, rad/s].
+        tau_d: Stacked disturbance torques (N) [N m].
+        D_o: The payload's D_o [kg, kg m^2].
+        payload_bias: The payload's C_o dx_o + G_o [N, N m].
     """
     dAv = mv(J_e_inv, mv(dJ_o, velocity) - dJdq)  # dA dx_o, eq. (23)
     AT = A.mT
@@ -181,6 +189,7 @@ class CooperativeSystem:
 
     @property
     def joint_slices(self) -> tuple[slice, ...]:
+        """Each arm's slice of a stacked joint vector (length N), in arm order."""
         return tuple(self._slices)
 
     # -------------------------------------------------------- kinematics

@@ -110,8 +110,10 @@ class GraspMap:
         return self.kinematics.jacobian_derivatives(pose, velocity)
 
     def stacked_kinematics(self, pose, velocity: np.ndarray):
-        """(J_o, dJ_o/dt, gripper poses) in one pass (the hot path): J_o of eq. (10) and its time
-        derivative, mn x n each; the gripper poses as an m x 3 array (planar) or a list of ``pin.SE3``.
+        """(J_o, dJ_o/dt, gripper poses) in one pass (the hot path).
+
+        J_o of eq. (10) and its time derivative, mn x n each; the gripper poses as an m x 3 array
+        (planar) or a list of ``pin.SE3``.
 
         Planar poses and velocities may be batches (B x 3): every result then has a leading batch axis.
         """

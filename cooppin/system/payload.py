@@ -1,4 +1,5 @@
-"""The payload: a rigid body whose motion is eq. (9),
+"""The payload: a rigid body whose motion is eq. (9).
+
 ``D_o(x_o) ddx_o + C_o(x_o, dx_o) dx_o + G_o(x_o) = F_o``.
 
 Velocities are world-aligned: planar (vx, vy, wz); spatial (v, w) with v the
@@ -71,6 +72,7 @@ class Payload:
 
     @property
     def dim(self) -> int:
+        """The task dimension n (3 planar, 6 spatial)."""
         return self.task.dim
 
     def mass_matrix(self, pose) -> np.ndarray:

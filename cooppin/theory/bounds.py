@@ -103,9 +103,11 @@ class Region:
         return np.array([self.position_margin] * task.position_dims + [self.angle_margin] * task.angle_dims)
 
     def velocity_half_widths(self, dx: np.ndarray) -> np.ndarray:
+        """Half-widths of the velocity box about ``dx``: ``velocity_fraction |dx| + velocity_offset`` [m/s, rad/s]."""
         return self.velocity_fraction * np.abs(dx) + self.velocity_offset
 
     def to_dict(self) -> dict:
+        """The region's fields, JSON-ready, under names that carry their units."""
         return {"horizon_s": self.horizon, "position_margin_m": self.position_margin,
                 "angle_margin_rad": self.angle_margin, "velocity_fraction": self.velocity_fraction,
                 "velocity_offset": self.velocity_offset}
@@ -271,12 +273,13 @@ class BoundsEstimate:
     M_c_samples: np.ndarray = field(repr=False)
 
     def to_dict(self) -> dict:
+        """Bounds, extras, where, sampling and region, JSON-ready (not the M_c samples)."""
         return {"bounds": self.bounds.to_dict(), "extras": self.extras, "where": self.where,
                 "sampling": self.sampling, "region": self.region.to_dict()}
 
 
 def _dense_sup(f, horizon: float, samples: int) -> tuple[float, float]:
-    """sup of f over [0, horizon] from ``samples`` + 1 grid points, polished around the 5 best local maxima."""
+    """The sup of f over [0, horizon] from ``samples`` + 1 grid points, polished around the 5 best local maxima."""
     t = np.linspace(0.0, horizon, samples + 1)
     vals = np.array([f(ti) for ti in t])
     h = t[1] - t[0]

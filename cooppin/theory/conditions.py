@@ -81,8 +81,10 @@ class Bounds:
 
     @property
     def beta0(self) -> float:
-        """Eq. (B5), with J_M read as V_M:
-        ``beta0 = xi_M A_M + sigma_max(J_o)/xi_Je_min (xi_G + xi_tau) + xi_Go + L0 V_M^2``."""
+        """beta0 of eq. (B5), with J_M read as V_M.
+
+        ``beta0 = xi_M A_M + sigma_max(J_o)/xi_Je_min (xi_G + xi_tau) + xi_Go + L0 V_M^2``.
+        """
         return (self.xi_M * self.A_M + self.sigma_max_Jo / self.xi_Je_min * (self.xi_G + self.xi_tau)
                 + self.xi_Go + self.L0 * self.V_M**2)
 
@@ -121,6 +123,8 @@ class LemmaValues:
 def lemma(bounds: Bounds, kp, ki, kd, mu) -> LemmaValues:
     """Lemma 1, eqs. (40)-(46) (and (73)-(79) with the Gammas of the nonlinear PID).
 
+    The values computed::
+
         s1 = mu (lmin(kp) - lmax(kd)) - mu xi_M - (1 - mu) lmax(kI)          (40)
         s2 = lmin(kp) - mu xi_M - lmax(kI)                                    (41)
         s3 = (1 + mu) lmax(kI) + mu (lmax(kp) + lmax(kd)) + (1 + 2 mu) mu xi_M (45)
@@ -143,6 +147,8 @@ def lemma(bounds: Bounds, kp, ki, kd, mu) -> LemmaValues:
 
 def P_matrix(M_c: np.ndarray, kp, ki, kd, mu: float) -> np.ndarray:
     """P of eq. (37) (or P-bar of (70) with the Gammas), 3n x 3n; M_c may be stacked (..., n, n).
+
+    The matrix, with M = M_c::
 
         P = 1/2 [[mu kp + mu kI + mu^2 M, mu kd + kI + mu^2 M, mu M],
                  [mu kd + kI + mu^2 M,    mu kd + kp + mu^2 M, mu M],
@@ -229,7 +235,9 @@ def _eigs(kp, ki, kd, n: int, mu) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def pid_psi(bounds: Bounds, gains: LinearGains, mu) -> PsiValues:
-    """Eq. (57), linear PID:
+    """psi0, psi1, psi2 of eq. (57), linear PID.
+
+    The values computed::
 
         psi2 = lmax(Q2) L0 + mu^-1 lmax(Q2) L0
         psi1 = lmin(H) - lmax(Q1) xi_M - lmax(Q2) L0 V_M - 2 mu^-1 L0 V_M lmax(Q2)
@@ -245,7 +253,9 @@ def pid_psi(bounds: Bounds, gains: LinearGains, mu) -> PsiValues:
 
 
 def npid_psi(bounds: Bounds, gains: NonlinearGains, mu) -> PsiValues:
-    """Eq. (87), nonlinear PID (J_M read as V_M; kp = lmax(kbar_p), ..., k1 = lmax(k_1)):
+    """psi0, psi1, psi2 of eq. (87), nonlinear PID (J_M read as V_M; kp = lmax(kbar_p), ..., k1 = lmax(k_1)).
+
+    The values computed::
 
         psi0 = mu^-1 lmax(Q2) beta0
         psi1 = lmin(H) - lmax(Q1) xi_M - lmax(Q2) L0 V_M
@@ -295,7 +305,9 @@ class TheoremValues:
 
 
 def theorem(p: PsiValues, lambda_min_P, lambda_max_P, y0_norm: float) -> TheoremValues:
-    """Theorem 1 (58)-(61), equally Theorem 2 (88)-(91), with r = sqrt(lambda_max(P) / lambda_min(P)):
+    """Theorem 1 (58)-(61), equally Theorem 2 (88)-(91), with r = sqrt(lambda_max(P) / lambda_min(P)).
+
+    Both sides of each condition, and varpi::
 
         (58) psi1 > 2 sqrt(psi0 psi2)
         (59) psi1^2 + psi1 sqrt(psi1^2 - 4 psi0 psi2) > 2 psi0 psi2 (1 + r)
@@ -348,6 +360,7 @@ class Scan:
 
     @property
     def all_hold(self) -> np.ndarray:
+        """len(mu) booleans: every condition of :attr:`holds` at that mu."""
         return np.all(self.holds, axis=0)
 
     @property
@@ -407,8 +420,11 @@ def _pick(s: Scan) -> tuple[int, bool]:
 
 
 def choose_mu(bounds: Bounds, gains: Gains, y0_norm: float, grid: np.ndarray | None = None) -> Choice:
-    """Pick mu in (0, 1/2) (see :class:`Choice`) on ``grid`` (default :func:`mu_grid`), then
-    again on 201 points between the best grid point's neighbours."""
+    """Pick mu in (0, 1/2) (see :class:`Choice`).
+
+    First on ``grid`` (default :func:`mu_grid`), then again on 201 points between the
+    best grid point's neighbours.
+    """
     grid = mu_grid() if grid is None else np.asarray(grid, dtype=float)
     i, ok = _pick(scan(bounds, gains, grid, y0_norm))
     lo = grid[i - 1] if i > 0 else grid[i] / 2.0
@@ -479,9 +495,11 @@ class Evaluation:
 
     @property
     def all_hold(self) -> bool:
+        """True if every condition holds at this mu."""
         return all(c["holds"] for c in self.conditions.values())
 
     def to_dict(self) -> dict:
+        """The values (not ``kind``), the conditions, varpi and ``all_hold``, JSON-ready."""
         out = {k: getattr(self, k) for k in ("mu", "s1", "s2", "s3", "s4", "lambda_min_P", "lambda_max_P",
                                              "psi0", "psi1", "psi2", "lambda_min_H", "lambda_max_Q1",
                                              "lambda_max_Q2")}

@@ -1,5 +1,6 @@
-"""Task spaces: which end-effector coordinates the arms control, and every formula whose form
-depends on them (see :mod:`.base`).
+"""Task spaces: which end-effector coordinates the arms control.
+
+Each task space also holds every formula whose form depends on it (see :mod:`.base`).
 
 - :class:`PlanarTaskSpace` (n = 3): x, y [m] and the rotation angle about z [rad].
 - :class:`SpatialTaskSpace` (n = 6): position and orientation, a ``pin.SE3``.

@@ -105,8 +105,11 @@ class TaskSpace(ABC):
     # --------------------------------------------------------------- grasps, closure
     @abstractmethod
     def grasp_set(self, offsets: Sequence[np.ndarray], rotations: Sequence[np.ndarray]) -> GraspSet:
-        """The grasp kinematics of grippers held at ``offsets`` (3-vectors, payload frame [m]) and
-        ``rotations`` (roll-pitch-yaw [rad], 3-vectors) on the payload.
+        """The grasp kinematics of grippers held on the payload.
+
+        Args:
+            offsets: Where each gripper holds the payload, 3-vectors in the payload frame [m].
+            rotations: Each gripper frame's orientation in the payload frame, roll-pitch-yaw 3-vectors [rad].
 
         Raises:
             ValueError: If a grasp cannot be expressed in this task space.
@@ -114,8 +117,11 @@ class TaskSpace(ABC):
 
     @abstractmethod
     def closure_gaps(self, current, targets) -> np.ndarray:
-        """``current - target`` for each gripper, stacked (mn; B x mn for a batch), from the
-        end-effector poses and their grasp poses (as :meth:`GraspSet.kinematics` gives them)."""
+        """``current - target`` for each gripper, stacked (mn; B x mn for a batch).
+
+        ``current`` are the end-effector poses, ``targets`` their grasp poses (as
+        :meth:`GraspSet.kinematics` gives them).
+        """
 
     @abstractmethod
     def pose_key(self, pose) -> tuple:
@@ -152,5 +158,8 @@ class GraspSet(ABC):
 
     @abstractmethod
     def kinematics(self, pose, velocity: np.ndarray):
-        """(J_o, dJ_o/dt, gripper poses) in one pass (the hot path): J_o of eq. (10) and its
-        time derivative, mn x n each, and the gripper poses (for :meth:`TaskSpace.closure_gaps`)."""
+        """(J_o, dJ_o/dt, gripper poses) in one pass (the hot path).
+
+        J_o of eq. (10) and its time derivative, mn x n each, and the gripper poses (for
+        :meth:`TaskSpace.closure_gaps`).
+        """

@@ -1,5 +1,7 @@
-"""The planar task space: x, y [m] and the rotation angle about z [rad] of a body moving in the
-world's x-y plane, continuous (never wrapped to (-pi, pi]); velocities (vx, vy, wz).
+"""The planar task space: a body moving in the world's x-y plane.
+
+Its pose is x, y [m] and the rotation angle about z [rad], continuous (never wrapped
+to (-pi, pi]); its velocities are (vx, vy, wz).
 
 Poses are arrays, so a batch of poses is one array with a leading axis and every
 formula here broadcasts over it. The grasp Jacobian is eq. (93):
@@ -26,27 +28,34 @@ class PlanarTaskSpace(TaskSpace):
     rows = (0, 1, 5)
 
     def difference(self, target, current) -> np.ndarray:
+        """``target - current``, componentwise [m, m, rad] (the angle is not wrapped); broadcasts over batches."""
         return np.asarray(target, dtype=float) - np.asarray(current, dtype=float)
 
     def integrate(self, pose, delta: np.ndarray) -> np.ndarray:
+        """``pose + delta``, componentwise [m, m, rad]: in the plane a displacement simply adds."""
         return np.asarray(pose, dtype=float) + np.asarray(delta, dtype=float)
 
     def to_vector(self, pose) -> np.ndarray:
+        """The pose as a new float 3-vector (x, y, theta) [m, m, rad]; a batch (B x 3) stays one array."""
         v = np.array(pose, dtype=float)
         return v.reshape(3) if v.ndim < 2 else v  # a batch of poses (B x 3) stays one
 
     def from_vector(self, vector) -> np.ndarray:
+        """The same as :meth:`to_vector`: a planar pose is its own task vector."""
         return self.to_vector(vector)
 
     coord_dim = 3
 
     def to_coords(self, pose) -> np.ndarray:
+        """The pose vector itself: the planar integration coordinates are the task coordinates (x, y, theta)."""
         return self.to_vector(pose)
 
     def from_coords(self, coords) -> np.ndarray:
+        """The coordinates as a float array, unchanged (nothing to normalise in the plane)."""
         return np.asarray(coords, dtype=float)
 
     def coords_rate(self, coords, velocity: np.ndarray) -> np.ndarray:
+        """The task velocity (vx, vy, wz) itself [m/s, m/s, rad/s]: d(x, y, theta)/dt."""
         return np.asarray(velocity, dtype=float)
 
     position_dims = 2
@@ -54,30 +63,38 @@ class PlanarTaskSpace(TaskSpace):
     payload_dynamics_constant = True
 
     def payload_inertia(self, inertia) -> float:
+        """The moment of inertia about z as a float [kg m^2]; ValueError unless finite and > 0."""
         value = float(np.asarray(inertia, dtype=float).reshape(()))
         if not (np.isfinite(value) and value > 0.0):
             raise ValueError(f"planar payload inertia must be > 0 kg m^2, got {inertia}")
         return value
 
     def payload_mass_matrix(self, mass: float, inertia, pose) -> np.ndarray:
+        """D_o = diag(m, m, I_z) of eq. (92) [kg, kg, kg m^2], constant (``pose`` is not used)."""
         return np.diag([mass, mass, inertia])
 
     def payload_coriolis(self, inertia, pose, velocity: np.ndarray) -> np.ndarray:
+        """C_o = 0 (3 x 3): a body turning about an axis of fixed direction (z) has no velocity-product terms."""
         return np.zeros((3, 3))
 
     def payload_weight(self, mass: float, gravity: np.ndarray) -> np.ndarray:
+        """G_o = -m (g_x, g_y, 0) of eq. (92) [N, N, N m]: the weight acts at the centre, with no moment."""
         return np.array([-mass * gravity[0], -mass * gravity[1], 0.0])
 
     def position(self, pose) -> np.ndarray:
+        """(x, y) of a pose, or of each pose of a batch [m]."""
         return np.asarray(pose, dtype=float)[..., :2]
 
     def grasp_set(self, offsets: Sequence[np.ndarray], rotations: Sequence[np.ndarray]) -> PlanarGrasps:
+        """The :class:`PlanarGrasps` of the grasps (each rotation may turn about z only)."""
         return PlanarGrasps(offsets, rotations)
 
     def closure_gaps(self, current, targets) -> np.ndarray:
+        """``current - targets`` componentwise (angles not wrapped), flattened to mn (B x mn for a batch)."""
         return (current - targets).reshape(np.shape(targets)[:-2] + (-1,))
 
     def pose_key(self, pose) -> tuple:
+        """The pose array's shape and bytes (:func:`cooppin.linalg.array_key`)."""
         return array_key(pose)
 
 
@@ -100,20 +117,24 @@ class PlanarGrasps(GraspSet):
         self._floats = [(float(r[0]), float(r[1]), float(phi)) for r, phi in zip(self._r, self._rot)]
 
     def lever_arms(self, pose) -> list[np.ndarray]:
+        """p_i = R(theta) r_i as 2-vectors (x, y) in world axes [m], for one pose."""
         c, s = np.cos(pose[2]), np.sin(pose[2])
         return [np.array([c * r[0] - s * r[1], s * r[0] + c * r[1]]) for r in self._r]
 
     def gripper_poses(self, pose) -> list:
+        """(x + p_ix, y + p_iy, theta + phi_i) for each grasp [m, m, rad], for one pose."""
         return [np.array([pose[0] + p[0], pose[1] + p[1], pose[2] + phi])
                 for p, phi in zip(self.lever_arms(pose), self._rot)]
 
     def payload_pose_from_gripper(self, i: int, gripper_pose):
+        """The angle theta_ei - phi_i and the gripper position minus the lever arm R(theta) r_i [m, m, rad]."""
         theta = gripper_pose[2] - self._rot[i]
         c, s = np.cos(theta), np.sin(theta)
         r = self._r[i]
         return np.array([gripper_pose[0] - (c * r[0] - s * r[1]), gripper_pose[1] - (s * r[0] + c * r[1]), theta])
 
     def jacobians(self, pose) -> list[np.ndarray]:
+        """J_oi = [[1, 0, -p_iy], [0, 1, p_ix], [0, 0, 1]] of eq. (93) for each grasp, for one pose."""
         out = []
         for p in self.lever_arms(pose):
             J = np.eye(3)
@@ -123,6 +144,7 @@ class PlanarGrasps(GraspSet):
         return out
 
     def jacobian_derivatives(self, pose, velocity: np.ndarray) -> list[np.ndarray]:
+        """dJ_oi/dt: zero but the last column (-wz p_ix, -wz p_iy, 0), from dp_i/dt = wz x p_i."""
         v = np.asarray(velocity, dtype=float)
         out = []
         for p in self.lever_arms(pose):
@@ -133,8 +155,10 @@ class PlanarGrasps(GraspSet):
         return out
 
     def kinematics(self, pose, velocity: np.ndarray):
-        """See :meth:`GraspSet.kinematics`; the gripper poses as an m x 3 array. Poses and
-        velocities may be batches (B x 3): every result then has a leading batch axis."""
+        """See :meth:`GraspSet.kinematics`; the gripper poses as an m x 3 array.
+
+        Poses and velocities may be batches (B x 3): every result then has a leading batch axis.
+        """
         if pose.ndim == 1:
             return self._kinematics_one(pose, velocity)
         theta = pose[..., 2:3]
