@@ -78,3 +78,17 @@ class MissingOptionalDependency(CoopPinError):
     """An optional package (meshcat, matplotlib) is needed but not installed."""
 
     exit_code = 2
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, turned into an interrupt by the command-line entry points (:func:`cooppin.cli.run`).
+
+    A run that receives it stops like one interrupted by Ctrl-C: every sample logged
+    before it is kept, the record says ``interrupted``, and the process exits 143
+    (128 + SIGTERM), the code a shell reports for a terminated process.
+    """
+
+    exit_code = 143
+
+    def __init__(self, message: str = "terminated (SIGTERM)"):
+        super().__init__(message)

@@ -233,7 +233,7 @@ def run_one(opts: ReproduceOptions, case: str, controller: str) -> RunOutcome:
     except OSError as exc:
         raise InputError(f"cannot write to {folder}: {exc.strerror}") from None
     try:
-        simulate(_run_options(opts, case, controller), out=folder, progress=False)
+        simulate(_run_options(opts, case, controller), out=folder, progress=False, overwrite=True)
         record = load_record(folder)
     except Exception as exc:  # noqa: BLE001 - any failure of one run is reported, the others go on
         detail = "" if isinstance(exc, CoopPinError) else "\n" + traceback.format_exc()

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import math
 import platform
 import sys
 from collections.abc import Mapping
@@ -28,10 +29,10 @@ import numpy as np
 from cooppin.control.base import Controller
 from cooppin.control.kinematics import Kinematics
 from cooppin.control.registry import controller_class
-from cooppin.errors import OptionError
+from cooppin.errors import CoopPinError, OptionError, ScenarioError
 from cooppin.plants import PLANTS, FullOrderPlant, Plant
 from cooppin.record.metrics import performance_indices
-from cooppin.record.record import write_record
+from cooppin.record.record import check_record_target, record_lock, write_record
 from cooppin.scenario import (
     InitialCondition,
     Scenario,
@@ -41,6 +42,7 @@ from cooppin.scenario import (
     initial_condition,
     load_scenario,
 )
+from cooppin.sim import integrators as _integrators
 from cooppin.sim.disturbances import Disturbance, disturbance_from_dict
 from cooppin.sim.integrators import DEFAULT, IntegratorSpec
 from cooppin.sim.loop import RunResult, Simulation
@@ -49,6 +51,17 @@ from cooppin.system.cooperative import CooperativeSystem
 
 #: Folder of a run record that holds copies of the URDFs the run used.
 URDF_DIR = "urdf"
+#: Largest memory [bytes] a run may ask for up front: the log buffers (duration x log rate
+#: samples of 7n + 5N + 3mn float64 each) and an implicit integrator's Jacobian. The run is
+#: refused, before anything is allocated, above this or above the memory available now.
+MAX_RUN_BYTES = 2 * 1024**3
+#: Smallest relative tolerance an adaptive integrator can meet (100 x machine epsilon; scipy
+#: raises smaller ones to this with a warning).
+MIN_RTOL = 100 * float(np.finfo(float).eps)
+#: Largest relative tolerance accepted.
+MAX_RTOL = 1.0
+#: Smallest absolute tolerance accepted (states in metres and radians: round-off below it).
+MIN_ATOL = 1e-14
 
 
 @dataclass(frozen=True)
@@ -183,10 +196,124 @@ def _integrator(scenario: Scenario, opts: RunOptions, controller: Controller) ->
         raise OptionError(f"bad integrator setting: {exc}") from None
 
 
+#: What a controller raises for a gain table it refuses; a user's controller (one not in cooppin)
+#: may also raise Python's own types, which are reported the same way (in cooppin's they are bugs).
+_GAIN_ERRORS = (OptionError, ScenarioError)
+_USER_GAIN_ERRORS = (OptionError, ScenarioError, TypeError, ValueError, ArithmeticError)
+
+
 def _build_controller(spec, scenario: Scenario, nominal: CooperativeSystem) -> Controller:
     cls = controller_class(spec)
     name = spec if isinstance(spec, str) and spec in scenario.controllers else cls.label()
-    return cls.from_parameters(Kinematics(nominal), scenario.controllers.get(name), model=nominal)
+    table = scenario.controllers.get(name)
+    kin = Kinematics(nominal)
+    refused = _GAIN_ERRORS if cls.__module__.startswith("cooppin.") else _USER_GAIN_ERRORS
+    try:
+        return cls.from_parameters(kin, table, model=nominal)
+    except refused as exc:
+        raise _gain_error(cls, kin, nominal, table, name, scenario, exc) from None
+    except MemoryError:
+        raise OptionError(f"{_where(scenario)}[controllers.{name}]: the controller's parameters ask for more "
+                          "memory than this machine has") from None
+
+
+def _where(scenario: Scenario) -> str:
+    return "" if scenario.source is None else f"{scenario.source}: "
+
+
+def _gain_error(cls, kin, nominal, table, name: str, scenario: Scenario, exc: Exception) -> CoopPinError:
+    """``exc`` (a refused gain table) as one line naming the scenario file and ``[controllers.NAME].key``.
+
+    The key is found by building the controller with each key of the table alone."""
+    where = _where(scenario)
+    message = str(exc) if isinstance(exc, CoopPinError) else f"{type(exc).__name__}: {exc}"
+    kind = type(exc) if type(exc) in (OptionError, ScenarioError) else ScenarioError
+    if message.startswith("[controllers."):  # unknown keys: the table is already named
+        return kind(f"{where}{message}")
+    culprit = None
+    if table:
+        try:
+            cls.from_parameters(kin, {}, model=nominal)
+            defaults_build = True
+        except Exception:  # noqa: BLE001 - the defaults fail too: no single key is to blame
+            defaults_build = False
+        if defaults_build:
+            for key, value in table.items():
+                try:
+                    cls.from_parameters(kin, {key: value}, model=nominal)
+                except Exception:  # noqa: BLE001 - this key alone is refused
+                    culprit = key
+                    break
+    at = f"[controllers.{name}].{culprit}" if culprit is not None else f"[controllers.{name}]"
+    return kind(f"{where}{at}: {message}")
+
+
+def _samples(duration: float, log_rate: float) -> float:
+    product = duration * log_rate
+    return math.floor(product + 1e-9) + 1 if math.isfinite(product) else math.inf
+
+
+def available_memory() -> int | None:
+    """Memory [bytes] available to a new allocation now (Linux ``MemAvailable``), None if unknown."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
+def _memory_cap() -> tuple[int, str]:
+    avail = available_memory()
+    if avail is not None and avail < MAX_RUN_BYTES:
+        return avail, "the memory available now"
+    return MAX_RUN_BYTES, f"the {MAX_RUN_BYTES / 1024**3:g} GiB cooppin allows a run"
+
+
+def check_log_size(scenario: Scenario, duration: float, log_rate: float) -> None:
+    """Refuse a run whose log buffers would not fit, before anything is allocated.
+
+    The loop allocates ``duration x log_rate + 1`` rows of ``7n + 5N + 3mn`` float64 up front
+    (n task coordinates, N = m n joints for m non-redundant arms).
+    """
+    n = 3 if scenario.task == "planar" else 6
+    m = len(scenario.arms)
+    width = 7 * n + 5 * m * n + 3 * m * n
+    samples = _samples(duration, log_rate)
+    need = samples * width * 8.0
+    cap, what = _memory_cap()
+    if not need <= cap:
+        largest = max(1, int(cap // (width * 8)) - 1)
+        raise OptionError(
+            f"duration {duration:g} s at log rate {log_rate:g} Hz logs {samples:.4g} samples of {width} values "
+            f"({need / 1024**3:.3g} GiB), more than {what}; log at most {largest} samples "
+            "(shorter --duration or lower --log-rate)")
+
+
+def check_integrator(spec: IntegratorSpec, state_dim: int) -> None:
+    """Refuse integrator settings that cannot work: a tolerance no method meets, a step that would
+    trip the runaway guard at once, or an implicit method's Jacobian that would not fit in memory."""
+    if spec.method != "rk4":
+        if not MIN_RTOL <= spec.rtol <= MAX_RTOL:
+            raise OptionError(f"integrator rtol = {spec.rtol:g} is outside [{MIN_RTOL:.3g}, {MAX_RTOL:g}] "
+                              "(100 x machine epsilon is the smallest an integrator can meet)")
+        if spec.atol < MIN_ATOL:
+            raise OptionError(f"integrator atol = {spec.atol:g} is below {MIN_ATOL:g} (round-off of states in "
+                              "metres and radians)")
+    guard = _integrators.MAX_EVALUATIONS_PER_SECOND
+    if spec.step > 0:
+        per_second = (4.0 if spec.method == "rk4" else 1.0) / spec.step
+        if per_second > guard:
+            raise OptionError(f"integrator step {spec.step:g} s needs {per_second:.3g} evaluations per simulated "
+                              f"second, more than the {guard} the runaway guard allows")
+    if spec.method in _integrators.IMPLICIT:
+        need = 8.0 * (state_dim + 1) ** 2 * 3  # the Jacobian, its LU factors and the batch that builds it
+        cap, what = _memory_cap()
+        if need > cap:
+            raise OptionError(f"integrator {spec.method} needs {need / 1024**3:.3g} GiB for the Jacobian of "
+                              f"{state_dim} states, more than {what}; choose an explicit method (rk45, dop853, rk4)")
 
 
 def _scenario(opts: RunOptions) -> Scenario:
@@ -219,6 +346,9 @@ def prepare(opts: RunOptions = RunOptions(), **options) -> PreparedRun:
     if not (np.isfinite(duration) and duration > 0):
         raise OptionError(f"duration must be > 0 s, got {duration}")
     log_rate = sim_spec.log_rate if opts.log_rate is None else float(opts.log_rate)
+    if not (np.isfinite(log_rate) and log_rate > 0):
+        raise OptionError(f"log rate must be > 0 Hz, got {log_rate}")
+    check_log_size(scenario, duration, log_rate)
     nominal = build_system(scenario)
     truth = scenario.plant_scenario() if scenario.truth else scenario
     system = nominal if truth is scenario else build_system(truth)
@@ -228,6 +358,7 @@ def prepare(opts: RunOptions = RunOptions(), **options) -> PreparedRun:
     controller = _build_controller(opts.controller or sim_spec.controller, scenario, nominal)
     disturbance = disturbance_from_dict(scenario.disturbance, system.dofs)
     integrator = _integrator(scenario, opts, controller)
+    check_integrator(integrator, plant.state_dim + controller.state_dim)
     run = PreparedRun(scenario, nominal, plant, controller, trajectory, disturbance, initial, integrator, duration,
                       log_rate, opts)
     run.simulation  # noqa: B018 - builds the loop now, so that a bad F_Id fails here
@@ -246,7 +377,10 @@ def versions() -> dict[str, str]:
 
 
 def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError as exc:
+        raise OptionError(f"cannot read {path} for the run record: {exc.strerror or exc}") from None
 
 
 def _mesh_entries(arm) -> list[dict]:
@@ -386,21 +520,33 @@ def summary(run: PreparedRun, result: RunResult, robots: dict[str, dict] | None 
 
 
 def simulate(opts: RunOptions = RunOptions(), out: str | Path | None = None,
-             progress: bool | None = None, **options) -> tuple[PreparedRun, RunResult, dict]:
+             progress: bool | None = None, overwrite: bool = False, **options) -> tuple[PreparedRun, RunResult, dict]:
     """Prepare, run and (with ``out``) write the record. Returns (run, result, summary).
 
     ``simulate(controller="pid", out="runs/pid")`` is ``simulate(RunOptions(controller="pid"), out=...)``.
+    An existing record in ``out`` is refused unless ``overwrite`` (see :func:`run_prepared`).
     """
     run = prepare(opts, **options)
-    return run_prepared(run, out=out, progress=progress)
+    return run_prepared(run, out=out, progress=progress, overwrite=overwrite)
 
 
 def run_prepared(run: PreparedRun, out: str | Path | None = None,
-                 progress: bool | None = None) -> tuple[PreparedRun, RunResult, dict]:
-    """Run a :class:`PreparedRun` and (with ``out``) write its record, URDF copies included."""
-    result = run.run(progress=progress)
-    robots, files = _robots(run)
-    info = summary(run, result, robots)
-    if out is not None:
-        write_record(out, result.t, result.data, run.system.n, run.system.dofs, info, files=files)
+                 progress: bool | None = None, overwrite: bool = False) -> tuple[PreparedRun, RunResult, dict]:
+    """Run a :class:`PreparedRun` and (with ``out``) write its record, URDF copies included.
+
+    The record is written atomically (see :func:`~cooppin.record.record.write_record`). ``out``
+    is checked and locked before the run starts: a folder that holds a record is refused unless
+    ``overwrite`` (which replaces the whole folder), and so is a folder another run is writing.
+    """
+    if out is None:
+        result = run.run(progress=progress)
+        robots, files = _robots(run)
+        return run, result, summary(run, result, robots)
+    with record_lock(out):
+        check_record_target(out, overwrite)
+        result = run.run(progress=progress)
+        robots, files = _robots(run)
+        info = summary(run, result, robots)
+        write_record(out, result.t, result.data, run.system.n, run.system.dofs, info, files=files,
+                     overwrite=overwrite)
     return run, result, info

@@ -11,7 +11,7 @@ from pathlib import Path
 from cooppin import Arm, RunOptions, simulate
 
 LINK = """  <link name="link{k}"><inertial><origin xyz="{c} 0 0"/><mass value="{m}"/>
-    <inertia ixx="0.01" iyy="0.01" izz="{izz}" ixy="0" ixz="0" iyz="0"/></inertial></link>
+    <inertia ixx="0.01" iyy="{izz}" izz="{izz}" ixy="0" ixz="0" iyz="0"/></inertial></link>
   <joint name="joint{k}" type="revolute"><parent link="{parent}"/><child link="link{k}"/>
     <origin xyz="{x} 0 0"/><axis xyz="0 0 1"/><limit lower="-6.3" upper="6.3" effort="500" velocity="10"/></joint>
 """

@@ -28,7 +28,24 @@ def describe_arm(arm: Arm, q: Sequence[float] | None = None, dq: Sequence[float]
     for label, v in (("--q", qv), ("--dq", dqv)):
         if v.shape != (arm.dof,):
             raise OptionError(f"{label} has {v.size} values; the arm has {arm.dof} joints")
-    terms = arm.terms(qv, dqv)
+    for label, v in (("--q", qv), ("--dq", dqv)):
+        if not np.all(np.isfinite(v)):
+            raise OptionError(f"{label} has non-finite values: {v.tolist()}")
+    with np.errstate(all="ignore"):  # overflow shows as non-finite terms, refused below
+        terms = arm.terms(qv, dqv)
+        desc = _description(arm, qv, dqv, terms)
+    bad = [key for key in ("D", "C", "G", "J", "dJdq", "pose", "placement") if not _finite(desc[key])]
+    if bad:
+        raise OptionError(f"{', '.join(bad)} at this state are not finite numbers (q = {qv.tolist()}, "
+                          f"dq = {dqv.tolist()}): the state is beyond double precision")
+    return desc
+
+
+def _finite(value) -> bool:
+    return bool(np.all(np.isfinite(np.asarray(value, dtype=float))))
+
+
+def _description(arm: Arm, qv: np.ndarray, dqv: np.ndarray, terms) -> dict:
     info = arm.info
     return {
         "dof": arm.dof,

@@ -6,22 +6,34 @@ first and raises a one-line :class:`~cooppin.errors.URDFError` naming the file
 and the cause:
 
 - the file is missing or is not a regular file;
+- the file is not text in the encoding it declares (a byte-order mark, or the
+  XML declaration's ``encoding``; UTF-8 otherwise), or is not UTF-8 (the only
+  encoding Pinocchio's parser reads): it is decoded before any other check, so
+  that nothing hides in a UTF-16 file;
 - the XML is malformed, or declares a DOCTYPE or entities (refused, never
   expanded: entity expansion is how XML bombs and external fetches happen);
+- a number (an origin, an axis, a mass, an inertia, a limit, a geometry size)
+  is not a finite number, or a length, angle, mass or inertia is out of range
+  (:data:`MAX_LENGTH`, :data:`MAX_ANGLE`, :data:`MAX_MASS`): Pinocchio would
+  build NaN or overflowing dynamics from it;
 - the end-effector frame does not exist (the error lists the frames that do);
 - a joint on the path from the root link to the frame is not revolute,
   prismatic or fixed;
 - the path's DOF differs from the task dimension (Assumption 1: each arm is
   non-redundant, its DOF equals the task dimension);
-- a link declares a zero or negative mass, or an inertia that is not
-  symmetric positive definite. An all-zero inertial (mass 0 and inertia 0,
+- a link declares a zero or negative mass, an inertia that is not
+  symmetric positive definite, or principal moments that violate the
+  triangle inequality (each at most the sum of the other two, as for every
+  rigid body). An all-zero inertial (mass 0 and inertia 0,
   the usual idiom for a pure frame link such as UR's ``tool0``) is read as
   "no body" and accepted.
 """
 
 from __future__ import annotations
 
+import codecs
 import logging
+import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,7 +47,34 @@ CHAIN_JOINT_TYPES = ("revolute", "prismatic", "fixed")
 #: Joint types that carry one degree of freedom.
 ACTUATED_JOINT_TYPES = ("revolute", "prismatic")
 
-_UNSAFE_XML = re.compile(rb"<!\s*(DOCTYPE|ENTITY)", re.IGNORECASE)
+_UNSAFE_XML = re.compile(r"<!\s*(DOCTYPE|ENTITY)", re.IGNORECASE)
+_DECLARED = re.compile(rb"""^\s*<\?xml[^>]*?encoding\s*=\s*["']([A-Za-z0-9._:-]+)["']""")
+#: Largest length [m] (origins, geometry sizes), angle [rad] (rpy), mass [kg] and inertia [kg m^2]
+#: a URDF may give.
+MAX_LENGTH = 1e3
+MAX_ANGLE = 1e3
+MAX_MASS = 1e6
+#: Relative tolerance of the triangle inequality on principal moments of inertia.
+TRIANGLE_RTOL = 1e-6
+#: element -> numeric attributes, each with its largest magnitude (None: finite only).
+_NUMERIC = {
+    "origin": {"xyz": MAX_LENGTH, "rpy": MAX_ANGLE},
+    "axis": {"xyz": None},
+    "mass": {"value": MAX_MASS},
+    "inertia": {k: MAX_MASS for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")},
+    "limit": {"lower": None, "upper": None, "effort": None, "velocity": None},
+    "dynamics": {"damping": None, "friction": None},
+    "safety_controller": {"soft_lower_limit": None, "soft_upper_limit": None, "k_position": None,
+                          "k_velocity": None},
+    "calibration": {"rising": None, "falling": None},
+    "mimic": {"multiplier": None, "offset": None},
+    "box": {"size": MAX_LENGTH},
+    "cylinder": {"radius": MAX_LENGTH, "length": MAX_LENGTH},
+    "capsule": {"radius": MAX_LENGTH, "length": MAX_LENGTH},
+    "sphere": {"radius": MAX_LENGTH},
+    "mesh": {"scale": MAX_MASS},
+    "color": {"rgba": None},
+}
 #: Largest URDF file cooppin reads, in bytes (a URDF is text; meshes are separate).
 MAX_URDF_BYTES = 16 * 1024 * 1024
 
@@ -117,12 +156,18 @@ def _read_bytes(path: Path) -> bytes:
 
 
 def _parse(path: Path, raw: bytes):
-    """Parse with a hardened lxml parser, then hand the tree to yourdfpy."""
+    """Decode and check the text, parse it with a hardened lxml parser, then hand the tree to yourdfpy."""
     import yourdfpy
     from lxml import etree
 
-    if _UNSAFE_XML.search(raw):
+    text, encoding = _decode(path, raw)
+    if _UNSAFE_XML.search(text):
         raise URDFError(path, "XML with a DOCTYPE or entity declarations is refused (not expanded)")
+    if encoding not in ("utf-8", "ascii"):
+        try:
+            raw.decode("utf-8")
+        except UnicodeDecodeError:
+            raise URDFError(path, f"the file is {encoding} text; Pinocchio reads UTF-8 URDFs only") from None
     parser = etree.XMLParser(
         resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False, remove_comments=True
     )
@@ -132,6 +177,7 @@ def _parse(path: Path, raw: bytes):
         raise URDFError(path, f"malformed XML: {exc}") from None
     if root.tag != "robot":
         raise URDFError(path, f"root element is <{root.tag}>, not <robot>")
+    _check_numbers(path, root)
     # yourdfpy logs problems (e.g. a joint naming an unknown link) instead of
     # raising; capture them so they become errors rather than console noise.
     records: list[logging.LogRecord] = []
@@ -156,6 +202,68 @@ def _parse(path: Path, raw: bytes):
     if records:
         raise URDFError(path, f"not a valid URDF: {records[0].getMessage()}")
     return urdf
+
+
+def _decode(path: Path, raw: bytes) -> tuple[str, str]:
+    """The file's text and its encoding's name: a byte-order mark, the byte pattern of ``<?`` in a
+    16- or 32-bit encoding (XML 1.0, appendix F), or the XML declaration's ``encoding``; else UTF-8."""
+    boms = ((codecs.BOM_UTF32_LE, "utf-32"), (codecs.BOM_UTF32_BE, "utf-32"), (codecs.BOM_UTF8, "utf-8-sig"),
+            (codecs.BOM_UTF16_LE, "utf-16"), (codecs.BOM_UTF16_BE, "utf-16"))
+    patterns = ((b"\x00\x00\x00<", "utf-32-be"), (b"<\x00\x00\x00", "utf-32-le"), (b"\x00<\x00?", "utf-16-be"),
+                (b"<\x00?\x00", "utf-16-le"))
+    encoding = next((name for bom, name in boms if raw.startswith(bom)), None)
+    if encoding is None:
+        encoding = next((name for head, name in patterns if raw.startswith(head)), None)
+    if encoding is None and b"\x00" in raw[:4096]:
+        even, odd = raw[0:4096:2], raw[1:4096:2]
+        encoding = "utf-16-le" if odd.count(0) > len(odd) // 2 else "utf-16-be" if even.count(0) > len(even) // 2 \
+            else None
+        if encoding is None:
+            raise URDFError(path, "the file holds NUL bytes: not XML text")
+    if encoding is None:
+        declared = _DECLARED.match(raw)
+        encoding = declared.group(1).decode("ascii").lower() if declared else "utf-8"
+        try:
+            encoding = codecs.lookup(encoding).name
+        except LookupError:
+            raise URDFError(path, f"the XML declaration names an unknown encoding {encoding!r}") from None
+        encoding = "ascii" if encoding == "ascii" else "utf-8" if encoding in ("utf-8", "utf-8-sig") else encoding
+    try:
+        return raw.decode(encoding), encoding.replace("-sig", "")
+    except (UnicodeDecodeError, LookupError) as exc:
+        where = f" (byte {exc.start})" if isinstance(exc, UnicodeDecodeError) else ""
+        raise URDFError(path, f"the file is not valid {encoding} text{where}") from None
+
+
+def _owner(element) -> str:
+    """``link 'l1'`` or ``joint 'j2'``: where an element sits, for messages."""
+    node = element
+    while node is not None:
+        if node.tag in ("link", "joint") and node.get("name") is not None:
+            return f"{node.tag} {node.get('name')!r}"
+        node = node.getparent()
+    return "the robot"
+
+
+def _check_numbers(path: Path, root) -> None:
+    """Every numeric attribute of the elements cooppin and Pinocchio read: finite, and in range."""
+    for element in root.iter():
+        attrs = _NUMERIC.get(element.tag) if isinstance(element.tag, str) else None
+        if not attrs:
+            continue
+        for name, limit in attrs.items():
+            text = element.get(name)
+            if text is None:
+                continue
+            where = f"{_owner(element)}: <{element.tag} {name}={text[:60]!r}>"
+            try:
+                values = [float(v) for v in text.split()]
+            except ValueError:
+                raise URDFError(path, f"{where} is not a number") from None
+            if not all(math.isfinite(v) for v in values):
+                raise URDFError(path, f"{where} is not a finite number")
+            if limit is not None and any(abs(v) > limit for v in values):
+                raise URDFError(path, f"{where} is out of range (|value| <= {limit:g})")
 
 
 def _float_or_none(value) -> float | None:
@@ -188,6 +296,13 @@ def _check_inertials(path: Path, robot) -> tuple[LinkInfo, ...]:
                 path,
                 f"link {link.name!r} has an inertia that is not positive definite "
                 f"(eigenvalues {', '.join(f'{e:.6g}' for e in eig)} kg m^2)",
+            )
+        if eig[0] + eig[1] < eig[2] * (1.0 - TRIANGLE_RTOL):
+            raise URDFError(
+                path,
+                f"link {link.name!r} has principal moments of inertia {', '.join(f'{e:.6g}' for e in eig)} kg m^2, "
+                f"which violate the triangle inequality ({eig[0]:.6g} + {eig[1]:.6g} < {eig[2]:.6g}): no rigid "
+                "body has them",
             )
         infos.append(LinkInfo(link.name, mass, tuple(tuple(r) for r in inertia.tolist())))
     return tuple(infos)

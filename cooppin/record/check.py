@@ -42,9 +42,14 @@ class _ArmCheck:
             I = full.inertias[i]  # noqa: E741
             full.inertias[i] = pin.Inertia(I.mass * spec["link_mass_scale"], I.lever * spec["link_com_scale"],
                                            I.inertia * spec["link_inertia_scale"])
-        names = [j.split(":", 1)[1] for j in spec["joints"]]
+        names = [j.split(":", 1)[-1] for j in spec["joints"]]
+        missing = [j for j in names if j not in list(full.names)]
+        if missing:
+            raise InputError(f"{urdf}: the record names joints {missing} that this URDF does not have")
         lock = [i for i in range(1, full.njoints) if full.names[i] not in names]
         model = pin.buildReducedModel(full, lock, pin.neutral(full)) if lock else full
+        if model.nv != len(names) or model.nq != model.nv:
+            raise InputError(f"{urdf}: the record's joints {names} are not {len(names)} one-DOF joints here")
         base = pin.SE3(pin.rpy.rpyToMatrix(np.array(spec["base_rpy"])), np.array(spec["base_xyz"]))
         self.model = pin.appendModel(pin.Model(), model, 0, base)
         self.model.gravity = pin.Motion(gravity, np.zeros(3))
@@ -105,6 +110,10 @@ def check_record(record: Record | str | Path, every: int = 1) -> dict:
         ``{"eq1", "eq9", "closure", "split", "null_space", "error", "metrics"}`` -> largest residual.
     """
     rec = load_record(record) if not isinstance(record, Record) else record
+    if rec.t.size == 0:
+        raise InputError(f"{rec.path}: the record holds no samples: there is nothing to check")
+    if isinstance(every, bool) or not isinstance(every, int) or every < 1:
+        raise InputError(f"check every k-th sample needs an integer k >= 1, got {every!r}")
     sc = rec.summary.get("system")
     try:
         task = sc["task"]
@@ -132,7 +141,7 @@ def check_record(record: Record | str | Path, every: int = 1) -> dict:
             Fi = F_e[(i - 1) * n : i * n]
             res = lhs + J.T @ Fi - tau - taud
             scale = max(1.0, np.abs(lhs).max(), np.abs(tau).max(), np.abs(J.T @ Fi).max())
-            worst["eq1"] = max(worst["eq1"], float(np.abs(res).max() / scale))
+            _worse(worst, "eq1", np.abs(res).max() / scale, rec, k)
             J_oi, target = _grasp(task, xo[k], spec)
             Jos.append(J_oi)
             if task == "planar":
@@ -140,23 +149,40 @@ def check_record(record: Record | str | Path, every: int = 1) -> dict:
                 gap = np.r_[oMf.translation[:2] - target[:2], np.angle(np.exp(1j * (theta - target[2])))]
             else:
                 gap = np.r_[oMf.translation - target.translation, pin.log3(oMf.rotation @ target.rotation.T)]
-            worst["closure"] = max(worst["closure"], float(np.abs(gap).max()))
+            _worse(worst, "closure", np.abs(gap).max(), rec, k)
         J_o = np.vstack(Jos)
         D_o, Cdx, G_o = _payload_terms(task, payload["mass"], payload["inertia"], gravity, xo[k], dxo[k])
         lhs9 = D_o @ ddxo[k] + Cdx + G_o
         res9 = lhs9 - J_o.T @ F_e
-        worst["eq9"] = max(worst["eq9"], float(np.abs(res9).max() / max(1.0, np.abs(lhs9).max())))
-        P = J_o @ np.linalg.inv(J_o.T @ J_o)
+        _worse(worst, "eq9", np.abs(res9).max() / max(1.0, np.abs(lhs9).max()), rec, k)
+        try:
+            P = J_o @ np.linalg.inv(J_o.T @ J_o)
+        except np.linalg.LinAlgError:
+            raise InputError(f"{rec.path}: J_o^T J_o is singular at t = {rec.t[k]:.6g} s (sample {k + 1})") from None
         N = np.eye(J_o.shape[0]) - P @ J_o.T
         fscale = max(1.0, np.abs(F_e).max())
-        worst["split"] = max(worst["split"], float(np.abs(N @ F_e - F_I).max() / fscale))
-        worst["null_space"] = max(worst["null_space"], float(np.abs(J_o.T @ F_I).max() / fscale))
+        _worse(worst, "split", np.abs(N @ F_e - F_I).max() / fscale, rec, k)
+        _worse(worst, "null_space", np.abs(J_o.T @ F_I).max() / fscale, rec, k)
         if task == "planar":
             e_ref = xd[k] - xo[k]
         else:
             e_ref = np.r_[xd[k][:3] - xo[k][:3], pin.log3(pin.exp3(xd[k][3:]) @ pin.exp3(xo[k][3:]).T)]
-        worst["error"] = max(worst["error"], float(np.abs(e_ref - e[k]).max()))
+        _worse(worst, "error", np.abs(e_ref - e[k]).max(), rec, k)
     recomputed = performance_indices(rec.t, e)
     stored = rec.summary["metrics"]
+    if any(stored.get(k) is None for k in recomputed):
+        raise InputError(f"{rec.path}: summary.json has no metrics for its {rec.t.size} samples")
     worst["metrics"] = max(abs(recomputed[k] - stored[k]) / max(abs(stored[k]), 1e-300) for k in recomputed)
+    if not all(np.isfinite(v) for v in worst.values()):
+        raise InputError(f"{rec.path}: the recomputed metrics are not finite numbers")
     return worst
+
+
+def _worse(worst: dict, key: str, value, rec: Record, k: int) -> None:
+    """Keep the larger residual; a residual that is not a finite number is an error (NaN would
+    otherwise slip through ``max``)."""
+    value = float(value)
+    if not np.isfinite(value):
+        raise InputError(f"{rec.path}: the {key} residual at t = {rec.t[k]:.6g} s (sample {k + 1}) is not a finite "
+                         "number: the record's values overflow")
+    worst[key] = max(worst[key], value)

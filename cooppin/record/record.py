@@ -17,13 +17,25 @@ and the fully resolved scenario.
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import glob
+import hashlib
+import io
 import json
 import math
+import os
+import secrets
 import shutil
-from collections.abc import Mapping, Sequence
+import threading
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: records are still written atomically, without the lock
+    fcntl = None  # type: ignore[assignment]
 
 import numpy as np
 
@@ -84,31 +96,215 @@ def _clean(value):
     return value
 
 
+#: Entries that make a folder a run record (one of them is enough to call it one).
+RECORD_ENTRIES = (TIMESERIES, SUMMARY, "urdf")
+#: Largest ``summary.json`` read back [bytes] (a summary is a few hundred kilobytes).
+MAX_SUMMARY_BYTES = 64 * 1024 * 1024
+_held_locks: dict[tuple[str, int], int] = {}
+
+
+def _lock_path(out: Path) -> Path:
+    return out.parent / f".{out.name}.lock"
+
+
+def _write_error(out: Path, exc: OSError) -> InputError:
+    return InputError(f"cannot write the run record {out}: {exc.strerror or exc}")
+
+
+@contextlib.contextmanager
+def record_lock(directory: str | Path) -> Iterator[Path]:
+    """Hold the lock of the record folder ``directory`` (a lock file beside it), or refuse at once.
+
+    Two runs writing one record folder would mix their files; the second is refused with one
+    line while the first holds the lock. The lock is released when the process ends, however
+    it ends. Re-entrant within a process.
+    """
+    out = Path(directory)
+    if not out.name or out.name in (".", ".."):
+        raise InputError(f"{directory!s}: not a usable record folder name")
+    key = (str(out.absolute()), threading.get_ident())
+    if key in _held_locks:
+        _held_locks[key] += 1
+        try:
+            yield out
+        finally:
+            _held_locks[key] -= 1
+        return
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise _write_error(out, exc) from None
+    lock = _lock_path(out)
+    fd = -1
+    try:
+        while True:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+            if fcntl is not None:
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except OSError:
+                    os.close(fd)
+                    fd = -1
+                    raise InputError(f"{out}: another cooppin run is writing this record folder now; wait for "
+                                     "it to finish, or choose another --out") from None
+            try:  # the lock file may have been removed by its last holder after we opened it: retry
+                same = os.path.samestat(os.fstat(fd), os.stat(lock))
+            except FileNotFoundError:
+                same = False
+            if same:
+                break
+            os.close(fd)
+            fd = -1
+    except OSError as exc:
+        if fd >= 0:
+            os.close(fd)
+        raise _write_error(out, exc) from None
+    _held_locks[key] = 1
+    try:
+        yield out
+    finally:
+        del _held_locks[key]
+        with contextlib.suppress(OSError):
+            os.unlink(lock)
+        os.close(fd)
+
+
+def _record_entries(out: Path) -> list[str]:
+    try:
+        return sorted(os.listdir(out))
+    except OSError as exc:
+        raise InputError(f"cannot read the record folder {out}: {exc.strerror or exc}") from None
+
+
+def check_record_target(directory: str | Path, overwrite: bool = False) -> None:
+    """Refuse a record folder that cannot take a new record (before a run starts, and again
+    before it is written).
+
+    Raises:
+        InputError: ``directory`` is a file or a symbolic link; it holds a record and
+            ``overwrite`` is false; or it holds other files and no record (never replaced).
+    """
+    out = Path(directory)
+    if out.is_symlink():
+        raise InputError(f"{out}: is a symbolic link; give the folder it points to")
+    if not out.exists():
+        return
+    if not out.is_dir():
+        raise InputError(f"{out}: exists and is not a folder")
+    entries = _record_entries(out)
+    if not entries:
+        return
+    if not any(name in RECORD_ENTRIES for name in entries):
+        raise InputError(f"{out}: the folder holds other files and no run record; a record is written only into "
+                         "a new or empty folder, or over a record (choose another --out)")
+    if not overwrite:
+        raise InputError(f"{out}: already holds a run record; give --overwrite to replace it (the whole folder), "
+                         "or choose another --out")
+
+
+def _remove_stale(out: Path) -> None:
+    """Scratch folders a killed writer of ``out`` left behind (we hold its lock: nobody uses them)."""
+    for prefix in (f".{out.name}.tmp-", f".{out.name}.old-"):
+        for p in out.parent.glob(glob.escape(prefix) + "*"):
+            if p.is_dir() and not p.is_symlink():
+                shutil.rmtree(p, ignore_errors=True)
+
+
+def _fsync(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    except OSError:  # some file systems cannot sync a folder; the data was written
+        pass
+    finally:
+        os.close(fd)
+
+
+def _sha256_file(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def _install(tmp: Path, out: Path) -> None:
+    """Put the finished folder ``tmp`` in place of ``out`` by renames (``out`` is whole, old or new,
+    at every moment except between the two renames of an overwrite, when the old one is beside it)."""
+    if not out.exists() or (out.is_dir() and not _record_entries(out)):
+        os.replace(tmp, out)  # atomic; replaces an empty folder
+        return
+    old = out.parent / f".{out.name}.old-{os.getpid()}-{secrets.token_hex(4)}"
+    os.replace(out, old)
+    try:
+        os.replace(tmp, out)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.replace(old, out)
+        raise
+    shutil.rmtree(old, ignore_errors=True)
+
+
 def write_record(directory: str | Path, t: np.ndarray, data: dict[str, np.ndarray], n: int, dofs: Sequence[int],
-                 summary: dict, files: Mapping[str, str | Path] | None = None) -> Path:
-    """Write ``timeseries.csv`` and ``summary.json`` into ``directory`` (created if needed).
+                 summary: dict, files: Mapping[str, str | Path] | None = None, overwrite: bool = False) -> Path:
+    """Write ``timeseries.csv``, ``summary.json`` and ``files`` as the record folder ``directory``.
+
+    The record is written into a scratch folder beside ``directory`` and renamed into place
+    when complete, so that a reader sees the old record or the new one, never a mix, and an
+    interrupted or failed write leaves the old one as it was. ``summary.json`` gets the
+    ``timeseries_sha256`` of the CSV it goes with. The folder is locked while it is written
+    (:func:`record_lock`).
 
     Args:
         files: Record-relative name -> file to copy into the record (the URDFs
             the run used, so that the record checks and replays on another machine).
+        overwrite: Replace an existing record (the whole folder). Without it an
+            existing record is refused.
+
+    Raises:
+        InputError: The folder cannot take the record (:func:`check_record_target`), another
+            process is writing it, or writing failed (a full disk, no permission): one line.
     """
     out = Path(directory)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        for rel, src in (files or {}).items():
-            target = out / rel
-            target.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(src, target)
-    except OSError as exc:
-        raise InputError(f"cannot write the run record in {out}: {exc.strerror or exc}") from None
     header = column_names(n, dofs)
     table = _table(t, data, n, dofs)
-    with open(out / TIMESERIES, "w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(header)
-        for row in table:
-            writer.writerow([repr(float(v)) for v in row])
-    (out / SUMMARY).write_text(json.dumps(_clean(summary), indent=2, allow_nan=False) + "\n")
+    for rel in files or {}:
+        parts = Path(rel).parts
+        if Path(rel).is_absolute() or not parts or ".." in parts or parts[0] in RECORD_ENTRIES[:2]:
+            raise InputError(f"a record file must have a plain relative name, got {rel!r}")
+    with record_lock(out):
+        check_record_target(out, overwrite)
+        _remove_stale(out)
+        tmp = out.parent / f".{out.name}.tmp-{os.getpid()}-{secrets.token_hex(4)}"
+        try:
+            os.mkdir(tmp)
+            for rel, src in (files or {}).items():
+                target = tmp / rel
+                target.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(src, target)
+            csv_path = tmp / TIMESERIES
+            with open(csv_path, "w", newline="", encoding="utf-8") as fh:
+                writer = csv.writer(fh)
+                writer.writerow(header)
+                for row in table:
+                    writer.writerow([repr(float(v)) for v in row])
+                fh.flush()
+                os.fsync(fh.fileno())
+            info = dict(_clean(summary))
+            info["timeseries_sha256"] = _sha256_file(csv_path)
+            text = json.dumps(info, indent=2, allow_nan=False) + "\n"
+            with open(tmp / SUMMARY, "w", encoding="utf-8") as fh:
+                fh.write(text)
+                fh.flush()
+                os.fsync(fh.fileno())
+            _fsync(tmp)
+            _install(tmp, out)
+            _fsync(out.parent)
+        except OSError as exc:
+            raise _write_error(out, exc) from None
+        finally:
+            if tmp.exists():
+                shutil.rmtree(tmp, ignore_errors=True)
     return out
 
 
@@ -145,6 +341,10 @@ class Record:
         """
         if self.path is None:
             raise InputError(f"the record has no folder to find {relative} in")
+        parts = Path(str(relative)).parts
+        if not isinstance(relative, str) or Path(relative).is_absolute() or not parts or ".." in parts:
+            raise InputError(f"{self.path}: the record names the file {relative!r}, which is not a plain relative "
+                             "name inside the record")
         target = self.path / relative
         if not target.is_file():
             raise InputError(f"{self.path}: the record's {relative} is missing (copy the whole record folder)")
@@ -183,43 +383,223 @@ class Record:
         return np.column_stack([self.columns[f"{name}{i}_{k}"] for i in arms for k in range(1, self.n + 1)])
 
 
+def _read_text(path: Path, limit: int | None = None) -> str:
+    try:
+        size = path.stat().st_size
+        if limit is not None and size > limit:
+            raise InputError(f"{path}: {size} bytes, more than the {limit} a record's summary may have")
+        return path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{path}: not UTF-8 text (byte {exc.start}): not written by cooppin") from None
+    except OSError as exc:
+        raise InputError(f"cannot read {path}: {exc.strerror or exc}") from None
+
+
+class _Summary:
+    """Checks on the parsed ``summary.json`` (each failure one line naming the file and the key)."""
+
+    def __init__(self, path: Path, data: object):
+        self.path = path
+        if not isinstance(data, dict):
+            raise InputError(f"{path}: not a run summary (a JSON object), got {type(data).__name__}")
+        self.data = data
+
+    def fail(self, key: str, what: str, value) -> InputError:
+        shown = repr(value)
+        shown = shown if len(shown) <= 80 else shown[:77] + "..."
+        return InputError(f"{self.path}: {key} must be {what}, got {shown}")
+
+    def get(self, table: dict, key: str, where: str):
+        if not isinstance(table, dict) or key not in table:
+            raise InputError(f"{self.path}: {where}{key} is missing (not a complete cooppin run summary)")
+        return table[key]
+
+    def number(self, table, key, where, positive=False, optional=False):
+        v = self.get(table, key, where)
+        if v is None and optional:
+            return None
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or (positive and v <= 0):
+            raise self.fail(where + key, "a finite number" + (" > 0" if positive else ""), v)
+        return float(v)
+
+    def vector(self, table, key, where, size=None):
+        v = self.get(table, key, where)
+        if (not isinstance(v, list) or (size is not None and len(v) != size)
+                or any(isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) for x in v)):
+            want = "a list of finite numbers" if size is None else f"a list of {size} finite numbers"
+            raise self.fail(where + key, want, v)
+        return v
+
+    def string(self, table, key, where):
+        v = self.get(table, key, where)
+        if not isinstance(v, str) or not v:
+            raise self.fail(where + key, "a non-empty string", v)
+        return v
+
+    def layout(self) -> tuple[int, tuple[int, ...]]:
+        """(n, dofs): what the CSV's columns follow."""
+        d = self.data
+        layout = self.get(d, "layout", "")
+        n = self.get(layout, "n", "layout.")
+        dofs = self.get(layout, "dofs", "layout.")
+        if isinstance(n, bool) or not isinstance(n, int) or n not in (3, 6):
+            raise self.fail("layout.n", "3 (planar) or 6 (spatial)", n)
+        if (not isinstance(dofs, list) or not dofs or len(dofs) > 64
+                or any(isinstance(k, bool) or not isinstance(k, int) or not 1 <= k <= 64 for k in dofs)):
+            raise self.fail("layout.dofs", "a list of joint counts (1 to 64 arms)", dofs)
+        return n, tuple(dofs)
+
+    def check(self, n: int, dofs: tuple[int, ...]) -> int:
+        """The sample count, once every part the record's readers use is well formed."""
+        d = self.data
+        self.string(d, "status", "")
+        samples = self.get(d, "samples", "")
+        if isinstance(samples, bool) or not isinstance(samples, int) or samples < 0:
+            raise self.fail("samples", "a count >= 0", samples)
+        metrics = self.get(d, "metrics", "")
+        for key in ("ISE", "IAE", "ITAE"):
+            self.number(metrics, key, "metrics.", optional=True)
+        sha = d.get("timeseries_sha256")
+        if sha is not None and not (isinstance(sha, str) and len(sha) == 64):
+            raise self.fail("timeseries_sha256", "a SHA-256 in hex", sha)
+        system = self.get(d, "system", "")
+        task = self.get(system, "task", "system.")
+        if task not in ("planar", "spatial") or (task == "planar") != (n == 3):
+            raise self.fail("system.task", f"the task of layout.n = {n}", task)
+        self.vector(system, "gravity", "system.", 3)
+        payload = self.get(system, "payload", "system.")
+        self.number(payload, "mass", "system.payload.", positive=True)
+        inertia = self.get(payload, "inertia", "system.payload.")
+        flat = inertia if not isinstance(inertia, list) else [x for row in inertia for x in
+                                                               (row if isinstance(row, list) else [row])]
+        flat = flat if isinstance(flat, list) else [flat]
+        if (not flat or any(isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x)
+                            for x in flat) or len(flat) not in ((1,) if task == "planar" else (3, 9))):
+            raise self.fail("system.payload.inertia", "the payload's inertia (finite numbers)", inertia)
+        arms = self.get(system, "arms", "system.")
+        if not isinstance(arms, list) or len(arms) != len(dofs):
+            raise self.fail("system.arms", f"a list of {len(dofs)} arms (layout.dofs)", arms)
+        for k, (arm, dof) in enumerate(zip(arms, dofs)):
+            where = f"system.arms[{k}]."
+            if not isinstance(arm, dict):
+                raise self.fail(where[:-1], "a table", arm)
+            for key in ("name", "urdf", "urdf_sha256", "ee_frame"):
+                self.string(arm, key, where)
+            for key in ("base_xyz", "base_rpy", "grasp_xyz", "grasp_rpy"):
+                self.vector(arm, key, where, 3)
+            for key in ("link_mass_scale", "link_inertia_scale", "link_com_scale"):
+                self.number(arm, key, where, positive=True)
+            joints = self.get(arm, "joints", where)
+            if not isinstance(joints, list) or len(joints) != dof or not all(isinstance(j, str) and j for j in joints):
+                raise self.fail(where + "joints", f"{dof} joint names (layout.dofs)", joints)
+        return samples
+
+
+class _Hashing(io.RawIOBase):
+    """A binary file read through a hash (the CSV is hashed as it is parsed, in one pass)."""
+
+    def __init__(self, fh, digest):
+        self.fh, self.digest = fh, digest
+
+    def readable(self) -> bool:
+        return True
+
+    def readinto(self, buffer) -> int:
+        count = self.fh.readinto(buffer)
+        if count:
+            self.digest.update(memoryview(buffer)[:count])
+        return count or 0
+
+
+def _read_rows(csv_path: Path, reader, summary: _Summary, n: int, dofs: tuple[int, ...]):
+    """(header, rows, samples the summary promises) of the CSV, every value a finite number."""
+    try:
+        header = next(reader)
+    except StopIteration:
+        raise InputError(f"{csv_path}: empty file") from None
+    if header != column_names(n, dofs):
+        raise InputError(f"{csv_path}: columns do not match the layout in {SUMMARY} (n={n}, dofs={list(dofs)})")
+    samples = summary.check(n, dofs)
+    rows = []
+    for row in reader:
+        line = reader.line_num
+        if not row:
+            continue
+        if len(row) != len(header):
+            raise InputError(f"{csv_path}: line {line} has {len(row)} values, the header {len(header)}")
+        try:
+            values = [float(v) for v in row]
+        except ValueError as exc:
+            raise InputError(f"{csv_path}: line {line}: {exc}") from None
+        if not all(math.isfinite(v) for v in values):
+            bad = next(name for name, v in zip(header, values) if not math.isfinite(v))
+            raise InputError(f"{csv_path}: line {line}: {bad} is not a finite number (a record holds finite "
+                             "samples only)")
+        rows.append(values)
+        if len(rows) > samples:
+            raise InputError(f"{csv_path}: more than the {samples} samples {SUMMARY} says: the two files are "
+                             "not of one run")
+    return header, rows, samples
+
+
 def load_record(directory: str | Path) -> Record:
-    """Read a run record written by :func:`write_record`.
+    """Read a run record written by :func:`write_record`, as strictly as it was written.
 
     Raises:
-        InputError: If a file is missing or its columns are not the documented ones.
+        InputError: A file is missing, is not UTF-8, is malformed or incomplete; a value in the
+            CSV is not a finite number; the CSV's columns, row count or content differ from what
+            ``summary.json`` says (a CSV and a summary of different runs). One line each.
     """
     folder = Path(directory)
+    if not folder.is_dir():
+        raise InputError(f"{folder}: not a run record folder ({'missing' if not folder.exists() else 'not a folder'})")
     csv_path, json_path = folder / TIMESERIES, folder / SUMMARY
     for p in (csv_path, json_path):
         if not p.is_file():
             raise InputError(f"{folder}: not a run record ({p.name} is missing)")
-    try:
-        summary = json.loads(json_path.read_text())
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{json_path}: invalid JSON: {exc}") from None
-    with open(csv_path, newline="") as fh:
-        reader = csv.reader(fh)
+    try:  # both open before either is read: a record replaced meanwhile is read whole, old or new
+        csv_fh = open(csv_path, "rb")  # noqa: SIM115 - closed below
+    except OSError as exc:
+        raise InputError(f"cannot read {csv_path}: {exc.strerror or exc}") from None
+    digest = hashlib.sha256()
+    with csv_fh:
+        text = _read_text(json_path, MAX_SUMMARY_BYTES)
         try:
-            header = next(reader)
-        except StopIteration:
-            raise InputError(f"{csv_path}: empty file") from None
-        rows = []
-        for line, row in enumerate(reader, start=2):
-            if not row:
-                continue
-            if len(row) != len(header):
-                raise InputError(f"{csv_path}: line {line} has {len(row)} values, the header {len(header)}")
-            try:
-                rows.append([float(v) for v in row])
-            except ValueError as exc:
-                raise InputError(f"{csv_path}: line {line}: {exc}") from None
-    layout = summary.get("layout", {}) if isinstance(summary, dict) else {}
-    try:
-        n, dofs = int(layout.get("n", 0)), tuple(int(d) for d in layout.get("dofs", ()))
-    except (TypeError, ValueError):
-        raise InputError(f"{json_path}: malformed layout {layout!r}") from None
-    if header != column_names(n, dofs):
-        raise InputError(f"{csv_path}: columns do not match the layout in {SUMMARY} (n={n}, dofs={list(dofs)})")
+            raw = json.loads(text, parse_constant=_refuse_constant)
+        except (json.JSONDecodeError, ValueError) as exc:
+            raise InputError(f"{json_path}: invalid JSON: {exc}") from None
+        except RecursionError:
+            raise InputError(f"{json_path}: invalid JSON: nested too deeply") from None
+        summary = _Summary(json_path, raw)
+        n, dofs = summary.layout()
+        stream = io.TextIOWrapper(io.BufferedReader(_Hashing(csv_fh, digest)), encoding="utf-8", newline="")
+        try:
+            header, rows, samples = _read_rows(csv_path, csv.reader(stream), summary, n, dofs)
+            while stream.read(1 << 20):  # the rest (blank lines), into the hash
+                pass
+        except UnicodeDecodeError as exc:
+            raise InputError(f"{csv_path}: not UTF-8 text (byte {exc.start} of a block): not written by "
+                             "cooppin") from None
+        except csv.Error as exc:
+            raise InputError(f"{csv_path}: {exc}") from None
+        except OSError as exc:
+            raise InputError(f"cannot read {csv_path}: {exc.strerror or exc}") from None
+    if len(rows) != samples:
+        raise InputError(f"{csv_path}: {len(rows)} samples, but {SUMMARY} says {samples}: the two files are not "
+                         "of one run (or one was cut short)")
     table = np.array(rows, dtype=float).reshape(-1, len(header))
-    return Record({name: table[:, k] for k, name in enumerate(header)}, summary, n, dofs, folder)
+    t = table[:, 0]
+    if t.size and (t[0] < 0 or np.any(np.diff(t) <= 0)):
+        raise InputError(f"{csv_path}: the times t do not start at >= 0 and increase")
+    sha = raw.get("timeseries_sha256")
+    if sha is not None and digest.hexdigest() != sha:
+        raise InputError(f"{csv_path}: its content differs from the one {SUMMARY} was written with (sha256): "
+                         "the two files are not of one run")
+    # the hash ties the two files together; it says nothing of the run, so the summary read back
+    # is the one the run produced (what compare and the viewer look at)
+    info = {k: v for k, v in raw.items() if k != "timeseries_sha256"}
+    return Record({name: table[:, k] for k, name in enumerate(header)}, info, n, dofs, folder)
+
+
+def _refuse_constant(name: str):
+    raise ValueError(f"{name} is not a number JSON allows")

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cooppin.errors import KinematicsError, ScenarioError
+from cooppin.errors import CoopPinError, KinematicsError, ScenarioError
 from cooppin.model.arm import Arm, placement
 from cooppin.scenario.spec import Scenario
 from cooppin.sim.trajectories import Trajectory, trajectory_from_dict
@@ -59,43 +59,88 @@ class InitialCondition:
         return np.concatenate(self.q0)
 
 
+def _file(scenario: Scenario) -> str:
+    """``"<scenario file>: "``, the prefix of every refusal (empty for a scenario built in code)."""
+    return "" if scenario.source is None else f"{scenario.source}: "
+
+
+def _named(exc: CoopPinError, prefix: str) -> CoopPinError:
+    """``exc`` with ``prefix`` (the scenario file and key) in front of its message, its type kept."""
+    msg = str(exc)
+    file = prefix.split(": ", 1)[0] + ": "
+    if msg.startswith(file):  # the file is named once, in front
+        msg = msg[len(file):]
+    exc.args = (prefix + msg,)
+    return exc
+
+
+def _arm_key(scenario: Scenario, k: int) -> str:
+    return f"[[arms]] #{k + 1} ({scenario.arms[k].name})"
+
+
 def build_arms(scenario: Scenario) -> tuple[Arm, ...]:
-    """One :class:`Arm` per arm spec, placed at its base."""
-    return tuple(
-        Arm(
-            spec.robot,
-            ee_frame=spec.ee_frame,
-            task=scenario.task,
-            base=placement(spec.base_xyz, spec.base_rpy),
-            name=spec.name,
-            gravity=scenario.gravity,
-            mass_scale=spec.link_mass_scale,
-            inertia_scale=spec.link_inertia_scale,
-            com_scale=spec.link_com_scale,
-        )
-        for spec in scenario.arms
-    )
+    """One :class:`Arm` per arm spec, placed at its base.
+
+    Raises:
+        CoopPinError: The arm's own refusal (a URDF, a frame, a DOF), naming the scenario file
+            and the arm's table in front.
+    """
+    arms = []
+    for k, spec in enumerate(scenario.arms):
+        try:
+            arms.append(Arm(
+                spec.robot,
+                ee_frame=spec.ee_frame,
+                task=scenario.task,
+                base=placement(spec.base_xyz, spec.base_rpy),
+                name=spec.name,
+                gravity=scenario.gravity,
+                mass_scale=spec.link_mass_scale,
+                inertia_scale=spec.link_inertia_scale,
+                com_scale=spec.link_com_scale,
+            ))
+        except CoopPinError as exc:
+            raise _named(exc, f"{_file(scenario)}{_arm_key(scenario, k)}: ") from None
+    return tuple(arms)
 
 
 def build_system(scenario: Scenario, arms: tuple[Arm, ...] | None = None) -> CooperativeSystem:
     """The closed chain of the scenario's arms, payload and grasps."""
     arms = build_arms(scenario) if arms is None else arms
     p = scenario.payload
-    payload = Payload(mass=p.mass, inertia=p.inertia, gravity=scenario.gravity, size=p.size, task=scenario.task)
+    try:
+        payload = Payload(mass=p.mass, inertia=p.inertia, gravity=scenario.gravity, size=p.size, task=scenario.task)
+    except CoopPinError as exc:
+        raise _named(exc, f"{_file(scenario)}[payload]: ") from None
     grasps = []
-    for spec in scenario.arms:
+    for k, spec in enumerate(scenario.arms):
         rotation = spec.grasp_rpy[2] if scenario.task == "planar" else spec.grasp_rpy
         if scenario.task == "planar" and not np.allclose(spec.grasp_rpy[:2], 0.0):
-            raise ScenarioError(f"{spec.name}: a planar grasp turns about z only; grasp_rpy = {list(spec.grasp_rpy)}")
-        grasps.append(Grasp(offset=spec.grasp_xyz, rotation=rotation))
-    return CooperativeSystem(arms, payload, GraspMap(grasps, payload.task))
+            raise ScenarioError(f"{_file(scenario)}{_arm_key(scenario, k)}.grasp_rpy: a planar grasp turns about z "
+                                f"only; grasp_rpy = {list(spec.grasp_rpy)}")
+        try:
+            grasps.append(Grasp(offset=spec.grasp_xyz, rotation=rotation))
+        except CoopPinError as exc:
+            raise _named(exc, f"{_file(scenario)}{_arm_key(scenario, k)}.grasp_xyz: ") from None
+    try:
+        return CooperativeSystem(arms, payload, GraspMap(grasps, payload.task))
+    except CoopPinError as exc:
+        raise _named(exc, f"{_file(scenario)}[[arms]] grasps: ") from None
+
+
+def _trajectory_key(scenario: Scenario) -> str:
+    return "the trajectory" if scenario.case is None else f"the trajectory of case {scenario.case}"
 
 
 def build_trajectory(scenario: Scenario) -> Trajectory:
     """The desired payload trajectory x_od(t)."""
-    trajectory = trajectory_from_dict(scenario.trajectory)
+    try:
+        trajectory = trajectory_from_dict(scenario.trajectory)
+    except CoopPinError as exc:
+        raise _named(exc, f"{_file(scenario)}[trajectory]: ") from None
     if trajectory.dim != (3 if scenario.task == "planar" else 6):
-        raise ScenarioError(f"trajectory has {trajectory.dim} coordinates for a {scenario.task} task")
+        raise ScenarioError(f"{_file(scenario)}[trajectory]: {_trajectory_key(scenario)} has {trajectory.dim} "
+                            f"coordinates for a {scenario.task} task")
     return trajectory
 
 
@@ -131,7 +176,8 @@ def _seeds(scenario: Scenario, system: CooperativeSystem):
     out = []
     for spec, arm in zip(scenario.arms, system.arms):
         if spec.q_seed is not None and len(spec.q_seed) != arm.dof:
-            raise ScenarioError(f"{spec.name}: q_seed has {len(spec.q_seed)} values; the arm has {arm.dof} joints")
+            raise ScenarioError(f"{_file(scenario)}[[arms]] ({spec.name}).q_seed has {len(spec.q_seed)} values; "
+                                f"the arm has {arm.dof} joints")
         out.append(None if spec.q_seed is None else np.asarray(spec.q_seed, dtype=float))
     return out
 
@@ -154,12 +200,20 @@ def initial_condition(scenario: Scenario, system: CooperativeSystem, trajectory:
             seeds = _seeds(scenario, system)
             q0 = system.joint_positions(pose0, seeds=seeds, branches=branches)
         except KinematicsError as exc:
-            raise ScenarioError(f"unreachable start x_od(0) = {np.round(x0, 4).tolist()}: {exc}") from None
+            msg = str(exc)
+            arm = next((k for k, a in enumerate(scenario.arms) if msg.startswith(f"{a.name}:")), None)
+            keys = ("[[arms]] base_xyz / grasp_xyz" if arm is None else
+                    f"{_arm_key(scenario, arm)}.base_xyz / grasp_xyz")
+            raise ScenarioError(f"{_file(scenario)}unreachable start: {_trajectory_key(scenario)} starts at x_od(0) = "
+                                f"{np.round(x0, 4).tolist()}, which {keys} cannot reach: {msg}") from None
+        except ScenarioError as exc:
+            raise _named(exc, _file(scenario)) from None
         return InitialCondition(q0, pose0, zero, mode, None, branches)
 
+    key = "[initial].q0" if mode == "q" else f"[cases.{scenario.case}].paper_q0 (--initial paper)"
     given = np.asarray(scenario.initial.q0, dtype=float)
     if given.size != system.N:
-        raise ScenarioError(f"initial q0 has {given.size} values; the arms have {system.N} joints in all")
+        raise ScenarioError(f"{_file(scenario)}{key} has {given.size} values; the arms have {system.N} joints in all")
     qs = system.split_joints(given)
     pose0 = system.payload_pose(qs, 0)
     gaps = system.closure_errors(qs, pose0)
@@ -167,13 +221,14 @@ def initial_condition(scenario: Scenario, system: CooperativeSystem, trajectory:
     if worst > CLOSURE_TOL:
         arm = int(np.argmax(np.max(np.abs(gaps), axis=1)))
         raise ScenarioError(
-            f"the initial q0 does not close the chain: {system.arms[arm].name}'s end effector is "
-            f"{worst:.4g} (m or rad) from its grasp on the payload placed by {system.arms[0].name} "
-            f"(tolerance {CLOSURE_TOL:g}); check grasp_xyz / grasp_rpy or q0"
+            f"{_file(scenario)}{key}: the initial q0 does not close the chain: {system.arms[arm].name}'s end "
+            f"effector is {worst:.4g} (m or rad) from its grasp on the payload placed by {system.arms[0].name} "
+            f"(tolerance {CLOSURE_TOL:g}); check {_arm_key(scenario, arm)}.grasp_xyz / grasp_rpy or {key}"
         )
     branches = tuple(a.elbow_branch(q) if a.has_closed_form_ik else None for a, q in zip(system.arms, qs))
     try:
         q0 = system.joint_positions(pose0, seeds=qs, branches=branches)
     except KinematicsError as exc:
-        raise ScenarioError(f"cannot project the initial q0 onto the closed chain: {exc}") from None
+        raise ScenarioError(f"{_file(scenario)}{key}: cannot project the initial q0 onto the closed chain: "
+                            f"{exc}") from None
     return InitialCondition(q0, pose0, zero, mode, given, branches)

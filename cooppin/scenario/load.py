@@ -16,6 +16,7 @@ file (URDFs, controller files) are taken relative to that file.
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from collections.abc import Mapping
 from pathlib import Path
@@ -33,7 +34,65 @@ from cooppin.scenario.spec import (
     Scenario,
     SimulationSpec,
 )
+from cooppin.sim.disturbances import disturbance_from_dict
 from cooppin.sim.trajectories import trajectory_from_dict
+
+#: Largest scenario file read [bytes] (a scenario is a few kilobytes of text).
+MAX_SCENARIO_BYTES = 4 * 1024 * 1024
+#: Ranges of the scenario's physical values (what a robot cell can hold; beyond them double
+#: precision, IK and the integrators fail before any physics does). Lengths [m]:
+MAX_LENGTH = 1e3
+#: Angles [rad] (base_rpy, grasp_rpy) and joint positions (q0, q_seed) [rad or m].
+MAX_ANGLE = 1e3
+#: Masses [kg] and inertias [kg m^2] of the payload.
+MAX_MASS = 1e6
+#: |g_k| [m/s^2].
+MAX_GRAVITY = 1e3
+#: Link mass, inertia and centre-of-mass scales: [1 / MAX_SCALE, MAX_SCALE].
+MAX_SCALE = 1e6
+#: |F_Id| [N, N m].
+MAX_WRENCH = 1e9
+#: Simulated time [s] and log rate [Hz] (the memory the log takes is bounded when a run is prepared).
+MAX_DURATION = 1e7
+MAX_LOG_RATE = 1e7
+#: Any number in the [trajectory] and [disturbance] tables.
+MAX_TABLE_VALUE = 1e6
+#: Any number in a [controllers.NAME] gain table.
+MAX_GAIN = 1e12
+#: Integrator tolerances: rtol in [MIN_RTOL, 1], atol in [MIN_ATOL, MAX_ATOL].
+MIN_RTOL = 100 * 2.220446049250313e-16
+MIN_ATOL = 1e-14
+MAX_ATOL = 1e6
+#: Arm names: the prefix of an arm's joints and frames (``name:joint``).
+_ARM_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.\-]{0,63}")
+
+
+def _is_number(v) -> bool:
+    return not isinstance(v, bool) and isinstance(v, (int, float))
+
+
+def _check_values(where: str, value, limit: float, allow_strings: bool = True) -> None:
+    """Every number in ``value`` (a scalar, a list, nested lists) finite and within +-``limit``;
+    strings only where allowed; no booleans or tables."""
+    if isinstance(value, list):
+        for v in value:
+            _check_values(where, v, limit, allow_strings)
+        return
+    if isinstance(value, str):
+        if not allow_strings:
+            raise ScenarioError(f"{where} must be a number or a list of numbers, got {value!r}")
+        return
+    if not _is_number(value):
+        raise ScenarioError(f"{where} must be a number or a list of numbers, got {_shown(value)}")
+    if not math.isfinite(value):
+        raise ScenarioError(f"{where} must be finite, got {value!r}")
+    if abs(value) > limit:
+        raise ScenarioError(f"{where} = {value!r} is out of range (|value| <= {limit:g})")
+
+
+def _shown(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
 
 
 class _Table:
@@ -59,33 +118,44 @@ class _Table:
         if value is None:
             return None
         if not isinstance(value, str):
-            raise ScenarioError(f"{self.where}.{key} must be a string, got {value!r}")
+            raise ScenarioError(f"{self.where}.{key} must be a string, got {_shown(value)}")
         if choices is not None and value not in choices:
             raise ScenarioError(f"{self.where}.{key} = {value!r}; choose one of: {', '.join(map(str, choices))}")
+        if len(value) > 4096 or any(ord(c) < 32 or ord(c) == 127 for c in value):
+            raise ScenarioError(f"{self.where}.{key} must be a printable string of at most 4096 characters")
         return value
 
-    def number(self, key: str, required: bool = True, default=None, positive: bool = False):
+    def number(self, key: str, required: bool = True, default=None, positive: bool = False,
+               lo: float | None = None, hi: float | None = None):
         value = self._get(key, required, default)
         if value is None:
             return None
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise ScenarioError(f"{self.where}.{key} must be a finite number, got {value!r}")
+        if not _is_number(value) or not math.isfinite(value):
+            raise ScenarioError(f"{self.where}.{key} must be a finite number, got {_shown(value)}")
         if positive and value <= 0:
             raise ScenarioError(f"{self.where}.{key} must be > 0, got {value!r}")
+        if (lo is not None and value < lo) or (hi is not None and value > hi):
+            low = f"[{_g(lo)}" if lo is not None else "(0" if positive else "(-inf"
+            raise ScenarioError(f"{self.where}.{key} = {value!r} is out of range {low}, {_g(hi)}]")
         return float(value)
 
-    def vector(self, key: str, size: int | tuple[int, ...] | None, required: bool = True, default=None):
+    def vector(self, key: str, size: int | tuple[int, ...] | None, required: bool = True, default=None,
+               limit: float | None = None, positive: bool = False):
         value = self._get(key, required, default)
         if value is None:
             return None
         sizes = (size,) if isinstance(size, int) else size
         if not isinstance(value, list) or (sizes is not None and len(value) not in sizes):
             want = "" if sizes is None else f" of {' or '.join(map(str, sizes))} numbers"
-            raise ScenarioError(f"{self.where}.{key} must be a list{want}, got {value!r}")
+            raise ScenarioError(f"{self.where}.{key} must be a list{want}, got {_shown(value)}")
         out = []
         for v in value:
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ScenarioError(f"{self.where}.{key} must hold finite numbers, got {value!r}")
+            if not _is_number(v) or not math.isfinite(v):
+                raise ScenarioError(f"{self.where}.{key} must hold finite numbers, got {_shown(value)}")
+            if limit is not None and abs(v) > limit:
+                raise ScenarioError(f"{self.where}.{key} holds {v!r}, out of range (|value| <= {limit:g})")
+            if positive and v <= 0:
+                raise ScenarioError(f"{self.where}.{key} must hold numbers > 0, got {_shown(value)}")
             out.append(float(v))
         return tuple(out)
 
@@ -95,8 +165,12 @@ class _Table:
 
     def done(self) -> None:
         if self.data:
-            unknown = ", ".join(sorted(self.data))
+            unknown = ", ".join(sorted(map(str, self.data)))
             raise ScenarioError(f"{self.where}: unknown key(s) {unknown}; known keys: {', '.join(self.known)}")
+
+
+def _g(x) -> str:
+    return "inf" if x is None else f"{x:g}"
 
 
 def resolve_scenario_path(spec: str | Path) -> Path:
@@ -122,14 +196,23 @@ def load_scenario(spec: str | Path, case: str | int | None = None, initial: str 
         ScenarioError: For any invalid content (one line, naming file and key).
     """
     path = resolve_scenario_path(spec)
-    if not path.is_file():
+    if not path.exists():
         raise ScenarioError(f"{path}: scenario file not found")
+    if not path.is_file():
+        raise ScenarioError(f"{path}: not a regular file")
     try:
-        raw = tomllib.loads(path.read_text())
+        size = path.stat().st_size
+        if size > MAX_SCENARIO_BYTES:
+            raise ScenarioError(f"{path}: {size} bytes, more than the {MAX_SCENARIO_BYTES} a scenario file may have")
+        raw = tomllib.loads(path.read_bytes().decode("utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: invalid TOML: {exc}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{path}: cannot read: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: not UTF-8 text (byte {exc.start}); TOML files are UTF-8") from None
+    except RecursionError:
+        raise ScenarioError(f"{path}: invalid TOML: nested too deeply") from None
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read: {exc.strerror or exc}") from None
     return scenario_from_dict(raw, source=path, case=case, initial=initial)
 
 
@@ -143,12 +226,14 @@ def scenario_from_dict(raw: Mapping, source: str | Path | None = None, case: str
         case, initial: As for :func:`load_scenario`.
     """
     path = None if source is None else Path(source)
+    if not isinstance(raw, Mapping):
+        raise ScenarioError(f"{'' if path is None else f'{path}: '}a scenario is a table, got {type(raw).__name__}")
     try:
         return _build(path, dict(raw), case, initial)
     except ScenarioError as exc:
-        msg = str(exc)
-        if path is None or msg.startswith(str(path)):
+        if path is None:
             raise
+        msg = str(exc).replace(f"{path}: ", "")  # named once, in front (nested readers name it too)
         raise ScenarioError(f"{path}: {msg}") from None
 
 
@@ -203,49 +288,103 @@ def _looks_like_path(text: str) -> bool:
     return text.lower().endswith((".urdf", ".xml")) or "/" in text or "\\" in text
 
 
+#: Most arms a scenario may hold.
+MAX_ARMS = 64
+
+
+def _kind_table(where: str, table: Mapping, build) -> None:
+    """A ``kind = ...`` table (trajectory, disturbance): the kind a string, every other value a
+    finite number (or a list of them) in range; then the builder's own checks, named ``where``."""
+    for key, value in table.items():
+        if key == "kind":
+            if not isinstance(value, str):
+                raise ScenarioError(f"{where}.kind must be a string, got {_shown(value)}")
+            continue
+        _check_values(f"{where}.{key}", value, MAX_TABLE_VALUE, allow_strings=False)
+    try:
+        build(dict(table))
+    except ScenarioError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
+
+
+def _integrator_table(table) -> dict:
+    """The [integrator] table: known keys, a method name, tolerances and a step in range."""
+    from cooppin.sim.integrators import METHODS
+
+    it = _Table("[integrator]", table)
+    out = {}
+    method = it.string("method", required=False, choices=METHODS)
+    if method is not None:
+        out["method"] = method
+    for key, lo, hi in (("rtol", MIN_RTOL, 1.0), ("atol", MIN_ATOL, MAX_ATOL), ("step", 0.0, MAX_DURATION)):
+        value = it.number(key, required=False, lo=lo, hi=hi)
+        if value is not None:
+            out[key] = value
+    it.done()
+    return out
+
+
 def _build(path: Path, raw: dict, case, initial_override) -> Scenario:
     top = _Table("top level", raw)
     head = _Table("[scenario]", top.table("scenario"))
     name = head.string("name")
     task = head.string("task", choices=("planar", "spatial"))
-    gravity = head.vector("gravity", 3)
+    gravity = head.vector("gravity", 3, limit=MAX_GRAVITY)
     default_case = head._get("default_case", False, None)
     label = head._get("case", False, None)  # a resolved scenario's chosen case
+    for key, value in (("default_case", default_case), ("case", label)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, str))):
+            raise ScenarioError(f"[scenario].{key} must be a case name or number, got {_shown(value)}")
     head.done()
+    n = 3 if task == "planar" else 6
 
     pt = _Table("[payload]", top.table("payload"))
-    mass = pt.number("mass", positive=True)
+    mass = pt.number("mass", positive=True, hi=MAX_MASS)
     if task == "planar":
-        inertia = pt.number("inertia", positive=True)
+        inertia = pt.number("inertia", positive=True, hi=MAX_MASS)
     else:
-        inertia = pt.vector("inertia", (3, 9))
+        inertia = pt.vector("inertia", (3, 9), limit=MAX_MASS)
+        if len(inertia) == 3 and min(inertia) <= 0:
+            raise ScenarioError(f"[payload].inertia must hold principal moments > 0, got {list(inertia)}")
         if len(inertia) == 9:
             inertia = tuple(tuple(inertia[3 * r : 3 * r + 3]) for r in range(3))
-    size = pt.vector("size", 3, required=False, default=[1.0, 0.05, 0.05])
+    size = pt.vector("size", 3, required=False, default=[1.0, 0.05, 0.05], limit=MAX_LENGTH, positive=True)
     pt.done()
     payload = PayloadSpec(mass=mass, inertia=inertia, size=size)
 
     arms_raw = top._get("arms", True, None)
     if not isinstance(arms_raw, list) or not arms_raw:
         raise ScenarioError("[[arms]] must list at least one arm")
+    if len(arms_raw) > MAX_ARMS:
+        raise ScenarioError(f"[[arms]] lists {len(arms_raw)} arms; cooppin takes at most {MAX_ARMS}")
     arms = []
+    scale = {"required": False, "default": 1.0, "positive": True, "lo": 1.0 / MAX_SCALE, "hi": MAX_SCALE}
     for k, entry in enumerate(arms_raw, start=1):
         at = _Table(f"[[arms]] #{k}", entry)
         robot = at.string("robot")
+        if not robot:
+            raise ScenarioError(f"[[arms]] #{k}.robot is empty")
+        arm_name = at.string("name", required=False, default=f"arm{k}")
+        if not _ARM_NAME.fullmatch(arm_name):
+            raise ScenarioError(f"[[arms]] #{k}.name = {arm_name!r}: a name is 1 to 64 letters, digits, '_', '.' "
+                                "or '-' (it prefixes the arm's joints and frames)")
+        q_seed = at.vector("q_seed", None, required=False, limit=MAX_ANGLE)
+        if q_seed is not None and len(q_seed) != n:
+            raise ScenarioError(f"[[arms]] #{k}.q_seed has {len(q_seed)} values; a {task} arm has {n} joints")
         arms.append(
             ArmSpec(
-                name=at.string("name", required=False, default=f"arm{k}"),
+                name=arm_name,
                 robot=_relative_to(path, robot) if _looks_like_path(robot) else robot,
                 ee_frame=at.string("ee_frame", required=False),
-                base_xyz=at.vector("base_xyz", 3, required=False, default=[0.0, 0.0, 0.0]),
-                base_rpy=at.vector("base_rpy", 3, required=False, default=[0.0, 0.0, 0.0]),
-                grasp_xyz=at.vector("grasp_xyz", 3),
-                grasp_rpy=at.vector("grasp_rpy", 3, required=False, default=[0.0, 0.0, 0.0]),
+                base_xyz=at.vector("base_xyz", 3, required=False, default=[0.0, 0.0, 0.0], limit=MAX_LENGTH),
+                base_rpy=at.vector("base_rpy", 3, required=False, default=[0.0, 0.0, 0.0], limit=MAX_ANGLE),
+                grasp_xyz=at.vector("grasp_xyz", 3, limit=MAX_LENGTH),
+                grasp_rpy=at.vector("grasp_rpy", 3, required=False, default=[0.0, 0.0, 0.0], limit=MAX_ANGLE),
                 elbow=at.string("elbow", required=False, default="outward", choices=ELBOW_CHOICES),
-                q_seed=at.vector("q_seed", None, required=False),
-                link_mass_scale=at.number("link_mass_scale", required=False, default=1.0, positive=True),
-                link_inertia_scale=at.number("link_inertia_scale", required=False, default=1.0, positive=True),
-                link_com_scale=at.number("link_com_scale", required=False, default=1.0, positive=True),
+                q_seed=q_seed,
+                link_mass_scale=at.number("link_mass_scale", **scale),
+                link_inertia_scale=at.number("link_inertia_scale", **scale),
+                link_com_scale=at.number("link_com_scale", **scale),
             )
         )
         at.done()
@@ -253,13 +392,15 @@ def _build(path: Path, raw: dict, case, initial_override) -> Scenario:
     if len(set(names)) != len(names):
         raise ScenarioError(f"arm names must be unique, got {names}")
 
+    joints = n * len(arms)  # non-redundant arms (Assumption 1): n joints each
     it = _Table("[initial]", top.table("initial", required=False) or {})
     mode = it.string("mode", required=False, default="ik", choices=INITIAL_MODES)
-    q0 = it.vector("q0", None, required=False)
-    paper_q0 = it.vector("paper_q0", None, required=False)  # a resolved scenario's
+    q0 = it.vector("q0", joints, required=False, limit=MAX_ANGLE)
+    paper_q0 = it.vector("paper_q0", joints, required=False, limit=MAX_ANGLE)  # a resolved scenario's
     it.done()
 
     trajectory = top.table("trajectory", required=False)
+    traj_where = "[trajectory]"
     cases = top.table("cases", required=False)
     chosen = None if label is None else str(label)
     if cases is not None:
@@ -273,16 +414,18 @@ def _build(path: Path, raw: dict, case, initial_override) -> Scenario:
             raise ScenarioError(f"no case {chosen!r}; cases: {', '.join(map(str, cases))}")
         ct = _Table(f"[cases.{chosen}]", cases[chosen])
         case_traj = ct.table("trajectory", required=trajectory is None)
-        paper_q0 = ct.vector("paper_q0", None, required=False)
+        paper_q0 = ct.vector("paper_q0", joints, required=False, limit=MAX_ANGLE)
         ct.done()
+        if case_traj is not None:
+            traj_where = f"[cases.{chosen}].trajectory"
         trajectory = case_traj if case_traj is not None else trajectory
     elif case is not None and str(case) != chosen:
         raise ScenarioError(f"case {case!r} asked for, but the scenario has no [cases]")
     if trajectory is None:
         raise ScenarioError("no [trajectory] (or [cases.N].trajectory) given")
     if not isinstance(trajectory, Mapping):
-        raise ScenarioError("trajectory must be a table with a kind")
-    trajectory_from_dict(trajectory)  # validate now, build later
+        raise ScenarioError(f"{traj_where} must be a table with a kind")
+    _kind_table(traj_where, trajectory, trajectory_from_dict)  # validate now, build later
 
     st = _Table("[simulation]", top.table("simulation", required=False) or {})
     default_sim = SimulationSpec()
@@ -291,27 +434,30 @@ def _build(path: Path, raw: dict, case, initial_override) -> Scenario:
         file, _, cls = controller.rpartition(":")
         controller = f"{_relative_to(path, file)}:{cls}"
     simulation = SimulationSpec(
-        duration=st.number("duration", required=False, default=default_sim.duration, positive=True),
+        duration=st.number("duration", required=False, default=default_sim.duration, positive=True,
+                           hi=MAX_DURATION),
         plant=st.string("plant", required=False, default=default_sim.plant, choices=tuple(PLANTS)),
         controller=controller,
-        log_rate=st.number("log_rate", required=False, default=default_sim.log_rate, positive=True),
+        log_rate=st.number("log_rate", required=False, default=default_sim.log_rate, positive=True,
+                           hi=MAX_LOG_RATE),
     )
     st.done()
-    integrator = top.table("integrator", required=False) or {}
-    if not isinstance(integrator, Mapping):
-        raise ScenarioError("[integrator] must be a table")
-    unknown = set(integrator) - {"method", "rtol", "atol", "step"}
-    if unknown:
-        raise ScenarioError(f"[integrator]: unknown key(s) {', '.join(sorted(unknown))}; "
-                            "known keys: method, rtol, atol, step")
+    integrator = _integrator_table(top.table("integrator", required=False) or {})
     disturbance = top.table("disturbance", required=False) or {"kind": "paper"}
     if not isinstance(disturbance, Mapping):
         raise ScenarioError("[disturbance] must be a table")
+    _kind_table("[disturbance]", disturbance, lambda d: disturbance_from_dict(d, (n,) * len(arms)))
     controllers = top.table("controllers", required=False) or {}
     if not isinstance(controllers, Mapping) or any(not isinstance(v, Mapping) for v in controllers.values()):
         raise ScenarioError("[controllers] must hold [controllers.NAME] tables")
+    for cname, table in controllers.items():
+        for key, value in table.items():
+            where = f"[controllers.{cname}].{key}"
+            if isinstance(value, Mapping) or isinstance(value, bool):
+                raise ScenarioError(f"{where} must be a number, a list of numbers or a string, got {_shown(value)}")
+            _check_values(where, value, MAX_GAIN)
     ft = _Table("[internal_force]", top.table("internal_force", required=False) or {})
-    F_Id = ft.vector("F_Id", None, required=False)
+    F_Id = ft.vector("F_Id", n * len(arms), required=False, limit=MAX_WRENCH)
     ft.done()
     truth_raw = top.table("truth", required=False) or {}
     if not isinstance(truth_raw, Mapping):

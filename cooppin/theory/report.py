@@ -50,6 +50,10 @@ CHECKED_CONTROLLERS = ("pid", "npid")
 SEARCH_LO, SEARCH_HI, SEARCH_PER_DECADE, SEARCH_RTOL = 1e-3, 1e6, 8, 1e-3
 #: Default start [s] of the window in which sup ||y(t)|| is measured.
 DEFAULT_TRANSIENT = 1.0
+#: Longest horizon [s] check-gains samples: the tube is sampled over the whole horizon (about
+#: 0.6 s of computing per simulated second on the paper scenario, several times that for spatial
+#: arms), and the paper's paths repeat every 2 pi s, so a few periods bound them.
+MAX_HORIZON = 120.0
 
 #: How the printed formulas are read where the paper is ambiguous (also in the JSON).
 READINGS = (
@@ -269,6 +273,11 @@ def check_gains(args) -> dict:
     name = args.controller or sc.simulation.controller
     if name not in CHECKED_CONTROLLERS:
         raise OptionError(f"the scenario's controller is {name!r}; check-gains covers pid and npid: give --controller")
+    horizon = sc.simulation.duration if args.duration is None else args.duration
+    if horizon > MAX_HORIZON:
+        raise OptionError(f"horizon {horizon:g} s: check-gains samples the bounds over the whole horizon and takes "
+                          f"horizons up to {MAX_HORIZON:g} s (the paper's paths repeat every 2 pi s); give a shorter "
+                          "--duration")
     run = prepare(_options(args, name, args.duration))
     duration = run.duration
     system, trajectory, disturbance, initial, controller = (run.system, run.trajectory, run.disturbance, run.initial,

@@ -1,0 +1,1 @@
+"""Hostile and careless inputs: one line, one exit code, nothing lost or mixed on disk (issue 14)."""
