@@ -254,3 +254,87 @@ class Chromium:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+# ------------------------------------------------------- process and socket helpers
+def children_of(pid: int) -> list[int]:
+    """Pids whose parent is ``pid`` (from /proc)."""
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid and fields[0] != "Z":
+                out.append(int(entry.name))
+    return out
+
+
+def listening_addresses(pid: int) -> list[str]:
+    """The ``address:port`` of every TCP socket process ``pid`` listens on (from /proc)."""
+    inodes = set()
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        try:
+            target = os.readlink(fd)
+        except OSError:
+            continue
+        if target.startswith("socket:["):
+            inodes.add(target[8:-1])
+    out = []
+    for table, family in (("/proc/net/tcp", 4), ("/proc/net/tcp6", 6)):
+        try:
+            lines = Path(table).read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            parts = line.split()
+            local, state, inode = parts[1], parts[3], parts[9]
+            if state != "0A" or inode not in inodes:  # 0A: LISTEN
+                continue
+            address, port = local.split(":")
+            if family == 4:
+                host = ".".join(str(b) for b in reversed(bytes.fromhex(address)))
+            else:
+                words = [bytes.fromhex(address[i:i + 8])[::-1].hex() for i in range(0, 32, 8)]
+                host = "[" + ":".join("".join(words)[i:i + 4] for i in range(0, 32, 4)) + "]"
+            out.append(f"{host}:{int(port, 16)}")
+    return out
+
+
+class LineReader:
+    """The lines a process prints, read by a thread, so a test can wait for one with a timeout."""
+
+    def __init__(self, stream):
+        self._lines: queue.Queue = queue.Queue()
+        self.seen: list[str] = []
+        threading.Thread(target=self._pump, args=(stream,), daemon=True).start()
+
+    def _pump(self, stream) -> None:
+        for line in stream:
+            self._lines.put(line)
+        self._lines.put(None)
+
+    def wait_for(self, needle: str, timeout: float = 60.0) -> str:
+        """The first line (from now on) that contains ``needle``."""
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                line = self._lines.get(timeout=max(0.0, deadline - time.monotonic()))
+            except queue.Empty:
+                raise AssertionError(f"no line with {needle!r} in {timeout} s; printed: {self.seen}") from None
+            if line is None:
+                raise AssertionError(f"the process ended without printing {needle!r}; printed: {self.seen}")
+            self.seen.append(line)
+            if needle in line:
+                return line
+
+
+def colour_mask(image: np.ndarray, rgb, min_cosine: float = 0.995, min_level: float = 40.0) -> np.ndarray:
+    """Pixels whose colour points the way ``rgb`` does (shading scales a colour, it does not turn it)."""
+    pixels = image.reshape(-1, 3).astype(float)
+    ref = np.asarray(rgb, dtype=float)
+    ref /= np.linalg.norm(ref)
+    level = np.linalg.norm(pixels, axis=1)
+    cosine = pixels @ ref / np.maximum(level, 1e-9)
+    return ((cosine > min_cosine) & (level > min_level)).reshape(image.shape[:2])

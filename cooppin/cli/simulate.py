@@ -5,7 +5,8 @@ from __future__ import annotations
 import json
 import sys
 
-from cooppin.cli import ArgumentParser, add_scenario_arguments, float_list, positive_float
+from cooppin.cli import ArgumentParser, add_scenario_arguments, float_list, one_line, positive_float
+from cooppin.errors import OptionError
 
 
 def describe_command(args) -> int:
@@ -18,7 +19,11 @@ def describe_command(args) -> int:
     dq = float_list(args.dq) if args.dq else None
     desc = describe_arm(arm, q, dq)
     if args.json:
-        print(json.dumps(desc))
+        try:
+            text = json.dumps(desc, allow_nan=False)
+        except ValueError:
+            raise OptionError("the description holds numbers that are not finite; JSON has none") from None
+        print(text)
     else:
         print(format_description(desc, with_state=q is not None or dq is not None))
     return 0
@@ -53,27 +58,67 @@ def add_simulate_arguments(p: ArgumentParser) -> None:
                    help="replace every arm with this URDF (its only tip link is the end effector)")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="write the run record (timeseries.csv, summary.json) here")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the run record already in --out (the whole folder; without it, refused)")
     p.add_argument("--quiet", action="store_true", help="no progress bar, print only the metrics line")
     view = p.add_argument_group("viewing (meshcat)")
     view.add_argument("--meshcat", action="store_true",
-                      help="show the run in a browser tab (server on 127.0.0.1 only) until Ctrl-C")
+                      help="show the run in a browser tab (server on 127.0.0.1 only) until Ctrl-C; it plays at "
+                           "real time, looped, with controls to pause and scrub")
+    view.add_argument("--live", action="store_true",
+                      help="with --meshcat (implied): stream the scene while the run is simulated, then keep the "
+                           "recording to scrub")
     view.add_argument("--replay", default=None, metavar="DIR",
                       help="show a saved run record (with --html: export it); nothing is simulated")
     view.add_argument("--html", default=None, metavar="FILE",
                       help="write one self-contained HTML file of the animated scene (no server, no network)")
-    view.add_argument("--hide", action="append", default=[], metavar="OVERLAY",
-                      choices=("ghost", "desired_path", "trace", "grasp_forces", "internal_forces", "labels"),
-                      help="switch an overlay off (repeatable): ghost, desired_path, trace, grasp_forces, "
-                           "internal_forces, labels")
+    view.add_argument("--at", type=_run_time, default=None, metavar="S",
+                      help="open the page paused at this run time [s] (default: play from the start, looped)")
+    view.add_argument("--hide", action="append", default=[], metavar="OVERLAY", choices=_OVERLAYS,
+                      help="hide an overlay when the page opens (repeatable; the page's panel shows it again): "
+                           + ", ".join(_OVERLAYS))
     view.add_argument("--force-scale", type=positive_float, default=None, metavar="M_PER_N",
-                      help="arrow length per newton for F_e [m/N] (default: automatic)")
-    view.add_argument("--port", type=int, default=None, help="meshcat web port (default: first free from 7000)")
+                      help="arrow length per newton for F_e [m/N] (default: from the run's 90th percentile)")
+    view.add_argument("--allow-mesh-dir", action="append", default=[], metavar="DIR",
+                      help="also embed meshes from this folder (repeatable; by default only meshes inside each "
+                           "URDF's folder or a ROS package it names)")
+    view.add_argument("--port", type=_port, default=None,
+                      help="meshcat web port, 1-65535 (default: the first free one from 7000)")
+
+
+#: Overlay names of --hide (cooppin.viz.overlays.Overlays.names(), kept here so that --help imports no viewer).
+_OVERLAYS = ("ghost", "desired_path", "trace", "grasp_forces", "internal_forces", "hud", "plots")
+
+
+def _port(text: str) -> int:
+    """argparse type: a TCP port, 1-65535."""
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a port number 1-65535, got {text!r}") from None
+    if not 1 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"must be a port number 1-65535, got {value}")
+    return value
+
+
+def _run_time(text: str) -> float:
+    """argparse type: a run time >= 0 [s]."""
+    import argparse
+
+    from cooppin.cli import finite_float
+
+    value = finite_float(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0 s")
+    return value
 
 
 def _overlays(args):
     import dataclasses
 
-    from cooppin.viz.scene import Overlays
+    from cooppin.viz.overlays import Overlays
 
     overlays = Overlays().without(args.hide)
     if args.force_scale is not None:
@@ -81,20 +126,77 @@ def _overlays(args):
     return overlays
 
 
-def _view(args, record_dir, system=None) -> None:
-    """--html and --meshcat for a written run record."""
-    from cooppin.viz.scene import export_html, show_live
+class _Viewing:
+    """The viewing options of one command, checked before anything is simulated, and what they show."""
 
-    overlays = _overlays(args)
-    if args.html:
-        path = export_html(record_dir, args.html, system=system, overlays=overlays)
-        print(f"cooppin: wrote {path} (open it in any browser)")
-    if args.meshcat or (args.replay and not args.html):  # --replay DIR --html FILE only exports
-        show_live(record_dir, system=system, overlays=overlays, port=args.port)
+    def __init__(self, args):
+        self.args = args
+        self.overlays = _overlays(args)
+        self.live = None
+        if args.live and args.replay:
+            raise OptionError("--live streams a run while it is simulated; --replay shows a saved one")
+        if args.live and args.html:
+            raise OptionError("--live shows the run in a browser tab; export the record with --replay DIR --html")
+
+    def check(self, system, duration: float) -> None:
+        """--at within the run, and every mesh the page would embed allowed and readable (one line if not)."""
+        from cooppin.viz.meshes import check_meshes
+
+        if self.args.at is not None and self.args.at > duration + 1e-9:
+            raise OptionError(f"--at {self.args.at:g} s is past the end of the run ({duration:g} s)")
+        check_meshes(system, self.args.allow_mesh_dir)
+
+    def simulate(self, opts, **kwargs) -> tuple:
+        """``cooppin.runner.simulate(opts, **kwargs)``, the viewer's checks made first (and --live streaming)."""
+        from cooppin.runner import prepare, run_prepared
+
+        run = prepare(opts)
+        self.check(run.system, run.duration)
+        if not self.args.live:
+            return run_prepared(run, **kwargs)
+        from cooppin.viz.live import LiveView
+
+        self.live = LiveView(run, self.overlays, port=self.args.port, mesh_dirs=self.args.allow_mesh_dir)
+        return self.live.simulate(**kwargs)
+
+    def show(self, record_dir, system=None, interrupted: bool = False) -> None:
+        """--html and --meshcat for a written run record."""
+        from cooppin.viz.export import export_html
+        from cooppin.viz.live import show_live
+
+        args = self.args
+        if self.live is not None:
+            self.live.finish(record_dir, at_time=args.at, interrupted=interrupted)
+            return
+        if system is None:
+            from cooppin.record import load_record
+            from cooppin.viz.record_system import system_from_record
+
+            record = load_record(record_dir)
+            system = system_from_record(record)
+            self.check(system, float(record.t[-1] - record.t[0]) if record.t.size else 0.0)
+            record_dir = record
+        if args.html:
+            path = export_html(record_dir, args.html, system=system, overlays=self.overlays, at_time=args.at,
+                               mesh_dirs=args.allow_mesh_dir)
+            print(f"cooppin: wrote {path} (open it in any browser: it plays at once; space pauses)")
+        if args.meshcat or (args.replay and not args.html):  # --replay DIR --html FILE only exports
+            show_live(record_dir, system=system, overlays=self.overlays, port=args.port, at_time=args.at,
+                      mesh_dirs=args.allow_mesh_dir)
+
+    def close(self) -> None:
+        if self.live is not None:
+            self.live.close()
+
+
+def _view(args, record_dir, system=None) -> None:
+    """--html and --meshcat for a written run record (--replay)."""
+    _Viewing(args).show(record_dir, system)
 
 
 def simulate_command(args) -> int:
-    """Run one simulation from parsed arguments; print the metrics; exit 3 if it stopped early."""
+    """Run one simulation from parsed arguments; print the metrics; exit 3 if it stopped early
+    (130 after Ctrl-C, 143 after SIGTERM, the record written in both)."""
     import tempfile
 
     from cooppin.runner import RunOptions, simulate
@@ -102,18 +204,29 @@ def simulate_command(args) -> int:
     if args.replay:
         _view(args, args.replay)
         return 0
+    args.meshcat = args.meshcat or args.live
     viewing = args.meshcat or args.html
-    if viewing:
-        _overlays(args)  # fail on a bad overlay option before simulating
+    viewer = _Viewing(args) if viewing else None  # fail on a bad viewing option before simulating
+    if args.overwrite and not args.out:
+        raise OptionError("--overwrite replaces the record in --out: give --out DIR")
     scratch = tempfile.TemporaryDirectory(prefix="cooppin-run-") if viewing and not args.out else None
-    out = args.out if args.out or scratch is None else scratch.name
+    try:  # the scratch record goes, however the command ends (an error, Ctrl-C, SIGTERM)
+        return _simulate(args, RunOptions, simulate, scratch, viewer)
+    finally:
+        if scratch is not None:
+            scratch.cleanup()
 
+
+def _simulate(args, RunOptions, simulate, scratch, viewer=None) -> int:  # noqa: N803 - the class, passed in
+    out = args.out if args.out or scratch is None else scratch.name
+    viewing = args.meshcat or args.html
     opts = RunOptions(
         scenario=args.scenario, case=args.case, initial=args.initial, controller=args.controller, plant=args.plant,
         duration=args.duration, integrator=args.integrator, rtol=args.rtol, atol=args.atol, step=args.step,
         urdf=args.urdf, log_rate=args.log_rate,
     )
-    run, result, info = simulate(opts, out=out, progress=False if args.quiet else None)
+    run, result, info = (simulate if viewer is None else viewer.simulate)(
+        opts, out=out, progress=False if args.quiet else None, overwrite=bool(args.overwrite or scratch is not None))
     m = info["metrics"]
     if not args.quiet:
         sc = run.scenario
@@ -128,22 +241,19 @@ def simulate_command(args) -> int:
             print(f"record: {args.out}")
     if m["ISE"] is not None:
         print(f"ISE {m['ISE']:.6g}  IAE {m['IAE']:.6g}  ITAE {m['ITAE']:.6g}")
-    if viewing:
-        try:
-            _view(args, out, system=run.system)
-        finally:
-            if scratch is not None:
-                scratch.cleanup()
+    terminated = result.status == "interrupted" and int(result.extra.get("exit_code", 130)) == 143
+    if viewing and not terminated:  # SIGTERM asks the process to end: no viewer is started
+        viewer.show(out, system=run.system, interrupted=result.status == "interrupted")
+    elif viewer is not None:
+        viewer.close()
     if result.status == "interrupted":
         kept = f"; the record in {args.out} keeps the {result.t.size} samples before it" if args.out else ""
-        print(f"cooppin: {result.message}{kept}", file=sys.stderr)
+        print(f"cooppin: {one_line(result.message)}{kept}", file=sys.stderr)
         return int(result.extra.get("exit_code", 130))
     if not result.ok:
-        print(f"cooppin: error: run {info['status']}", file=sys.stderr)
+        print(f"cooppin: error: run {one_line(info['status'])}", file=sys.stderr)
         return 3
     return 0
-
-
 
 
 def add_describe_arguments(d: ArgumentParser) -> None:

@@ -16,6 +16,11 @@ offset    content                                              file slug
 The paper's Fig. 4 is offset 0 of Case 1, Fig. 12 offset 0 of Case 2. Files
 are named ``fig{NN}_{slug}.png``.
 
+Spatial (6-D) records get two more figures from :func:`record_figures`:
+``path_projections`` (x_o vs x_od in the x-y, x-z and y-z planes, so that an
+error along z shows) and ``orientation_error`` (the rotation-vector error
+e_phi = log(R_od R_o^T) per axis and its norm).
+
 matplotlib is an optional dependency (``cooppin[viz]``): it is imported when a
 figure is drawn, and drawing uses the Agg canvas directly, so it never touches
 pyplot's global state or needs a display.
@@ -238,6 +243,48 @@ def internal_force_figure(records: Mapping[str, Record], arm: int, title: str,
     return fig
 
 
+def path_projections_figure(records: Mapping[str, Record], title: str, names: Mapping[str, str] | None = None):
+    """Payload centre path x_o (each run) and the desired x_od in the x-y, x-z and y-z planes (6-D records)."""
+    first = _check(records)
+    if first.n != 6:
+        raise InputError(f"path projections need spatial (6-D) records; these have n = {first.n}")
+    fig, axes = _new_figure(1, 3, height=4.2)
+    xd = first.task("xd")
+    for ax, (i, j) in zip(axes[0], ((0, 1), (0, 2), (1, 2))):
+        for k, (key, rec) in enumerate(records.items()):
+            xo = rec.task("xo")
+            style = _style(key, k, names)
+            ax.plot(xo[:, i], xo[:, j], **{**style, "lw": 1.4, "label": f"$x_o$, {style['label']}"})
+        ax.plot(xd[:, i], xd[:, j], "k--", lw=0.8, zorder=5, label="desired $x_{od}$")
+        if len(xd):
+            ax.plot(xd[0, i], xd[0, j], "ks", ms=5, zorder=6, label="$x_{od}(0)$")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel(f"{'xyz'[i]} [m]")
+        ax.set_ylabel(f"{'xyz'[j]} [m]")
+        ax.set_title(f"{'xyz'[i]}-{'xyz'[j]} plane", fontsize=9)
+        ax.grid(True, alpha=0.3)
+    fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="outside lower center", ncols=3, fontsize=9,
+               frameon=False)
+    fig.suptitle(title, fontsize=11)
+    return fig
+
+
+def orientation_error_figure(records: Mapping[str, Record], title: str, names: Mapping[str, str] | None = None):
+    """The orientation error e_phi (rotation vector, per axis) and its norm against time (6-D records)."""
+    first = _check(records)
+    if first.n != 6:
+        raise InputError(f"the orientation error figure needs spatial (6-D) records; these have n = {first.n}")
+    fig, axes = _new_figure(4)
+    series = [(rec.t, rec.task("e")[:, 3:], _style(key, k, names)) for k, (key, rec) in enumerate(records.items())]
+    _panels(axes[:-1], series, [rf"$e_{{\phi_{a}}}$ [rad]" for a in "xyz"], zoom=False)
+    for t, e, style in series:
+        norm = np.linalg.norm(e, axis=1)
+        axes[-1, 0].semilogy(t, np.where(norm > 0, norm, np.nan), **{k: v for k, v in style.items() if k != "label"})
+    axes[-1, 0].set_ylabel(r"$\|e_\phi\|$ [rad]")
+    _finish(fig, axes, title)
+    return fig
+
+
 #: (slug, caption, drawer(records, title, names)) in the paper's order.
 PAPER_FIGURES: tuple[tuple[str, str, Callable], ...] = (
     ("xy_path", "payload path in the x-y plane", xy_path_figure),
@@ -284,13 +331,17 @@ def record_figures(records: Mapping[str, Record], folder: str | Path, context: s
     angles, torques and internal wrench. Runs are overlaid; they must share the layout.
 
     Returns:
-        The written paths: ``xy_path.png``, ``tracking_errors.png``, then
+        The written paths: ``xy_path.png``, ``tracking_errors.png``, for spatial (6-D)
+        records ``path_projections.png`` and ``orientation_error.png``, then
         ``joint_angles_arm{i}.png``, ``torques_arm{i}.png``, ``internal_force_arm{i}.png``.
     """
     first = _check(records)
     where = f" ({context})" if context else ""
     plan = [("xy_path", f"payload path in the x-y plane{where}", xy_path_figure),
             ("tracking_errors", f"tracking errors $e_o = x_{{od}} - x_o${where}", tracking_error_figure)]
+    if first.n == 6:
+        plan += [("path_projections", f"payload path in the x-y, x-z and y-z planes{where}", path_projections_figure),
+                 ("orientation_error", f"orientation error $e_{{\\phi}}${where}", orientation_error_figure)]
     for i in range(1, first.m + 1):
         plan += [
             (f"joint_angles_arm{i}", f"joint angles of arm {i}{where}",

@@ -1,0 +1,213 @@
+"""What every part of the viewer shares: meshcat, imported on first use, and small geometry helpers.
+
+meshcat is optional: :func:`mc` imports it when a function needs it, and a
+missing meshcat raises :class:`~cooppin.errors.MissingOptionalDependency`.
+Nothing here ever calls meshcat's ``captureImage``/``get_image``, which block
+until a browser tab answers.
+
+Also here: the stand-in visualizer that records animation keyframes
+(:class:`AnimationSink`) and the two calls that work on it and on a live
+visualizer alike (:func:`place`, :func:`set_visible`).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import warnings
+from types import SimpleNamespace
+
+import numpy as np
+import pinocchio as pin
+
+from cooppin.errors import MissingOptionalDependency
+
+#: Root meshcat node of everything cooppin draws (below ``/meshcat``).
+ROOT = "cooppin"
+
+
+@functools.cache
+def mc() -> SimpleNamespace:
+    """meshcat's modules, imported on first use, and the mesh element it lacks (vertex normals)."""
+    try:
+        with warnings.catch_warnings():
+            # meshcat's server module imports pyzmq's deprecated zmq.eventloop.ioloop.
+            warnings.filterwarnings("ignore", message=r"zmq\.eventloop\.ioloop is deprecated",
+                                    category=DeprecationWarning)
+            import meshcat
+            import meshcat.animation
+            import meshcat.geometry as g
+            import meshcat.transformations as tf
+    except ImportError:
+        raise MissingOptionalDependency(
+            "the meshcat viewer needs the optional package meshcat: pip install 'cooppin[viz]'"
+        ) from None
+
+    class MeshWithNormals(g.TriangularMeshGeometry):
+        """A triangle mesh that also sends its vertex normals (smooth shading)."""
+
+        def __init__(self, vertices, normals, faces):
+            super().__init__(vertices, faces)
+            self.normals = np.asarray(normals, dtype=np.float32)
+
+        def lower(self, object_data):
+            data = super().lower(object_data)
+            data["data"]["attributes"]["normal"] = g.pack_numpy_array(self.normals.T)
+            return data
+
+    return SimpleNamespace(meshcat=meshcat, g=g, tf=tf, animation=meshcat.animation, MeshWithNormals=MeshWithNormals)
+
+
+class PanelCommand:
+    """A command for the page's panel (head-up display, plots, controls), sent like a meshcat command.
+
+    meshcat's viewer ignores a command type it does not know; the page's
+    script (:mod:`cooppin.viz.page`) picks these up. ``op`` is ``"meta"``
+    (what the run is: names, scales, camera, duration), ``"series"`` (every
+    sample to plot, replacing what the page had), ``"append"`` (samples to
+    add, while a run streams) or ``"now"`` (the time a streamed scene shows).
+    """
+
+    __slots__ = ("op", "data")
+
+    def __init__(self, op: str, data: dict):
+        self.op, self.data = op, data
+
+    def lower(self) -> dict:
+        return {"type": "cooppin_panel", "path": "", "op": self.op, "data": self.data}
+
+
+def send_panel(vis, op: str, data: dict) -> None:
+    """Send a :class:`PanelCommand` to a visualizer's window (live server or offline page)."""
+    vis.window.send(PanelCommand(op, data))
+
+
+def color(rgb) -> int:
+    """An RGB triple in [0, 1] as the integer meshcat takes."""
+    r, g, b = (int(round(255 * float(c))) for c in rgb[:3])
+    return (r << 16) | (g << 8) | b
+
+
+def css(rgb) -> str:
+    """An RGB triple in [0, 1] as a CSS colour."""
+    return f"#{color(rgb):06x}"
+
+
+def to_se3(pose, z: float = 0.0) -> pin.SE3:
+    """A pose of any task space as a placement in the world (planar poses at height z)."""
+    if isinstance(pose, pin.SE3):
+        return pose
+    x, y, theta = np.asarray(pose, dtype=float).reshape(3)
+    c, s = math.cos(theta), math.sin(theta)
+    return pin.SE3(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]), np.array([x, y, z]))
+
+
+def force_part(wrench: np.ndarray, task_dim: int) -> np.ndarray:
+    """The force of task-space wrenches (... x n) as 3-vectors [N] (planar: (f_x, f_y, 0))."""
+    w = np.asarray(wrench, dtype=float)
+    if task_dim == 3:
+        return np.concatenate([w[..., :2], np.zeros(w.shape[:-1] + (1,))], axis=-1)
+    return w[..., :3].copy()
+
+
+def nice_scale(value: float) -> float:
+    """The largest 1, 2 or 5 times a power of ten not above ``value``."""
+    if not (value > 0 and math.isfinite(value)):
+        return 1.0
+    exponent = math.floor(math.log10(value))
+    for mantissa in (5.0, 2.0, 1.0):
+        if mantissa * 10.0**exponent <= value * (1 + 1e-12):
+            return mantissa * 10.0**exponent
+    return 10.0**exponent
+
+
+def nice_ceil(value: float) -> float:
+    """The smallest 1, 2 or 5 times a power of ten not below ``value``."""
+    if not (value > 0 and math.isfinite(value)):
+        return 1.0
+    exponent = math.floor(math.log10(value))
+    for mantissa in (1.0, 2.0, 5.0, 10.0):
+        if mantissa * 10.0**exponent >= value * (1 - 1e-12):
+            return mantissa * 10.0**exponent
+    return 10.0 ** (exponent + 1)
+
+
+def decimate(count: int, limit: int) -> np.ndarray:
+    """At most ``limit`` indices spread over range(count), first and last included."""
+    if count <= limit:
+        return np.arange(count)
+    return np.unique(np.linspace(0, count - 1, limit).round().astype(int))
+
+
+def rotation_taking_y_to(direction: np.ndarray) -> np.ndarray:
+    """A rotation matrix that maps the y axis (meshcat's cylinder axis) onto ``direction``."""
+    d = direction / np.linalg.norm(direction)
+    y = np.array([0.0, 1.0, 0.0])
+    axis = np.cross(y, d)
+    s, c = np.linalg.norm(axis), float(np.dot(y, d))
+    if s < 1e-12:
+        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+    return pin.exp3(axis / s * math.atan2(s, c))
+
+
+def matrix(rotation=None, translation=None, scale=None) -> np.ndarray:
+    """A 4 x 4 transform from a rotation, a translation and a (per-axis) scale."""
+    T = np.eye(4)
+    if rotation is not None:
+        T[:3, :3] = rotation
+    if scale is not None:
+        T[:3, :3] = T[:3, :3] @ np.diag(np.broadcast_to(np.asarray(scale, dtype=float), (3,)))
+    if translation is not None:
+        T[:3, 3] = translation
+    return T
+
+
+class AnimationSink:
+    """Stands in for a meshcat ``Visualizer`` when only nodes are placed: records
+    keyframes of one animation frame instead of sending commands.
+
+    Unlike meshcat's own ``AnimationFrameVisualizer``, a transform that carries a
+    scale (arrows, scaled meshes) is split into position, quaternion and scale
+    tracks, so the scale is kept and the rotation stays a rotation. Visibility
+    switches may be keyed on a second frame visualizer (a little earlier, see
+    :meth:`cooppin.viz.scene.RunScene.animation`).
+    """
+
+    def __init__(self, frame_visualizer, switch_visualizer=None):
+        self._frame = frame_visualizer
+        self._switch = frame_visualizer if switch_visualizer is None else switch_visualizer
+
+    @property
+    def path(self):
+        return self._frame.path
+
+    def __getitem__(self, path: str) -> AnimationSink:
+        return AnimationSink(self._frame[path], self._switch[path])
+
+    def set_transform(self, matrix: np.ndarray, always_scale: bool = False) -> None:
+        M = np.asarray(matrix, dtype=float)
+        scale = np.linalg.norm(M[:3, :3], axis=0)
+        rigid = M.copy()
+        rigid[:3, :3] = M[:3, :3] / np.where(scale > 0, scale, 1.0)
+        self._frame.set_transform(rigid)
+        if always_scale or not np.allclose(scale, 1.0):
+            self._frame.set_property("scale", "vector3", [float(s) for s in scale])
+
+    def set_visible(self, visible: bool) -> None:
+        self._switch.set_property("visible", "boolean", bool(visible))
+
+
+def place(node, transform: np.ndarray, scaled: bool = False) -> None:
+    """Set a node's transform on a live visualizer or on an animation frame."""
+    if isinstance(node, AnimationSink):
+        node.set_transform(transform, always_scale=scaled)
+    else:
+        node.set_transform(transform)
+
+
+def set_visible(node, visible: bool) -> None:
+    """Show or hide a node on a live visualizer or on an animation frame."""
+    if isinstance(node, AnimationSink):
+        node.set_visible(visible)
+    else:
+        node.set_property("visible", bool(visible))

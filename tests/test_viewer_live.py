@@ -1,0 +1,215 @@
+"""The live viewer: a saved run served on 127.0.0.1 only, and a run streamed while it is simulated.
+
+Every test here starts real processes (cooppin's meshcat server, Chromium) and
+must leave none behind.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from browser import Chromium, LineReader, children_of, listening_addresses, pid_alive, processes_using
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def browser():
+    chromium = Chromium(1100, 700, timeout=60.0)
+    profile = chromium.profile
+    try:
+        yield chromium
+    finally:
+        chromium.close()
+    assert not processes_using(profile)
+
+
+@pytest.fixture(scope="module")
+def record_dir(tmp_path_factory) -> Path:
+    from cooppin.runner import RunOptions, simulate
+
+    out = tmp_path_factory.mktemp("live") / "run"
+    simulate(RunOptions(duration=1.0), out=out, progress=False)
+    return out
+
+
+def cooppin(*args: str) -> subprocess.Popen:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO), env.get("PYTHONPATH")) if p)
+    return subprocess.Popen([sys.executable, "-m", "cooppin", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=REPO, env=env)
+
+
+def stop(proc: subprocess.Popen, printed: LineReader, servers: list[int], port: int) -> None:
+    """Ctrl-C: the command says so, exits 0, and leaves no server and no open port."""
+    proc.send_signal(signal.SIGINT)
+    printed.wait_for("viewer stopped", timeout=20)
+    assert proc.wait(timeout=20) == 0, proc.stderr.read()
+    deadline = time.monotonic() + 10
+    while any(pid_alive(p) for p in servers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(pid_alive(p) for p in servers), "the meshcat server outlived the viewer"
+    with pytest.raises(ConnectionRefusedError):
+        socket.create_connection(("127.0.0.1", port), timeout=2).close()
+
+
+def kill(proc: subprocess.Popen, servers: list[int]) -> None:
+    for pid in [proc.pid, *servers]:
+        if pid_alive(pid):
+            os.kill(pid, signal.SIGKILL)
+    if proc.poll() is None:
+        proc.wait()
+
+
+def url_of(line: str) -> tuple[str, int]:
+    url = line.split(" at ", 1)[1].split()[0]
+    return url, int(url.split(":")[2].split("/")[0])
+
+
+def test_replay_is_served_on_loopback_and_plays(record_dir, browser):
+    proc = cooppin("simulate", "--replay", str(record_dir))
+    printed = LineReader(proc.stdout)
+    servers: list[int] = []
+    try:
+        line = printed.wait_for("meshcat viewer at ")
+        assert "meshcat viewer at http://127.0.0.1:" in line, line
+        url, port = url_of(line)
+        servers = children_of(proc.pid)
+        assert len(servers) == 1, servers
+        addresses = listening_addresses(servers[0])
+        assert f"127.0.0.1:{port}" in addresses, addresses  # the printed URL names the port it listens on
+        assert addresses and all(a.startswith("127.0.0.1:") for a in addresses), addresses
+        printed.wait_for("plays in a loop when the page opens")
+        browser.goto(url)
+        browser.wait_for("window.cooppin && cooppin.attached && cooppin.playing", timeout=60)
+        first = browser.evaluate("cooppin.time")
+        time.sleep(0.5)
+        assert browser.evaluate("cooppin.time") != first  # it plays, with nothing pressed
+        assert "t =" in browser.evaluate("document.getElementById('cooppin-hud').innerText")
+        assert browser.evaluate("cooppin.series.plots.t.length") > 100
+        stop(proc, printed, servers, port)
+    finally:
+        kill(proc, servers)
+
+
+def test_live_streams_while_the_run_is_simulated(browser):
+    """--meshcat --live: the tab shows the run as it goes (no recording yet), then gets the recording."""
+    proc = cooppin("simulate", "--meshcat", "--live", "--duration", "3", "--quiet")
+    printed = LineReader(proc.stdout)
+    servers: list[int] = []
+    try:
+        url, port = url_of(printed.wait_for("meshcat viewer at "))
+        servers = children_of(proc.pid)
+        browser.goto(url)
+        browser.wait_for("window.cooppin && cooppin.meta && cooppin.meta.live && cooppin.liveTime !== null",
+                         timeout=30)
+        seen = []
+        for _ in range(3):
+            seen.append(browser.evaluate("({attached: cooppin.attached, t: cooppin.liveTime,"
+                                         " hud: document.getElementById('hud-t').textContent,"
+                                         " plotted: cooppin.series ? cooppin.series.plots.t.length : 0})"))
+            time.sleep(0.4)
+        streaming = [s for s in seen if not s["attached"]]
+        assert len(streaming) >= 2, seen
+        assert streaming[-1]["t"] > streaming[0]["t"], seen  # the scene moves while the run goes on
+        assert streaming[-1]["hud"] != streaming[0]["hud"], seen
+        assert streaming[-1]["t"] < 3.0 or streaming[0]["t"] < 3.0
+        # Then the recording: scrubbable, the whole run plotted.
+        browser.wait_for("cooppin.attached", timeout=30)
+        printed.wait_for("is recorded", timeout=30)
+        assert browser.evaluate("cooppin.duration") == pytest.approx(3.0)
+        assert browser.evaluate("cooppin.series.plots.t[cooppin.series.plots.t.length - 1]") == pytest.approx(3.0)
+        browser.evaluate("cooppin.seek(1.0)")
+        assert "t = 1.000 s" in browser.evaluate("document.getElementById('cooppin-hud').innerText")
+        stop(proc, printed, servers, port)
+    finally:
+        kill(proc, servers)
+
+
+def test_live_view_is_throttled_to_real_time(tmp_path):
+    """A run faster than real time is shown at real time, at most DEFAULT_FPS frames a second."""
+    from cooppin.runner import RunOptions, prepare
+    from cooppin.viz import LiveView
+    from cooppin.viz.scene import DEFAULT_FPS
+
+    run = prepare(RunOptions(duration=1.0))
+    live = LiveView(run, out=open(os.devnull, "w"))
+    try:
+        _, result, _ = live.simulate(out=tmp_path / "rec", progress=False)
+        live._thread.join(timeout=30)
+        assert not live._thread.is_alive() and live.error is None
+        times = np.array(live.shown)
+        assert times[-1, 0] == pytest.approx(1.0)  # the last sample is shown
+        wall = times[-1, 1] - times[0, 1]
+        assert 0.8 <= wall <= 3.0, wall
+        assert len(times) <= DEFAULT_FPS * 1.0 + 3
+        assert np.all(np.diff(times[:, 0]) > 0)
+        live.finish(tmp_path / "rec", stay=False)
+    finally:
+        live.close()
+    assert live.server.process.poll() is not None
+
+
+def test_streaming_sees_every_logged_sample():
+    """Until the loop has an on_logged hook, the stream sees the rows its flush logs, and leaves no patch behind."""
+    from cooppin.runner import RunOptions, prepare
+    from cooppin.sim.loop import LOGGED
+    from cooppin.viz.live import run_streaming
+
+    run = prepare(RunOptions(duration=0.5))
+    got = []
+    _, result, _ = run_streaming(run, lambda t, rows: got.append((t, rows)), progress=False)
+    t = np.concatenate([g[0] for g in got])
+    np.testing.assert_array_equal(t, result.t)
+    for name, _ in LOGGED:
+        np.testing.assert_array_equal(np.concatenate([g[1][name] for g in got]), result.data[name])
+    assert "_samples" not in vars(run.simulation) and "run" not in vars(run.simulation)
+
+
+def test_streaming_uses_the_loop_hook_when_there_is_one(monkeypatch):
+    """With ``Simulation.run(..., on_logged=...)`` the stream is fed by the hook, and _samples is left alone."""
+    from cooppin.runner import RunOptions, prepare
+    from cooppin.sim.loop import Simulation
+    from cooppin.viz.live import run_streaming
+
+    original = Simulation.run
+    calls = []
+
+    def run_with_hook(self, initial, duration, integrator=None, log_rate=200.0, progress=None, on_logged=None):
+        assert "_samples" not in vars(self)
+        result = original(self, initial, duration, integrator, log_rate, progress=progress)
+        on_logged(result.t, result.data)
+        calls.append(result.t.size)
+        return result
+
+    monkeypatch.setattr(Simulation, "run", run_with_hook)
+    run = prepare(RunOptions(duration=0.3))
+    got = []
+    _, result, _ = run_streaming(run, lambda t, rows: got.append(t), progress=False)
+    assert calls == [result.t.size] and len(got) == 1
+    np.testing.assert_array_equal(got[0], result.t)
+
+
+def test_server_listens_on_loopback_only():
+    from cooppin.viz import MeshcatServer
+
+    with MeshcatServer() as server:
+        pid = server.pid
+        assert server.url.startswith("http://127.0.0.1:")
+        assert server.zmq_url.startswith("tcp://127.0.0.1:")
+        addresses = listening_addresses(pid)
+        assert len(addresses) == 2, addresses  # web + ZeroMQ
+        assert all(a.startswith("127.0.0.1:") for a in addresses), addresses
+        assert f"127.0.0.1:{server.url.split(':')[2].split('/')[0]}" in addresses
+        assert server.browsers() == 0
+        assert server.wait_for_browser(timeout=0.3) is False
+    assert server.process.returncode is not None
+    assert not pid_alive(pid)
