@@ -159,9 +159,10 @@ class PreparedRun:
                 changes["integrator"] = _integrator(self.scenario, self.options, controller)
         return dataclasses.replace(self, **changes)
 
-    def run(self, progress: bool | None = None) -> RunResult:
-        """Simulate (see :meth:`~cooppin.sim.loop.Simulation.run`)."""
-        return self.simulation.run(self.initial, self.duration, self.integrator, self.log_rate, progress=progress)
+    def run(self, progress: bool | None = None, on_logged=None) -> RunResult:
+        """Simulate (see :meth:`~cooppin.sim.loop.Simulation.run`, also for ``on_logged``)."""
+        return self.simulation.run(self.initial, self.duration, self.integrator, self.log_rate, progress=progress,
+                                   on_logged=on_logged)
 
     def summary(self, result: RunResult) -> dict:
         """The ``summary.json`` of a run of this preparation (see :func:`summary`)."""
@@ -530,21 +531,24 @@ def simulate(opts: RunOptions = RunOptions(), out: str | Path | None = None,
     return run_prepared(run, out=out, progress=progress, overwrite=overwrite)
 
 
-def run_prepared(run: PreparedRun, out: str | Path | None = None,
-                 progress: bool | None = None, overwrite: bool = False) -> tuple[PreparedRun, RunResult, dict]:
+def run_prepared(run: PreparedRun, out: str | Path | None = None, progress: bool | None = None,
+                 overwrite: bool = False, on_logged=None) -> tuple[PreparedRun, RunResult, dict]:
     """Run a :class:`PreparedRun` and (with ``out``) write its record, URDF copies included.
+
+    ``on_logged(t, rows)`` sees the logged samples as they are taken (a live viewer's hook,
+    see :meth:`~cooppin.sim.loop.Simulation.run`).
 
     The record is written atomically (see :func:`~cooppin.record.record.write_record`). ``out``
     is checked and locked before the run starts: a folder that holds a record is refused unless
     ``overwrite`` (which replaces the whole folder), and so is a folder another run is writing.
     """
     if out is None:
-        result = run.run(progress=progress)
+        result = run.run(progress=progress, on_logged=on_logged)
         robots, files = _robots(run)
         return run, result, summary(run, result, robots)
     with record_lock(out):
         check_record_target(out, overwrite)
-        result = run.run(progress=progress)
+        result = run.run(progress=progress, on_logged=on_logged)
         robots, files = _robots(run)
         info = summary(run, result, robots)
         write_record(out, result.t, result.data, run.system.n, run.system.dofs, info, files=files,

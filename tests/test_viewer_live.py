@@ -159,43 +159,20 @@ def test_live_view_is_throttled_to_real_time(tmp_path):
 
 
 def test_streaming_sees_every_logged_sample():
-    """Until the loop has an on_logged hook, the stream sees the rows its flush logs, and leaves no patch behind."""
+    """The stream is fed by the loop's on_logged hook: every logged row, once, equal to the record's."""
     from cooppin.runner import RunOptions, prepare
     from cooppin.sim.loop import LOGGED
     from cooppin.viz.live import run_streaming
 
     run = prepare(RunOptions(duration=0.5))
     got = []
-    _, result, _ = run_streaming(run, lambda t, rows: got.append((t, rows)), progress=False)
+    _, result, _ = run_streaming(run, lambda t, rows: got.append((t.copy(), {k: v.copy() for k, v in rows.items()})),
+                                 progress=False)
+    assert len(got) > 1
     t = np.concatenate([g[0] for g in got])
     np.testing.assert_array_equal(t, result.t)
     for name, _ in LOGGED:
         np.testing.assert_array_equal(np.concatenate([g[1][name] for g in got]), result.data[name])
-    assert "_samples" not in vars(run.simulation) and "run" not in vars(run.simulation)
-
-
-def test_streaming_uses_the_loop_hook_when_there_is_one(monkeypatch):
-    """With ``Simulation.run(..., on_logged=...)`` the stream is fed by the hook, and _samples is left alone."""
-    from cooppin.runner import RunOptions, prepare
-    from cooppin.sim.loop import Simulation
-    from cooppin.viz.live import run_streaming
-
-    original = Simulation.run
-    calls = []
-
-    def run_with_hook(self, initial, duration, integrator=None, log_rate=200.0, progress=None, on_logged=None):
-        assert "_samples" not in vars(self)
-        result = original(self, initial, duration, integrator, log_rate, progress=progress)
-        on_logged(result.t, result.data)
-        calls.append(result.t.size)
-        return result
-
-    monkeypatch.setattr(Simulation, "run", run_with_hook)
-    run = prepare(RunOptions(duration=0.3))
-    got = []
-    _, result, _ = run_streaming(run, lambda t, rows: got.append(t), progress=False)
-    assert calls == [result.t.size] and len(got) == 1
-    np.testing.assert_array_equal(got[0], result.t)
 
 
 def test_server_listens_on_loopback_only():

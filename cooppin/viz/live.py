@@ -20,8 +20,6 @@ the simulation object's ``_samples``, on that one object only).
 
 from __future__ import annotations
 
-import functools
-import inspect
 import queue
 import sys
 import threading
@@ -128,27 +126,7 @@ def run_streaming(run, on_logged: Callable, **kwargs) -> tuple:
     """``run_prepared(run, **kwargs)`` with ``on_logged(t, rows)`` called after each flush of logged samples."""
     from cooppin.runner import run_prepared
 
-    if "on_logged" in inspect.signature(run_prepared).parameters:
-        return run_prepared(run, on_logged=on_logged, **kwargs)
-    sim = run.simulation
-    if "on_logged" in inspect.signature(sim.run).parameters:
-        sim.run = functools.partial(type(sim).run, sim, on_logged=on_logged)
-    else:  # until the loop has the hook: the rows its flush logs, seen on this one simulation object
-        samples = sim._samples
-
-        def logged(ts, ys, worst):
-            rows, error = samples(ts, ys, worst)
-            good = len(next(iter(rows.values()))) if rows else 0
-            if good:
-                on_logged(np.asarray(ts[:good], dtype=float), rows)
-            return rows, error
-
-        sim._samples = logged
-    try:
-        return run_prepared(run, **kwargs)
-    finally:
-        sim.__dict__.pop("run", None)
-        sim.__dict__.pop("_samples", None)
+    return run_prepared(run, on_logged=on_logged, **kwargs)
 
 
 class LiveView:
