@@ -27,6 +27,10 @@ COMMANDS: dict[str, tuple[str, str, str, str]] = {
                      "re-derive eqs. (1), (9), the closure, the force split and the metrics of a run record"),
     "compare": ("cooppin.cli.records", "add_compare_arguments", "compare_command",
                 "run records side by side: metrics, controller, gains, plant, integrator, what differs"),
+    "sweep": ("cooppin.cli.study", "add_sweep_arguments", "sweep_command",
+              "a study: many runs over varied parameters, on local processes or a dask cluster"),
+    "sweep-report": ("cooppin.cli.study", "add_sweep_report_arguments", "sweep_report_command",
+                     "tables and figures of a study's results"),
     "bench": ("cooppin.cli.bench", "add_bench_arguments", "bench_command",
               "speed: medians of interleaved runs, beside the Pinocchio floor"),
 }

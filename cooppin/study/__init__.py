@@ -1,0 +1,40 @@
+"""Studies: many runs over varied parameters (``cooppin sweep``), their results table and report.
+
+- :mod:`.spec`: a study spec TOML file read and validated; :mod:`.factors`: its ``[[vary]]`` tables;
+- :mod:`.design`: drawing the points (grid, Latin hypercube, Sobol, random) and their ids;
+- :mod:`.execute`: running them on any ``concurrent.futures.Executor``, with resume and Ctrl-C;
+  :mod:`.worker`: one point, run in a worker;
+- :mod:`.table`: the parquet results table;
+- :mod:`.report`: the markdown and PNG report.
+
+::
+
+    from cooppin.study import run_study, study_table
+    run_study("smoke", "studies/smoke", workers=2)
+    table = study_table("studies/smoke")   # a pyarrow.Table in point order
+"""
+
+from cooppin.study.design import Point, build_points, draw_samples
+from cooppin.study.execute import StudyResult, read_study, run_study
+from cooppin.study.factors import Factor
+from cooppin.study.report import write_report
+from cooppin.study.spec import StudySpec, load_spec
+from cooppin.study.table import ResultsTable, load_results, study_table
+from cooppin.study.worker import run_point
+
+__all__ = [
+    "Factor",
+    "Point",
+    "ResultsTable",
+    "StudyResult",
+    "StudySpec",
+    "build_points",
+    "draw_samples",
+    "load_results",
+    "load_spec",
+    "read_study",
+    "run_point",
+    "run_study",
+    "study_table",
+    "write_report",
+]

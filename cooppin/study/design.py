@@ -1,0 +1,257 @@
+"""Drawing a study's points and resolving each into one run with a stable id.
+
+A *sample* is one draw of every factor (one row of the design); a *point* is
+one run: a sample under one controller. Points are ordered sample-major,
+controller-minor, and that order is the study's order (``--limit K`` takes the
+first K points; results are read back in it).
+
+Designs (:data:`~cooppin.study.spec.DESIGNS`):
+
+- ``grid``: the full factorial of every factor's ``values``, the first factor
+  varying slowest;
+- ``lhs``, ``sobol``, ``random``: ``samples`` points in the unit cube
+  (``scipy.stats.qmc.LatinHypercube``, scrambled ``Sobol``, or uniform
+  numbers from ``numpy.random.default_rng(seed)``), each coordinate mapped
+  through its factor's distribution (inverse CDF), or onto its ``values``
+  list (equal shares) when the factor is discrete.
+
+A point's id is the first 16 hex digits of the sha256 of the canonical JSON
+of its fully resolved run: the base scenario with every override applied and
+the plant's truth set (:func:`~cooppin.scenario.scenario_to_dict`), the
+controller and the run settings (plant, duration, log rate, integrator, the
+divergence threshold). The same run has the same id in any study.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import warnings
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+
+from cooppin.errors import CoopPinError, OptionError, ScenarioError
+from cooppin.study.factors import Factor
+from cooppin.study.spec import StudySpec
+
+#: Hex digits of a point id.
+ID_LENGTH = 16
+
+
+@dataclass(frozen=True)
+class Point:
+    """One run of a study.
+
+    Attributes:
+        index: Position in the study's order (0-based).
+        sample: Which draw of the factors (0-based).
+        controller: Controller name.
+        values: Factor name -> drawn value.
+        overrides: Dotted keys set for the controllers and the plant (``RunOptions.overrides``).
+        truth: Dotted keys set for the plant only (``RunOptions.truth``).
+        point_id: Hash of the resolved run (see the module docstring).
+    """
+
+    index: int
+    sample: int
+    controller: str
+    values: dict
+    overrides: dict
+    truth: dict
+    point_id: str
+
+    def to_dict(self) -> dict:
+        """JSON-ready."""
+        return dataclasses.asdict(self)
+
+
+def unit_samples(design: str, n: int, d: int, seed: int) -> np.ndarray:
+    """``n`` points of the unit cube [0, 1)^d drawn by ``design`` (``lhs``, ``sobol``, ``random``)."""
+    if d == 0:
+        return np.zeros((n, 0))
+    if design == "random":
+        return np.random.default_rng(seed).random((n, d))
+    from scipy.stats import qmc
+
+    if design == "lhs":
+        return qmc.LatinHypercube(d, rng=np.random.default_rng(seed)).random(n)
+    if design == "sobol":
+        with warnings.catch_warnings():  # a count that is not a power of 2 loses balance, not validity
+            warnings.simplefilter("ignore", UserWarning)
+            return qmc.Sobol(d, scramble=True, rng=np.random.default_rng(seed)).random(n)
+    raise OptionError(f"design {design!r} draws no unit samples")
+
+
+def _ndtri(u: np.ndarray) -> np.ndarray:
+    from scipy.special import ndtri
+
+    return ndtri(u)
+
+
+def factor_values(factor: Factor, u: np.ndarray) -> list:
+    """The factor's values for unit coordinates ``u`` (inverse CDF, or equal shares of ``values``)."""
+    u = np.clip(np.asarray(u, dtype=float), 0.0, np.nextafter(1.0, 0.0))
+    if factor.values is not None:
+        index = np.minimum((u * len(factor.values)).astype(int), len(factor.values) - 1)
+        return [factor.values[i] for i in index]
+    lo, hi = factor.low, factor.high
+    if factor.distribution == "uniform":
+        x = lo + u * (hi - lo)
+    elif factor.distribution == "loguniform":
+        x = np.exp(math.log(lo) + u * (math.log(hi) - math.log(lo)))
+    else:  # normal, truncated to [low, high] when given
+        from scipy.special import ndtr
+
+        a = 0.0 if lo is None else float(ndtr((lo - factor.mean) / factor.std))
+        b = 1.0 if hi is None else float(ndtr((hi - factor.mean) / factor.std))
+        p = np.clip(a + u * (b - a), 1e-12, 1.0 - 1e-12)
+        x = factor.mean + factor.std * _ndtri(p)
+        if lo is not None or hi is not None:
+            x = np.clip(x, -np.inf if lo is None else lo, np.inf if hi is None else hi)
+    return [float(v) for v in x]
+
+
+def draw_samples(spec: StudySpec) -> list[tuple]:
+    """Every sample of the study: one tuple of values (in factor order) per draw."""
+    factors = spec.factors
+    if spec.design == "grid":
+        import itertools
+
+        return [tuple(combo) for combo in itertools.product(*(f.values for f in factors))]
+    u = unit_samples(spec.design, spec.samples, len(factors), spec.seed)
+    columns = [factor_values(f, u[:, j]) for j, f in enumerate(factors)]
+    return [tuple(col[i] for col in columns) for i in range(spec.samples)]
+
+
+def canonical_json(obj: Any) -> str:
+    """Sorted keys, no spaces, no NaN: the same object always gives the same text."""
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False, default=str)
+
+
+def run_id(scenario_dict: dict, controller: str, settings: dict) -> str:
+    """The id of a resolved run (see the module docstring)."""
+    text = canonical_json({"scenario": scenario_dict, "controller": controller, "settings": settings})
+    return hashlib.sha256(text.encode()).hexdigest()[:ID_LENGTH]
+
+
+@lru_cache(maxsize=8)
+def base_scenario(scenario: str, case: str | None):
+    """The loaded base scenario (cached per process: workers load it once)."""
+    from cooppin.scenario import load_scenario
+
+    return load_scenario(scenario, case=case)
+
+
+def resolve(base, overrides: dict, truth: dict, where: str = "override"):
+    """The scenario a run with these options simulates, as :func:`cooppin.prepare` resolves it."""
+    from cooppin.scenario import apply_overrides
+
+    scenario = apply_overrides(base, overrides, where=where)
+    if truth:
+        scenario = dataclasses.replace(scenario, truth={**scenario.truth, **truth})
+    return scenario
+
+
+def sample_options(spec: StudySpec, values: tuple) -> tuple[dict, dict]:
+    """(overrides, truth) of one sample: the study's own, then each factor's assignments."""
+    overrides, truth = dict(spec.overrides), dict(spec.truth)
+    for factor, value in zip(spec.factors, values):
+        (truth if factor.target == "plant" else overrides).update(factor.assignments(value))
+    return overrides, truth
+
+
+def build_points(spec: StudySpec) -> list[Point]:
+    """Draw the samples, resolve each (refusing a value the scenario refuses), and give every point its id.
+
+    Raises:
+        ScenarioError: A drawn value the scenario refuses, naming the spec file and the factor.
+    """
+    from cooppin.scenario import scenario_to_dict
+
+    base = base_scenario(spec.scenario, spec.case)
+    settings = spec.run_settings()
+    points: list[Point] = []
+    for sample, values in enumerate(draw_samples(spec)):
+        overrides, truth = sample_options(spec, values)
+        try:
+            scenario = resolve(base, overrides, truth, where=str(spec.source))
+            if scenario.truth:
+                scenario.plant_scenario()
+        except ScenarioError:
+            raise _culprit(spec, base, values, sample) from None
+        raw = scenario_to_dict(scenario)
+        named = {f.name: v for f, v in zip(spec.factors, values)}
+        for controller in spec.controllers:
+            points.append(Point(len(points), sample, controller, named, overrides, truth,
+                                run_id(raw, controller, settings)))
+    return points
+
+
+def _culprit(spec: StudySpec, base, values: tuple, sample: int) -> ScenarioError:
+    """The error of the first factor that alone makes the scenario refuse this sample."""
+    for factor, value in zip(spec.factors, values):
+        one = dataclasses.replace(spec, overrides={}, truth={}, factors=(factor,))
+        overrides, truth = sample_options(one, (value,))
+        try:
+            scenario = resolve(base, overrides, truth)
+            if scenario.truth:
+                scenario.plant_scenario()
+        except ScenarioError as exc:
+            detail = str(exc).replace(f"{base.source}: ", "")
+            return ScenarioError(f"{spec.source}: [[vary]] {factor.name} = {value!r} (sample {sample}) is "
+                                 f"refused: {detail}")
+    return ScenarioError(f"{spec.source}: sample {sample} ({', '.join(map(repr, values))}) is refused together")
+
+
+def check_points(spec: StudySpec, points: list[Point]) -> None:
+    """Build each controller once on the base system, then every distinct gain table the points give it.
+
+    A gain the controller refuses is reported before anything runs, naming the
+    spec file, the factor and its keys (the scenario reader does not look
+    inside ``[controllers.NAME]`` tables; the controllers do).
+
+    Raises:
+        OptionError, ScenarioError: A refused gain table or run option.
+    """
+    from cooppin.runner import RunOptions, prepare
+
+    base = base_scenario(spec.scenario, spec.case)
+    for controller in spec.controllers:
+        opts = RunOptions(scenario=base, controller=controller, plant=spec.plant, duration=spec.duration,
+                          overrides=spec.overrides, truth=spec.truth, log_rate=spec.log_rate,
+                          integrator=spec.integrator, rtol=spec.rtol, atol=spec.atol, step=spec.step)
+        try:
+            run = prepare(opts)
+        except CoopPinError as exc:
+            raise type(exc)(f"{spec.source}: [study] base run ({controller}): {exc}") from None
+        name = _table_name(base, controller, run)
+        prefix = f"controllers.{name}."
+        gain_factors = [f for f in spec.factors if any(k.startswith(prefix) for k in f.expanded)]
+        if not gain_factors:
+            continue
+        cls = type(run.controller)
+        seen: set[str] = set()
+        for p in points:
+            if p.controller != controller:
+                continue
+            table = resolve(base, p.overrides, {}).controllers.get(name)
+            text = canonical_json(table)
+            if text in seen:
+                continue
+            seen.add(text)
+            try:
+                cls.from_parameters(run.controller.kin, table, model=run.nominal)
+            except CoopPinError as exc:
+                what = "; ".join(f"{f.name} = {p.values[f.name]!r} "
+                                 f"({', '.join(k for k in f.expanded if k.startswith(prefix))})" for f in gain_factors)
+                raise OptionError(f"{spec.source}: [[vary]] {what} at point {p.index} ({controller}): {exc}") from None
+
+
+def _table_name(base, controller: str, run) -> str:
+    """The ``[controllers.NAME]`` table a controller reads its gains from (as :func:`cooppin.prepare` picks it)."""
+    return controller if controller in base.controllers else type(run.controller).label()

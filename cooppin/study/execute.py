@@ -1,0 +1,319 @@
+"""Running a study's points on any :class:`concurrent.futures.Executor`, with resume and Ctrl-C.
+
+Every point is one run through the public run API (:func:`cooppin.prepare`,
+:func:`cooppin.run_prepared`) in :func:`~cooppin.study.worker.run_point`, a plain function that an
+executor calls: a local :class:`~concurrent.futures.ProcessPoolExecutor`
+(:func:`local_executor`; its initializer imports cooppin and loads the base
+scenario once per worker), a dask.distributed client's executor
+(:func:`dask_executor`), or any other. There is no scheduler, queue or worker
+protocol here: at most ``slots`` points are submitted at a time, and each
+finished one is appended to the results table.
+
+A point that diverges, stops or raises is a row with its status; only a broken
+executor (a dead worker process) ends a study early. Ctrl-C stops new
+submissions, keeps every finished row (the points already running finish and
+are kept too; a second Ctrl-C leaves at once) and returns. A rerun skips the
+points whose ids are in the table.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Callable, Iterable
+from concurrent.futures import FIRST_COMPLETED, CancelledError, Executor, Future, wait
+from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+from cooppin.errors import MissingOptionalDependency, OptionError, SimulationError
+from cooppin.study.worker import RUNS_DIR, failed_row, one_line, run_point, worker_init
+
+#: The study description written beside the results.
+STUDY_FILE = "study.json"
+
+
+# ---------------------------------------------------------------- executors
+def default_workers() -> int:
+    """Every core this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
+
+
+@contextmanager
+def local_executor(workers: int, scenario: str | None = None, case: str | None = None):
+    """A process pool of ``workers`` fresh (spawned) processes that import cooppin once and keep it."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    if workers < 1:
+        raise OptionError(f"--workers must be >= 1, got {workers}")
+    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=worker_init,
+                               initargs=(scenario, case))
+    try:
+        yield pool
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)  # leaving on an error or a second Ctrl-C
+        raise
+    pool.shutdown(wait=True, cancel_futures=True)
+
+
+@contextmanager
+def dask_executor(address: str):
+    """The executor of a ``distributed.Client`` connected to the scheduler at ``address``; yields (executor, slots)."""
+    try:
+        import distributed
+    except ImportError:
+        raise MissingOptionalDependency("--scheduler needs dask.distributed: pip install 'cooppin[cluster]'") from None
+    try:
+        client = distributed.Client(address, timeout=30)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise OptionError(f"--scheduler {address}: cannot connect: {exc}") from None
+    try:
+        slots = sum(client.nthreads().values())
+        executor = client.get_executor()
+        try:
+            yield executor, max(slots, 1)
+        finally:
+            executor.shutdown(wait=False)
+    finally:
+        client.close()
+
+
+def executor_slots(executor: Executor) -> int:
+    """How many points to keep submitted on ``executor``: its workers plus a few queued."""
+    workers = getattr(executor, "_max_workers", None) or default_workers()
+    return workers + 2
+
+
+# ---------------------------------------------------------------- the loop
+@dataclass
+class Progress:
+    """Counts of one execution."""
+
+    submitted: int = 0
+    finished: int = 0
+    failed: int = 0
+    interrupted: bool = False
+
+
+def execute(tasks: Iterable[dict], executor: Executor, on_row: Callable[[dict, dict], None], slots: int,
+            total: int | None = None, initial: int = 0, initial_failed: int = 0,
+            progress: bool | None = None) -> Progress:
+    """Run ``tasks`` with :func:`run_point` on ``executor``, at most ``slots`` at a time.
+
+    Args:
+        tasks: Task dicts (see :func:`run_point`), in the order to submit them.
+        executor: Any :class:`concurrent.futures.Executor`.
+        on_row: Called in this process as ``on_row(task, outcome)`` for each finished task.
+        slots: Tasks submitted and not yet finished, at most.
+        total, initial, initial_failed: For the progress bar: points in the study, already done, already failed.
+        progress: Show a tqdm bar (None: when stderr is a terminal).
+
+    Returns:
+        The counts; ``interrupted`` is True after Ctrl-C.
+
+    Raises:
+        SimulationError: The executor broke (a worker process died); the rows so far are kept.
+    """
+    from tqdm.auto import tqdm
+
+    state = Progress(failed=initial_failed)
+    todo = iter(tasks)
+    running: dict[Future, dict] = {}
+    bar = tqdm(total=total, initial=initial, unit="pt", desc="sweep", dynamic_ncols=True,
+               disable=None if progress is None else not progress)
+    bar.set_postfix(failed=state.failed)
+
+    def collect(fut: Future) -> None:
+        task = running.pop(fut)
+        try:
+            outcome = fut.result()
+        except CancelledError:
+            return
+        except BrokenProcessPool as exc:
+            raise SimulationError(f"the worker pool broke ({exc}); finished rows are kept, rerun to resume") from None
+        except Exception as exc:  # noqa: BLE001 - e.g. a dask worker lost mid-run: this point's row says so
+            outcome = failed_row("error", one_line(f"{type(exc).__name__}: {exc}"))
+        if outcome["status"] == "interrupted":  # Ctrl-C in the worker: not a result, left for a rerun
+            state.interrupted = True
+            return
+        on_row(task, outcome)
+        state.finished += 1
+        state.failed += outcome["status"] != "ok"
+        bar.update(1)
+        bar.set_postfix(failed=state.failed)
+
+    try:
+        try:
+            while True:
+                while len(running) < slots:
+                    task = next(todo, None)
+                    if task is None:
+                        break
+                    running[executor.submit(run_point, task)] = task
+                    state.submitted += 1
+                if not running:
+                    break
+                done, _ = wait(list(running), return_when=FIRST_COMPLETED)
+                for fut in done:
+                    collect(fut)
+        except KeyboardInterrupt:
+            state.interrupted = True
+            for fut in list(running):
+                if fut.cancel():
+                    running.pop(fut)
+            bar.write("interrupted: no new points; waiting for the running ones (Ctrl-C again to leave now)")
+            while running:  # a second Ctrl-C propagates: the rows so far are kept by the caller
+                done, _ = wait(list(running), return_when=FIRST_COMPLETED)
+                for fut in done:
+                    collect(fut)
+    finally:
+        bar.close()
+    return state
+
+
+# ---------------------------------------------------------------- the study
+@dataclass
+class StudyResult:
+    """What :func:`run_study` did.
+
+    Attributes:
+        folder: The study's folder.
+        points: Points in the study (after ``limit``).
+        skipped: Already in the table before this call.
+        ran: Run by this call.
+        failed: Points of the study whose row is not ``ok`` (old and new).
+        interrupted: True after Ctrl-C.
+        wall_s: Wall time of this call [s].
+        report: The report written, or None.
+    """
+
+    folder: Path
+    points: int
+    skipped: int
+    ran: int
+    failed: int
+    interrupted: bool
+    wall_s: float
+    report: Path | None = None
+
+
+def read_study(folder: str | Path) -> dict:
+    """The ``study.json`` of a study folder."""
+    path = Path(folder) / STUDY_FILE
+    if not path.is_file():
+        raise OptionError(f"{folder}: no {STUDY_FILE} here (not a study folder)")
+    return json.loads(path.read_text())
+
+
+def _write_study(folder: Path, spec, points) -> None:
+    from cooppin import __version__
+
+    data = {"cooppin": __version__, "spec": spec.to_dict(), "spec_text": spec.text,
+            "points": [p.to_dict() for p in points]}
+    tmp = folder / f".{STUDY_FILE}.tmp"
+    tmp.write_text(json.dumps(data, indent=1, default=str))
+    os.replace(tmp, folder / STUDY_FILE)
+
+
+def run_study(spec, out: str | Path, workers: int | None = None, scheduler: str | None = None,
+              executor: Executor | None = None, slots: int | None = None, limit: int | None = None,
+              keep_records: bool = False, progress: bool | None = None, report: bool = True) -> StudyResult:
+    """Run (or resume) a study into ``out``: ``out/results.parquet``, ``out/study.json``, ``out/report.md``.
+
+    Args:
+        spec: A :class:`~cooppin.study.spec.StudySpec`, a spec file or a shipped study name.
+        out: The study's folder.
+        workers: Local worker processes (default: every core).
+        scheduler: Address of a dask.distributed scheduler to run on instead.
+        executor: Any executor to run on instead (``slots``: how many points to keep submitted).
+        limit: Only the first ``limit`` points.
+        keep_records: Keep each point's run record under ``out/runs/<id>/``.
+        progress: Show a progress bar (None: when stderr is a terminal).
+        report: Write the report when the study is complete up to ``limit``.
+
+    The local pool spawns fresh processes, so a script that calls this needs
+    the usual ``if __name__ == "__main__":`` guard around it.
+
+    Raises:
+        ScenarioError, OptionError: A bad spec, before anything runs.
+    """
+    from cooppin.study.design import build_points, check_points
+    from cooppin.study.spec import StudySpec, load_spec
+    from cooppin.study.table import ResultsTable, factor_cell
+
+    start = time.perf_counter()
+    spec = spec if isinstance(spec, StudySpec) else load_spec(spec)
+    if limit is not None and limit < 0:
+        raise OptionError(f"--limit must be >= 0, got {limit}")
+    points = build_points(spec)
+    check_points(spec, points)
+    todo_points = points if limit is None else points[:limit]
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    _write_study(folder, spec, points)
+    factors = [(f.name, f.numeric) for f in spec.factors]
+    table = ResultsTable(folder, factors)
+    table.compact()
+    stored = table.rows()
+    done = [p for p in todo_points if p.point_id in stored]
+    failed_before = sum(stored[p.point_id]["status"] != "ok" for p in done)
+    done_ids = {p.point_id for p in done}
+    settings = spec.run_settings()
+    pending, seen = [], set(done_ids)
+    for p in todo_points:
+        if p.point_id in seen:
+            continue  # done, or the same run earlier in this study
+        seen.add(p.point_id)
+        pending.append(p)
+    runs_dir = folder / RUNS_DIR
+    if keep_records:
+        runs_dir.mkdir(exist_ok=True)
+
+    def task(p) -> dict:
+        return {"index": p.index, "scenario": spec.scenario, "case": spec.case, "controller": p.controller,
+                "overrides": p.overrides, "truth": p.truth, "settings": settings, "point_id": p.point_id,
+                "record": str((runs_dir / p.point_id).resolve()) if keep_records else None}
+
+    by_index = {p.index: p for p in pending}
+
+    def on_row(t: dict, outcome: dict) -> None:
+        p = by_index[t["index"]]
+        row = {"point": p.index, "sample": p.sample, "point_id": p.point_id, "controller": p.controller}
+        row.update({name: factor_cell(p.values[name], numeric) for name, numeric in factors})
+        row.update(outcome)
+        table.append(row)
+
+    common = dict(total=len(todo_points), initial=len(todo_points) - len(pending), initial_failed=failed_before,
+                  progress=progress)
+    tasks = (task(p) for p in pending)
+    try:
+        if not pending:
+            state = Progress()
+        elif executor is not None:
+            state = execute(tasks, executor, on_row, slots or executor_slots(executor), **common)
+        elif scheduler is not None:
+            with dask_executor(scheduler) as (ex, n):
+                state = execute(tasks, ex, on_row, slots or 2 * n, **common)
+        else:
+            n = workers or default_workers()
+            with local_executor(min(n, len(pending)), spec.scenario, spec.case) as ex:
+                state = execute(tasks, ex, on_row, slots or n + 2, **common)
+    finally:
+        table.flush()
+    table.compact()
+    stored = table.rows()
+    failed = sum(stored[p.point_id]["status"] != "ok" for p in todo_points if p.point_id in stored)
+    result = StudyResult(folder, len(todo_points), len(todo_points) - len(pending), state.finished, failed,
+                         state.interrupted, time.perf_counter() - start)
+    if report and not state.interrupted:
+        from cooppin.study.report import write_report
+
+        result.report = write_report(folder)
+        result.wall_s = time.perf_counter() - start
+    return result
