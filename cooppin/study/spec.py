@@ -119,7 +119,7 @@ def resolve_spec_path(spec: str | Path) -> Path:
     from cooppin.resources import shipped_sweeps
 
     path = Path(spec).expanduser()
-    if path.exists() or path.suffix == ".toml" or "/" in str(spec):
+    if path.is_file() or path.suffix == ".toml" or "/" in str(spec):
         return path
     shipped = shipped_sweeps()
     if str(spec) in shipped:
