@@ -21,6 +21,7 @@ nav:
   - Bring your own arm: own-arm.md
   - Scenario files: scenarios.md
   - The run record: run-record.md
+  - Studies of many runs: studies.md
   - Stability conditions: stability.md
   - Speed: speed.md
   - API reference: api.md
