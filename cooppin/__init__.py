@@ -46,6 +46,7 @@ from cooppin.sim.disturbances import Disturbance
 from cooppin.sim.integrators import IntegratorSpec
 from cooppin.sim.loop import RunResult, Simulation
 from cooppin.sim.trajectories import Trajectory
+from cooppin.study import StudyResult, StudySpec, load_spec, run_study, study_table
 from cooppin.system import CooperativeSystem, Grasp, GraspMap, Payload
 
 __version__ = "0.2.0"
@@ -84,6 +85,8 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "Simulation",
+    "StudyResult",
+    "StudySpec",
     "SimulationError",
     "SingularityError",
     "Trajectory",
@@ -96,12 +99,15 @@ __all__ = [
     "controller_names",
     "load_record",
     "load_scenario",
+    "load_spec",
     "performance_indices",
     "placement",
     "prepare",
     "register_controller",
     "run_prepared",
+    "run_study",
     "scenario_from_dict",
     "scenario_to_dict",
     "simulate",
+    "study_table",
 ]

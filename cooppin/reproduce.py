@@ -152,10 +152,12 @@ class RunOutcome:
 
     @property
     def ok(self) -> bool:
+        """True if the run completed (status ``"ok"``)."""
         return self.status == "ok"
 
     @property
     def summary(self) -> dict:
+        """The record's ``summary.json`` (empty if the run failed and left no record)."""
         return {} if self.record is None else self.record.summary
 
 
@@ -191,10 +193,12 @@ class Reproduction:
 
     @property
     def runs(self) -> list[RunOutcome]:
+        """Every (case, controller) run, case by case."""
         return [r for c in self.cases for r in c.runs]
 
     @property
     def all_ok(self) -> bool:
+        """True if every run completed."""
         return all(r.ok for r in self.runs)
 
 

@@ -225,10 +225,11 @@ def _where(scenario: Scenario) -> str:
 def _gain_error(cls, kin, nominal, table, name: str, scenario: Scenario, exc: Exception) -> CoopPinError:
     """``exc`` (a refused gain table) as one line naming the scenario file and ``[controllers.NAME].key``.
 
-    The key is found by building the controller with each key of the table alone."""
+    The key is found by building the controller with each key of the table alone.
+    """
     where = _where(scenario)
     message = str(exc) if isinstance(exc, CoopPinError) else f"{type(exc).__name__}: {exc}"
-    kind = type(exc) if type(exc) in (OptionError, ScenarioError) else ScenarioError
+    kind = OptionError if type(exc) is OptionError else ScenarioError
     if message.startswith("[controllers."):  # unknown keys: the table is already named
         return kind(f"{where}{message}")
     culprit = None
@@ -294,8 +295,18 @@ def check_log_size(scenario: Scenario, duration: float, log_rate: float) -> None
 
 
 def check_integrator(spec: IntegratorSpec, state_dim: int) -> None:
-    """Refuse integrator settings that cannot work: a tolerance no method meets, a step that would
-    trip the runaway guard at once, or an implicit method's Jacobian that would not fit in memory."""
+    """Refuse integrator settings that cannot work.
+
+    It refuses a tolerance no method meets, a step that would trip the runaway guard at once, or an
+    implicit method's Jacobian that would not fit in memory.
+
+    Args:
+        spec: The integrator settings.
+        state_dim: Dimension of the integrated state.
+
+    Raises:
+        OptionError: For settings that cannot work (one line).
+    """
     if spec.method != "rk4":
         if not MIN_RTOL <= spec.rtol <= MAX_RTOL:
             raise OptionError(f"integrator rtol = {spec.rtol:g} is outside [{MIN_RTOL:.3g}, {MAX_RTOL:g}] "
@@ -406,8 +417,12 @@ def _mesh_path(uri: str, source) -> Path | None:
 
 
 def _robots(run: PreparedRun) -> tuple[dict[str, dict], dict[str, Path]]:
-    """Per distinct URDF of the run (nominal and plant): its record copy, hash and meshes; and
-    the files to copy into the record (record-relative name -> source)."""
+    """Per distinct URDF of the run (nominal and plant): its record copy, hash and meshes.
+
+    Returns:
+        Resolved URDF path -> its record copy, hash and meshes; and the files to copy into the record
+        (record-relative name -> source).
+    """
     robots: dict[str, dict] = {}
     files: dict[str, Path] = {}
     for arm in (*run.nominal.arms, *run.system.arms):

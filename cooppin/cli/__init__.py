@@ -32,6 +32,7 @@ import sys
 import tempfile
 import warnings
 from collections.abc import Callable, Iterator, Sequence
+from typing import IO
 
 from cooppin.errors import CoopPinError, Terminated
 
@@ -46,7 +47,7 @@ class ArgumentParser(argparse.ArgumentParser):
 
 
 def finite_float(text: str) -> float:
-    """argparse type: a finite float."""
+    """Argparse type: ``text`` as a finite float."""
     try:
         value = float(text)
     except ValueError:
@@ -57,7 +58,7 @@ def finite_float(text: str) -> float:
 
 
 def positive_float(text: str) -> float:
-    """argparse type: a finite float > 0."""
+    """Argparse type: ``text`` as a finite float > 0."""
     value = finite_float(text)
     if value <= 0.0:
         raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
@@ -103,7 +104,7 @@ class _Collected(logging.Handler):
 
     LIMIT = 50
 
-    def __init__(self):
+    def __init__(self) -> None:
         super().__init__(level=logging.WARNING)
         self.records: list[logging.LogRecord] = []
 
@@ -115,10 +116,10 @@ class _Collected(logging.Handler):
 class _Quiet:
     """What the libraries print while a command runs, held back (see the module docstring)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.warnings: list[warnings.WarningMessage] = []
         self.log = _Collected()
-        self.sink = None  # the scratch file behind file descriptor 2, when it could be redirected
+        self.sink: IO[bytes] | None = None  # the scratch file behind file descriptor 2, when it could be redirected
 
     @contextlib.contextmanager
     def active(self) -> Iterator[_Quiet]:

@@ -91,7 +91,7 @@ _OVERLAYS = ("ghost", "desired_path", "trace", "grasp_forces", "internal_forces"
 
 
 def _port(text: str) -> int:
-    """argparse type: a TCP port, 1-65535."""
+    """Argparse type: ``text`` as a TCP port, 1-65535."""
     import argparse
 
     try:
@@ -104,7 +104,7 @@ def _port(text: str) -> int:
 
 
 def _run_time(text: str) -> float:
-    """argparse type: a run time >= 0 [s]."""
+    """Argparse type: ``text`` as a run time >= 0 [s]."""
     import argparse
 
     from cooppin.cli import finite_float
@@ -195,8 +195,12 @@ def _view(args, record_dir, system=None) -> None:
 
 
 def simulate_command(args) -> int:
-    """Run one simulation from parsed arguments; print the metrics; exit 3 if it stopped early
-    (130 after Ctrl-C, 143 after SIGTERM, the record written in both)."""
+    """Run one simulation from parsed arguments and print the metrics.
+
+    Returns:
+        The exit code: 3 if the run stopped early (130 after Ctrl-C, 143 after SIGTERM,
+        the record written in both).
+    """
     import tempfile
 
     from cooppin.runner import RunOptions, simulate

@@ -57,7 +57,7 @@ MAX_MASS = 1e6
 #: Relative tolerance of the triangle inequality on principal moments of inertia.
 TRIANGLE_RTOL = 1e-6
 #: element -> numeric attributes, each with its largest magnitude (None: finite only).
-_NUMERIC = {
+_NUMERIC: dict[str, dict[str, float | None]] = {
     "origin": {"xyz": MAX_LENGTH, "rpy": MAX_ANGLE},
     "axis": {"xyz": None},
     "mass": {"value": MAX_MASS},
@@ -205,8 +205,11 @@ def _parse(path: Path, raw: bytes):
 
 
 def _decode(path: Path, raw: bytes) -> tuple[str, str]:
-    """The file's text and its encoding's name: a byte-order mark, the byte pattern of ``<?`` in a
-    16- or 32-bit encoding (XML 1.0, appendix F), or the XML declaration's ``encoding``; else UTF-8."""
+    """The file's text and its encoding's name.
+
+    The encoding is a byte-order mark's, that of the byte pattern of ``<?`` in a 16- or 32-bit
+    encoding (XML 1.0, appendix F), or the XML declaration's ``encoding``; else UTF-8.
+    """
     boms = ((codecs.BOM_UTF32_LE, "utf-32"), (codecs.BOM_UTF32_BE, "utf-32"), (codecs.BOM_UTF8, "utf-8-sig"),
             (codecs.BOM_UTF16_LE, "utf-16"), (codecs.BOM_UTF16_BE, "utf-16"))
     patterns = ((b"\x00\x00\x00<", "utf-32-be"), (b"<\x00\x00\x00", "utf-32-le"), (b"\x00<\x00?", "utf-16-be"),
@@ -384,7 +387,10 @@ def read_urdf(path: str | Path, ee_frame: str | None, task_dim: int | None = Non
                 f"joint {joint.name!r} on the chain to {ee_frame!r} is {joint.type!r}; "
                 f"only {', '.join(CHAIN_JOINT_TYPES)} joints are supported",
             )
-        axis = (0.0, 0.0, 0.0) if joint.type == "fixed" else tuple(float(a) for a in joint.axis)
+        values = (0.0, 0.0, 0.0) if joint.type == "fixed" else tuple(float(a) for a in joint.axis)
+        if len(values) != 3:
+            raise URDFError(path, f"joint {joint.name!r} has axis {values}, not 3 numbers")
+        axis = (values[0], values[1], values[2])
         if joint.type != "fixed" and not np.isclose(np.linalg.norm(axis), 1.0, atol=1e-6):
             raise URDFError(path, f"joint {joint.name!r} has axis {axis}, not a unit vector")
         lim = joint.limit

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import hashlib
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -114,7 +115,7 @@ def check_record(record: Record | str | Path, every: int = 1) -> dict:
         raise InputError(f"{rec.path}: the record holds no samples: there is nothing to check")
     if isinstance(every, bool) or not isinstance(every, int) or every < 1:
         raise InputError(f"check every k-th sample needs an integer k >= 1, got {every!r}")
-    sc = rec.summary.get("system")
+    sc: Any = rec.summary.get("system")  # None is caught below (TypeError), like a missing key
     try:
         task = sc["task"]
         gravity = np.array(sc["gravity"], dtype=float)
@@ -179,8 +180,10 @@ def check_record(record: Record | str | Path, every: int = 1) -> dict:
 
 
 def _worse(worst: dict, key: str, value, rec: Record, k: int) -> None:
-    """Keep the larger residual; a residual that is not a finite number is an error (NaN would
-    otherwise slip through ``max``)."""
+    """Keep the larger residual.
+
+    A residual that is not a finite number is an error (NaN would otherwise slip through ``max``).
+    """
     value = float(value)
     if not np.isfinite(value):
         raise InputError(f"{rec.path}: the {key} residual at t = {rec.t[k]:.6g} s (sample {k + 1}) is not a finite "

@@ -177,8 +177,13 @@ def _record_entries(out: Path) -> list[str]:
 
 
 def check_record_target(directory: str | Path, overwrite: bool = False) -> None:
-    """Refuse a record folder that cannot take a new record (before a run starts, and again
-    before it is written).
+    """Refuse a record folder that cannot take a new record.
+
+    Checked before a run starts, and again before the record is written.
+
+    Args:
+        directory: The record folder.
+        overwrite: Whether an existing record there may be replaced.
 
     Raises:
         InputError: ``directory`` is a file or a symbolic link; it holds a record and
@@ -229,8 +234,11 @@ def _sha256_file(path: Path) -> str:
 
 
 def _install(tmp: Path, out: Path) -> None:
-    """Put the finished folder ``tmp`` in place of ``out`` by renames (``out`` is whole, old or new,
-    at every moment except between the two renames of an overwrite, when the old one is beside it)."""
+    """Put the finished folder ``tmp`` in place of ``out`` by renames.
+
+    ``out`` is whole, old or new, at every moment except between the two renames of an
+    overwrite, when the old one is beside it.
+    """
     if not out.exists() or (out.is_dir() and not _record_entries(out)):
         os.replace(tmp, out)  # atomic; replaces an empty folder
         return
@@ -256,6 +264,15 @@ def write_record(directory: str | Path, t: np.ndarray, data: dict[str, np.ndarra
     (:func:`record_lock`).
 
     Args:
+        directory: The record folder.
+        t: Sample times, T [s].
+        data: Logged arrays by name: each task quantity (``xd``, ``dxd``, ``ddxd``, ``xo``,
+            ``dxo``, ``ddxo``, ``e``) T x n, each joint quantity (``q``, ``dq``, ``ddq``,
+            ``tau``, ``taud``) T x N (all arms' joints), each grasp wrench (``Fe``, ``FI``,
+            ``FId``) T x mn.
+        n: Task dimension (3 planar, 6 spatial).
+        dofs: Joints per arm.
+        summary: The ``summary.json`` content (``timeseries_sha256`` is added).
         files: Record-relative name -> file to copy into the record (the URDFs
             the run used, so that the record checks and replays on another machine).
         overwrite: Replace an existing record (the whole folder). Without it an
@@ -362,10 +379,12 @@ class Record:
 
     @property
     def t(self) -> np.ndarray:
+        """Sample times, T [s]."""
         return self.columns["t"]
 
     @property
     def m(self) -> int:
+        """Number of arms."""
         return len(self.dofs)
 
     def task(self, name: str) -> np.ndarray:

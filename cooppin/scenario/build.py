@@ -1,6 +1,7 @@
-"""Turn a :class:`~cooppin.scenario.spec.Scenario` into live objects: the arms,
-the payload, the grasp map, the :class:`CooperativeSystem`, the trajectory and
-a consistent initial state.
+"""Turn a :class:`~cooppin.scenario.spec.Scenario` into live objects.
+
+The objects: the arms, the payload, the grasp map, the :class:`CooperativeSystem`,
+the trajectory and a consistent initial state.
 
 Initial state (the paper's arms start at rest):
 
@@ -24,6 +25,7 @@ import numpy as np
 
 from cooppin.errors import CoopPinError, KinematicsError, ScenarioError
 from cooppin.model.arm import Arm, placement
+from cooppin.model.task_space import task_space
 from cooppin.scenario.spec import Scenario
 from cooppin.sim.trajectories import Trajectory, trajectory_from_dict
 from cooppin.system.cooperative import CooperativeSystem
@@ -56,6 +58,7 @@ class InitialCondition:
 
     @property
     def q0_stacked(self) -> np.ndarray:
+        """All arms' q(0) in one vector, arm 1 first [rad]."""
         return np.concatenate(self.q0)
 
 
@@ -109,7 +112,8 @@ def build_system(scenario: Scenario, arms: tuple[Arm, ...] | None = None) -> Coo
     arms = build_arms(scenario) if arms is None else arms
     p = scenario.payload
     try:
-        payload = Payload(mass=p.mass, inertia=p.inertia, gravity=scenario.gravity, size=p.size, task=scenario.task)
+        payload = Payload(mass=p.mass, inertia=p.inertia, gravity=scenario.gravity, size=p.size,
+                          task=task_space(scenario.task))
     except CoopPinError as exc:
         raise _named(exc, f"{_file(scenario)}[payload]: ") from None
     grasps = []
@@ -151,18 +155,19 @@ def _outward_branch(arm: Arm, target, centre: np.ndarray, want: str) -> int:
         elbow = arm.joint_origins(arm.ik(target, branch=branch))[1]
         dist = float(np.linalg.norm(elbow[:2] - centre[:2]))
         scores[branch] = dist if want == "outward" else -dist
-    return max(scores, key=scores.get)
+    return max(scores, key=scores.__getitem__)
 
 
 def resolve_branches(scenario: Scenario, system: CooperativeSystem, pose0) -> tuple:
     """Per-arm elbow branch at the start (None where IK is numeric)."""
     targets = system.grasps.gripper_poses(pose0)
     centre = np.asarray(pose0)[:2] if scenario.task == "planar" else None
-    out = []
+    out: list[int | None] = []
     for spec, arm, target in zip(scenario.arms, system.arms, targets):
         if not arm.has_closed_form_ik:
             out.append(None)
         elif spec.elbow in ("outward", "inward"):
+            assert centre is not None  # closed-form IK: a planar 3R arm, so a planar task
             out.append(_outward_branch(arm, target, centre, spec.elbow))
         else:
             out.append(1 if spec.elbow == "positive" else -1)

@@ -1,5 +1,7 @@
-"""Read a scenario TOML file (stdlib ``tomllib``) into a validated :class:`Scenario`,
-and write a resolved scenario back into the same layout.
+"""Read and write scenario TOML files.
+
+A scenario TOML file is read (stdlib ``tomllib``) into a validated :class:`Scenario`,
+and a resolved scenario is written back into the same layout.
 
 :func:`scenario_from_dict` is the one reader of that layout (a parsed TOML
 file, or the resolved scenario a run record holds) and :func:`scenario_to_dict`
@@ -20,6 +22,7 @@ import re
 import tomllib
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 from cooppin.errors import ScenarioError
 from cooppin.plants import PLANTS
@@ -72,8 +75,10 @@ def _is_number(v) -> bool:
 
 
 def _check_values(where: str, value, limit: float, allow_strings: bool = True) -> None:
-    """Every number in ``value`` (a scalar, a list, nested lists) finite and within +-``limit``;
-    strings only where allowed; no booleans or tables."""
+    """Check that every number in ``value`` (a scalar, a list, nested lists) is finite and within +-``limit``.
+
+    Strings are accepted only where allowed; booleans and tables never.
+    """
     if isinstance(value, list):
         for v in value:
             _check_values(where, v, limit, allow_strings)
@@ -176,7 +181,7 @@ def _g(x) -> str:
 def resolve_scenario_path(spec: str | Path) -> Path:
     """A scenario path, or the name of a shipped scenario (``"paper"``)."""
     path = Path(spec).expanduser()
-    if path.exists() or path.suffix == ".toml" or "/" in str(spec):
+    if path.is_file() or path.suffix == ".toml" or "/" in str(spec):
         return path
     shipped = shipped_scenarios()
     if str(spec) in shipped:
@@ -223,7 +228,8 @@ def scenario_from_dict(raw: Mapping, source: str | Path | None = None, case: str
     Args:
         raw: The parsed file, or :func:`scenario_to_dict`'s output.
         source: The file it came from (names it in errors; relative paths start there).
-        case, initial: As for :func:`load_scenario`.
+        case: Which ``[cases.N]`` to use, as for :func:`load_scenario`.
+        initial: Override of ``initial.mode``, as for :func:`load_scenario`.
     """
     path = None if source is None else Path(source)
     if not isinstance(raw, Mapping):
@@ -293,8 +299,11 @@ MAX_ARMS = 64
 
 
 def _kind_table(where: str, table: Mapping, build) -> None:
-    """A ``kind = ...`` table (trajectory, disturbance): the kind a string, every other value a
-    finite number (or a list of them) in range; then the builder's own checks, named ``where``."""
+    """Check a ``kind = ...`` table (trajectory, disturbance).
+
+    The kind must be a string, every other value a finite number (or a list of them) in range;
+    then the builder's own checks run, named ``where``.
+    """
     for key, value in table.items():
         if key == "kind":
             if not isinstance(value, str):
@@ -324,7 +333,7 @@ def _integrator_table(table) -> dict:
     return out
 
 
-def _build(path: Path, raw: dict, case, initial_override) -> Scenario:
+def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
     top = _Table("top level", raw)
     head = _Table("[scenario]", top.table("scenario"))
     name = head.string("name")
@@ -358,7 +367,8 @@ def _build(path: Path, raw: dict, case, initial_override) -> Scenario:
     if len(arms_raw) > MAX_ARMS:
         raise ScenarioError(f"[[arms]] lists {len(arms_raw)} arms; cooppin takes at most {MAX_ARMS}")
     arms = []
-    scale = {"required": False, "default": 1.0, "positive": True, "lo": 1.0 / MAX_SCALE, "hi": MAX_SCALE}
+    scale: dict[str, Any] = {"required": False, "default": 1.0, "positive": True, "lo": 1.0 / MAX_SCALE,
+                             "hi": MAX_SCALE}
     for k, entry in enumerate(arms_raw, start=1):
         at = _Table(f"[[arms]] #{k}", entry)
         robot = at.string("robot")

@@ -75,8 +75,11 @@ def get_path(raw: dict, key: str) -> list[Any]:
 
 
 def set_path(raw: dict, key: str, value: Any) -> None:
-    """Set what ``key`` addresses (in place); missing tables on the way are created, so the
-    reader can name an unknown key with the keys it knows."""
+    """Set what ``key`` addresses (in place).
+
+    Missing tables on the way are created, so that the reader can name an unknown key with the
+    keys it knows.
+    """
     for container, index in _resolve(raw, key, create=True):
         container[index] = value
 

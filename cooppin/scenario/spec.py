@@ -123,9 +123,11 @@ class Scenario:
     truth: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        """The resolved scenario in the layout of a scenario file (see
-        :func:`~cooppin.scenario.load.scenario_to_dict`; read back by
-        :func:`~cooppin.scenario.load.scenario_from_dict`)."""
+        """The resolved scenario in the layout of a scenario file.
+
+        See :func:`~cooppin.scenario.load.scenario_to_dict`; read back by
+        :func:`~cooppin.scenario.load.scenario_from_dict`.
+        """
         from cooppin.scenario.load import scenario_to_dict
 
         return scenario_to_dict(self)

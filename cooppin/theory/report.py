@@ -21,7 +21,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -157,8 +157,8 @@ def check_P(M_samples: np.ndarray, gains: Gains, ev: Evaluation) -> dict:
 def _selection(bounds, gains: Gains, y0_norm: float, make, what: str) -> dict:
     """Smallest factor c with make(c) satisfying every condition, its gains, mu and varpi."""
     c = smallest_feasible(make, bounds, y0_norm, SEARCH_LO, SEARCH_HI, SEARCH_PER_DECADE, SEARCH_RTOL)
-    out = {"scales": what, "search": {"lo": SEARCH_LO, "hi": SEARCH_HI, "per_decade": SEARCH_PER_DECADE,
-                                       "rtol": SEARCH_RTOL}}
+    out: dict[str, Any] = {"scales": what, "search": {"lo": SEARCH_LO, "hi": SEARCH_HI,
+                                                      "per_decade": SEARCH_PER_DECADE, "rtol": SEARCH_RTOL}}
     if c is None:
         out.update({"factor": None, "none_up_to": SEARCH_HI})
         return out
@@ -188,10 +188,21 @@ REGION_FROM_RUN_FACTOR = 1.1
 
 
 def simulate_case(args, controller: str, duration: float, gains: Gains | None = None, table: dict | None = None):
-    """A run of step 5: the same scenario, case, initial state and controller; with ``gains``, the
-    controller's kp, ki, kd replaced by theirs (the rest of its gain ``table`` kept).
+    """A run of step 5: the same scenario, case, initial state and controller.
 
-    Returns (prepared run, result, summary) like :func:`cooppin.runner.simulate`.
+    With ``gains``, the controller's kp, ki, kd are replaced by theirs (the rest of its gain
+    ``table`` kept).
+
+    Args:
+        args: The parsed ``check-gains`` arguments (scenario, case, initial state).
+        controller: The controller's name.
+        duration: Simulated time [s].
+        gains: Gains whose kp, ki, kd replace the controller's (None: its own).
+        table: The controller's gain table in the scenario (not read: only kp, ki, kd are
+            overridden, so the rest of the table stays as the scenario has it).
+
+    Returns:
+        (prepared run, result, summary) like :func:`cooppin.runner.simulate`.
     """
     from cooppin.runner import simulate
 
@@ -390,7 +401,7 @@ _COND_TEXT = {
 
 def format_report(r: dict) -> str:
     """The plain-text report."""
-    lines = []
+    lines: list[str] = []
     add = lines.append
     reg = r["region"]
     smp = r["sampling"]
@@ -513,8 +524,11 @@ def _finite(obj):
 
 
 def check_gains_command(args) -> int:
-    """Run ``check-gains`` from parsed arguments; print the report (or JSON). Exit 0 (the
-    conditions' verdict is in the report, not in the exit code)."""
+    """Run ``check-gains`` from parsed arguments; print the report (or JSON).
+
+    Returns:
+        0: the conditions' verdict is in the report, not in the exit code.
+    """
     report = _finite(check_gains(args))
     if args.json:
         print(json.dumps(report, allow_nan=False))

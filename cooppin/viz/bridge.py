@@ -33,6 +33,12 @@ def _fail(message: str) -> None:
 
 
 def main(argv: list[str]) -> None:
+    """Run the bridge: print its addresses (or one ``error=`` line), then serve until the parent is gone.
+
+    Args:
+        argv: ``HOST PORT ZMQ_PORT PARENT_PID``; a port of 0 takes the first free one from 7000
+            (web) or 6000 (ZeroMQ).
+    """
     host, port, zmq_port, parent = argv[0], int(argv[1]), int(argv[2]), int(argv[3])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)

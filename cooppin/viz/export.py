@@ -51,8 +51,9 @@ _SAME_ORIGIN_HOSTS = ("${location.host}",)
 
 
 class OfflineWindow:
-    """A meshcat ``ViewerWindow`` with no server: keeps the scene tree in memory
-    exactly as meshcat's server does, and builds the static page.
+    """A meshcat ``ViewerWindow`` with no server, which builds the static page.
+
+    It keeps the scene tree in memory exactly as meshcat's server does.
 
     The page holds, as embedded msgpack commands, the panel's commands (the
     last ``meta`` and ``series``) and then, for each node in tree order, its
@@ -73,6 +74,13 @@ class OfflineWindow:
         self.title = title
 
     def send(self, command) -> None:
+        """Apply a meshcat command to the scene tree in memory, as meshcat's server does.
+
+        Of cooppin's panel commands, the last ``meta`` and ``series`` are kept.
+
+        Raises:
+            CoopPinError: For a command kind the offline window cannot handle.
+        """
         import umsgpack
         from meshcat.servers.tree import SceneTree, find_node
 
@@ -119,6 +127,7 @@ class OfflineWindow:
         return blobs
 
     def get_scene(self) -> str:
+        """The static page: meshcat's viewer script inline, every command (:meth:`commands`) embedded."""
         # meshcat's viewer (what its server's VIEWER_ROOT points at; importing the
         # server module only for that path would drag in its ZeroMQ event loop).
         viewer_js = Path(mc().meshcat.__file__).resolve().parent / "viewer" / "dist" / "main.min.js"
@@ -126,6 +135,7 @@ class OfflineWindow:
         return static_page(self.title, viewer_js.read_text(encoding="utf-8"), commands)
 
     def get_image(self):  # pragma: no cover - guard
+        """Raise :class:`~cooppin.errors.CoopPinError`: an offline window has no browser to take an image from."""
         raise CoopPinError("an offline meshcat window has no browser to take an image from")
 
 

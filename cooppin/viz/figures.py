@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -141,8 +142,10 @@ def zoom_start(t_end: float) -> float:
 
 
 def _panels(axes, t_series, labels: Sequence[str], zoom: bool) -> None:
-    """Plot ``t_series`` = [(t, values T x rows, plot kwargs)] one row per panel; zoom: a second column
-    showing t >= :func:`zoom_start` with the y range of that window only."""
+    """Plot ``t_series`` = [(t, values T x rows, plot kwargs)], one row per panel.
+
+    With ``zoom``, a second column shows t >= :func:`zoom_start` with the y range of that window only.
+    """
     for t, values, style in t_series:
         for j in range(values.shape[1]):
             for ax in axes[j]:
@@ -154,8 +157,8 @@ def _panels(axes, t_series, labels: Sequence[str], zoom: bool) -> None:
     t_end = max(float(t[-1]) for t, _, _ in t_series if len(t))
     t0 = zoom_start(t_end)
     for j in range(len(labels)):
-        window = [values[(t >= t0), j] for t, values, _ in t_series if len(t)]
-        window = np.concatenate(window) if window else np.zeros(0)
+        parts = [values[(t >= t0), j] for t, values, _ in t_series if len(t)]
+        window = np.concatenate(parts) if parts else np.zeros(0)
         ax = axes[j, 1]
         ax.set_xlim(t0, t_end)
         if window.size and np.all(np.isfinite(window)):
@@ -327,8 +330,16 @@ def paper_figures(records: Mapping[str, Record], folder: str | Path, first_numbe
 
 def record_figures(records: Mapping[str, Record], folder: str | Path, context: str = "",
                    names: Mapping[str, str] | None = None) -> list[Path]:
-    """The same figures for any scenario: the path, the errors, and per arm (any m) the joint
-    angles, torques and internal wrench. Runs are overlaid; they must share the layout.
+    """Draw and save the same figures for any scenario.
+
+    The figures: the path, the errors, and per arm (any m) the joint angles, torques and
+    internal wrench. Runs are overlaid; they must share the layout.
+
+    Args:
+        records: Run key (controller name) -> record, overlaid in this order.
+        folder: Where the PNGs go.
+        context: Text appended to the titles in parentheses, e.g. ``"Case 2, 6 s"``.
+        names: Run key -> legend label.
 
     Returns:
         The written paths: ``xy_path.png``, ``tracking_errors.png``, for spatial (6-D)
@@ -337,8 +348,9 @@ def record_figures(records: Mapping[str, Record], folder: str | Path, context: s
     """
     first = _check(records)
     where = f" ({context})" if context else ""
-    plan = [("xy_path", f"payload path in the x-y plane{where}", xy_path_figure),
-            ("tracking_errors", f"tracking errors $e_o = x_{{od}} - x_o${where}", tracking_error_figure)]
+    plan: list[tuple[str, str, Callable[..., Any]]] = [
+        ("xy_path", f"payload path in the x-y plane{where}", xy_path_figure),
+        ("tracking_errors", f"tracking errors $e_o = x_{{od}} - x_o${where}", tracking_error_figure)]
     if first.n == 6:
         plan += [("path_projections", f"payload path in the x-y, x-z and y-z planes{where}", path_projections_figure),
                  ("orientation_error", f"orientation error $e_{{\\phi}}${where}", orientation_error_figure)]

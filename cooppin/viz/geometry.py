@@ -28,7 +28,7 @@ ROOT = "cooppin"
 
 @functools.cache
 def mc() -> SimpleNamespace:
-    """meshcat's modules, imported on first use, and the mesh element it lacks (vertex normals)."""
+    """The meshcat modules, imported on first use, and the mesh element meshcat lacks (vertex normals)."""
     try:
         with warnings.catch_warnings():
             # meshcat's server module imports pyzmq's deprecated zmq.eventloop.ioloop.
@@ -74,6 +74,7 @@ class PanelCommand:
         self.op, self.data = op, data
 
     def lower(self) -> dict:
+        """The command as meshcat sends it (a ``cooppin_panel`` message carrying ``op`` and ``data``)."""
         return {"type": "cooppin_panel", "path": "", "op": self.op, "data": self.data}
 
 
@@ -163,8 +164,9 @@ def matrix(rotation=None, translation=None, scale=None) -> np.ndarray:
 
 
 class AnimationSink:
-    """Stands in for a meshcat ``Visualizer`` when only nodes are placed: records
-    keyframes of one animation frame instead of sending commands.
+    """Stands in for a meshcat ``Visualizer`` when only nodes are placed.
+
+    It records keyframes of one animation frame instead of sending commands.
 
     Unlike meshcat's own ``AnimationFrameVisualizer``, a transform that carries a
     scale (arrows, scaled meshes) is split into position, quaternion and scale
@@ -179,12 +181,19 @@ class AnimationSink:
 
     @property
     def path(self):
+        """The meshcat path of the node (that of the frame visualizer)."""
         return self._frame.path
 
     def __getitem__(self, path: str) -> AnimationSink:
         return AnimationSink(self._frame[path], self._switch[path])
 
     def set_transform(self, matrix: np.ndarray, always_scale: bool = False) -> None:
+        """Key the node's transform: position and quaternion, and a scale track if it scales.
+
+        Args:
+            matrix: The 4 x 4 homogeneous transform, possibly with a scale in its columns.
+            always_scale: Key the scale even when it is 1.
+        """
         M = np.asarray(matrix, dtype=float)
         scale = np.linalg.norm(M[:3, :3], axis=0)
         rigid = M.copy()
@@ -194,6 +203,7 @@ class AnimationSink:
             self._frame.set_property("scale", "vector3", [float(s) for s in scale])
 
     def set_visible(self, visible: bool) -> None:
+        """Key the node's visibility (on the switch visualizer)."""
         self._switch.set_property("visible", "boolean", bool(visible))
 
 

@@ -103,8 +103,10 @@ def show_live(source: Record | str | Path, system: CooperativeSystem | None = No
 
 
 class LiveScene(RunScene):
-    """The scene of a run that has not happened yet: drawn from the prepared run (the arms
-    at their initial joint angles, the whole desired path), its frames streamed in later."""
+    """The scene of a run that has not happened yet, its frames streamed in later.
+
+    It is drawn from the prepared run: the arms at their initial joint angles, the whole desired path.
+    """
 
     def __init__(self, run, overlays: Overlays = ALL_OVERLAYS, fps: float = DEFAULT_FPS,
                  mesh_dirs: Sequence[str | Path] = ()):
@@ -309,5 +311,6 @@ class LiveView:
             self.close()
 
     def close(self) -> None:
+        """Stop the streaming (no more samples come) and the meshcat server."""
         self._queue.put(None)
         self.server.close()

@@ -134,7 +134,7 @@ def collada_parts(path: str) -> tuple:
         import trimesh
 
         scene = trimesh.load(path, force="scene")
-        meshes = scene.dump()
+        meshes = scene.dump()  # type: ignore[attr-defined]  # force="scene" returns a Scene; trimesh types a Geometry
     except Exception:  # trimesh or pycollada missing, or a file they cannot read
         return ()
     parts = []

@@ -104,6 +104,7 @@ class ArrowScale:
 
     @property
     def newtons_per_metre(self) -> float:
+        """The force one metre of arrow stands for [N/m]."""
         return 1.0 / self.metres_per_newton
 
     @property

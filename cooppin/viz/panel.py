@@ -104,7 +104,8 @@ def plot_layout(system) -> list[dict]:
             {"key": ["tau", i, j], "label": f"τ{j + 1}", "colour": JOINT_COLOURS[j % len(JOINT_COLOURS)]}
             for j in range(system.dofs[i])]})
     for i, arm in enumerate(system.arms):
-        lines = [{"key": ["fI", i, a], "label": axis, "colour": AXIS_COLOURS[a]} for a, axis in enumerate(axes)]
+        lines: list[dict[str, object]] = [{"key": ["fI", i, a], "label": axis, "colour": AXIS_COLOURS[a]}
+                                          for a, axis in enumerate(axes)]
         lines += [{"key": ["fId", i, a], "label": f"{axis} desired", "colour": AXIS_COLOURS[a], "dashed": True}
                   for a, axis in enumerate(axes)]
         plots.append({"title": f"{arm.name}: F_I (dashed: F_Id)", "unit": "N", "log": False, "lines": lines})

@@ -116,6 +116,11 @@ class RunScene:
             mesh is outside the allowed folders or cannot be read.
     """
 
+    #: The run record (None for a :class:`~cooppin.viz.live.LiveScene`, whose run is still to come).
+    record: Record | None
+    #: The payload's path, in segments: (run time [s] at the segment's end, its points N x 3 [m]).
+    trace: list[tuple[float, np.ndarray]]
+
     def __init__(self, record: Record, system: CooperativeSystem | None = None,
                  overlays: Overlays = ALL_OVERLAYS, fps: float = DEFAULT_FPS, mesh_dirs: Sequence[str | Path] = ()):
         if not (math.isfinite(fps) and fps > 0):
@@ -150,7 +155,7 @@ class RunScene:
             "Fe": ArrowScale.of(frames.Fe, self.size, overlays.force_scale),
             "FI": ArrowScale.of(frames.FI, self.size, overlays.internal_force_scale),
         }
-        self.trace: list[tuple[float, np.ndarray]] = []
+        self.trace = []
 
     # ------------------------------------------------------------ sampling
     @property
@@ -165,6 +170,7 @@ class RunScene:
 
     @property
     def n_frames(self) -> int:
+        """Number of animation frames."""
         return int(self.frames.time.size)
 
     @property
@@ -177,6 +183,7 @@ class RunScene:
         return int(np.argmin(np.abs(self.frames.time - float(t))))
 
     def _trace_segments(self) -> list[tuple[float, np.ndarray]]:
+        assert self.record is not None  # a recorded scene (a LiveScene has no record and no trace)
         x = self.record.task("xo")
         keep = decimate(x.shape[0], _MAX_PATH_POINTS)
         points = np.array([to_se3(self.system.task.from_vector(x[k]), self.frames.z_plane).translation for k in keep])
@@ -186,8 +193,16 @@ class RunScene:
         return [(float(times[b]), points[a:b + 1]) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
 
     def camera(self, aspect: float = _ASSUMED_ASPECT) -> dict:
-        """Where the camera looks from: the bounding box's half extents and the unit direction
-        from its centre to the camera (world frame), and a distance that frames it at ``aspect``."""
+        """Where the camera looks from.
+
+        Args:
+            aspect: Width / height of the view the distance frames the box in.
+
+        Returns:
+            The bounding box's half extents (``half`` [m]), the unit direction from its centre to
+            the camera (``direction``, world frame), a distance that frames the box at ``aspect``
+            (``distance`` [m]) and the vertical field of view (``fov`` [deg]).
+        """
         lo, hi = self._bbox
         half = 0.5 * (hi - lo)
         direction = camera_direction(self.system, self._bbox)
@@ -314,8 +329,18 @@ class RunScene:
                 set_visible(root["trace"][f"{j:03d}"], j < now)
 
     def apply_state(self, vis, q, payload, desired, grippers, forces: dict, previous: dict | None = None) -> None:
-        """Place the arms (joint angles ``q``, one array per arm), the payload and desired
-        boxes (placements) and the arrows at ``grippers`` (m x 3) for ``forces`` ({kind: m x 3})."""
+        """Place the arms, the payload and desired boxes, and the force arrows.
+
+        Args:
+            vis: The meshcat ``Visualizer`` (or an animation frame's :class:`~cooppin.viz.geometry.AnimationSink`).
+            q: Joint angles, one array per arm [rad].
+            payload: Placement (SE3) of the payload box.
+            desired: Placement (SE3) of the desired box.
+            grippers: Where the arrows start, m x 3 [m].
+            forces: Arrow kind (``"Fe"``, ``"FI"``) -> forces, m x 3 [N].
+            previous: The ``forces`` of the state shown before (an arrow's cut mark is switched
+                only when it changes), or None.
+        """
         root = vis[ROOT]
         for viz, qi in zip(self._visualizers, q):
             kept = viz.viewer

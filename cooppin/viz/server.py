@@ -95,8 +95,10 @@ class MeshcatServer:
         deadline = time.monotonic() + timeout
         reported: dict[str, str] = {}
         buffer = b""
+        stdout = self.process.stdout
+        assert stdout is not None  # started with stdout=PIPE
         with selectors.DefaultSelector() as sel:
-            sel.register(self.process.stdout, selectors.EVENT_READ)
+            sel.register(stdout, selectors.EVENT_READ)
             while not {"zmq_url", "web_url"} <= set(reported):
                 if "error" in reported:
                     raise OptionError(f"the meshcat server did not start: {reported['error']}")
@@ -104,7 +106,7 @@ class MeshcatServer:
                 if left <= 0:
                     raise CoopPinError(f"the meshcat server did not start: no answer in {timeout:g} s")
                 if sel.select(min(left, 0.5)):
-                    chunk = os.read(self.process.stdout.fileno(), 4096)
+                    chunk = os.read(stdout.fileno(), 4096)
                     if not chunk:
                         code = self.process.wait()
                         raise CoopPinError(f"the meshcat server did not start: it exited (code {code}) "
@@ -119,6 +121,7 @@ class MeshcatServer:
 
     @property
     def pid(self) -> int:
+        """Process id of the server process."""
         return self.process.pid
 
     def visualizer(self):
