@@ -47,6 +47,7 @@ class BenchRow:
 
     @property
     def us_per_state(self) -> float:
+        """Microseconds of wall time per closed-loop state evaluated."""
         return 1e6 * self.wall_s / max(self.states, 1)
 
     @property
@@ -97,8 +98,8 @@ def bench(configs: list[tuple[str, str]], duration: float, repeats: int, scenari
     that a shared machine's slow spells fall on all configurations alike and
     their ratios stay meaningful. ``on_round(k)`` is called after round k.
     """
-    walls = {c: [] for c in configs}
-    counts = {c: [] for c in configs}
+    walls: dict[tuple[str, str], list[float]] = {c: [] for c in configs}
+    counts: dict[tuple[str, str], list] = {c: [] for c in configs}
     status = {c: "ok" for c in configs}
     runs = {}
     for k in range(repeats):

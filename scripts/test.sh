@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Install what cooppin's tests need into .venv (created if missing), run them, and build the docs.
+# Install what cooppin's tests need into .venv (created if missing); lint, type-check and test; build the docs.
 # Usage: bash scripts/test.sh [pytest arguments]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -21,6 +21,9 @@ if ! command -v chromium >/dev/null 2>&1; then
     DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq chromium >/dev/null
 fi
 
+# Lint and types first: they take seconds and name the file and line of what is wrong.
+python -m ruff check cooppin tests scripts examples
+python -m mypy
 python -m pytest -q "$@"
 
 # The documentation site (docs/, mkdocs.yml) must build without a warning.

@@ -101,12 +101,15 @@ def factor_values(factor: Factor, u: np.ndarray) -> list:
         return [factor.values[i] for i in index]
     lo, hi = factor.low, factor.high
     if factor.distribution == "uniform":
+        assert lo is not None and hi is not None  # the spec reader requires both bounds
         x = lo + u * (hi - lo)
     elif factor.distribution == "loguniform":
+        assert lo is not None and hi is not None
         x = np.exp(math.log(lo) + u * (math.log(hi) - math.log(lo)))
     else:  # normal, truncated to [low, high] when given
         from scipy.special import ndtr
 
+        assert factor.mean is not None and factor.std is not None  # the spec reader requires both
         a = 0.0 if lo is None else float(ndtr((lo - factor.mean) / factor.std))
         b = 1.0 if hi is None else float(ndtr((hi - factor.mean) / factor.std))
         p = np.clip(a + u * (b - a), 1e-12, 1.0 - 1e-12)
@@ -122,7 +125,8 @@ def draw_samples(spec: StudySpec) -> list[tuple]:
     if spec.design == "grid":
         import itertools
 
-        return [tuple(combo) for combo in itertools.product(*(f.values for f in factors))]
+        return [tuple(combo) for combo in itertools.product(*(f.values or () for f in factors))]
+    assert spec.samples is not None  # drawn designs require samples
     u = unit_samples(spec.design, spec.samples, len(factors), spec.seed)
     columns = [factor_values(f, u[:, j]) for j, f in enumerate(factors)]
     return [tuple(col[i] for col in columns) for i in range(spec.samples)]

@@ -111,7 +111,9 @@ def execute(tasks: Iterable[dict], executor: Executor, on_row: Callable[[dict, d
         executor: Any :class:`concurrent.futures.Executor`.
         on_row: Called in this process as ``on_row(task, outcome)`` for each finished task.
         slots: Tasks submitted and not yet finished, at most.
-        total, initial, initial_failed: For the progress bar: points in the study, already done, already failed.
+        total: For the progress bar: the points in the study.
+        initial: For the progress bar: the points already done.
+        initial_failed: For the progress bar: the points already failed.
         progress: Show a tqdm bar (None: when stderr is a terminal).
 
     Returns:
@@ -231,7 +233,9 @@ def run_study(spec, out: str | Path, workers: int | None = None, scheduler: str 
         out: The study's folder.
         workers: Local worker processes (default: every core).
         scheduler: Address of a dask.distributed scheduler to run on instead.
-        executor: Any executor to run on instead (``slots``: how many points to keep submitted).
+        executor: Any executor to run on instead.
+        slots: How many points to keep submitted at once (default: the workers plus 2 locally,
+            twice the workers on a cluster).
         limit: Only the first ``limit`` points.
         keep_records: Keep each point's run record under ``out/runs/<id>/``.
         progress: Show a progress bar (None: when stderr is a terminal).

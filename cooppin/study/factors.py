@@ -162,6 +162,7 @@ class Reader:
         self.where, self.table = where, table
 
     def get(self, key: str, kind: type | tuple[type, ...], default: Any = None, required: bool = False):
+        """The value of ``key``, of type ``kind`` (``default`` when absent and not ``required``)."""
         if key not in self.table:
             if required:
                 raise ScenarioError(f"{self.where}: missing key {key!r}")
@@ -174,6 +175,7 @@ class Reader:
         return value
 
     def number(self, key: str, default: float | None = None, required: bool = False, positive: bool = False):
+        """A finite number (> 0 with ``positive``) as a float, or None when absent."""
         value = self.get(key, (int, float), default, required)
         if value is None:
             return None
@@ -184,6 +186,11 @@ class Reader:
 
 
 def read_factor(k: int, table: Any, raw: dict, truth_prefixes: tuple[str, ...]) -> Factor:
+    """The ``k``-th ``[[vary]]`` table, validated against the base scenario's dictionary form ``raw``.
+
+    Raises:
+        ScenarioError: An unknown or malformed key, or a dotted key the scenario does not have.
+    """
     from cooppin.scenario import get_path
 
     where = f"[[vary]] #{k}"

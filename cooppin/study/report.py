@@ -97,6 +97,7 @@ def _label(lo: float, hi: float) -> str:
 def bin_table(data: _Data, f: dict, controller: str) -> list[dict]:
     """Per bin of factor ``f``: the range, runs, median RMS error (failures infinite) and failure share."""
     x = data.factor(f)
+    assert x is not None  # only numeric factors are binned
     sel = data.rows(controller)
     rms = data.metric("rms_error", failed_as_inf=True)
     bins = _bins(x[sel], f)
@@ -229,8 +230,9 @@ def _axes(rows: int, cols: int, width: float = 13.0, height: float = 6.0):
 
 
 def _log_worthy(x: np.ndarray) -> bool:
+    """True when the finite values of ``x`` are positive and span more than two decades."""
     x = x[np.isfinite(x)]
-    return x.size > 1 and np.all(x > 0) and x.max() / x.min() > 100
+    return bool(x.size > 1 and np.all(x > 0) and x.max() / x.min() > 100)
 
 
 def _colour(controller: str, k: int) -> str:
@@ -244,6 +246,7 @@ def factor_figure(data: _Data, f: dict, path: Path) -> Path:
     from cooppin.viz.figures import save_figure
 
     x = data.factor(f)
+    assert x is not None  # only numeric factors are drawn against
     fig, axes = _axes(2, 4)
     panels = [*METRICS, "failure rate"]
     for ax, name in zip(axes.flat, panels):

@@ -160,10 +160,7 @@ def _read(path: Path, raw: dict, text: str) -> StudySpec:
     from cooppin.control.registry import controller_class
     from cooppin.plants import PLANTS
     from cooppin.scenario import apply_overrides, flatten, load_scenario, scenario_to_dict
-    try:
-        from cooppin.scenario.spec import TRUTH_PREFIXES
-    except ImportError:  # older layout
-        from cooppin.scenario.load import TRUTH_PREFIXES
+    from cooppin.scenario.spec import TRUTH_PREFIXES
 
     top = Reader("top level", raw, ("study", "vary"))
     st = Reader("[study]", top.get("study", dict, required=True), _STUDY_KEYS)

@@ -153,7 +153,7 @@ class ResultsTable:
         return table.sort_by("point")
 
     def rows(self) -> dict[str, dict]:
-        """point id -> stored row (a dict)."""
+        """Point id -> stored row (a dict)."""
         return {row["point_id"]: row for row in self.read_all().to_pylist()}
 
     def done_ids(self) -> set[str]:

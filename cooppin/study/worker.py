@@ -15,6 +15,7 @@ import shutil
 import signal
 import time
 from pathlib import Path
+from typing import Any
 
 from cooppin.errors import SimulationError
 
@@ -74,6 +75,7 @@ def _run(task: dict) -> dict:
         shutil.rmtree(out)
     _, result, summary = run_prepared(run, out=out, progress=False)
     if out is not None:
+        assert record is not None
         if Path(record).exists():
             shutil.rmtree(record)
         os.replace(out, record)
@@ -118,8 +120,8 @@ def one_line(text: str, limit: int = 500) -> str:
 
 def failed_row(status: str, reason: str, wall: float = math.nan) -> dict:
     """The outcome columns of a point that has no run to measure (NaN metrics), with its status and reason."""
-    row = {name: math.nan for name in ("t_stop", "ISE", "IAE", "ITAE", "rms_error", "max_error", "peak_tau",
-                                       "peak_force_error", "closure_gap")}
+    row: dict[str, Any] = {name: math.nan for name in ("t_stop", "ISE", "IAE", "ITAE", "rms_error", "max_error",
+                                                       "peak_tau", "peak_force_error", "closure_gap")}
     row.update(status=status, reason=reason, wall_time_s=wall, rhs_evaluations=0, record=None)
     return row
 
