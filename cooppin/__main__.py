@@ -18,7 +18,7 @@ COMMANDS: dict[str, tuple[str, str, str, str]] = {
                  "run one simulation (default: the paper's Case 2, nonlinear PID, full-order plant, 6 s)"),
     "describe": ("cooppin.cli.simulate", "add_describe_arguments", "describe_command",
                  "what cooppin reads from a URDF, and D, C, G, J_e at a state"),
-    "check-gains": ("cooppin.theory.report", "add_check_gains_arguments", "check_gains_command",
+    "check-gains": ("cooppin.cli.check_gains", "add_check_gains_arguments", "check_gains_command",
                     "the paper's stability conditions (Lemma 1, Theorems 1-2) for a scenario's gains"),
     "reproduce": ("cooppin.cli.paper", "add_reproduce_arguments", "reproduce_command",
                   "the paper's Section 5: both cases, three controllers, Tables 1-2 and Figs. 4-19"),

@@ -234,7 +234,7 @@ def test_max_norm_over_unit_matches_brute_force():
 
 
 def test_measured_y_integrates_e():
-    from cooppin.theory.report import measured_y
+    from cooppin.theory.check import measured_y
 
     t = np.linspace(0.0, 2.0, 201)
     e = np.column_stack([t, 2 * t, np.zeros_like(t)])
@@ -372,7 +372,7 @@ def test_circle_trajectory_closed_form():
 # ---------------------------------------------------------------- the command
 def _parse(*argv):
     from cooppin.cli import ArgumentParser
-    from cooppin.theory.report import add_check_gains_arguments
+    from cooppin.cli.check_gains import add_check_gains_arguments
 
     p = ArgumentParser(prog="cooppin check-gains")
     add_check_gains_arguments(p)
@@ -393,7 +393,8 @@ def weak_pid_scenario(tmp_path_factory):
 
 
 def test_command_reports_failing_40(weak_pid_scenario, capsys):
-    from cooppin.theory.report import check_gains_command, format_report
+    from cooppin.cli.check_gains import check_gains_command
+    from cooppin.theory.report import format_report
 
     args = _parse("--scenario", str(weak_pid_scenario), "--case", "2", "--controller", "pid", "--duration", "0.3",
                   "--no-simulate", "--json")
@@ -419,7 +420,7 @@ def test_command_reports_failing_40(weak_pid_scenario, capsys):
 
 def test_command_bad_case_is_one_line_error(capsys):
     from cooppin.cli import run
-    from cooppin.theory.report import check_gains_command
+    from cooppin.cli.check_gains import check_gains_command
 
     code = run(lambda argv: check_gains_command(_parse(*argv)), ["--case", "7", "--no-simulate"])
     err = capsys.readouterr().err.strip()

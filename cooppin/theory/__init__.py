@@ -4,7 +4,8 @@
   functions of bounds and gains (numpy only).
 - :mod:`.bounds`: the bounds of Section 2 and Appendix II estimated for a real
   system over the region a run visits (loaded on first use: it needs Pinocchio).
-- :mod:`.report`: the ``check-gains`` command.
+- :mod:`.check`: ``check-gains`` computed (:func:`~cooppin.theory.check.check_gains`);
+  :mod:`.report`: its report as text. The command is :mod:`cooppin.cli.check_gains`.
 """
 
 from cooppin.theory.conditions import (
