@@ -30,6 +30,7 @@ from cooppin.control.base import Controller
 from cooppin.control.kinematics import Kinematics
 from cooppin.control.registry import controller_class
 from cooppin.errors import CoopPinError, OptionError, ScenarioError
+from cooppin.model.task_space import task_space
 from cooppin.plants import PLANTS, FullOrderPlant, Plant
 from cooppin.record.metrics import performance_indices
 from cooppin.record.record import check_record_target, record_lock, write_record
@@ -280,7 +281,7 @@ def check_log_size(scenario: Scenario, duration: float, log_rate: float) -> None
     The loop allocates ``duration x log_rate + 1`` rows of ``7n + 5N + 3mn`` float64 up front
     (n task coordinates, N = m n joints for m non-redundant arms).
     """
-    n = 3 if scenario.task == "planar" else 6
+    n = task_space(scenario.task).dim
     m = len(scenario.arms)
     width = 7 * n + 5 * m * n + 3 * m * n
     samples = _samples(duration, log_rate)

@@ -142,7 +142,7 @@ def build_trajectory(scenario: Scenario) -> Trajectory:
         trajectory = trajectory_from_dict(scenario.trajectory)
     except CoopPinError as exc:
         raise _named(exc, f"{_file(scenario)}[trajectory]: ") from None
-    if trajectory.dim != (3 if scenario.task == "planar" else 6):
+    if trajectory.dim != task_space(scenario.task).dim:
         raise ScenarioError(f"{_file(scenario)}[trajectory]: {_trajectory_key(scenario)} has {trajectory.dim} "
                             f"coordinates for a {scenario.task} task")
     return trajectory
@@ -161,13 +161,12 @@ def _outward_branch(arm: Arm, target, centre: np.ndarray, want: str) -> int:
 def resolve_branches(scenario: Scenario, system: CooperativeSystem, pose0) -> tuple:
     """Per-arm elbow branch at the start (None where IK is numeric)."""
     targets = system.grasps.gripper_poses(pose0)
-    centre = np.asarray(pose0)[:2] if scenario.task == "planar" else None
+    centre = system.task.position(pose0)
     out: list[int | None] = []
     for spec, arm, target in zip(scenario.arms, system.arms, targets):
         if not arm.has_closed_form_ik:
             out.append(None)
         elif spec.elbow in ("outward", "inward"):
-            assert centre is not None  # closed-form IK: a planar 3R arm, so a planar task
             out.append(_outward_branch(arm, target, centre, spec.elbow))
         else:
             out.append(1 if spec.elbow == "positive" else -1)

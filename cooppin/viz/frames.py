@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cooppin.record.record import Record
-from cooppin.viz.geometry import force_part, to_se3
+from cooppin.viz.geometry import to_se3
 
 
 @dataclass(frozen=True)
@@ -66,16 +66,16 @@ def frames_from_arrays(system, t, xo, xd, e, q, Fe, FI, FId, z_plane: float | No
     qs = [[part.copy() for part in np.split(row, splits)] for row in q]
     grippers = np.array([[arm.placement_of_ee(qi[i]).translation for i, arm in enumerate(s.arms)] for qi in qs])
     if z_plane is None:
-        z_plane = float(np.mean(grippers[0, :, 2])) if s.task.dim == 3 else 0.0
+        z_plane = float(np.mean(grippers[0, :, 2])) if s.task.in_plane else 0.0
 
     def pose(vector):
         return to_se3(s.task.from_vector(vector), z_plane)
 
     def forces(w):
-        return force_part(np.asarray(w, dtype=float).reshape(len(qs), s.m, s.n), s.n)
+        return s.task.force_vector(np.asarray(w, dtype=float).reshape(len(qs), s.m, s.n))
 
     e = np.atleast_2d(np.asarray(e, dtype=float))
-    linear = 2 if s.task.dim == 3 else 3
+    linear = s.task.position_dims
     return Frames(
         time=np.asarray(t, dtype=float).copy(),
         q=qs,
@@ -117,7 +117,7 @@ def camera_direction(system, bbox) -> np.ndarray:
     their wider horizontal extent, on the side where the payload works (the
     grippers' side of the bases), turned 15 degrees and 32 degrees above.
     """
-    if system.task.dim == 3:
+    if system.task.in_plane:
         d = np.array([0.0, -0.01, 1.0])
         return d / np.linalg.norm(d)
     lo, hi = bbox

@@ -103,14 +103,6 @@ def to_se3(pose, z: float = 0.0) -> pin.SE3:
     return pin.SE3(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]), np.array([x, y, z]))
 
 
-def force_part(wrench: np.ndarray, task_dim: int) -> np.ndarray:
-    """The force of task-space wrenches (... x n) as 3-vectors [N] (planar: (f_x, f_y, 0))."""
-    w = np.asarray(wrench, dtype=float)
-    if task_dim == 3:
-        return np.concatenate([w[..., :2], np.zeros(w.shape[:-1] + (1,))], axis=-1)
-    return w[..., :3].copy()
-
-
 def nice_scale(value: float) -> float:
     """The largest 1, 2 or 5 times a power of ten not above ``value``."""
     if not (value > 0 and math.isfinite(value)):

@@ -246,9 +246,7 @@ class LiveView:
 
     def _forces(self, wrenches: np.ndarray) -> np.ndarray:
         s = self.run.system
-        from cooppin.viz.geometry import force_part
-
-        return force_part(np.asarray(wrenches).reshape(s.m, s.n), s.n)
+        return s.task.force_vector(np.asarray(wrenches).reshape(s.m, s.n))
 
     def _send_plots(self, t, rows, start: int, end: int, hud: list) -> None:
         """Send the samples start..end (at most :data:`_PLOT_RATE` a second) and the frames shown since."""
@@ -281,9 +279,7 @@ class LiveView:
 
     def _forces_all(self, wrenches: np.ndarray) -> np.ndarray:
         s = self.run.system
-        from cooppin.viz.geometry import force_part
-
-        return force_part(np.asarray(wrenches).reshape(-1, s.m, s.n), s.n)
+        return s.task.force_vector(np.asarray(wrenches).reshape(-1, s.m, s.n))
 
     # ------------------------------------------------------------- after
     def finish(self, record_dir, at_time: float | None = None, stay: bool = True, interrupted: bool = False) -> None:

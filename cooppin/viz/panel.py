@@ -61,7 +61,7 @@ def panel_meta(scene: RunScene, title: str, duration: float | None = None, at_ti
     s, ov = scene.system, scene.overlays
     t0 = float(scene.frames.time[0])
     duration = scene.duration if duration is None else float(duration)
-    planar = s.task.dim == 3
+    planar = s.task.in_plane
     node = ["meshcat", ROOT]
     toggles = [
         {"key": "desired_path", "label": "desired path", "colour": css(DESIRED_PATH_RGB), "on": ov.desired_path,
@@ -96,7 +96,7 @@ def panel_meta(scene: RunScene, title: str, duration: float | None = None, at_ti
 
 def plot_layout(system) -> list[dict]:
     """The plots of the pane: the error norm (log scale), then per arm its torques and F_I's force."""
-    axes = "xy" if system.task.dim == 3 else "xyz"
+    axes = "xyz"[: system.task.position_dims]
     plots = [{"title": "error norm |e_o|", "unit": "m, rad", "log": True,
               "lines": [{"key": ["e"], "label": "|e_o|", "colour": "#222"}]}]
     for i, arm in enumerate(system.arms):
@@ -127,7 +127,7 @@ def plot_series(system, t, e, tau, FI, FId, limit: int = MAX_PLOT_POINTS) -> dic
     e = np.atleast_2d(np.asarray(e, dtype=float))[keep]
     tau = np.atleast_2d(np.asarray(tau, dtype=float))[keep]
     n, m = system.n, system.m
-    forces = 2 if system.task.dim == 3 else 3
+    forces = system.task.position_dims
     FI = np.atleast_2d(np.asarray(FI, dtype=float))[keep].reshape(-1, m, n)[:, :, :forces]
     FId = np.atleast_2d(np.asarray(FId, dtype=float))[keep].reshape(-1, m, n)[:, :, :forces]
     splits = np.cumsum(system.dofs)[:-1]

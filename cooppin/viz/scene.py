@@ -274,7 +274,7 @@ class RunScene:
 
     def _floor(self) -> float:
         """Height of the grid [m]: just under a planar run's plane, or at the lowest base."""
-        if self.system.task.dim == 3:
+        if self.system.task.in_plane:
             return self.frames.z_plane - 0.03 * self.size
         return min(float(a.base.translation[2]) for a in self.system.arms)
 
@@ -283,7 +283,7 @@ class RunScene:
         g = mc().g
         side = _BASE_PLATE[self.system.task.name] * self.size
         thick = 0.01 * self.size
-        drop = 0.02 * self.size if self.system.task.dim == 3 else 0.001 * self.size
+        drop = 0.02 * self.size if self.system.task.in_plane else 0.001 * self.size
         node.set_object(g.Box([side, side, thick]), g.MeshLambertMaterial(color=color(BASE_RGB)))
         node.set_transform(matrix(base.rotation, base.act(np.array([0.0, 0.0, -drop - 0.5 * thick]))))
 

@@ -76,6 +76,8 @@ class TaskSpace(ABC):
     angle_dims: int
     #: True when the payload's D_o is constant and C_o zero (a body turning about one fixed axis).
     payload_dynamics_constant: bool
+    #: True when every pose lies in the world's x-y plane (viewers draw the scene from above).
+    in_plane: bool
 
     # ------------------------------------------------------------ payload (9), (92)
     @abstractmethod
@@ -97,6 +99,10 @@ class TaskSpace(ABC):
     @abstractmethod
     def payload_weight(self, mass: float, gravity: np.ndarray) -> np.ndarray:
         """G_o of eqs. (9), (92): the weight's generalized force, on the left side."""
+
+    @abstractmethod
+    def force_vector(self, wrench: np.ndarray) -> np.ndarray:
+        """The force part of task-space wrenches (... x n) as world 3-vectors [N]."""
 
     @abstractmethod
     def position(self, pose) -> np.ndarray:

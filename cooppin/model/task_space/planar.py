@@ -61,6 +61,7 @@ class PlanarTaskSpace(TaskSpace):
     position_dims = 2
     angle_dims = 1
     payload_dynamics_constant = True
+    in_plane = True
 
     def payload_inertia(self, inertia) -> float:
         """The moment of inertia about z as a float [kg m^2]; ValueError unless finite and > 0."""
@@ -80,6 +81,11 @@ class PlanarTaskSpace(TaskSpace):
     def payload_weight(self, mass: float, gravity: np.ndarray) -> np.ndarray:
         """G_o = -m (g_x, g_y, 0) of eq. (92) [N, N, N m]: the weight acts at the centre, with no moment."""
         return np.array([-mass * gravity[0], -mass * gravity[1], 0.0])
+
+    def force_vector(self, wrench: np.ndarray) -> np.ndarray:
+        """(f_x, f_y, 0) [N]: the planar wrench's force, in the world's x-y plane."""
+        w = np.asarray(wrench, dtype=float)
+        return np.concatenate([w[..., :2], np.zeros(w.shape[:-1] + (1,))], axis=-1)
 
     def position(self, pose) -> np.ndarray:
         """(x, y) of a pose, or of each pose of a batch [m]."""

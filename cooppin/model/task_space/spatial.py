@@ -86,6 +86,7 @@ class SpatialTaskSpace(TaskSpace):
     position_dims = 3
     angle_dims = 3
     payload_dynamics_constant = False
+    in_plane = False
 
     def payload_inertia(self, inertia) -> np.ndarray:
         """The 3 x 3 body-frame inertia [kg m^2] (3 values: its diagonal); ValueError unless it is SPD."""
@@ -120,6 +121,10 @@ class SpatialTaskSpace(TaskSpace):
     def payload_weight(self, mass: float, gravity: np.ndarray) -> np.ndarray:
         """G_o = (-m g, 0) [N, N m]: the weight acts at the centre of mass, with no moment."""
         return np.concatenate([-mass * gravity, np.zeros(3)])
+
+    def force_vector(self, wrench: np.ndarray) -> np.ndarray:
+        """The first three components of the wrench (f_x, f_y, f_z) [N]."""
+        return np.asarray(wrench, dtype=float)[..., :3].copy()
 
     def position(self, pose) -> np.ndarray:
         """The pose's translation, 3 world coordinates [m]."""
