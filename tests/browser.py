@@ -9,6 +9,7 @@ descriptors 3 and 4), so it opens no debugging port. Every browser gets a fresh
 from __future__ import annotations
 
 import base64
+import contextlib
 import io
 import json
 import os
@@ -338,3 +339,16 @@ def colour_mask(image: np.ndarray, rgb, min_cosine: float = 0.995, min_level: fl
     level = np.linalg.norm(pixels, axis=1)
     cosine = pixels @ ref / np.maximum(level, 1e-9)
     return ((cosine > min_cosine) & (level > min_level)).reshape(image.shape[:2])
+
+
+@contextlib.contextmanager
+def chromium_session(width: int, height: int, timeout: float = 60.0):
+    """One headless Chromium for a test module; none of its processes may outlive it."""
+    chromium = Chromium(width, height, timeout=timeout)
+    profile = chromium.profile
+    try:
+        yield chromium
+    finally:
+        chromium.close()
+    left = processes_using(profile)
+    assert not left, f"browser processes left running: {left}"

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from browser import Chromium, colour_mask, processes_using
+from browser import Chromium, chromium_session, colour_mask
 
 REPO = Path(__file__).resolve().parents[1]
 WIDTH, HEIGHT = 1100, 700
@@ -69,14 +69,8 @@ def record(record_dir):
 @pytest.fixture(scope="module")
 def browser():
     """One headless Chromium for the module; none of its processes may outlive it."""
-    chromium = Chromium(WIDTH, HEIGHT, timeout=60.0)
-    profile = chromium.profile
-    try:
+    with chromium_session(WIDTH, HEIGHT) as chromium:
         yield chromium
-    finally:
-        chromium.close()
-    left = processes_using(profile)
-    assert not left, f"browser processes left running: {left}"
 
 
 @pytest.fixture(scope="module")

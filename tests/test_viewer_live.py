@@ -16,20 +16,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from browser import Chromium, LineReader, children_of, listening_addresses, pid_alive, processes_using
+from browser import LineReader, children_of, chromium_session, listening_addresses, pid_alive
 
 REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
 def browser():
-    chromium = Chromium(1100, 700, timeout=60.0)
-    profile = chromium.profile
-    try:
+    with chromium_session(1100, 700) as chromium:
         yield chromium
-    finally:
-        chromium.close()
-    assert not processes_using(profile)
 
 
 @pytest.fixture(scope="module")

@@ -5,20 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from browser import Chromium, colour_mask, processes_using
+from browser import chromium_session, colour_mask
 
 WIDTH, HEIGHT = 1100, 700
 
 
 @pytest.fixture(scope="module")
 def browser():
-    chromium = Chromium(WIDTH, HEIGHT, timeout=60.0)
-    profile = chromium.profile
-    try:
+    with chromium_session(WIDTH, HEIGHT) as chromium:
         yield chromium
-    finally:
-        chromium.close()
-    assert not processes_using(profile)
 
 
 def wait_for_page(browser, meshes: int = 20) -> None:
