@@ -21,7 +21,7 @@ Spatial (6-D) records get two more figures from :func:`record_figures`:
 error along z shows) and ``orientation_error`` (the rotation-vector error
 e_phi = log(R_od R_o^T) per axis and its norm).
 
-matplotlib is an optional dependency (``cooppin[viz]``): it is imported when a
+matplotlib is a dependency of cooppin, imported only when a
 figure is drawn, and drawing uses the Agg canvas directly, so it never touches
 pyplot's global state or needs a display.
 """
@@ -63,7 +63,7 @@ def _matplotlib():
         from matplotlib.figure import Figure
     except ImportError:
         raise MissingOptionalDependency(
-            "matplotlib is needed to draw figures; install it with: pip install 'cooppin[viz]'") from None
+            "matplotlib (a dependency of cooppin) is missing: reinstall it with pip install cooppin") from None
     return Figure, FigureCanvasAgg
 
 

@@ -40,7 +40,7 @@ def mc() -> SimpleNamespace:
             import meshcat.transformations as tf
     except ImportError:
         raise MissingOptionalDependency(
-            "the meshcat viewer needs the optional package meshcat: pip install 'cooppin[viz]'"
+            "meshcat (a dependency of cooppin) is missing: reinstall it with pip install cooppin"
         ) from None
 
     class MeshWithNormals(g.TriangularMeshGeometry):
