@@ -43,9 +43,26 @@ def shipped_urdf(name: str) -> Path | None:
 
 def shipped_scenarios() -> dict[str, Path]:
     """Map of shipped scenario names (file stem) to their paths."""
-    return {p.stem: p for p in sorted(resource_dir("scenarios").glob("*.toml"))}
+    return _shipped("scenarios")
+
+
+def _shipped(kind: str) -> dict[str, Path]:
+    return {p.stem: p for p in sorted(resource_dir(kind).glob("*.toml"))}
+
+
+def shipped_toml(spec: str | Path, kind: str) -> tuple[Path | None, dict[str, Path]]:
+    """A TOML file named by path, or by the stem of a shipped one of ``kind`` (``"scenarios"``, ``"sweeps"``).
+
+    Returns:
+        (the path, or None when ``spec`` is neither a path nor a shipped name; the shipped files by name).
+    """
+    path = Path(spec).expanduser()
+    shipped = _shipped(kind)
+    if path.is_file() or path.suffix == ".toml" or "/" in str(spec):
+        return path, shipped
+    return shipped.get(str(spec)), shipped
 
 
 def shipped_sweeps() -> dict[str, Path]:
     """Map of shipped study (sweep spec) names (file stem) to their paths."""
-    return {p.stem: p for p in sorted(resource_dir("sweeps").glob("*.toml"))}
+    return _shipped("sweeps")

@@ -26,7 +26,7 @@ from typing import Any
 
 from cooppin.errors import ScenarioError
 from cooppin.plants import PLANTS
-from cooppin.resources import shipped_scenarios
+from cooppin.resources import shipped_toml
 from cooppin.scenario.overrides import flatten
 from cooppin.scenario.spec import (
     ELBOW_CHOICES,
@@ -180,12 +180,9 @@ def _g(x) -> str:
 
 def resolve_scenario_path(spec: str | Path) -> Path:
     """A scenario path, or the name of a shipped scenario (``"paper"``)."""
-    path = Path(spec).expanduser()
-    if path.is_file() or path.suffix == ".toml" or "/" in str(spec):
+    path, shipped = shipped_toml(spec, "scenarios")
+    if path is not None:
         return path
-    shipped = shipped_scenarios()
-    if str(spec) in shipped:
-        return shipped[str(spec)]
     raise ScenarioError(f"{spec!r} is not a file nor a shipped scenario; shipped: {', '.join(shipped)}")
 
 

@@ -116,14 +116,11 @@ class StudySpec:
 
 def resolve_spec_path(spec: str | Path) -> Path:
     """A spec file, or the name of a shipped study (``"robustness"``, ``"smoke"``)."""
-    from cooppin.resources import shipped_sweeps
+    from cooppin.resources import shipped_toml
 
-    path = Path(spec).expanduser()
-    if path.is_file() or path.suffix == ".toml" or "/" in str(spec):
+    path, shipped = shipped_toml(spec, "sweeps")
+    if path is not None:
         return path
-    shipped = shipped_sweeps()
-    if str(spec) in shipped:
-        return shipped[str(spec)]
     raise OptionError(f"{spec!r} is not a file nor a shipped study; shipped: {', '.join(shipped)}")
 
 
