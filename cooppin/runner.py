@@ -44,6 +44,7 @@ from cooppin.scenario import (
     load_scenario,
 )
 from cooppin.sim import integrators as _integrators
+from cooppin.sim.digital import DigitalControl
 from cooppin.sim.disturbances import Disturbance, disturbance_from_dict
 from cooppin.sim.integrators import DEFAULT, IntegratorSpec
 from cooppin.sim.loop import RunResult, Simulation
@@ -115,6 +116,7 @@ class PreparedRun:
         trajectory, disturbance, initial: x_od(t), tau_d(t) and the start.
         integrator, duration, log_rate: How the run is integrated and logged.
         options: The options it was prepared from.
+        digital: How the controller is implemented (the scenario's ``[control]`` table).
 
     Swap the controller or the plant with :meth:`replace`; never by assignment.
     """
@@ -130,6 +132,7 @@ class PreparedRun:
     duration: float
     log_rate: float
     options: RunOptions = RunOptions()
+    digital: DigitalControl = DigitalControl()
 
     @property
     def system(self) -> CooperativeSystem:
@@ -140,7 +143,8 @@ class PreparedRun:
     def simulation(self) -> Simulation:
         """The simulation loop of this plant and controller."""
         F_Id = None if self.scenario.F_Id is None else np.asarray(self.scenario.F_Id)
-        return Simulation(self.plant, self.controller, self.trajectory, self.disturbance, F_Id=F_Id)
+        return Simulation(self.plant, self.controller, self.trajectory, self.disturbance, F_Id=F_Id,
+                          digital=self.digital)
 
     def replace(self, controller: str | type[Controller] | Controller | None = None,
                 plant: str | type[Plant] | Plant | None = None, **changes) -> PreparedRun:
@@ -373,9 +377,21 @@ def prepare(opts: RunOptions = RunOptions(), **options) -> PreparedRun:
     integrator = _integrator(scenario, opts, controller)
     check_integrator(integrator, plant.state_dim + controller.state_dim)
     run = PreparedRun(scenario, nominal, plant, controller, trajectory, disturbance, initial, integrator, duration,
-                      log_rate, opts)
+                      log_rate, opts, _digital(scenario))
     run.simulation  # noqa: B018 - builds the loop now, so that a bad F_Id fails here
     return run
+
+
+def _digital(scenario: Scenario) -> DigitalControl:
+    """The scenario's ``[control]`` options (a bad one named with the scenario file)."""
+    try:
+        return DigitalControl.from_dict(scenario.control)
+    except OptionError as exc:
+        raise OptionError(f"{_where(scenario)}{exc}") from None
+
+
+def _listed(values: np.ndarray | None) -> list[float] | None:
+    return None if values is None else [float(v) for v in values]
 
 
 def versions() -> dict[str, str]:
@@ -499,6 +515,7 @@ def summary(run: PreparedRun, result: RunResult, robots: dict[str, dict] | None 
         "controller": run.controller.describe(),
         "plant": plant,
         "integrator": run.integrator.to_dict(),
+        "control": {**run.digital.to_dict(), "torque_limits": _listed(run.simulation.torque_limits)},
         "batching": result.extra.get("batching"),
         "duration_s": run.duration,
         "log_rate_hz": run.log_rate,
@@ -511,7 +528,7 @@ def summary(run: PreparedRun, result: RunResult, robots: dict[str, dict] | None 
         "max_constraint_violation": {"position": result.max_closure_position, "velocity": result.max_closure_velocity},
         "max_condition_number": {"J_e": result.max_cond_Je, "JoT_Jo": result.max_cond_JoJ},
         "versions": versions(),
-        "layout": {"n": s.n, "m": s.m, "dofs": list(s.dofs), "task": s.task.name},
+        "layout": {"n": s.n, "m": s.m, "dofs": list(s.dofs), "task": s.task.name, "measured": run.digital.sampled},
         "scenario": _portable(sc.to_dict(), robots, run.nominal.arms),
         "scenario_file": None if sc.source is None else Path(sc.source).name,
         "system": {

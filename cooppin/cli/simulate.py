@@ -61,6 +61,7 @@ def add_simulate_arguments(p: ArgumentParser) -> None:
     p.add_argument("--overwrite", action="store_true",
                    help="replace the run record already in --out (the whole folder; without it, refused)")
     p.add_argument("--quiet", action="store_true", help="no progress bar, print only the metrics line")
+    add_control_arguments(p)
     view = p.add_argument_group("viewing (meshcat)")
     view.add_argument("--meshcat", action="store_true",
                       help="show the run in a browser tab (server on 127.0.0.1 only) until Ctrl-C; it plays at "
@@ -88,6 +89,53 @@ def add_simulate_arguments(p: ArgumentParser) -> None:
 
 #: Overlay names of --hide (cooppin.viz.overlays.Overlays.names(), kept here so that --help imports no viewer).
 _OVERLAYS = ("ghost", "desired_path", "trace", "grasp_forces", "internal_forces", "hud", "plots")
+
+
+def add_control_arguments(p: ArgumentParser) -> None:
+    """Options of digital control: each sets a key of the scenario's ``[control]`` table (docs/digital.md)."""
+    from cooppin.sim.digital import FORCE_LAWS, VELOCITY_ESTIMATES
+
+    g = p.add_argument_group("digital control (the scenario's [control] table; default: continuous, exact sensors)")
+    g.add_argument("--control-rate", dest="rate_hz", type=float, default=None, metavar="HZ",
+                   help="sample the controller at HZ with a zero-order hold (0: continuous)")
+    g.add_argument("--delay", dest="delay_samples", type=int, default=None, metavar="N",
+                   help="computation delay: a command acts N samples after its reading")
+    g.add_argument("--encoder-counts", dest="encoder_counts_per_rev", type=int, default=None, metavar="N",
+                   help="joint encoders of N counts per revolution")
+    g.add_argument("--velocity", dest="velocity", choices=VELOCITY_ESTIMATES, default=None,
+                   help="joint-velocity estimate (default exact)")
+    g.add_argument("--velocity-cutoff", dest="velocity_cutoff_hz", type=float, default=None, metavar="HZ",
+                   help="cutoff of the filtered velocity estimate")
+    g.add_argument("--ft-noise", dest="ft_noise", type=float, nargs=2, default=None, metavar=("N", "NM"),
+                   help="wrist F/T sensor noise: force [N] and torque [N m] standard deviations")
+    g.add_argument("--ft-cutoff", dest="ft_cutoff_hz", type=float, default=None, metavar="HZ",
+                   help="first-order low-pass cutoff of the wrist F/T sensors")
+    g.add_argument("--torque-limit", dest="torque_limit", default=None, metavar="LIMITS",
+                   help="joint torque limits: 'urdf' (each joint's effort), one value, or one per joint")
+    g.add_argument("--force-law", dest="force_law", choices=FORCE_LAWS, default=None,
+                   help="sampled internal-force feedback: the paper's (35) or its integral form")
+    g.add_argument("--force-integral-rate", dest="force_integral_rate", type=float, default=None, metavar="PER_S",
+                   help="rate w_I [1/s] of the integral internal-force law")
+    g.add_argument("--seed", dest="seed", type=int, default=None, metavar="N", help="seed of the sensor noise")
+    g.add_argument("--noise", dest="noise", action="store_true", default=None,
+                   help="sensors typical of a lab arm where the scenario names none (docs/digital.md)")
+
+
+#: The options of :func:`add_control_arguments` that are ``[control]`` keys as they are.
+_CONTROL_KEYS = ("rate_hz", "delay_samples", "encoder_counts_per_rev", "velocity", "velocity_cutoff_hz",
+                 "ft_cutoff_hz", "force_law", "force_integral_rate", "seed", "noise")
+
+
+def control_overrides(args) -> dict:
+    """The ``control.*`` overrides the digital-control options ask for."""
+    out = {f"control.{key}": getattr(args, key) for key in _CONTROL_KEYS if getattr(args, key, None) is not None}
+    if getattr(args, "ft_noise", None) is not None:
+        out["control.ft_force_std"], out["control.ft_torque_std"] = args.ft_noise
+    limit = getattr(args, "torque_limit", None)
+    if limit is not None:
+        values = limit if limit.strip() == "urdf" else float_list([limit])
+        out["control.torque_limit"] = values if isinstance(values, str) or len(values) > 1 else values[0]
+    return out
 
 
 def _port(text: str) -> int:
@@ -227,15 +275,18 @@ def _simulate(args, RunOptions, simulate, scratch, viewer=None) -> int:  # noqa:
     opts = RunOptions(
         scenario=args.scenario, case=args.case, initial=args.initial, controller=args.controller, plant=args.plant,
         duration=args.duration, integrator=args.integrator, rtol=args.rtol, atol=args.atol, step=args.step,
-        urdf=args.urdf, log_rate=args.log_rate,
+        urdf=args.urdf, log_rate=args.log_rate, overrides=control_overrides(args),
     )
     run, result, info = (simulate if viewer is None else viewer.simulate)(
         opts, out=out, progress=False if args.quiet else None, overwrite=bool(args.overwrite or scratch is not None))
     m = info["metrics"]
     if not args.quiet:
         sc = run.scenario
+        d = run.digital
+        how = (f"sampled at {d.rate_hz:g} Hz (delay {d.delay_samples}), RK4 between samples" if d.sampled
+               else f"integrator {run.integrator.method}")
         print(f"scenario {sc.name} case {sc.case}: {run.controller.name} on the {run.plant.name} plant, "
-              f"{run.duration:g} s, integrator {run.integrator.method}")
+              f"{run.duration:g} s, {how}")
         print(f"status: {info['status']}")
         jacobians = result.extra.get("njev", 0)
         batches = f" and {jacobians} Jacobians (one batch of states each)" if jacobians else ""

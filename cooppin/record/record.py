@@ -46,35 +46,52 @@ SUMMARY = "summary.json"
 _TASK = ("xd", "dxd", "ddxd", "xo", "dxo", "ddxo", "e")
 _JOINT = ("q", "dq", "ddq", "tau", "taud")
 _GRASP = ("Fe", "FI", "FId")
+#: What a sampled controller saw at its latest sample (digital control runs only), after the rest:
+#: payload pose and velocity, joint readings and the commanded torque, filtered wrist wrenches.
+_TASK_MEASURED = ("xom", "dxom")
+_JOINT_MEASURED = ("qm", "dqm", "taucmd")
+_GRASP_MEASURED = ("Fem",)
 
 
-def column_names(n: int, dofs: Sequence[int]) -> list[str]:
-    """The header of ``timeseries.csv`` for task dimension n and arms with ``dofs`` joints."""
+def _groups(measured: bool) -> list[tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]]:
+    groups: list[tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]] = [(_TASK, _JOINT, _GRASP)]
+    if measured:
+        groups.append((_TASK_MEASURED, _JOINT_MEASURED, _GRASP_MEASURED))
+    return groups
+
+
+def column_names(n: int, dofs: Sequence[int], measured: bool = False) -> list[str]:
+    """The header of ``timeseries.csv`` for task dimension n and arms with ``dofs`` joints.
+
+    ``measured``: a digital-control run, whose record also holds what the controller saw.
+    """
     cols = ["t"]
-    for k in range(1, n + 1):
-        cols += [f"{name}_{k}" for name in _TASK]
-    for i, d in enumerate(dofs, start=1):
-        for j in range(1, d + 1):
-            cols += [f"{name}{i}_{j}" for name in _JOINT]
-    for i in range(1, len(dofs) + 1):
+    for task, joint, grasp in _groups(measured):
         for k in range(1, n + 1):
-            cols += [f"{name}{i}_{k}" for name in _GRASP]
+            cols += [f"{name}_{k}" for name in task]
+        for i, d in enumerate(dofs, start=1):
+            for j in range(1, d + 1):
+                cols += [f"{name}{i}_{j}" for name in joint]
+        for i in range(1, len(dofs) + 1):
+            for k in range(1, n + 1):
+                cols += [f"{name}{i}_{k}" for name in grasp]
     return cols
 
 
-def _table(t: np.ndarray, data: dict[str, np.ndarray], n: int, dofs: Sequence[int]) -> np.ndarray:
+def _table(t: np.ndarray, data: dict[str, np.ndarray], n: int, dofs: Sequence[int], measured: bool) -> np.ndarray:
     """Arrange logged arrays in column order."""
     cols = [np.asarray(t, dtype=float)]
-    for k in range(n):
-        cols += [data[name][:, k] for name in _TASK]
-    start = 0
-    for d in dofs:
-        for j in range(start, start + d):
-            cols += [data[name][:, j] for name in _JOINT]
-        start += d
-    for i in range(len(dofs)):
-        for k in range(i * n, (i + 1) * n):
-            cols += [data[name][:, k] for name in _GRASP]
+    for task, joint, grasp in _groups(measured):
+        for k in range(n):
+            cols += [data[name][:, k] for name in task]
+        start = 0
+        for d in dofs:
+            for j in range(start, start + d):
+                cols += [data[name][:, j] for name in joint]
+            start += d
+        for i in range(len(dofs)):
+            for k in range(i * n, (i + 1) * n):
+                cols += [data[name][:, k] for name in grasp]
     return np.column_stack(cols) if cols[0].size else np.zeros((0, len(cols)))
 
 
@@ -269,7 +286,8 @@ def write_record(directory: str | Path, t: np.ndarray, data: dict[str, np.ndarra
         data: Logged arrays by name: each task quantity (``xd``, ``dxd``, ``ddxd``, ``xo``,
             ``dxo``, ``ddxo``, ``e``) T x n, each joint quantity (``q``, ``dq``, ``ddq``,
             ``tau``, ``taud``) T x N (all arms' joints), each grasp wrench (``Fe``, ``FI``,
-            ``FId``) T x mn.
+            ``FId``) T x mn; for a digital-control run also what the controller saw
+            (``xom``, ``dxom``, ``qm``, ``dqm``, ``taucmd``, ``Fem``), which adds those columns.
         n: Task dimension (3 planar, 6 spatial).
         dofs: Joints per arm.
         summary: The ``summary.json`` content (``timeseries_sha256`` is added).
@@ -283,8 +301,9 @@ def write_record(directory: str | Path, t: np.ndarray, data: dict[str, np.ndarra
             process is writing it, or writing failed (a full disk, no permission): one line.
     """
     out = Path(directory)
-    header = column_names(n, dofs)
-    table = _table(t, data, n, dofs)
+    measured = _JOINT_MEASURED[0] in data
+    header = column_names(n, dofs, measured)
+    table = _table(t, data, n, dofs, measured)
     for rel in files or {}:
         parts = Path(rel).parts
         if Path(rel).is_absolute() or not parts or ".." in parts or parts[0] in RECORD_ENTRIES[:2]:
@@ -456,7 +475,7 @@ class _Summary:
         return v
 
     def layout(self) -> tuple[int, tuple[int, ...]]:
-        """(n, dofs): what the CSV's columns follow."""
+        """(n, dofs): what the CSV's columns follow (see also :meth:`measured`)."""
         d = self.data
         layout = self.get(d, "layout", "")
         n = self.get(layout, "n", "layout.")
@@ -467,6 +486,13 @@ class _Summary:
                 or any(isinstance(k, bool) or not isinstance(k, int) or not 1 <= k <= 64 for k in dofs)):
             raise self.fail("layout.dofs", "a list of joint counts (1 to 64 arms)", dofs)
         return n, tuple(dofs)
+
+    def measured(self) -> bool:
+        """``layout.measured``: the CSV also holds what a sampled controller saw (absent: False)."""
+        value = self.data["layout"].get("measured", False)
+        if not isinstance(value, bool):
+            raise self.fail("layout.measured", "true or false", value)
+        return value
 
     def check(self, n: int, dofs: tuple[int, ...]) -> int:
         """The sample count, once every part the record's readers use is well formed."""
@@ -536,8 +562,10 @@ def _read_rows(csv_path: Path, reader, summary: _Summary, n: int, dofs: tuple[in
         header = next(reader)
     except StopIteration:
         raise InputError(f"{csv_path}: empty file") from None
-    if header != column_names(n, dofs):
-        raise InputError(f"{csv_path}: columns do not match the layout in {SUMMARY} (n={n}, dofs={list(dofs)})")
+    measured = summary.measured()
+    if header != column_names(n, dofs, measured):
+        raise InputError(f"{csv_path}: columns do not match the layout in {SUMMARY} (n={n}, dofs={list(dofs)}"
+                         + (", measured" if measured else "") + ")")
     samples = summary.check(n, dofs)
     rows = []
     for row in reader:

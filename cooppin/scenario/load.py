@@ -24,7 +24,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from cooppin.errors import ScenarioError
+from cooppin.errors import OptionError, ScenarioError
 from cooppin.plants import PLANTS
 from cooppin.resources import shipped_toml
 from cooppin.scenario.overrides import flatten
@@ -276,6 +276,7 @@ def scenario_to_dict(scenario: Scenario) -> dict:
         "controllers": {k: dict(v) for k, v in sc.controllers.items()},
         "internal_force": {} if sc.F_Id is None else {"F_Id": list(sc.F_Id)},
         "truth": dict(sc.truth),
+        "control": dict(sc.control) or None,  # absent when continuous (run ids of older studies stay)
     })
 
 
@@ -328,6 +329,19 @@ def _integrator_table(table) -> dict:
             out[key] = value
     it.done()
     return out
+
+
+def _control_table(table) -> dict:
+    """The [control] table (digital control), checked by :class:`~cooppin.sim.digital.DigitalControl`."""
+    from cooppin.sim.digital import DigitalControl
+
+    if not isinstance(table, Mapping):
+        raise ScenarioError("[control] must be a table")
+    try:
+        DigitalControl.from_dict(table)
+    except OptionError as exc:
+        raise ScenarioError(str(exc).replace("control.", "[control].")) from None
+    return dict(table)
 
 
 def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
@@ -466,6 +480,7 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
     ft = _Table("[internal_force]", top.table("internal_force", required=False) or {})
     F_Id = ft.vector("F_Id", n * len(arms), required=False, limit=MAX_WRENCH)
     ft.done()
+    control = _control_table(top.table("control", required=False) or {})
     truth_raw = top.table("truth", required=False) or {}
     if not isinstance(truth_raw, Mapping):
         raise ScenarioError("[truth] must be a table of dotted keys")
@@ -499,6 +514,7 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
         controllers={k: dict(v) for k, v in controllers.items()},
         F_Id=F_Id,
         truth=truth,
+        control=control,
     )
     if truth:
         scenario.plant_scenario()  # refuse a bad [truth] now, naming this file

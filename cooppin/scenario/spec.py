@@ -103,6 +103,9 @@ class Scenario:
             keys into ``payload`` and ``arms`` (``"payload.mass"``,
             ``"arms.*.link_mass_scale"``) -> values. Controllers know the
             nominal scenario; the plant simulates it with these applied.
+        control: The ``[control]`` table: how the controller is implemented (rate, delay,
+            sensors, torque limits; :class:`~cooppin.sim.digital.DigitalControl`), {} for the
+            continuous loop.
     """
 
     name: str
@@ -121,6 +124,7 @@ class Scenario:
     controllers: dict = field(default_factory=dict)
     F_Id: tuple[float, ...] | None = None
     truth: dict = field(default_factory=dict)
+    control: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """The resolved scenario in the layout of a scenario file.

@@ -52,6 +52,7 @@ from cooppin.errors import CoopPinError, InputError, OptionError, SimulationErro
 from cooppin.linalg import mv, solve
 from cooppin.plants.base import Plant, Prepared
 from cooppin.signals import ControlLaw, Measurement, Reference
+from cooppin.sim.digital import DigitalControl
 from cooppin.sim.disturbances import Disturbance
 from cooppin.sim.integrators import DEFAULT, IntegrationStats, IntegratorSpec, integrate
 from cooppin.sim.trajectories import Trajectory
@@ -110,6 +111,15 @@ class RunResult:
         return self.status == "ok"
 
 
+def stop_status(failure: BaseException, t_stop: float) -> tuple[str, str]:
+    """(status, message) of a run that ``failure`` stopped at ``t_stop`` [s]."""
+    if isinstance(failure, KeyboardInterrupt):
+        return "interrupted", f"interrupted at t = {t_stop:.6g} s"
+    if isinstance(failure, np.linalg.LinAlgError):
+        return "stopped", f"singular linear system at t = {t_stop:.6g} s: {failure}"
+    return "stopped", f"{type(failure).__name__} at t = {t_stop:.6g} s: {failure}"
+
+
 class Simulation:
     """A plant, a controller, a desired trajectory and a disturbance, in one loop.
 
@@ -119,10 +129,12 @@ class Simulation:
         trajectory: x_od(t).
         disturbance: tau_d(t).
         F_Id: Desired internal wrenches (mn), constant; zeros by default (the paper).
+        digital: How the controller is implemented (rate, delay, sensors, torque limits);
+            None is the continuous loop with exact sensors (:mod:`cooppin.sim.digital`).
     """
 
     def __init__(self, plant: Plant, controller: Controller, trajectory: Trajectory, disturbance: Disturbance,
-                 F_Id: np.ndarray | None = None):
+                 F_Id: np.ndarray | None = None, digital: DigitalControl | None = None):
         self.plant = plant
         self.controller = controller
         self.trajectory = trajectory
@@ -132,6 +144,9 @@ class Simulation:
         self.F_Id = np.zeros(s.m * s.n) if F_Id is None else np.asarray(F_Id, dtype=float).reshape(-1)
         if self.F_Id.shape != (s.m * s.n,) or not np.all(np.isfinite(self.F_Id)):
             raise OptionError(f"F_Id needs {s.m * s.n} finite values")
+        self.digital = DigitalControl() if digital is None else digital
+        #: Joint torque limits (N), or None: the torques are clipped to them.
+        self.torque_limits = self.digital.torque_limits(s)
         self._np = plant.state_dim
         self._eye = np.eye(s.N)
         self._instant: tuple = (None, None, None)  # (t, reference, tau_d) of the latest evaluation
@@ -210,6 +225,8 @@ class Simulation:
         else:
             L = law.force_gain
             tau = solve(self._eye - L @ prep.force_gain, law.tau_free + mv(L, prep.force_offset))
+        if self.torque_limits is not None:  # a saturating drive: the plant gets the clipped torque
+            tau = np.clip(tau, -self.torque_limits, self.torque_limits)
         if law.state_rate is not None:
             dz = law.state_rate
         else:
@@ -268,6 +285,10 @@ class Simulation:
             raise OptionError(f"duration must be > 0 s, got {duration}")
         if not (np.isfinite(log_rate) and log_rate > 0):
             raise OptionError(f"log rate must be > 0 Hz, got {log_rate}")
+        if self.digital.sampled:
+            from cooppin.sim.sampled import run_sampled
+
+            return run_sampled(self, initial, duration, log_rate, progress, on_logged)
         s = self.system
         widths = {"n": s.n, "N": s.N, "mn": s.m * s.n}
         count = int(np.floor(duration * log_rate + 1e-9)) + 1
@@ -345,12 +366,7 @@ class Simulation:
                 t_stop = sample_time  # a logged sample was bad: the run stops there
             elif stats is not None:
                 t_stop = max(t_stop, stats.t_end)
-            if isinstance(failure, KeyboardInterrupt):
-                status, message = "interrupted", f"interrupted at t = {t_stop:.6g} s"
-            elif isinstance(failure, np.linalg.LinAlgError):
-                status, message = "stopped", f"singular linear system at t = {t_stop:.6g} s: {failure}"
-            else:
-                status, message = "stopped", f"{type(failure).__name__} at t = {t_stop:.6g} s: {failure}"
+            status, message = stop_status(failure, t_stop)
         wall = time.perf_counter() - start
         self.controller.state = np.array(last_y[0][self._np :])
         extra: dict = {"batching": self.batching}
