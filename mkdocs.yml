@@ -23,6 +23,7 @@ nav:
   - The run record: run-record.md
   - Studies of many runs: studies.md
   - Stability conditions: stability.md
+  - Digital control: digital.md
   - Speed: speed.md
   - API reference: api.md
 

@@ -6,6 +6,8 @@
   system over the region a run visits (loaded on first use: it needs Pinocchio).
 - :mod:`.check`: ``check-gains`` computed (:func:`~cooppin.theory.check.check_gains`);
   :mod:`.report`: its report as text. The command is :mod:`cooppin.cli.check_gains`.
+- :mod:`.sampled`: stability of the sampled (digital) internal-force and motion
+  loops: zero-order hold, computation delay, F/T filter (numpy only).
 """
 
 from cooppin.theory.conditions import (
@@ -17,6 +19,19 @@ from cooppin.theory.conditions import (
     evaluate,
     scan,
 )
+from cooppin.theory.sampled import (
+    ForceLoopDesign,
+    continuous_pid_stable,
+    filter_coefficient,
+    force_loop_design,
+    force_loop_matrix,
+    force_loop_radius,
+    integral_step,
+    lowest_stable_rate,
+    motion_loop_matrix,
+    motion_loop_radius,
+    spectral_radius,
+)
 
 _LAZY = {"BoundsEstimate", "Region", "estimate_bounds"}
 
@@ -24,13 +39,24 @@ __all__ = [
     "Bounds",
     "BoundsEstimate",
     "Evaluation",
+    "ForceLoopDesign",
     "LinearGains",
     "NonlinearGains",
     "Region",
     "choose_mu",
+    "continuous_pid_stable",
     "estimate_bounds",
     "evaluate",
+    "filter_coefficient",
+    "force_loop_design",
+    "force_loop_matrix",
+    "force_loop_radius",
+    "integral_step",
+    "lowest_stable_rate",
+    "motion_loop_matrix",
+    "motion_loop_radius",
     "scan",
+    "spectral_radius",
 ]
 
 
