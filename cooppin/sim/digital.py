@@ -33,13 +33,15 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from cooppin.errors import OptionError
 from cooppin.signals import Measurement
-from cooppin.system.cooperative import CooperativeSystem
+
+if TYPE_CHECKING:  # numpy only at run time: cooppin.theory imports this module
+    from cooppin.system.cooperative import CooperativeSystem
 
 #: Velocity estimates: the true joint velocity, the backward difference of the
 #: encoder readings, or that difference through a first-order low-pass filter.
@@ -246,9 +248,12 @@ def _limit(value: Any) -> float | tuple[float, ...] | str | None:
 def lowpass_coefficient(cutoff_hz: float, rate_hz: float) -> float:
     """The coefficient alpha of the sampled first-order filter ``y_k = y_k-1 + alpha (x_k - y_k-1)`` (1: no filter).
 
-    ``alpha = 1 - exp(-2 pi f_c / f_s)``, the exact discretisation of a first-order lag.
+    ``alpha = 1 - exp(-2 pi f_c / f_s)``, the exact discretisation of a first-order lag; a cutoff
+    <= 0 is no filter. A very low cutoff against a very high rate keeps alpha > 0.
     """
-    return 1.0 if cutoff_hz <= 0 else 1.0 - math.exp(-2.0 * math.pi * cutoff_hz / rate_hz)
+    if cutoff_hz <= 0:
+        return 1.0
+    return max(-math.expm1(-2.0 * math.pi * cutoff_hz / rate_hz), math.ulp(0.0))
 
 
 class Sensors:

@@ -7,8 +7,12 @@ At each control sample t_k = k h (h = 1 / ``rate_hz``):
    under the torque held over the last period (:class:`~cooppin.sim.digital.Sensors`);
 2. the controller's law is evaluated on those readings, *not* solved with the
    plant: ``cmd_k = tau_free + L y_k`` (``force_law = "direct"``, the paper's
-   (35) fed with the sampled reading y_k), or ``cmd_k = tau_free + L F_Id +
-   phi_k`` with ``phi_k = phi_k-1 + w_I h L (y_k - F_Id)`` (``"integral"``);
+   (35) fed with the sampled reading y_k), or, for ``"integral"``, ``cmd_k =
+   tau_free + L F_Id + J_e^T N psi_k`` with the wrench integral ``psi_k =
+   psi_k-1 + w_I h G (y_k - F_Id)``, ``G = J_e^-T L`` (``-K_I N`` for the
+   paper's law). The integral is projected onto the internal-force subspace N
+   of the current pose, so that it never pushes the payload: a torque-space
+   integral would, once the grasp geometry has turned;
 3. the controller's state advances by forward Euler, ``z_k+1 = z_k + h dz/dt``;
 4. the command enters a queue of ``delay_samples`` samples; the one leaving it
    is clipped to the torque limits and held until t_k+1 (zero-order hold);
@@ -19,7 +23,7 @@ At each control sample t_k = k h (h = 1 / ``rate_hz``):
 
 Before the first sample the torque is the continuous loop's at t = 0, so that
 the first F/T reading, the delay queue and the integral law's phi start from a
-consistent state.
+consistent state (psi_0 gives the continuous torque).
 
 Logged samples (at the log rate) hold the true quantities, the applied torque
 ``tau`` among them, and what the controller saw at its latest sample:
@@ -89,7 +93,8 @@ def run_sampled(sim, initial, duration: float, log_rate: float, progress: bool |
     nfev, nsteps, logged, samples = 0, 0, 0, 0
     held = sim._solve(0.0, np.concatenate([x, z]))[4]  # the continuous loop's torque at t = 0
     queue = deque([held] * spec.delay_samples)
-    phi = np.zeros(s.N)
+    psi = np.zeros(s.m * s.n)
+    kin = ctrl.kin  # the controller's own (nominal) kinematics: the integral law is controller code
     seen: dict[str, np.ndarray] = {}
     bar = sim._progress_bar(duration, progress)
     failure: BaseException | None = None
@@ -131,11 +136,14 @@ def run_sampled(sim, initial, duration: float, log_rate: float, progress: bool |
                     cmd = law.tau_free
                 elif spec.force_law == "direct":
                     cmd = law.tau_free + law.force_gain @ F
-                else:
+                else:  # the integral law, in wrench space: psi integrates G (F - F_Id), G = J_e^-T L
+                    JT = kin.joint_jacobian(meas.q).T
+                    G = np.linalg.solve(JT, law.force_gain)
                     if samples == 0:  # the integral starts where the continuous loop is at t = 0
-                        phi = law.force_gain @ (F_true - F_Id)
-                    phi = phi + spec.force_integral_rate * h * (law.force_gain @ (F - F_Id))
-                    cmd = law.tau_free + law.force_gain @ F_Id + phi
+                        psi = G @ (F_true - F_Id)
+                    psi = psi + spec.force_integral_rate * h * (G @ (F - F_Id))
+                    N_proj = kin.grasps.force_matrices(meas.pose)[2]
+                    cmd = law.tau_free + law.force_gain @ F_Id + JT @ (N_proj @ psi)
                 dz = law.state_rate if law.state_rate is not None else ctrl.state_derivative(meas, ref, z, F)
                 peak = float(np.max(np.abs(cmd))) if np.all(np.isfinite(cmd)) else math.inf
                 if not peak < RUNAWAY_TORQUE:

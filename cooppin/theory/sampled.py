@@ -60,6 +60,7 @@ from typing import Literal, cast
 import numpy as np
 
 from cooppin.errors import OptionError
+from cooppin.sim.digital import lowpass_coefficient
 
 #: The internal-force laws of the digital controller.
 Law = Literal["direct", "integral"]
@@ -140,10 +141,7 @@ def filter_coefficient(cutoff_hz: float | None, rate_hz: float) -> float:
     rate = _positive("rate_hz", rate_hz)
     if cutoff_hz is None or (isinstance(cutoff_hz, int | float) and cutoff_hz == math.inf):
         return 1.0
-    cutoff = _positive("cutoff_hz", cutoff_hz)
-    alpha = -math.expm1(-2.0 * math.pi * cutoff / rate)
-    # A very low cutoff against a very high rate underflows to 0: keep alpha in (0, 1].
-    return max(alpha, math.ulp(0.0))
+    return lowpass_coefficient(_positive("cutoff_hz", cutoff_hz), rate)  # the sensor model's own formula
 
 
 def integral_step(gain: float, integral_rate: float, rate_hz: float) -> float:
