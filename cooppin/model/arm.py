@@ -42,8 +42,6 @@ STANDARD_GRAVITY = 9.81
 #: the x-y plane with gravity along -y (the paper's G_o = [0, m_o g, 0]); spatial
 #: arms stand on the x-y plane with gravity along -z.
 DEFAULT_GRAVITY = {"planar": (0.0, -STANDARD_GRAVITY, 0.0), "spatial": (0.0, 0.0, -STANDARD_GRAVITY)}
-#: Tolerance on "this axis is the world z axis" for planar arms [-].
-_AXIS_TOL = 1e-9
 
 
 def placement(xyz: Sequence[float] = (0.0, 0.0, 0.0), rpy: Sequence[float] = (0.0, 0.0, 0.0)) -> pin.SE3:
@@ -149,8 +147,9 @@ class Arm:
         self._planar_theta0 = 0.0
         self._p3r: ik.Planar3R | None = None
         self._p3r_floats: tuple[float, ...] | None = None  # the same, as Python floats, for one-pose IK
-        if self.task is PLANAR:
-            self._check_planar()
+        self.task.check_arm(self)
+        if self.task.in_plane:
+            self._planar_kinematics()
         self._check_mass_matrix()
 
     # ------------------------------------------------------------------ build
@@ -208,30 +207,12 @@ class Arm:
         _, placed = pin.appendModel(pin.Model(), full, pin.GeometryModel(), geom, 0, self.base)
         return placed
 
-    def _check_planar(self) -> None:
+    def _planar_kinematics(self) -> None:
+        """The in-plane shortcuts: the end-effector angle theta(q) = theta0 + a q, and a 3R chain's closed-form IK."""
         q0 = np.zeros(self.dof)
         pin.forwardKinematics(self.model, self.data, q0)
         pin.updateFramePlacements(self.model, self.data)
-        for k in range(1, self.model.njoints):
-            joint = self.info.actuated_joints[k - 1]
-            axis_world = self.data.oMi[k].rotation @ np.asarray(joint.axis)
-            if joint.type == "revolute" and abs(abs(axis_world[2]) - 1.0) > _AXIS_TOL:
-                raise URDFError(
-                    self.source.urdf,
-                    f"joint {joint.name!r} turns about {np.round(axis_world, 6).tolist()} in the "
-                    "world, not about z: the arm is not planar in the x-y plane",
-                )
-            if joint.type == "prismatic" and abs(axis_world[2]) > _AXIS_TOL:
-                raise URDFError(
-                    self.source.urdf,
-                    f"prismatic joint {joint.name!r} slides out of the x-y plane",
-                )
         rot = self.data.oMf[self.ee_frame_id].rotation
-        if abs(abs(rot[2, 2]) - 1.0) > _AXIS_TOL:
-            raise URDFError(
-                self.source.urdf,
-                f"end-effector frame {self.ee_frame!r} is tilted out of the x-y plane",
-            )
         pin.computeJointJacobians(self.model, self.data, q0)
         J6 = pin.getFrameJacobian(self.model, self.data, self.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
         # For a planar chain the angular z row is constant: theta(q) = theta0 + a q.

@@ -118,10 +118,11 @@ def build_system(scenario: Scenario, arms: tuple[Arm, ...] | None = None) -> Coo
         raise _named(exc, f"{_file(scenario)}[payload]: ") from None
     grasps = []
     for k, spec in enumerate(scenario.arms):
-        rotation = spec.grasp_rpy[2] if scenario.task == "planar" else spec.grasp_rpy
-        if scenario.task == "planar" and not np.allclose(spec.grasp_rpy[:2], 0.0):
-            raise ScenarioError(f"{_file(scenario)}{_arm_key(scenario, k)}.grasp_rpy: a planar grasp turns about z "
-                                f"only; grasp_rpy = {list(spec.grasp_rpy)}")
+        try:
+            rotation = payload.task.grasp_rotation(spec.grasp_rpy)
+        except ValueError as exc:
+            raise ScenarioError(f"{_file(scenario)}{_arm_key(scenario, k)}.grasp_rpy: {exc}; "
+                                f"grasp_rpy = {list(spec.grasp_rpy)}") from None
         try:
             grasps.append(Grasp(offset=spec.grasp_xyz, rotation=rotation))
         except CoopPinError as exc:

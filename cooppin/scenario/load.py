@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from cooppin.errors import OptionError, ScenarioError
+from cooppin.model.task_space import TASK_SPACES, task_space
 from cooppin.plants import PLANTS
 from cooppin.resources import shipped_toml
 from cooppin.scenario.overrides import flatten
@@ -348,7 +349,7 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
     top = _Table("top level", raw)
     head = _Table("[scenario]", top.table("scenario"))
     name = head.string("name")
-    task = head.string("task", choices=("planar", "spatial"))
+    task = head.string("task", choices=tuple(TASK_SPACES))
     gravity = head.vector("gravity", 3, limit=MAX_GRAVITY)
     default_case = head._get("default_case", False, None)
     label = head._get("case", False, None)  # a resolved scenario's chosen case
@@ -356,18 +357,18 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
         if value is not None and (isinstance(value, bool) or not isinstance(value, (int, str))):
             raise ScenarioError(f"[scenario].{key} must be a case name or number, got {_shown(value)}")
     head.done()
-    n = 3 if task == "planar" else 6
+    space = task_space(task)
+    n = space.dim
 
     pt = _Table("[payload]", top.table("payload"))
     mass = pt.number("mass", positive=True, hi=MAX_MASS)
-    if task == "planar":
+    if space.inertia_sizes is None:
         inertia = pt.number("inertia", positive=True, hi=MAX_MASS)
     else:
-        inertia = pt.vector("inertia", (3, 9), limit=MAX_MASS)
-        if len(inertia) == 3 and min(inertia) <= 0:
-            raise ScenarioError(f"[payload].inertia must hold principal moments > 0, got {list(inertia)}")
-        if len(inertia) == 9:
-            inertia = tuple(tuple(inertia[3 * r : 3 * r + 3]) for r in range(3))
+        try:
+            inertia = space.inertia_from_values(pt.vector("inertia", space.inertia_sizes, limit=MAX_MASS))
+        except ValueError as exc:
+            raise ScenarioError(f"[payload].inertia {exc}") from None
     size = pt.vector("size", 3, required=False, default=[1.0, 0.05, 0.05], limit=MAX_LENGTH, positive=True)
     pt.done()
     payload = PayloadSpec(mass=mass, inertia=inertia, size=size)

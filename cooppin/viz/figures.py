@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from cooppin.errors import InputError, MissingOptionalDependency
+from cooppin.model.task_space import TASK_SPACES, TaskSpace, task_space
 from cooppin.record.record import Record
 
 #: Line colours of the paper's three controllers (others cycle through the rest).
@@ -89,14 +90,18 @@ def save_figure(fig, path: str | Path) -> Path:
     return path
 
 
-def task_labels(n: int) -> tuple[tuple[str, str, str, str], ...]:
-    """Per task coordinate: (name, position unit, wrench symbol, wrench unit), planar (3) or spatial (6)."""
-    if n == 3:
-        return (("x", "m", "F_{%s,x}", "N"), ("y", "m", "F_{%s,y}", "N"), (r"\theta", "rad", "M_{%s,z}", "N m"))
-    if n == 6:
-        return (tuple((a, "m", f"F_{{%s,{a}}}", "N") for a in "xyz")
-                + tuple((rf"\phi_{a}", "rad", f"M_{{%s,{a}}}", "N m") for a in "xyz"))
-    return tuple((f"x{k}", "-", f"F_{{%s,{k}}}", "-") for k in range(1, n + 1))
+def _task_space(record: Record) -> TaskSpace:
+    """The task space of a record's run, by its summary's ``system.task``.
+
+    A record made in code without that key gets the task space of its dimension n.
+    """
+    name = (record.summary.get("system") or {}).get("task")
+    if name is not None:
+        return task_space(name)
+    for space in TASK_SPACES.values():
+        if space.dim == record.n:
+            return space
+    raise InputError(f"no task space has n = {record.n} coordinates; the record names none (system.task)")
 
 
 def _colour(key: str, index: int) -> str:
@@ -195,7 +200,7 @@ def xy_path_figure(records: Mapping[str, Record], title: str, names: Mapping[str
 def tracking_error_figure(records: Mapping[str, Record], title: str, names: Mapping[str, str] | None = None):
     """Errors e_o = x_od - x_o per coordinate, and ||e_o|| on a log scale (Figs. 5, 13)."""
     first = _check(records)
-    labels = task_labels(first.n)
+    labels = _task_space(first).coordinate_labels
     fig, axes = _new_figure(first.n + 1)
     series = [(rec.t, rec.task("e"), _style(key, k, names)) for k, (key, rec) in enumerate(records.items())]
     _panels(axes[:-1], series, [f"$e_{{{name}}}$ [{unit}]" for name, unit, _, _ in labels], zoom=False)
@@ -235,7 +240,7 @@ def internal_force_figure(records: Mapping[str, Record], arm: int, title: str,
     first = _check(records)
     if not 1 <= arm <= first.m:
         raise InputError(f"arm {arm} does not exist; the records have {first.m} arm(s)")
-    labels = task_labels(first.n)
+    labels = _task_space(first).coordinate_labels
     fig, axes = _new_figure(first.n, 2)
     series = [(rec.t, rec.grasp("FI", arm=arm), _style(key, k, names))
               for k, (key, rec) in enumerate(records.items())]
@@ -249,7 +254,7 @@ def internal_force_figure(records: Mapping[str, Record], arm: int, title: str,
 def path_projections_figure(records: Mapping[str, Record], title: str, names: Mapping[str, str] | None = None):
     """Payload centre path x_o (each run) and the desired x_od in the x-y, x-z and y-z planes (6-D records)."""
     first = _check(records)
-    if first.n != 6:
+    if _task_space(first).in_plane:
         raise InputError(f"path projections need spatial (6-D) records; these have n = {first.n}")
     fig, axes = _new_figure(1, 3, height=4.2)
     xd = first.task("xd")
@@ -275,7 +280,7 @@ def path_projections_figure(records: Mapping[str, Record], title: str, names: Ma
 def orientation_error_figure(records: Mapping[str, Record], title: str, names: Mapping[str, str] | None = None):
     """The orientation error e_phi (rotation vector, per axis) and its norm against time (6-D records)."""
     first = _check(records)
-    if first.n != 6:
+    if _task_space(first).in_plane:
         raise InputError(f"the orientation error figure needs spatial (6-D) records; these have n = {first.n}")
     fig, axes = _new_figure(4)
     series = [(rec.t, rec.task("e")[:, 3:], _style(key, k, names)) for k, (key, rec) in enumerate(records.items())]
@@ -351,7 +356,7 @@ def record_figures(records: Mapping[str, Record], folder: str | Path, context: s
     plan: list[tuple[str, str, Callable[..., Any]]] = [
         ("xy_path", f"payload path in the x-y plane{where}", xy_path_figure),
         ("tracking_errors", f"tracking errors $e_o = x_{{od}} - x_o${where}", tracking_error_figure)]
-    if first.n == 6:
+    if not _task_space(first).in_plane:
         plan += [("path_projections", f"payload path in the x-y, x-z and y-z planes{where}", path_projections_figure),
                  ("orientation_error", f"orientation error $e_{{\\phi}}${where}", orientation_error_figure)]
     for i in range(1, first.m + 1):

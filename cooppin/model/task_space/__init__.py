@@ -17,7 +17,8 @@ from cooppin.model.task_space.spatial import SpatialGrasps, SpatialTaskSpace, sk
 
 PLANAR = PlanarTaskSpace()
 SPATIAL = SpatialTaskSpace()
-_BY_NAME = {PLANAR.name: PLANAR, SPATIAL.name: SPATIAL}
+#: Every task space by name, in the order choices are listed.
+TASK_SPACES: dict[str, TaskSpace] = {PLANAR.name: PLANAR, SPATIAL.name: SPATIAL}
 
 
 def task_space(spec: str | TaskSpace) -> TaskSpace:
@@ -25,12 +26,12 @@ def task_space(spec: str | TaskSpace) -> TaskSpace:
     if isinstance(spec, TaskSpace):
         return spec
     try:
-        return _BY_NAME[str(spec)]
+        return TASK_SPACES[str(spec)]
     except KeyError:
         raise OptionError(
-            f"unknown task space {spec!r}; choose one of: {', '.join(_BY_NAME)}"
+            f"unknown task space {spec!r}; choose one of: {', '.join(TASK_SPACES)}"
         ) from None
 
 
-__all__ = ["PLANAR", "SPATIAL", "GraspSet", "PlanarGrasps", "PlanarTaskSpace", "SpatialGrasps", "SpatialTaskSpace",
-           "TaskSpace", "skew", "task_space"]
+__all__ = ["PLANAR", "SPATIAL", "TASK_SPACES", "GraspSet", "PlanarGrasps", "PlanarTaskSpace", "SpatialGrasps",
+           "SpatialTaskSpace", "TaskSpace", "skew", "task_space"]

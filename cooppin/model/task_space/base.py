@@ -9,7 +9,10 @@ depends on it, so that no layer above asks which task space it is in:
 - the grasp kinematics of eqs. (10), (20), (93): a :class:`GraspSet` made by
   :meth:`TaskSpace.grasp_set`;
 - the payload's D_o, C_o, G_o of eqs. (9), (92);
-- the gaps between poses that the plants report as the closure violation.
+- the gaps between poses that the plants report as the closure violation;
+- what a scenario may say in this task space: the form of the payload's inertia
+  and of a grasp rotation, and which arms can work in it;
+- how figures label its coordinates.
 
 A new task space is one subclass in this folder, registered in ``__init__``.
 """
@@ -18,8 +21,12 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from cooppin.model.arm import Arm
 
 
 class TaskSpace(ABC):
@@ -76,8 +83,40 @@ class TaskSpace(ABC):
     angle_dims: int
     #: True when the payload's D_o is constant and C_o zero (a body turning about one fixed axis).
     payload_dynamics_constant: bool
-    #: True when every pose lies in the world's x-y plane (viewers draw the scene from above).
+    #: True when every pose lies in the world's x-y plane: viewers draw the scene from above, figures need no
+    #: path projections out of the plane nor a 3-D orientation error, and an arm's end-effector angle is linear in q.
     in_plane: bool
+    #: Per task coordinate, for figures: (symbol, unit, wrench symbol with ``%s`` for the grasp, wrench unit),
+    #: in matplotlib's mathtext.
+    coordinate_labels: tuple[tuple[str, str, str, str], ...]
+    #: How a scenario file writes the payload's rotational inertia: None for one number, else the lengths
+    #: its list may have (read by :meth:`inertia_from_values`).
+    inertia_sizes: tuple[int, ...] | None
+
+    # ------------------------------------------------------------ scenario checks
+    @abstractmethod
+    def check_arm(self, arm: Arm) -> None:
+        """Refuse an arm that cannot work in this task space.
+
+        Raises:
+            URDFError: Naming the arm's URDF and what is wrong with it.
+        """
+
+    @abstractmethod
+    def grasp_rotation(self, rpy: Sequence[float]) -> object:
+        """A grasp's rotation in the form :class:`~cooppin.system.grasp.Grasp` takes, from roll-pitch-yaw [rad].
+
+        Raises:
+            ValueError: If this task space cannot hold such a grasp (the message says why).
+        """
+
+    def inertia_from_values(self, values: Sequence[float]) -> object:
+        """The payload's inertia from the numbers a scenario file lists (see :attr:`inertia_sizes`).
+
+        Raises:
+            ValueError: If they cannot be an inertia (the message follows the key's name).
+        """
+        return tuple(values)
 
     # ------------------------------------------------------------ payload (9), (92)
     @abstractmethod

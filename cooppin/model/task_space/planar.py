@@ -12,11 +12,20 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
+import pinocchio as pin
 
+from cooppin.errors import URDFError
 from cooppin.linalg import array_key, fresh
 from cooppin.model.task_space.base import GraspSet, TaskSpace
+
+if TYPE_CHECKING:
+    from cooppin.model.arm import Arm
+
+#: Tolerance on "this axis is the world z axis" for planar arms [-].
+AXIS_TOL = 1e-9
 
 
 class PlanarTaskSpace(TaskSpace):
@@ -62,6 +71,48 @@ class PlanarTaskSpace(TaskSpace):
     angle_dims = 1
     payload_dynamics_constant = True
     in_plane = True
+    coordinate_labels = (("x", "m", "F_{%s,x}", "N"), ("y", "m", "F_{%s,y}", "N"),
+                         (r"\theta", "rad", "M_{%s,z}", "N m"))
+    inertia_sizes = None  # one number, I_z
+
+    def check_arm(self, arm: Arm) -> None:
+        """Refuse an arm that does not move in the world's x-y plane.
+
+        At q = 0 every revolute joint must turn about the world's z axis, every prismatic
+        joint slide in the plane, and the end-effector frame's z axis be the world's.
+
+        Raises:
+            URDFError: Naming the arm's URDF and the joint or frame out of the plane.
+        """
+        q0 = np.zeros(arm.dof)
+        pin.forwardKinematics(arm.model, arm.data, q0)
+        pin.updateFramePlacements(arm.model, arm.data)
+        for k in range(1, arm.model.njoints):
+            joint = arm.info.actuated_joints[k - 1]
+            axis_world = arm.data.oMi[k].rotation @ np.asarray(joint.axis)
+            if joint.type == "revolute" and abs(abs(axis_world[2]) - 1.0) > AXIS_TOL:
+                raise URDFError(
+                    arm.source.urdf,
+                    f"joint {joint.name!r} turns about {np.round(axis_world, 6).tolist()} in the "
+                    "world, not about z: the arm is not planar in the x-y plane",
+                )
+            if joint.type == "prismatic" and abs(axis_world[2]) > AXIS_TOL:
+                raise URDFError(
+                    arm.source.urdf,
+                    f"prismatic joint {joint.name!r} slides out of the x-y plane",
+                )
+        rot = arm.data.oMf[arm.ee_frame_id].rotation
+        if abs(abs(rot[2, 2]) - 1.0) > AXIS_TOL:
+            raise URDFError(
+                arm.source.urdf,
+                f"end-effector frame {arm.ee_frame!r} is tilted out of the x-y plane",
+            )
+
+    def grasp_rotation(self, rpy: Sequence[float]) -> float:
+        """The yaw ``rpy[2]`` [rad]; ValueError unless roll and pitch are 0 (a planar grasp turns about z only)."""
+        if not np.allclose(rpy[:2], 0.0):
+            raise ValueError("a planar grasp turns about z only")
+        return rpy[2]
 
     def payload_inertia(self, inertia) -> float:
         """The moment of inertia about z as a float [kg m^2]; ValueError unless finite and > 0."""

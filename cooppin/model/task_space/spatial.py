@@ -10,12 +10,16 @@ and the payload's rotational dynamics come from Euler's equation.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
 from cooppin.linalg import array_key
 from cooppin.model.task_space.base import GraspSet, TaskSpace
+
+if TYPE_CHECKING:
+    from cooppin.model.arm import Arm
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -87,6 +91,24 @@ class SpatialTaskSpace(TaskSpace):
     angle_dims = 3
     payload_dynamics_constant = False
     in_plane = False
+    coordinate_labels = (tuple((a, "m", f"F_{{%s,{a}}}", "N") for a in "xyz")
+                         + tuple((rf"\phi_{a}", "rad", f"M_{{%s,{a}}}", "N m") for a in "xyz"))
+    inertia_sizes = (3, 9)  # principal moments, or the 3 x 3 matrix row by row
+
+    def check_arm(self, arm: Arm) -> None:
+        """Accept every arm: its URDF intake has already checked that it has six joints to the end effector."""
+
+    def grasp_rotation(self, rpy: Sequence[float]) -> Sequence[float]:
+        """The roll-pitch-yaw angles themselves [rad]: every grasp rotation exists in 3-D."""
+        return rpy
+
+    def inertia_from_values(self, values: Sequence[float]) -> tuple:
+        """Three principal moments (each > 0, else ValueError) as given, or nine values as a 3 x 3 matrix [kg m^2]."""
+        if len(values) == 3 and min(values) <= 0:
+            raise ValueError(f"must hold principal moments > 0, got {list(values)}")
+        if len(values) == 9:
+            return tuple(tuple(values[3 * r : 3 * r + 3]) for r in range(3))
+        return tuple(values)
 
     def payload_inertia(self, inertia) -> np.ndarray:
         """The 3 x 3 body-frame inertia [kg m^2] (3 values: its diagonal); ValueError unless it is SPD."""
