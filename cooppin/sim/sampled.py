@@ -148,7 +148,7 @@ def run_sampled(sim, initial, duration: float, log_rate: float, progress: bool |
                 peak = float(np.max(np.abs(cmd))) if np.all(np.isfinite(cmd)) else math.inf
                 if not peak < RUNAWAY_TORQUE:
                     raise SimulationError(
-                        f"the sampled control loop diverged at t = {t:.6g} s: commanded torque "
+                        "the sampled control loop diverged: commanded torque "
                         f"{peak:.3g} N m at {spec.rate_hz:g} Hz (a loop gain above 1; see docs/digital.md)")
                 z = z + h * dz
                 queue.append(cmd)
