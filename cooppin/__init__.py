@@ -42,12 +42,14 @@ from cooppin.record import Record, check_record, load_record, performance_indice
 from cooppin.runner import PreparedRun, RunOptions, prepare, run_prepared, simulate
 from cooppin.scenario import Scenario, apply_overrides, load_scenario, scenario_from_dict, scenario_to_dict
 from cooppin.signals import Measurement
+from cooppin.sim.digital import DigitalControl
 from cooppin.sim.disturbances import Disturbance
 from cooppin.sim.integrators import IntegratorSpec
 from cooppin.sim.loop import RunResult, Simulation
 from cooppin.sim.trajectories import Trajectory
 from cooppin.study import StudyResult, StudySpec, load_spec, run_study, study_table
 from cooppin.system import CooperativeSystem, Grasp, GraspMap, Payload
+from cooppin.theory.sampled import force_loop_design, lowest_stable_rate, motion_loop_radius
 
 __version__ = "0.2.0"
 
@@ -58,6 +60,7 @@ __all__ = [
     "Controller",
     "CoopPinError",
     "CooperativeSystem",
+    "DigitalControl",
     "Disturbance",
     "FullOrderPlant",
     "Grasp",
@@ -97,9 +100,12 @@ __all__ = [
     "check_record",
     "controller_class",
     "controller_names",
+    "force_loop_design",
     "load_record",
     "load_scenario",
     "load_spec",
+    "lowest_stable_rate",
+    "motion_loop_radius",
     "performance_indices",
     "placement",
     "prepare",

@@ -8,7 +8,7 @@ from cooppin.record.record import Record
 
 #: Entries always listed, in this order (the rest only where the runs differ, unless asked for).
 MAIN = ("status", "metrics.ISE", "metrics.IAE", "metrics.ITAE", "controller.name", "plant.name", "integrator.method",
-        "duration_s", "wall_time_s", "max_constraint_violation.position")
+        "control.rate_hz", "duration_s", "wall_time_s", "max_constraint_violation.position")
 #: Entries that differ from run to run by nature; never marked as a difference.
 VOLATILE = ("wall_time_s", "command", "versions.", "scenario_file")
 
