@@ -38,6 +38,9 @@ from cooppin.scenario.spec import (
     Scenario,
     SimulationSpec,
 )
+from cooppin.scenario.table import TableReader as _Table
+from cooppin.scenario.table import is_number as _is_number
+from cooppin.scenario.table import shown as _shown
 from cooppin.sim.disturbances import disturbance_from_dict
 from cooppin.sim.trajectories import trajectory_from_dict
 
@@ -71,10 +74,6 @@ MAX_ATOL = 1e6
 _ARM_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.\-]{0,63}")
 
 
-def _is_number(v) -> bool:
-    return not isinstance(v, bool) and isinstance(v, (int, float))
-
-
 def _check_values(where: str, value, limit: float, allow_strings: bool = True) -> None:
     """Check that every number in ``value`` (a scalar, a list, nested lists) is finite and within +-``limit``.
 
@@ -94,89 +93,6 @@ def _check_values(where: str, value, limit: float, allow_strings: bool = True) -
         raise ScenarioError(f"{where} must be finite, got {value!r}")
     if abs(value) > limit:
         raise ScenarioError(f"{where} = {value!r} is out of range (|value| <= {limit:g})")
-
-
-def _shown(value) -> str:
-    text = repr(value)
-    return text if len(text) <= 80 else text[:77] + "..."
-
-
-class _Table:
-    """Take keys from one TOML table, checking types; complain about leftovers."""
-
-    def __init__(self, where: str, table: object):
-        if not isinstance(table, Mapping):
-            raise ScenarioError(f"{where} must be a table, got {type(table).__name__}")
-        self.where = where
-        self.data = dict(table)
-        self.known: list[str] = []
-
-    def _get(self, key: str, required: bool, default):
-        self.known.append(key)
-        if key not in self.data:
-            if required:
-                raise ScenarioError(f"{self.where}: missing key {key!r}")
-            return default
-        return self.data.pop(key)
-
-    def string(self, key: str, required: bool = True, default=None, choices=None):
-        value = self._get(key, required, default)
-        if value is None:
-            return None
-        if not isinstance(value, str):
-            raise ScenarioError(f"{self.where}.{key} must be a string, got {_shown(value)}")
-        if choices is not None and value not in choices:
-            raise ScenarioError(f"{self.where}.{key} = {value!r}; choose one of: {', '.join(map(str, choices))}")
-        if len(value) > 4096 or any(ord(c) < 32 or ord(c) == 127 for c in value):
-            raise ScenarioError(f"{self.where}.{key} must be a printable string of at most 4096 characters")
-        return value
-
-    def number(self, key: str, required: bool = True, default=None, positive: bool = False,
-               lo: float | None = None, hi: float | None = None):
-        value = self._get(key, required, default)
-        if value is None:
-            return None
-        if not _is_number(value) or not math.isfinite(value):
-            raise ScenarioError(f"{self.where}.{key} must be a finite number, got {_shown(value)}")
-        if positive and value <= 0:
-            raise ScenarioError(f"{self.where}.{key} must be > 0, got {value!r}")
-        if (lo is not None and value < lo) or (hi is not None and value > hi):
-            low = f"[{_g(lo)}" if lo is not None else "(0" if positive else "(-inf"
-            raise ScenarioError(f"{self.where}.{key} = {value!r} is out of range {low}, {_g(hi)}]")
-        return float(value)
-
-    def vector(self, key: str, size: int | tuple[int, ...] | None, required: bool = True, default=None,
-               limit: float | None = None, positive: bool = False):
-        value = self._get(key, required, default)
-        if value is None:
-            return None
-        sizes = (size,) if isinstance(size, int) else size
-        if not isinstance(value, list) or (sizes is not None and len(value) not in sizes):
-            want = "" if sizes is None else f" of {' or '.join(map(str, sizes))} numbers"
-            raise ScenarioError(f"{self.where}.{key} must be a list{want}, got {_shown(value)}")
-        out = []
-        for v in value:
-            if not _is_number(v) or not math.isfinite(v):
-                raise ScenarioError(f"{self.where}.{key} must hold finite numbers, got {_shown(value)}")
-            if limit is not None and abs(v) > limit:
-                raise ScenarioError(f"{self.where}.{key} holds {v!r}, out of range (|value| <= {limit:g})")
-            if positive and v <= 0:
-                raise ScenarioError(f"{self.where}.{key} must hold numbers > 0, got {_shown(value)}")
-            out.append(float(v))
-        return tuple(out)
-
-    def table(self, key: str, required: bool = True):
-        value = self._get(key, required, None)
-        return None if value is None else value
-
-    def done(self) -> None:
-        if self.data:
-            unknown = ", ".join(sorted(map(str, self.data)))
-            raise ScenarioError(f"{self.where}: unknown key(s) {unknown}; known keys: {', '.join(self.known)}")
-
-
-def _g(x) -> str:
-    return "inf" if x is None else f"{x:g}"
 
 
 def resolve_scenario_path(spec: str | Path) -> Path:
@@ -351,8 +267,8 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
     name = head.string("name")
     task = head.string("task", choices=tuple(TASK_SPACES))
     gravity = head.vector("gravity", 3, limit=MAX_GRAVITY)
-    default_case = head._get("default_case", False, None)
-    label = head._get("case", False, None)  # a resolved scenario's chosen case
+    default_case = head.value("default_case")
+    label = head.value("case")  # a resolved scenario's chosen case
     for key, value in (("default_case", default_case), ("case", label)):
         if value is not None and (isinstance(value, bool) or not isinstance(value, (int, str))):
             raise ScenarioError(f"[scenario].{key} must be a case name or number, got {_shown(value)}")
@@ -361,9 +277,9 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
     n = space.dim
 
     pt = _Table("[payload]", top.table("payload"))
-    mass = pt.number("mass", positive=True, hi=MAX_MASS)
+    mass = pt.number("mass", required=True, positive=True, hi=MAX_MASS)
     if space.inertia_sizes is None:
-        inertia = pt.number("inertia", positive=True, hi=MAX_MASS)
+        inertia = pt.number("inertia", required=True, positive=True, hi=MAX_MASS)
     else:
         try:
             inertia = space.inertia_from_values(pt.vector("inertia", space.inertia_sizes, limit=MAX_MASS))
@@ -373,7 +289,7 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
     pt.done()
     payload = PayloadSpec(mass=mass, inertia=inertia, size=size)
 
-    arms_raw = top._get("arms", True, None)
+    arms_raw = top.value("arms", required=True)
     if not isinstance(arms_raw, list) or not arms_raw:
         raise ScenarioError("[[arms]] must list at least one arm")
     if len(arms_raw) > MAX_ARMS:

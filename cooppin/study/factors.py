@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from cooppin.errors import ScenarioError
+from cooppin.scenario.table import TableReader
 
 #: Distributions of a factor.
 DISTRIBUTIONS = ("uniform", "loguniform", "normal")
@@ -150,39 +151,8 @@ def expand_key(raw: dict, key: str) -> list[str]:
     return found
 
 
-class Reader:
-    """Take keys from one spec table, naming the file and the table in every error."""
-
-    def __init__(self, where: str, table: Any, known: tuple[str, ...]):
-        if not isinstance(table, dict):
-            raise ScenarioError(f"{where} must be a table")
-        unknown = sorted(set(table) - set(known))
-        if unknown:
-            raise ScenarioError(f"{where}: unknown key(s) {', '.join(unknown)}; known keys: {', '.join(known)}")
-        self.where, self.table = where, table
-
-    def get(self, key: str, kind: type | tuple[type, ...], default: Any = None, required: bool = False):
-        """The value of ``key``, of type ``kind`` (``default`` when absent and not ``required``)."""
-        if key not in self.table:
-            if required:
-                raise ScenarioError(f"{self.where}: missing key {key!r}")
-            return default
-        value = self.table[key]
-        if isinstance(value, bool) and bool not in (kind if isinstance(kind, tuple) else (kind,)):
-            raise ScenarioError(f"{self.where}.{key} has the wrong type: {value!r}")
-        if not isinstance(value, kind):
-            raise ScenarioError(f"{self.where}.{key} has the wrong type: {value!r}")
-        return value
-
-    def number(self, key: str, default: float | None = None, required: bool = False, positive: bool = False):
-        """A finite number (> 0 with ``positive``) as a float, or None when absent."""
-        value = self.get(key, (int, float), default, required)
-        if value is None:
-            return None
-        if not math.isfinite(value) or (positive and value <= 0):
-            raise ScenarioError(f"{self.where}.{key} must be a finite number{' > 0' if positive else ''}, "
-                                f"got {value!r}")
-        return float(value)
+#: The name :mod:`cooppin.study.spec` reads its tables by: the one TOML table reader.
+Reader = TableReader
 
 
 def read_factor(k: int, table: Any, raw: dict, truth_prefixes: tuple[str, ...]) -> Factor:
@@ -194,7 +164,7 @@ def read_factor(k: int, table: Any, raw: dict, truth_prefixes: tuple[str, ...]) 
     from cooppin.scenario import get_path
 
     where = f"[[vary]] #{k}"
-    vt = Reader(where, table, _VARY_KEYS)
+    vt = TableReader(where, table, _VARY_KEYS)
     if ("key" in table) == ("keys" in table):
         raise ScenarioError(f"{where}: give key = \"...\" or keys = [...] (one of them)")
     keys = vt.get("key", (str, list)) if "key" in table else vt.get("keys", list)
@@ -246,14 +216,14 @@ def read_factor(k: int, table: Any, raw: dict, truth_prefixes: tuple[str, ...]) 
                   **fields)
 
 
-def _distribution(where: str, vt: Reader, distribution: str) -> dict:
+def _distribution(where: str, vt: TableReader, distribution: str) -> dict:
     if distribution not in DISTRIBUTIONS:
         raise ScenarioError(f"{where}.distribution = {distribution!r}; choose one of: {', '.join(DISTRIBUTIONS)}")
     out: dict[str, Any] = {"distribution": distribution}
     low, high = vt.number("low"), vt.number("high")
     if distribution in ("uniform", "loguniform"):
         for key in ("mean", "std"):
-            if key in vt.table:
+            if key in vt:
                 raise ScenarioError(f"{where}.{key}: distribution {distribution!r} takes low and high")
         if low is None or high is None or not low < high:
             raise ScenarioError(f"{where}: distribution {distribution!r} needs low < high, got low = {low}, "
