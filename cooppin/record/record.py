@@ -406,6 +406,16 @@ class Record:
         """Number of arms."""
         return len(self.dofs)
 
+    @property
+    def measured(self) -> bool:
+        """True when the record holds the measured columns: what a sampled controller saw.
+
+        Those are ``xom``, ``dxom``, ``qm``, ``dqm``, ``taucmd`` and ``Fem``, in the record of a
+        digital-control run (whose summary has ``layout.measured``); read from the columns, so a
+        record made in code without a summary answers too.
+        """
+        return f"{_JOINT_MEASURED[0]}1_1" in self.columns
+
     def task(self, name: str) -> np.ndarray:
         """A task-space quantity (``xd``, ``xo``, ``e``, ...) as T x n."""
         return np.column_stack([self.columns[f"{name}_{k}"] for k in range(1, self.n + 1)])

@@ -21,6 +21,14 @@ Spatial (6-D) records get two more figures from :func:`record_figures`:
 error along z shows) and ``orientation_error`` (the rotation-vector error
 e_phi = log(R_od R_o^T) per axis and its norm).
 
+Measured records (a sampled controller's, :attr:`Record.measured
+<cooppin.record.record.Record.measured>`) also show what the controller saw,
+dotted in the run's colour over the true signal: the tracking errors get
+x_od - x_om, the joint angles q_m, the torques the command before delay and
+limits (``taucmd``), and :func:`record_figures` adds ``wrench_arm{i}``: the
+grasp wrench F_e and the wrist reading F_em. Records of continuous runs get
+exactly the figures they always had.
+
 matplotlib is a dependency of cooppin, imported only when a
 figure is drawn, and drawing uses the Agg canvas directly, so it never touches
 pyplot's global state or needs a display.
@@ -113,6 +121,29 @@ def _style(key: str, index: int, names: Mapping[str, str] | None) -> dict:
     return {"color": _colour(key, index), "ls": LINESTYLES.get(key, "-"), "lw": 1.2, "label": _label(key, names)}
 
 
+def _seen_style(style: dict, what: str) -> dict:
+    """The style of what a sampled controller saw of a signal drawn in ``style``: thin, dotted, same colour."""
+    return {**style, "ls": ":", "lw": 0.9, "label": f"{style['label']}, {what}"}
+
+
+def measured_error(task: TaskSpace, xd: np.ndarray, xom: np.ndarray) -> np.ndarray:
+    """The tracking error a sampled controller saw, x_od - x_om, T x n, from task vectors (T x n each).
+
+    The task space's difference of the two poses, as ``e`` is of x_od and x_o.
+    """
+    xd, xom = np.atleast_2d(np.asarray(xd, dtype=float)), np.atleast_2d(np.asarray(xom, dtype=float))
+    if not len(xd):
+        return np.zeros((0, task.dim))
+    if task.batchable:
+        return np.atleast_2d(task.difference(task.from_vector(xd), task.from_vector(xom)))
+    return np.array([task.difference(task.from_vector(a), task.from_vector(b)) for a, b in zip(xd, xom)])
+
+
+def record_measured_error(record: Record) -> np.ndarray:
+    """x_od - x_om of a measured record, T x n (see :func:`measured_error`)."""
+    return measured_error(_task_space(record), record.task("xd"), record.task("xom"))
+
+
 def _check(records: Mapping[str, Record]) -> Record:
     if not records:
         raise InputError("no run records to plot")
@@ -198,11 +229,20 @@ def xy_path_figure(records: Mapping[str, Record], title: str, names: Mapping[str
 
 
 def tracking_error_figure(records: Mapping[str, Record], title: str, names: Mapping[str, str] | None = None):
-    """Errors e_o = x_od - x_o per coordinate, and ||e_o|| on a log scale (Figs. 5, 13)."""
+    """Errors e_o = x_od - x_o per coordinate, and ||e_o|| on a log scale (Figs. 5, 13).
+
+    A measured record's run also gets the error its controller saw, x_od - x_om, dotted.
+    """
     first = _check(records)
     labels = _task_space(first).coordinate_labels
     fig, axes = _new_figure(first.n + 1)
-    series = [(rec.t, rec.task("e"), _style(key, k, names)) for k, (key, rec) in enumerate(records.items())]
+    series = []
+    for k, (key, rec) in enumerate(records.items()):
+        style = _style(key, k, names)
+        series.append((rec.t, rec.task("e"), style))
+        if rec.measured:
+            series.append((rec.t, record_measured_error(rec),
+                           _seen_style(style, "as the controller saw it ($x_{od} - x_{om}$)")))
     _panels(axes[:-1], series, [f"$e_{{{name}}}$ [{unit}]" for name, unit, _, _ in labels], zoom=False)
     for t, e, style in series:
         norm = np.linalg.norm(e, axis=1)
@@ -217,6 +257,8 @@ def joint_figure(records: Mapping[str, Record], quantity: str, arm: int, title: 
     """Joint angles (``quantity="q"``, Figs. 6-7, 14-15) or torques (``"tau"``, Figs. 8-9, 16-17) of one arm.
 
     Torques get a second column zoomed past the initial transient (see :func:`zoom_start`).
+    A measured record's run also gets, dotted, the joint angles its controller read (``qm``)
+    or the torques it commanded before delay and limits (``taucmd``).
     """
     first = _check(records)
     if not 1 <= arm <= first.m:
@@ -227,8 +269,13 @@ def joint_figure(records: Mapping[str, Record], quantity: str, arm: int, title: 
     zoom = quantity == "tau"
     dof = first.dofs[arm - 1]
     fig, axes = _new_figure(dof, 2 if zoom else 1)
-    series = [(rec.t, rec.joints(quantity, arm=arm), _style(key, k, names))
-              for k, (key, rec) in enumerate(records.items())]
+    seen, what = {"q": ("qm", "measured"), "tau": ("taucmd", "commanded")}[quantity]
+    series = []
+    for k, (key, rec) in enumerate(records.items()):
+        style = _style(key, k, names)
+        series.append((rec.t, rec.joints(quantity, arm=arm), style))
+        if rec.measured:
+            series.append((rec.t, rec.joints(seen, arm=arm), _seen_style(style, what)))
     _panels(axes, series, [f"${symbol}_{{{arm},{j + 1}}}$ [{unit}]" for j in range(dof)], zoom=zoom)
     _finish(fig, axes, title)
     return fig
@@ -247,6 +294,28 @@ def internal_force_figure(records: Mapping[str, Record], arm: int, title: str,
     series.append((first.t, first.grasp("FId", arm=arm), {"color": "k", "ls": "--", "lw": 0.9,
                                                           "label": "desired $F_{Id}$"}))
     _panels(axes, series, [f"${symbol % f'I{arm}'}$ [{unit}]" for _, _, symbol, unit in labels], zoom=True)
+    _finish(fig, axes, title)
+    return fig
+
+
+def wrench_figure(records: Mapping[str, Record], arm: int, title: str, names: Mapping[str, str] | None = None):
+    """Grasp wrench F_e of one arm, and dotted the wrist reading F_em its sampled controller used, with a zoom column.
+
+    Records that are not measured show F_e alone.
+    """
+    first = _check(records)
+    if not 1 <= arm <= first.m:
+        raise InputError(f"arm {arm} does not exist; the records have {first.m} arm(s)")
+    labels = _task_space(first).coordinate_labels
+    fig, axes = _new_figure(first.n, 2)
+    series = []
+    for k, (key, rec) in enumerate(records.items()):
+        style = _style(key, k, names)
+        series.append((rec.t, rec.grasp("Fe", arm=arm), {**style, "label": f"{style['label']}, true $F_e$"}))
+        if rec.measured:
+            series.append((rec.t, rec.grasp("Fem", arm=arm),
+                           _seen_style(style, "as the controller read it ($F_{em}$)")))
+    _panels(axes, series, [f"${symbol % f'e{arm}'}$ [{unit}]" for _, _, symbol, unit in labels], zoom=True)
     _finish(fig, axes, title)
     return fig
 
@@ -338,7 +407,8 @@ def record_figures(records: Mapping[str, Record], folder: str | Path, context: s
     """Draw and save the same figures for any scenario.
 
     The figures: the path, the errors, and per arm (any m) the joint angles, torques and
-    internal wrench. Runs are overlaid; they must share the layout.
+    internal wrench; when a record is measured (a sampled controller's), per arm also the
+    grasp wrench, true and as read. Runs are overlaid; they must share the layout.
 
     Args:
         records: Run key (controller name) -> record, overlaid in this order.
@@ -349,9 +419,11 @@ def record_figures(records: Mapping[str, Record], folder: str | Path, context: s
     Returns:
         The written paths: ``xy_path.png``, ``tracking_errors.png``, for spatial (6-D)
         records ``path_projections.png`` and ``orientation_error.png``, then
-        ``joint_angles_arm{i}.png``, ``torques_arm{i}.png``, ``internal_force_arm{i}.png``.
+        ``joint_angles_arm{i}.png``, ``torques_arm{i}.png``, ``internal_force_arm{i}.png``
+        and, when a record is measured, ``wrench_arm{i}.png``.
     """
     first = _check(records)
+    measured = any(rec.measured for rec in records.values())
     where = f" ({context})" if context else ""
     plan: list[tuple[str, str, Callable[..., Any]]] = [
         ("xy_path", f"payload path in the x-y plane{where}", xy_path_figure),
@@ -368,4 +440,7 @@ def record_figures(records: Mapping[str, Record], folder: str | Path, context: s
             (f"internal_force_arm{i}", f"internal wrench $F_I$ of arm {i}{where}",
              lambda r, t, n, i=i: internal_force_figure(r, i, t, n)),
         ]
+        if measured:
+            plan.append((f"wrench_arm{i}", f"grasp wrench $F_e$ of arm {i}: true and as the controller read it{where}",
+                         lambda r, t, n, i=i: wrench_figure(r, i, t, n)))
     return [save_figure(draw(records, title, names), Path(folder) / f"{slug}.png") for slug, title, draw in plan]
