@@ -15,7 +15,9 @@ Streaming reads the samples the simulation logs. It uses the hook
 ``on_logged(t, rows)`` (called by ``Simulation.run`` after each flush of
 logged samples, with their times and rows) when the simulation loop has it;
 until then it sees the same rows where the loop's flush gets them (it wraps
-the simulation object's ``_samples``, on that one object only).
+the simulation object's ``_samples``, on that one object only). A sampled
+run's rows also hold what its controller saw (``xom``, ``taucmd``, ...): the
+streamed plots draw the commanded torques and the error it saw, dashed.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ import numpy as np
 from cooppin.errors import CoopPinError
 from cooppin.record.record import Record
 from cooppin.system.cooperative import CooperativeSystem
+from cooppin.viz.figures import measured_error
 from cooppin.viz.frames import frames_from_arrays
 from cooppin.viz.geometry import ROOT, send_panel, to_se3
 from cooppin.viz.overlays import ALL_OVERLAYS, ArrowScale, Overlays
@@ -144,6 +147,8 @@ class LiveView:
     def __init__(self, run, overlays: Overlays = ALL_OVERLAYS, fps: float = DEFAULT_FPS, port: int | None = None,
                  mesh_dirs: Sequence[str | Path] = (), realtime: bool = True, out: TextIO | None = None):
         self.run, self.fps, self.realtime = run, float(fps), realtime
+        #: A sampled controller's run: the plots also show what it saw and commanded.
+        self.measured = bool(run.digital.sampled)
         self.overlays, self.mesh_dirs = overlays, mesh_dirs
         self.out = sys.stdout if out is None else out
         self.scene = LiveScene(run, overlays, fps, mesh_dirs)
@@ -154,7 +159,8 @@ class LiveView:
         self.vis = self.server.visualizer()
         print(f"cooppin: meshcat viewer at {self.server.url} (Ctrl-C to quit); the run streams there as it is "
               "simulated", file=self.out, flush=True)
-        send_panel(self.vis, "meta", panel_meta(self.scene, self.title, duration=run.duration, live=True))
+        send_panel(self.vis, "meta", panel_meta(self.scene, self.title, duration=run.duration, live=True,
+                                                measured=self.measured))
         self.scene.draw(self.vis)
         self._queue: queue.Queue = queue.Queue()
         self._thread = threading.Thread(target=self._stream, name="cooppin-live", daemon=True)
@@ -258,8 +264,13 @@ class LiveView:
         keep = keep[keep % stride == 0]
         data = {}
         if keep.size:
-            data["plots"] = plot_series(self.run.system, t[keep], rows["e"][keep], rows["tau"][keep],
-                                        rows["FI"][keep], rows["FId"][keep], limit=keep.size)
+            s = self.run.system
+            seen = {}
+            if self.measured and "taucmd" in rows and "xom" in rows:  # the sampled loop logs what it saw
+                seen = {"taucmd": rows["taucmd"][keep],
+                        "em": measured_error(s.task, rows["xd"][keep], rows["xom"][keep])}
+            data["plots"] = plot_series(s, t[keep], rows["e"][keep], rows["tau"][keep], rows["FI"][keep],
+                                        rows["FId"][keep], limit=keep.size, **seen)
         if hud:
             data["hud"] = {key: sum((h[key] for h in hud), []) for key in hud[0]}
         if data:
@@ -275,7 +286,8 @@ class LiveView:
                 self.scene.scales[kind] = scale
                 changed = True
         if changed:
-            send_panel(self.vis, "meta", panel_meta(self.scene, self.title, duration=self.run.duration, live=True))
+            send_panel(self.vis, "meta", panel_meta(self.scene, self.title, duration=self.run.duration, live=True,
+                                                    measured=self.measured))
 
     def _forces_all(self, wrenches: np.ndarray) -> np.ndarray:
         s = self.run.system

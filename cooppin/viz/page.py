@@ -52,6 +52,7 @@ body { --plots-w: clamp(300px, 34vw, 560px); }
 body.plots-closed #cooppin-plots { display: none; }
 #cooppin-plots-inner { position: relative; padding: 6px 8px 10px 8px; }
 #cooppin-plots h2 { font-size: 13px; margin: 2px 0 4px 0; }
+#cooppin-plots-note { color: #555; font-size: 11px; margin: -2px 0 5px 0; }
 .plot { margin-bottom: 6px; }
 .plot-head { font-size: 11px; cursor: pointer; user-select: none; white-space: nowrap; overflow: hidden; }
 .plot-title { font-weight: 600; margin-right: 6px; }
@@ -93,7 +94,8 @@ PANEL_HTML = """
     <button id="cooppin-reframe" title="frame the camera on the scene">frame</button>
   </div>
 </div>
-<div id="cooppin-plots"><div id="cooppin-plots-inner"><h2>Time series</h2><div id="cooppin-cursor"></div></div></div>
+<div id="cooppin-plots"><div id="cooppin-plots-inner"><h2>Time series</h2>
+<div id="cooppin-plots-note" hidden></div><div id="cooppin-cursor"></div></div></div>
 """
 
 _PAGE = """<!DOCTYPE html>

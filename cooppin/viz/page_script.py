@@ -18,7 +18,9 @@ reaches it, and exposes ``window.cooppin`` (tests read ``cooppin.time``,
 - switches the overlays and each arm (meshcat's scene tree switches them too);
 - draws the plots on canvases, with a cursor at the time shown; a click on a
   plot moves the clock there, a click on its title switches its y range
-  between "past the start-up" and "whole run".
+  between "past the start-up" and "whole run"; for a sampled controller's run
+  (``meta.measured``) the pane's note says what the dashed lines of the error
+  and torque plots are (what the controller saw, what it commanded).
 """
 
 PAGE_JS = r"""
@@ -159,6 +161,10 @@ function setup() {
     tg.input = input;
     toggle(tg, input.checked);
   });
+  var seen = $("cooppin-plots-note");
+  seen.hidden = !m.measured;
+  seen.textContent = m.measured ? "dashed: as the controller saw/commanded it: the error it saw, x_od − x_om, "
+    + "and its torque command before delay and limits (in the F_I plots, dashed is F_Id)" : "";
   if (first) { plotsOpen(m.plots_open); frameCamera(); }
   P.plotBoxes = null; P.plotsDirty = true;
   status();

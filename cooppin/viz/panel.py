@@ -2,7 +2,9 @@
 
 :func:`panel_meta` describes a scene for the page (title, duration, where the
 page opens, camera, toggles, arrow legends, the plots to draw);
-:func:`hud_series` and :func:`plot_series` hold the numbers. They travel to
+:func:`hud_series` and :func:`plot_series` hold the numbers. A measured run (a sampled
+controller's) also plots, dashed, what its controller saw or commanded: the
+error norm |x_od - x_om| and the commanded torques. They travel to
 the page as :class:`~cooppin.viz.geometry.PanelCommand` messages, embedded in
 an exported file or sent by the live server, and :mod:`cooppin.viz.page`
 draws them.
@@ -14,6 +16,7 @@ import math
 
 import numpy as np
 
+from cooppin.viz.figures import measured_error
 from cooppin.viz.frames import Frames
 from cooppin.viz.geometry import ROOT, css, decimate
 from cooppin.viz.scene import (
@@ -48,7 +51,7 @@ def title_of(summary: dict | None) -> str:
 
 
 def panel_meta(scene: RunScene, title: str, duration: float | None = None, at_time: float | None = None,
-               live: bool = False) -> dict:
+               live: bool = False, measured: bool | None = None) -> dict:
     """The page's description of a scene.
 
     Args:
@@ -57,8 +60,12 @@ def panel_meta(scene: RunScene, title: str, duration: float | None = None, at_ti
         duration: Run time the page's clock and plots span [s] (default: the scene's).
         at_time: Open paused at this run time [s] (None: play from the start, looped).
         live: The scene is being streamed while its run goes on.
+        measured: The run is a sampled controller's, whose plots also show what it saw and
+            commanded (None: whether the scene's record is measured).
     """
     s, ov = scene.system, scene.overlays
+    if measured is None:
+        measured = scene.record is not None and scene.record.measured
     t0 = float(scene.frames.time[0])
     duration = scene.duration if duration is None else float(duration)
     planar = s.task.in_plane
@@ -86,23 +93,38 @@ def panel_meta(scene: RunScene, title: str, duration: float | None = None, at_ti
     start = {"time": 0.0, "paused": False}
     if at_time is not None:
         start = {"time": float(min(max(float(at_time) - t0, 0.0), duration)), "paused": True}
-    return {
+    meta = {
         "title": title, "planar": planar, "t0": t0, "duration": duration, "fps": scene.fps, "start": start,
         "live": bool(live), "camera": scene.camera(), "toggles": toggles, "arrows": arrows,
-        "hud": ov.hud, "plots_open": ov.plots, "plots": plot_layout(s),
+        "hud": ov.hud, "plots_open": ov.plots, "plots": plot_layout(s, measured),
         "zoom_from": min(0.2, 0.1 * duration),
     }
+    if measured:
+        meta["measured"] = True
+    return meta
 
 
-def plot_layout(system) -> list[dict]:
-    """The plots of the pane: the error norm (log scale), then per arm its torques and F_I's force."""
+def plot_layout(system, measured: bool = False) -> list[dict]:
+    """The plots of the pane: the error norm (log scale), then per arm its torques and F_I's force.
+
+    ``measured`` (a sampled controller's run): the error plot also draws, dashed, the error the
+    controller saw (series key ``em``), each torque plot the commanded torques (``taucmd``); the
+    page's note above the plots says so (``meta["measured"]``).
+    """
     axes = "xyz"[: system.task.position_dims]
-    plots = [{"title": "error norm |e_o|", "unit": "m, rad", "log": True,
-              "lines": [{"key": ["e"], "label": "|e_o|", "colour": "#222"}]}]
+    error: list[dict[str, object]] = [{"key": ["e"], "label": "|e_o|", "colour": "#222"}]
+    if measured:
+        error.append({"key": ["em"], "label": "|x_od - x_om|", "colour": "#222", "dashed": True})
+    plots: list[dict] = [{"title": "error norm |e_o|", "unit": "m, rad", "log": True, "lines": error}]
     for i, arm in enumerate(system.arms):
-        plots.append({"title": f"{arm.name}: joint torques", "unit": "N m", "log": False, "lines": [
+        torques: list[dict[str, object]] = [
             {"key": ["tau", i, j], "label": f"τ{j + 1}", "colour": JOINT_COLOURS[j % len(JOINT_COLOURS)]}
-            for j in range(system.dofs[i])]})
+            for j in range(system.dofs[i])]
+        if measured:
+            torques += [{"key": ["taucmd", i, j], "label": f"τ{j + 1} commanded",
+                         "colour": JOINT_COLOURS[j % len(JOINT_COLOURS)], "dashed": True}
+                        for j in range(system.dofs[i])]
+        plots.append({"title": f"{arm.name}: joint torques", "unit": "N m", "log": False, "lines": torques})
     for i, arm in enumerate(system.arms):
         lines: list[dict[str, object]] = [{"key": ["fI", i, a], "label": axis, "colour": AXIS_COLOURS[a]}
                                           for a, axis in enumerate(axes)]
@@ -120,8 +142,13 @@ def hud_series(frames: Frames, start: int = 0) -> dict:
             "fi": _numbers(frames.internal_deviation[sl])}
 
 
-def plot_series(system, t, e, tau, FI, FId, limit: int = MAX_PLOT_POINTS) -> dict:
-    """The plotted samples from logged arrays: t (T), e (T x n), tau (T x N), FI, FId (T x mn)."""
+def plot_series(system, t, e, tau, FI, FId, limit: int = MAX_PLOT_POINTS, taucmd=None, em=None) -> dict:
+    """The plotted samples from logged arrays: t (T), e (T x n), tau (T x N), FI, FId (T x mn).
+
+    A sampled controller's run also gives ``taucmd`` (T x N, its command before delay and
+    limits) and ``em`` (T x n, the error it saw, x_od - x_om), plotted under the keys
+    ``taucmd`` and ``em`` (its norm); without them the series has neither key.
+    """
     t = np.asarray(t, dtype=float)
     keep = decimate(t.size, limit)
     e = np.atleast_2d(np.asarray(e, dtype=float))[keep]
@@ -131,19 +158,32 @@ def plot_series(system, t, e, tau, FI, FId, limit: int = MAX_PLOT_POINTS) -> dic
     FI = np.atleast_2d(np.asarray(FI, dtype=float))[keep].reshape(-1, m, n)[:, :, :forces]
     FId = np.atleast_2d(np.asarray(FId, dtype=float))[keep].reshape(-1, m, n)[:, :, :forces]
     splits = np.cumsum(system.dofs)[:-1]
-    return {
+
+    def joints(values: np.ndarray) -> list:
+        return [[_numbers(col) for col in part.T] for part in np.split(values, splits, axis=1)]
+
+    series = {
         "t": _numbers(t[keep]),
         "e": _numbers(np.linalg.norm(e, axis=1)),
-        "tau": [[_numbers(col) for col in part.T] for part in np.split(tau, splits, axis=1)],
+        "tau": joints(tau),
         "fI": [[_numbers(FI[:, i, a]) for a in range(forces)] for i in range(m)],
         "fId": [[_numbers(FId[:, i, a]) for a in range(forces)] for i in range(m)],
     }
+    if taucmd is not None:
+        series["taucmd"] = joints(np.atleast_2d(np.asarray(taucmd, dtype=float))[keep])
+    if em is not None:
+        series["em"] = _numbers(np.linalg.norm(np.atleast_2d(np.asarray(em, dtype=float))[keep], axis=1))
+    return series
 
 
 def record_plot_series(record, system) -> dict:
-    """:func:`plot_series` of a whole run record."""
+    """:func:`plot_series` of a whole run record (with what the controller saw, for a measured record)."""
+    seen = {}
+    if record.measured:
+        seen = {"taucmd": record.joints("taucmd"), "em": measured_error(system.task, record.task("xd"),
+                                                                       record.task("xom"))}
     return plot_series(system, record.t, record.task("e"), record.joints("tau"), record.grasp("FI"),
-                       record.grasp("FId"))
+                       record.grasp("FId"), **seen)
 
 
 def send_scene_panel(vis, scene: RunScene, title: str, at_time: float | None = None) -> None:
