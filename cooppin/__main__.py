@@ -31,6 +31,8 @@ COMMANDS: dict[str, tuple[str, str, str, str]] = {
               "a study: many runs over varied parameters, on local processes or a dask cluster"),
     "sweep-report": ("cooppin.cli.study", "add_sweep_report_arguments", "sweep_report_command",
                      "tables and figures of a study's results"),
+    "study": ("cooppin.cli.study", "add_study_arguments", "study_command",
+              "a named study on the sweep machinery: rate (the metrics against the control rate)"),
     "bench": ("cooppin.cli.bench", "add_bench_arguments", "bench_command",
               "speed: medians of interleaved runs, beside the Pinocchio floor"),
 }

@@ -1,4 +1,4 @@
-"""``cooppin sweep`` and ``cooppin sweep-report``: robustness studies over many runs."""
+"""``cooppin sweep``, ``cooppin sweep-report`` and ``cooppin study``: studies over many runs."""
 
 from __future__ import annotations
 
@@ -78,4 +78,99 @@ def sweep_report_command(args) -> int:
 
     print(write_report(args.folder, threshold=args.rms_threshold, fail_share=args.fail_share,
                        figures=not args.no_figures))
+    return 0
+
+
+# ---------------------------------------------------------------- cooppin study
+#: The studies ``cooppin study`` runs.
+STUDIES = ("rate",)
+
+
+def _names(text: str) -> list[str]:
+    import argparse
+
+    names = [part for part in text.replace(",", " ").split() if part]
+    if not names:
+        raise argparse.ArgumentTypeError(f"{text!r} names nothing")
+    if len(set(names)) < len(names):
+        raise argparse.ArgumentTypeError(f"{text!r} repeats a name")
+    return names
+
+
+def _rates(text: str) -> list[float]:
+    import argparse
+
+    values = [positive_float(part) for part in _names(text)]
+    if len(set(values)) < len(values):
+        raise argparse.ArgumentTypeError(f"{text!r} repeats a rate")
+    return values
+
+
+def _noise(text: str) -> list[bool]:
+    import argparse
+
+    names = _names(text)
+    bad = [n for n in names if n not in ("off", "on")]
+    if bad:
+        raise argparse.ArgumentTypeError(f"{bad[0]!r} is not off or on")
+    return [n == "on" for n in names]
+
+
+def add_study_arguments(p: ArgumentParser) -> None:
+    """Options of ``study``."""
+    p.add_argument("study", choices=STUDIES,
+                   help="rate: the metrics (101)-(103), the peak torque and internal-force error against the "
+                        "control rate, and where each controller goes unstable (docs/studies.md)")
+    p.add_argument("--out", default="studies/rate", metavar="DIR",
+                   help="study folder: rate.csv, rate.md, rate.png and one sub-study per case and noise "
+                        "(a rerun resumes; default studies/rate)")
+    p.add_argument("--spec", default="rate", metavar="SPEC",
+                   help="study spec with a grid on control.rate_hz and control.noise (default: the shipped rate)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+                       help="local worker processes (default: every core)")
+    where.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                       help="run on the workers of a running dask.distributed scheduler (e.g. tcp://127.0.0.1:8786)")
+    p.add_argument("--cases", type=_names, default=None, metavar="1,2", help="cases to run (default 1,2)")
+    p.add_argument("--controllers", type=_names, default=None, metavar="pid,npid,cnn",
+                   help="controllers (default: the spec's)")
+    p.add_argument("--rates", type=_rates, default=None, metavar="HZ,...",
+                   help="control rates [Hz] (default: the spec's, 100 to 10000)")
+    p.add_argument("--noise", type=_noise, default=None, metavar="off,on",
+                   help="off, on or off,on: without and/or with the lab sensor preset (default: the spec's, both)")
+    p.add_argument("--duration", type=positive_float, default=None, metavar="S",
+                   help="simulated time per run [s] (default: the spec's, 6)")
+    p.add_argument("--limit", type=_positive_int, default=None, metavar="K",
+                   help="only the first K points of each sub-study (the fastest rates come first)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--no-figure", action="store_true", help="do not draw rate.png")
+
+
+def study_command(args) -> int:
+    """Run or resume a study; print where each controller goes unstable and where the outputs are."""
+    import sys
+
+    from cooppin.study.rate import rate_study
+
+    result = rate_study(args.out, spec=args.spec, cases=args.cases, controllers=args.controllers, rates=args.rates,
+                        noise=args.noise, duration=args.duration, limit=args.limit, workers=args.workers,
+                        scheduler=args.scheduler, progress=False if args.no_progress else None,
+                        figure=not args.no_figure)
+    ran = sum(r.ran for r in result.studies.values())
+    skipped = sum(r.skipped for r in result.studies.values())
+    print(f"{ran + skipped} points: {ran} run now, {skipped} already done; {result.wall_s:.1f} s")
+    if result.interrupted:
+        print("cooppin: interrupted; finished rows are kept, rerun the same command to resume", file=sys.stderr)
+        return 130
+
+    def hz(v: float | None) -> str:
+        return "-" if v is None else f"{v:.4g}"
+
+    print(f"{'case':<5}{'controller':<11}{'noise':<6}{'stable from':>12}{'unstable at':>12}{'theory':>10}  [Hz]")
+    for s in result.stability:
+        print(f"{s['case']:<5}{s['controller']:<11}{s['noise']:<6}{hz(s['stable_from_hz']):>12}"
+              f"{hz(s['highest_unstable_hz']):>12}{hz(s['theory_force_loop_hz']):>10}")
+    for path in (result.table, result.markdown, result.figure):
+        if path is not None:
+            print(path)
     return 0

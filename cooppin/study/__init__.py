@@ -5,7 +5,8 @@
 - :mod:`.execute`: running them on any ``concurrent.futures.Executor``, with resume and Ctrl-C;
   :mod:`.worker`: one point, run in a worker;
 - :mod:`.table`: the parquet results table;
-- :mod:`.report`: the markdown and PNG report.
+- :mod:`.report`: the markdown and PNG report;
+- :mod:`.rate`: the control-rate study (``cooppin study rate``) on the machinery above.
 
 ::
 
@@ -17,6 +18,7 @@
 from cooppin.study.design import Point, build_points, draw_samples
 from cooppin.study.execute import StudyResult, read_study, run_study
 from cooppin.study.factors import Factor
+from cooppin.study.rate import RateStudyResult, rate_study
 from cooppin.study.report import write_report
 from cooppin.study.spec import StudySpec, load_spec
 from cooppin.study.table import ResultsTable, load_results, study_table
@@ -25,6 +27,7 @@ from cooppin.study.worker import run_point
 __all__ = [
     "Factor",
     "Point",
+    "RateStudyResult",
     "ResultsTable",
     "StudyResult",
     "StudySpec",
@@ -32,6 +35,7 @@ __all__ = [
     "draw_samples",
     "load_results",
     "load_spec",
+    "rate_study",
     "read_study",
     "run_point",
     "run_study",
