@@ -1,4 +1,9 @@
-"""``cooppin bench``: speed of the default run and of each controller and plant, medians side by side."""
+"""``cooppin bench``: speed of the default run and of each controller and plant, medians side by side.
+
+``--arms 2,3,4,6`` times the same on m arms around one payload (the cost's growth
+with m); ``--peer mujoco`` times cooppin against MuJoCo running the same closed chain
+and controller (the optional ``[bench]`` extra).
+"""
 
 from __future__ import annotations
 
@@ -12,8 +17,18 @@ def add_bench_arguments(p: ArgumentParser) -> None:
     p.add_argument("--duration", type=positive_float, default=6.0, help="simulated seconds per run (default 6)")
     p.add_argument("--repeats", type=int, default=3,
                    help="runs per configuration, interleaved; medians reported (default 3)")
-    p.add_argument("--controllers", default="npid,pid,cnn", help="comma-separated (default npid,pid,cnn)")
-    p.add_argument("--plants", default="full,reduced", help="comma-separated (default full,reduced)")
+    p.add_argument("--controllers", default=None,
+                   help="comma-separated (default npid,pid,cnn; with --arms or --peer: npid,pid)")
+    p.add_argument("--plants", default=None, help="comma-separated (default full,reduced; with --arms: full)")
+    p.add_argument("--arms", default=None, metavar="LIST",
+                   help="time the controllers on m planar arms around one payload for each m in LIST "
+                        "(e.g. 2,3,4,6): cost per simulated second, states, us/state, and cost(m)/cost(m_min) "
+                        "against m/m_min")
+    p.add_argument("--peer", choices=("mujoco",), default=None,
+                   help="time cooppin's full-order plant against MuJoCo (weld constraints, the same Python "
+                        "controller) on the paper's system; needs the [bench] extra")
+    p.add_argument("--peer-dt", default="1e-4,5e-4,1e-3", metavar="LIST",
+                   help="with --peer: MuJoCo's time steps [s] (default 1e-4,5e-4,1e-3)")
     p.add_argument("--sweep", action="store_true",
                    help="time study points instead: --points of the default run on --workers processes, then a "
                         "quarter as many on one, and the throughput ratio")
@@ -34,18 +49,62 @@ def bench_command(args) -> int:
         return _bench_sweep(args)
     if args.repeats < 1:
         raise CoopPinErrorFromArgs("--repeats must be >= 1")
+    if args.arms is not None and args.peer is not None:
+        raise CoopPinErrorFromArgs("--arms and --peer are separate benches; give one")
+    focused = args.arms is not None or args.peer is not None
+    controllers = [c for c in (args.controllers or ("npid,pid" if focused else "npid,pid,cnn")).split(",") if c]
+    plants = [p for p in (args.plants or ("full" if focused else "full,reduced")).split(",") if p]
     configs = []
-    for controller in [c for c in args.controllers.split(",") if c]:
+    for controller in controllers:
         controller_class(controller)  # an unknown name is one line, before anything runs
-        for plant in [p for p in args.plants.split(",") if p]:
+        for plant in plants:
             if plant not in PLANTS:
                 raise CoopPinErrorFromArgs(f"unknown plant {plant!r}; choose one of: {', '.join(PLANTS)}")
             configs.append((controller, plant))
-    rows = bench(configs, args.duration, args.repeats,
-                 on_round=lambda k: print(f"round {k + 1}/{args.repeats} done", file=sys.stderr, flush=True))
+    if args.peer is not None:
+        if args.plants is not None and plants != ["full"]:
+            raise CoopPinErrorFromArgs("--peer compares cooppin's full-order plant; leave --plants out")
+        return _bench_peer(args, controllers)
+    if args.arms is not None:
+        return _bench_scaling(args, configs)
+    rows = bench(configs, args.duration, args.repeats, on_round=_round_printer(args.repeats))
     print(format_rows(rows))
     for line in plant_ratios(rows):
         print(line)
+    return 0
+
+
+def _round_printer(repeats: int):
+    return lambda k: print(f"round {k + 1}/{repeats} done", file=sys.stderr, flush=True)
+
+
+def _bench_scaling(args, configs: list[tuple[str, str]]) -> int:
+    """``bench --arms LIST``: the configurations on m arms for each m (see :func:`cooppin.bench.bench_scaling`)."""
+    from cooppin.bench import bench_scaling, format_scaling
+    from cooppin.cli import CoopPinErrorFromArgs
+
+    try:
+        arms = [int(a) for a in args.arms.replace(",", " ").split()]
+    except ValueError:
+        raise CoopPinErrorFromArgs(f"--arms takes whole numbers of arms, got {args.arms!r}") from None
+    if not arms or min(arms) < 1:
+        raise CoopPinErrorFromArgs(f"--arms takes numbers of arms >= 1, got {args.arms!r}")
+    arms = sorted(set(arms))
+    rows = bench_scaling(arms, configs, args.duration, args.repeats, on_round=_round_printer(args.repeats))
+    print(format_scaling(rows))
+    return 0
+
+
+def _bench_peer(args, controllers: list[str]) -> int:
+    """``bench --peer mujoco``: cooppin and MuJoCo, interleaved (see :func:`cooppin.bench.bench_peer`)."""
+    from cooppin.bench import bench_peer, format_peer
+    from cooppin.cli import CoopPinErrorFromArgs, float_list
+
+    steps = float_list([args.peer_dt])
+    if not steps or min(steps) <= 0:
+        raise CoopPinErrorFromArgs(f"--peer-dt takes time steps > 0 s, got {args.peer_dt!r}")
+    rows = bench_peer(args.duration, args.repeats, steps, controllers, on_round=_round_printer(args.repeats))
+    print(format_peer(rows))
     return 0
 
 
