@@ -38,7 +38,7 @@ from cooppin.scenario.spec import (
     Scenario,
     SimulationSpec,
 )
-from cooppin.scenario.table import TableReader as _Table
+from cooppin.scenario.table import TableReader
 from cooppin.scenario.table import is_number as _is_number
 from cooppin.scenario.table import shown as _shown
 from cooppin.sim.disturbances import disturbance_from_dict
@@ -235,7 +235,7 @@ def _integrator_table(table) -> dict:
     """The [integrator] table: known keys, a method name, tolerances and a step in range."""
     from cooppin.sim.integrators import METHODS
 
-    it = _Table("[integrator]", table)
+    it = TableReader("[integrator]", table)
     out = {}
     method = it.string("method", required=False, choices=METHODS)
     if method is not None:
@@ -262,8 +262,8 @@ def _control_table(table) -> dict:
 
 
 def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
-    top = _Table("top level", raw)
-    head = _Table("[scenario]", top.table("scenario"))
+    top = TableReader("top level", raw)
+    head = TableReader("[scenario]", top.table("scenario"))
     name = head.string("name")
     task = head.string("task", choices=tuple(TASK_SPACES))
     gravity = head.vector("gravity", 3, limit=MAX_GRAVITY)
@@ -276,7 +276,7 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
     space = task_space(task)
     n = space.dim
 
-    pt = _Table("[payload]", top.table("payload"))
+    pt = TableReader("[payload]", top.table("payload"))
     mass = pt.number("mass", required=True, positive=True, hi=MAX_MASS)
     if space.inertia_sizes is None:
         inertia = pt.number("inertia", required=True, positive=True, hi=MAX_MASS)
@@ -298,7 +298,7 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
     scale: dict[str, Any] = {"required": False, "default": 1.0, "positive": True, "lo": 1.0 / MAX_SCALE,
                              "hi": MAX_SCALE}
     for k, entry in enumerate(arms_raw, start=1):
-        at = _Table(f"[[arms]] #{k}", entry)
+        at = TableReader(f"[[arms]] #{k}", entry)
         robot = at.string("robot")
         if not robot:
             raise ScenarioError(f"[[arms]] #{k}.robot is empty")
@@ -331,7 +331,7 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
         raise ScenarioError(f"arm names must be unique, got {names}")
 
     joints = n * len(arms)  # non-redundant arms (Assumption 1): n joints each
-    it = _Table("[initial]", top.table("initial", required=False) or {})
+    it = TableReader("[initial]", top.table("initial", required=False) or {})
     mode = it.string("mode", required=False, default="ik", choices=INITIAL_MODES)
     q0 = it.vector("q0", joints, required=False, limit=MAX_ANGLE)
     paper_q0 = it.vector("paper_q0", joints, required=False, limit=MAX_ANGLE)  # a resolved scenario's
@@ -350,7 +350,7 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
         chosen = str(case if case is not None else default_case if default_case is not None else next(iter(cases)))
         if chosen not in cases:
             raise ScenarioError(f"no case {chosen!r}; cases: {', '.join(map(str, cases))}")
-        ct = _Table(f"[cases.{chosen}]", cases[chosen])
+        ct = TableReader(f"[cases.{chosen}]", cases[chosen])
         case_traj = ct.table("trajectory", required=trajectory is None)
         paper_q0 = ct.vector("paper_q0", joints, required=False, limit=MAX_ANGLE)
         ct.done()
@@ -365,7 +365,7 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
         raise ScenarioError(f"{traj_where} must be a table with a kind")
     _kind_table(traj_where, trajectory, trajectory_from_dict)  # validate now, build later
 
-    st = _Table("[simulation]", top.table("simulation", required=False) or {})
+    st = TableReader("[simulation]", top.table("simulation", required=False) or {})
     default_sim = SimulationSpec()
     controller = st.string("controller", required=False, default=default_sim.controller)
     if ".py:" in controller:  # a controller class in a file, relative to the scenario
@@ -394,7 +394,7 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
             if isinstance(value, Mapping) or isinstance(value, bool):
                 raise ScenarioError(f"{where} must be a number, a list of numbers or a string, got {_shown(value)}")
             _check_values(where, value, MAX_GAIN)
-    ft = _Table("[internal_force]", top.table("internal_force", required=False) or {})
+    ft = TableReader("[internal_force]", top.table("internal_force", required=False) or {})
     F_Id = ft.vector("F_Id", n * len(arms), required=False, limit=MAX_WRENCH)
     ft.done()
     control = _control_table(top.table("control", required=False) or {})

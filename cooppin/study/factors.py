@@ -151,10 +151,6 @@ def expand_key(raw: dict, key: str) -> list[str]:
     return found
 
 
-#: The name :mod:`cooppin.study.spec` reads its tables by: the one TOML table reader.
-Reader = TableReader
-
-
 def read_factor(k: int, table: Any, raw: dict, truth_prefixes: tuple[str, ...]) -> Factor:
     """The ``k``-th ``[[vary]]`` table, validated against the base scenario's dictionary form ``raw``.
 

@@ -45,7 +45,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from cooppin.errors import OptionError, ScenarioError
-from cooppin.study.factors import Factor, Reader, read_factor
+from cooppin.scenario.table import TableReader
+from cooppin.study.factors import Factor, read_factor
 
 #: Ways to draw the points (:mod:`cooppin.study.design`).
 DESIGNS = ("grid", "lhs", "sobol", "random")
@@ -159,8 +160,8 @@ def _read(path: Path, raw: dict, text: str) -> StudySpec:
     from cooppin.scenario import apply_overrides, flatten, load_scenario, scenario_to_dict
     from cooppin.scenario.spec import TRUTH_PREFIXES
 
-    top = Reader("top level", raw, ("study", "vary"))
-    st = Reader("[study]", top.get("study", dict, required=True), _STUDY_KEYS)
+    top = TableReader("top level", raw, ("study", "vary"))
+    st = TableReader("[study]", top.get("study", dict, required=True), _STUDY_KEYS)
     scenario = st.get("scenario", str, "paper")
     if scenario.endswith(".toml") or "/" in scenario or "\\" in scenario:
         scenario = str((path.parent / Path(scenario).expanduser()).resolve())
