@@ -67,6 +67,7 @@ import numpy as np
 from cooppin.control.base import Controller, diagonal, keyword_names, tracking_error
 from cooppin.control.kinematics import Kinematics
 from cooppin.errors import OptionError
+from cooppin.linalg import mv, transpose
 from cooppin.signals import ControlLaw, Measurement, Reference
 
 #: Highest Chebyshev degree of the angle terms (velocity terms: one less). Gives
@@ -117,14 +118,17 @@ class ChebyshevBasis:
         return self.degree + 1
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        """T_k(x_j) for every input x_j (in [-1, 1]): array len(x) x (p + 1), row j = [T_0..T_p](x_j)."""
-        x = np.asarray(x, dtype=float).reshape(-1)
-        out = np.empty((x.size, self.size))
-        out[:, 0] = 1.0
+        """T_k(x) for every input (in [-1, 1]), on a new last axis: ``x.shape + (p + 1,)``.
+
+        For a vector x, row j is [T_0..T_p](x_j); a batch (B x len) gives B such blocks.
+        """
+        x = np.asarray(x, dtype=float)
+        out = np.empty(x.shape + (self.size,))
+        out[..., 0] = 1.0
         if self.degree >= 1:
-            out[:, 1] = x
+            out[..., 1] = x
         for k in range(1, self.degree):
-            out[:, k + 1] = 2.0 * x * out[:, k] - out[:, k - 1]
+            out[..., k + 1] = 2.0 * x * out[..., k] - out[..., k - 1]
         return out
 
 
@@ -156,15 +160,17 @@ class FunctionalLinkFeatures:
         return self.angle_size + self.joints * self._velocity_basis.size
 
     def angle_terms(self, q: np.ndarray) -> np.ndarray:
-        """phi_q = [T_0..T_p](tanh(q_j / angle_scale_j)), joint by joint; also Z_G and Z_tau."""
-        return self._angle_basis(np.tanh(np.asarray(q) / self.angle_scale)).reshape(-1)
+        """phi_q = [T_0..T_p](tanh(q_j / angle_scale_j)), joint by joint; also Z_G and Z_tau (B x len for a batch)."""
+        q = np.asarray(q)
+        return self._angle_basis(np.tanh(q / self.angle_scale)).reshape(q.shape[:-1] + (-1,))
 
     def coriolis_terms(self, q: np.ndarray, dq: np.ndarray, phi_q: np.ndarray | None = None) -> np.ndarray:
-        """phi_c = [phi_q, [T_0..T_(p-1)](tanh(dq_j / velocity_scale_j))], one block of Z_C."""
+        """phi_c = [phi_q, [T_0..T_(p-1)](tanh(dq_j / velocity_scale_j))], one block of Z_C (B x len for a batch)."""
         if phi_q is None:
             phi_q = self.angle_terms(q)
-        vel = self._velocity_basis(np.tanh(np.asarray(dq) / self.velocity_scale)).reshape(-1)
-        return np.concatenate([phi_q, vel])
+        dq = np.asarray(dq)
+        vel = self._velocity_basis(np.tanh(dq / self.velocity_scale)).reshape(dq.shape[:-1] + (-1,))
+        return np.concatenate([phi_q, vel], axis=-1)
 
     def block_diagonal(self, phi: np.ndarray) -> np.ndarray:
         """blockdiag(phi, ..., phi) with n blocks: Z_M from phi_q, Z_C from phi_c (n len(phi) x n).
@@ -194,22 +200,24 @@ class WeightLayout:
         self.rows = {"M": features.n * features.angle_size, "C": features.n * features.coriolis_size,
                      "G": features.angle_size, "tau": features.angle_size}
         self.N = int(N)
-        self.slices: dict[str, slice] = {}
-        start = 0
+        self.slices: dict[str, slice] = {}  # in z: W_* row by row
+        self.row_slices: dict[str, slice] = {}  # in the stacked regressor [Z_M dv, Z_C v, Z_G, Z_tau]
+        row = 0
         for name in self.NAMES:
-            stop = start + self.rows[name] * self.N
-            self.slices[name] = slice(start, stop)
-            start = stop
-        self.force = slice(start, start + int(wrenches))
+            self.row_slices[name] = slice(row, row + self.rows[name])
+            row += self.rows[name]
+            self.slices[name] = slice(self.row_slices[name].start * self.N, row * self.N)
+        self.force = slice(row * self.N, row * self.N + int(wrenches))
         self.size = self.force.stop
 
     def weights(self, z: np.ndarray) -> dict[str, np.ndarray]:
-        """Views W_M, W_C, W_G, W_tau of z, each (rows x N)."""
-        return {k: z[self.slices[k]].reshape(self.rows[k], self.N) for k in self.NAMES}
+        """Views W_M, W_C, W_G, W_tau of z, each (rows x N) (B x rows x N for a batch B x size)."""
+        batch = z.shape[:-1]
+        return {k: z[..., self.slices[k]].reshape(batch + (self.rows[k], self.N)) for k in self.NAMES}
 
     def force_integral(self, z: np.ndarray) -> np.ndarray:
-        """View of int_0^t (F_Id - F_I) dt in z (mn) [N s, N m s]."""
-        return z[self.force]
+        """View of int_0^t (F_Id - F_I) dt in z (mn; B x mn for a batch) [N s, N m s]."""
+        return z[..., self.force]
 
 
 def _scalar(name: str, value, allow_zero: bool) -> float:
@@ -323,6 +331,8 @@ class CNNParameters:
 class CNNSignals:
     """The quantities of (94)-(97) at one instant (shared by the law and the adaptation).
 
+    For a batch of states every array has a leading batch axis B.
+
     Attributes:
         e, de: e_o = x_o - x_od (95) and its rate [m, rad; m/s, rad/s].
         s: s = de_o + Lambda e_o (96).
@@ -331,7 +341,8 @@ class CNNSignals:
         JT: J_e^T = blockdiag(J_ei^T) (N x mn).
         J_o: The grasp matrix (10) (mn x n).
         P: (J_o^T)^+ (12) (mn x n).
-        regressors: Z_M dv, Z_C v, Z_G, Z_tau, keyed "M", "C", "G", "tau".
+        regressor: [Z_M dv, Z_C v, Z_G, Z_tau] end to end (444 for the paper).
+        rows: Where each of the four sits in ``regressor`` (:attr:`WeightLayout.row_slices`).
     """
 
     e: np.ndarray
@@ -343,11 +354,21 @@ class CNNSignals:
     JT: np.ndarray
     J_o: np.ndarray
     P: np.ndarray
-    regressors: dict[str, np.ndarray]
+    regressor: np.ndarray
+    rows: dict[str, slice]
+
+    @property
+    def regressors(self) -> dict[str, np.ndarray]:
+        """Z_M dv, Z_C v, Z_G, Z_tau, keyed "M", "C", "G", "tau" (views of :attr:`regressor`)."""
+        return {k: self.regressor[..., sl] for k, sl in self.rows.items()}
 
 
 class CNNController(Controller):
     """The Chebyshev neural-network controller (94)-(97) (see the module docstring).
+
+    With a planar task it also takes a batch of states (``supports_batch``):
+    every array of the measurement, the reference and z then has a leading
+    batch axis B, and every formula below broadcasts over it.
 
     Args:
         kinematics: What the controller knows of the system.
@@ -366,6 +387,7 @@ class CNNController(Controller):
 
     def __init__(self, kinematics: Kinematics, params: CNNParameters | None = None):
         super().__init__(kinematics)
+        self.supports_batch = kinematics.task.batchable  # every operation below broadcasts
         self.params = params if params is not None else CNNParameters.make(kinematics)
         p = self.params
         self.features = FunctionalLinkFeatures(kinematics.n, p.angle_scale, p.velocity_scale, p.order)
@@ -398,16 +420,18 @@ class CNNController(Controller):
         v = ref.dx - p.lam * e
         dv = ref.ddx - p.lam * de
         J_o, P, _ = kin.grasps.force_matrices(meas.pose)  # J_o (10), (J_o^T)^+ (12), shared with the plant
-        JT = kin.joint_jacobian(meas.q).T  # J_e^T = blockdiag(J_ei^T)
+        JT = transpose(kin.joint_jacobian(meas.q))  # J_e^T = blockdiag(J_ei^T)
         Lambda_phi = JT @ P
         f = self.features
         phi_q = f.angle_terms(meas.q)
         phi_c = f.coriolis_terms(meas.q, meas.dq, phi_q)
         # Z @ w for Z = blockdiag(phi, ..., phi) is kron(w, phi), written as an outer product (faster).
-        regressors = {"M": np.outer(dv, phi_q).reshape(-1), "C": np.outer(v, phi_c).reshape(-1), "G": phi_q,
-                      "tau": phi_q}
+        batch = phi_q.shape[:-1]
+        regressor = np.concatenate([(dv[..., :, None] * phi_q[..., None, :]).reshape(batch + (-1,)),
+                                    (v[..., :, None] * phi_c[..., None, :]).reshape(batch + (-1,)), phi_q, phi_q],
+                                   axis=-1)
         return CNNSignals(e=e, de=de, s=s, v=v, dv=dv, Lambda_phi=Lambda_phi, JT=JT, J_o=J_o, P=P,
-                          regressors=regressors)
+                          regressor=regressor, rows=self.layout.row_slices)
 
     def _signals_cached(self, meas: Measurement, ref: Reference) -> CNNSignals:
         """:meth:`signals`, reused when called again with the very same measurement and reference objects.
@@ -426,24 +450,26 @@ class CNNController(Controller):
         """Eq. (94): the torque, with the internal-force term from the integral in z (no force_gain)."""
         sig = self._signals_cached(meas, ref)
         W = self.layout.weights(z)
-        tau = sum(W[k].T @ sig.regressors[k] for k in WeightLayout.NAMES)
-        tau = tau - sig.Lambda_phi @ (self.params.kd * sig.s)
-        tau = tau + sig.JT @ (ref.F_Id + self.params.force_ki * self.layout.force_integral(z))
+        regressors = sig.regressors
+        tau = sum(mv(transpose(W[k]), regressors[k]) for k in WeightLayout.NAMES)
+        tau = tau - mv(sig.Lambda_phi, self.params.kd * sig.s)
+        tau = tau + mv(sig.JT, ref.F_Id + self.params.force_ki * self.layout.force_integral(z))
         return ControlLaw(tau_free=tau, force_gain=None)
 
     def state_derivative(self, meas: Measurement, ref: Reference, z: np.ndarray, F_e: np.ndarray) -> np.ndarray:
         """Eq. (97) for the weights and F_Id - F_I for the force integral (F_I from the measured F_e, (13))."""
         sig = self._signals_cached(meas, ref)
         W = self.layout.weights(z)
-        direction = sig.Lambda_phi @ sig.s  # Lambda_phi s, so Z s^T Lambda_phi^T = outer(Z, Lambda_phi s)
-        out = np.empty(self.layout.size)
+        regressors = sig.regressors
+        direction = mv(sig.Lambda_phi, sig.s)[..., None, :]  # Lambda_phi s: Z s^T Lambda_phi^T = outer(Z, Lambda_phi s)
+        out = np.empty(np.shape(z))
         for k in WeightLayout.NAMES:
-            dW = -self._q_inv[k][:, None] * (np.outer(sig.regressors[k], direction) + self._sigma[k] * W[k])
-            out[self.layout.slices[k]] = dW.reshape(-1)
+            dW = -self._q_inv[k][:, None] * (regressors[k][..., :, None] * direction + self._sigma[k] * W[k])
+            out[..., self.layout.slices[k]] = dW.reshape(dW.shape[:-2] + (-1,))
         # F_I = F_e - (J_o^T)^+ J_o^T F_e, eqs. (12)-(13): GraspMap.split without its conditioning
         # check, which the loop makes at every logged sample (and which costs more than this law).
-        F_I = F_e - sig.P @ (sig.J_o.T @ F_e)
-        out[self.layout.force] = ref.F_Id - F_I
+        F_I = F_e - mv(sig.P, mv(transpose(sig.J_o), F_e))
+        out[..., self.layout.force] = ref.F_Id - F_I
         return out
 
     def parameters(self) -> dict[str, list]:
