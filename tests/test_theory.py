@@ -233,6 +233,43 @@ def test_max_norm_over_unit_matches_brute_force():
     assert np.linalg.norm(np.tensordot(u, basis, axes=1), 2) == pytest.approx(val, rel=1e-12)
 
 
+def _exhaustive_maxima(stacks, dirs) -> np.ndarray:
+    """Per pose, the largest singular value over every part and direction: one SVD per pair."""
+    out = np.zeros(stacks[0].shape[0])
+    for stack in stacks:
+        mats = np.einsum("dk,pkab->pdab", dirs, stack)
+        out = np.maximum(out, np.linalg.svd(mats, compute_uv=False)[..., 0].max(axis=1))
+    return out
+
+
+@pytest.mark.parametrize("shape, parts", [((3, 3, 3), 1), ((6, 6, 6), 2), ((6, 12, 6), 1), ((6, 2, 6), 1)])
+def test_sampled_maxima_equals_exhaustive_svd(shape, parts):
+    from cooppin.theory.bounds import POLISHED_POSES, sampled_maxima, unit_directions
+
+    rng = np.random.default_rng(sum(shape) + parts)
+    P = 300
+    dirs = unit_directions(shape[0])
+    common = rng.normal(size=shape)  # poses close to each other (as on a tube), some exactly tied, some rank 1
+    stacks = []
+    for _ in range(parts):
+        stack = common + 0.05 * rng.normal(size=(P, *shape))
+        stack[:5] = stack[5]
+        stack[10] = np.einsum("k,a,b->kab", rng.normal(size=shape[0]), rng.normal(size=shape[1]),
+                              rng.normal(size=shape[2]))
+        stacks.append(stack)
+    exact = _exhaustive_maxima(stacks, dirs)
+    fast = sampled_maxima(stacks, dirs, POLISHED_POSES)
+    kth = np.sort(exact)[-POLISHED_POSES]
+    top = exact >= kth
+    np.testing.assert_allclose(fast[top], exact[top], rtol=1e-14, atol=0)
+    assert fast.max() == pytest.approx(exact.max(), rel=1e-14)
+    assert np.all(fast <= exact * (1 + 1e-14))  # elsewhere: values the pose attains ...
+    assert np.all(fast[~top] <= kth * (1 + 1e-14))  # ... below the cut
+    # fewer poses than kept: every maximum is exact
+    np.testing.assert_allclose(sampled_maxima([s[:7] for s in stacks], dirs, POLISHED_POSES),
+                               _exhaustive_maxima([s[:7] for s in stacks], dirs), rtol=1e-14, atol=0)
+
+
 def test_measured_y_integrates_e():
     from cooppin.theory.check import measured_y
 
@@ -350,6 +387,28 @@ def test_pose_sample_basis_matches_closed_chain_terms(paper_case2):
     np.testing.assert_allclose(np.tensordot(v, sample.bases["L0"][0], axes=1), terms.C_c, rtol=0, atol=1e-12)
     np.testing.assert_allclose(sample.M_c, terms.M_c, rtol=0, atol=1e-12)
     np.testing.assert_allclose(sample.Gc0 - sample.AT @ tau_d, terms.G_c, rtol=0, atol=1e-12)
+
+
+def test_reduce_equals_the_exhaustive_reduction(paper_case2):
+    """The bounds over a level's poses are those of one SVD at every (pose, direction) pair."""
+    from cooppin.theory import bounds as B
+
+    system, trajectory, initial, _ = paper_case2
+    tube = B._Tube(system, trajectory, B.Region(horizon=0.3), initial.q0, initial.branches, 4)
+    samples = tube.level(1)
+    values, where = B._reduce(samples)
+    for name in B._LINEAR:
+        k = samples[0].bases[name][0].shape[0]
+        stacks = [np.array([s.bases[name][j] for s in samples]) for j in range(len(samples[0].bases[name]))]
+        per_pose = _exhaustive_maxima(stacks, B.unit_directions(k))
+        best, at = 0.0, int(np.argmax(per_pose))
+        for i in np.argsort(per_pose)[::-1][:B.POLISHED_POSES]:
+            for basis in samples[i].bases[name]:
+                val, _ = B.max_norm_over_unit(basis)
+                if val > best:
+                    best, at = val, int(i)
+        assert values[name] == pytest.approx(max(best, per_pose.max()), rel=1e-14), name
+        assert where[name] == {"t": samples[at].t, "offset": samples[at].offset.tolist()}, name
 
 
 def test_circle_trajectory_closed_form():

@@ -63,7 +63,7 @@ def check_gains_command(args) -> int:
         region_from_run=args.region_from_run, transient=args.transient, simulate=not args.no_simulate,
         simulate_selected=not args.no_simulate_selected,
     )
-    report = finite(check_gains(opts))
+    report = finite(check_gains(opts, progress=None))  # bars on stderr when it is a terminal
     if args.json:
         print(json.dumps(report, allow_nan=False))
     else:

@@ -25,6 +25,11 @@ What is sampled, per quantity:
   taken over a fixed set of directions (the nonzero points of {-1, 0, 1}^k up
   to sign) and then, at the few poses with the largest values, polished by
   alternating ascent (u -> top singular pair -> u), which never decreases it.
+  Only those few poses need their exact sampled maximum, so a (pose,
+  direction) pair is evaluated only if an upper bound of its value (the
+  Frobenius norm, then ``(sum sigma_i^4)^(1/4)``) reaches the values already
+  found (:func:`sampled_maxima`): the same poses, the same values, without an
+  SVD at every pair (364 directions a pose for a spatial task).
 - xi_tau (8), V_M and A_M (27): suprema over t in [0, horizon] of ``||tau_d||``,
   ``||dx_od||``, ``||ddx_od||`` on a dense uniform grid, polished by a bounded
   scalar maximisation around the best grid points.
@@ -47,9 +52,11 @@ computed; a level is accepted when no bound moved by more than ``tolerance``
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
-from collections.abc import Sequence
+import sys
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -134,13 +141,20 @@ def box_offsets(margins: np.ndarray, level: int) -> np.ndarray:
 
 def unit_directions(k: int) -> np.ndarray:
     """The nonzero points of {-1, 0, 1}^k up to sign, normalised (13 for k = 3)."""
+    return _unit_directions(k).copy()
+
+
+@functools.cache
+def _unit_directions(k: int) -> np.ndarray:
     out = []
     for point in itertools.product((-1, 0, 1), repeat=k):
         p = np.array(point, dtype=float)
         nz = np.flatnonzero(p)
         if nz.size and p[nz[0]] > 0:
             out.append(p / np.linalg.norm(p))
-    return np.array(out)
+    dirs = np.array(out)
+    dirs.setflags(write=False)  # cached: shared by every caller
+    return dirs
 
 
 def max_norm_over_unit(basis: np.ndarray, starts: np.ndarray | None = None, iterations: int = 100,
@@ -176,6 +190,77 @@ def max_norm_over_unit(basis: np.ndarray, starts: np.ndarray | None = None, iter
     return max(best_val, 0.0), best_u
 
 
+#: Relative slack on the upper bounds that prune (pose, direction) pairs in :func:`sampled_maxima`
+#: (far above their rounding error, so that no pair that could reach the threshold is skipped).
+PRUNE_SLACK = 1e-6
+#: Pairs evaluated at once by :func:`sampled_maxima` (bounds the memory of the gathered bases).
+_CHUNK = 8192
+
+
+def sampled_maxima(parts: Sequence[np.ndarray], dirs: np.ndarray, keep: int) -> np.ndarray:
+    """Per pose, ``max_j max_{u in dirs} ||sum_k u_k B_jk||_2`` where it matters: at the ``keep`` largest.
+
+    ``parts[j]`` is a stack of bases, (P, k, a, b), over the same P poses. The
+    result equals that maximum at every pose whose maximum is among the ``keep``
+    largest (so also at the largest); at every other pose it is a value the pose
+    attains (a lower bound of its maximum), and below the ``keep``-th largest
+    maximum. So the ``keep`` poses with the largest entries, their values and the
+    largest value are those of the exhaustive evaluation of all P x len(dirs)
+    matrices, up to the order in which floating point adds.
+
+    Without an SVD at every pair: with T the ``keep``-th largest of the values
+    found so far (first, each pose's value at its direction of largest Frobenius
+    norm), a pair is skipped when its Frobenius norm ``sqrt(u^T Phi u)``
+    (``Phi_kl = <B_k, B_l>``), or else its ``||X^T X||_F^(1/2) = (sum sigma_i^4)^(1/4)``,
+    is below T: both bound ``sigma_max(X)`` from above, and T never exceeds the
+    ``keep``-th largest maximum, so no pair that sets one of the ``keep`` largest is skipped.
+    """
+    stacks = [np.asarray(B, dtype=float) for B in parts]
+    P = stacks[0].shape[0]
+    dirs = np.asarray(dirs, dtype=float)
+    k = dirs.shape[1]
+    outer = (dirs[:, :, None] * dirs[:, None, :]).reshape(len(dirs), k * k)
+    best = np.zeros(P)
+    if P == 0:
+        return best
+    frob = []
+    for B in stacks:
+        flat = B.reshape(P, k, -1)
+        phi = (flat @ flat.transpose(0, 2, 1)).reshape(P, k * k)  # <B_k, B_l>_F
+        F = np.sqrt(np.maximum(phi @ outer.T, 0.0))  # (P, d): ||X(p, u)||_F >= sigma_max
+        frob.append(F)
+        u = np.argmax(F, axis=1)
+        best = np.maximum(best, _sigma_max(dirs[u], B))
+
+    def threshold() -> float:
+        return -np.inf if P <= keep else float(np.partition(best, P - keep)[P - keep])
+
+    for B, F in zip(stacks, frob):
+        T = threshold()
+        p_idx, u_idx = np.nonzero(F * (1.0 + PRUNE_SLACK) >= T)
+        order = np.argsort(-F[p_idx, u_idx], kind="stable")  # largest first: T rises soonest
+        p_idx, u_idx = p_idx[order], u_idx[order]
+        for start in range(0, p_idx.size, _CHUNK):
+            T = threshold()
+            pi, ui = p_idx[start:start + _CHUNK], u_idx[start:start + _CHUNK]
+            keep_f = F[pi, ui] * (1.0 + PRUNE_SLACK) >= T
+            if not keep_f.any():
+                break  # sorted: no later pair reaches T either
+            pi, ui = pi[keep_f], ui[keep_f]
+            X = np.einsum("nk,nkab->nab", dirs[ui], B[pi])
+            S = X.transpose(0, 2, 1) @ X if X.shape[1] >= X.shape[2] else X @ X.transpose(0, 2, 1)
+            schatten4 = np.sqrt(np.sqrt(np.einsum("nab,nab->n", S, S)))
+            sel = schatten4 * (1.0 + PRUNE_SLACK) >= T
+            if sel.any():
+                np.maximum.at(best, pi[sel], np.linalg.svd(X[sel], compute_uv=False)[:, 0])
+    return best
+
+
+def _sigma_max(u: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``sigma_max(sum_k u[p, k] B[p, k])`` for each p."""
+    return np.linalg.svd(np.einsum("pk,pkab->pab", u, B), compute_uv=False)[:, 0]
+
+
 @dataclass
 class _PoseSample:
     """What one sampled pose contributes: raw matrices (reduced in batches) and the velocity-linear bases."""
@@ -192,6 +277,7 @@ class _PoseSample:
     bases: dict[str, list[np.ndarray]]
     Gc0: np.ndarray  # G_o + sum A_i^T G_i (G_c without tau_d)
     AT: np.ndarray  # [A_1^T ... A_m^T], n x N, so that G_c = Gc0 - AT tau_d
+    polished: dict[str, list[float]] = field(default_factory=dict, repr=False)  # see _polished
 
 
 def pose_sample(system: CooperativeSystem, pose, q: Sequence[np.ndarray], t: float = 0.0,
@@ -351,7 +437,12 @@ class _Tube:
         except KinematicsError as exc:
             raise KinematicsError(f"bounds: the tube about x_od leaves the workspace at t = {t:.4g} s: {exc}") from None
 
-    def level(self, level: int) -> list[_PoseSample]:
+    def size(self, level: int) -> int:
+        """Poses sampled at ``level`` (those of the coarser levels included)."""
+        return self.times(level).size * box_offsets(self.margins, level).shape[0]
+
+    def level(self, level: int, on_pose: Callable[[], object] | None = None) -> list[_PoseSample]:
+        """Every pose of ``level`` (cached ones reused); ``on_pose()`` after each."""
         task = self.system.task
         times = self.times(level)
         offsets = box_offsets(self.margins, level)
@@ -372,6 +463,8 @@ class _Tube:
                         raise SingularityError(f"bounds: J_e is singular on the tube at t = {t:.4g} s") from None
                     self._cache[key] = sample
                 out.append(sample)
+                if on_pose is not None:
+                    on_pose()
         return out
 
 
@@ -403,21 +496,29 @@ def _reduce(samples: list[_PoseSample]) -> tuple[dict[str, float], dict[str, dic
         where[name] = {"t": samples[i].t, "offset": samples[i].offset.tolist()}
     for name in _LINEAR:
         k = samples[0].bases[name][0].shape[0]
-        dirs = unit_directions(k)
-        per_pose = np.zeros(len(samples))
-        for part in range(len(samples[0].bases[name])):
-            stack = np.array([s.bases[name][part] for s in samples])  # (P, k, a, b)
-            vals = np.linalg.svd(np.einsum("dk,pkab->pdab", dirs, stack), compute_uv=False)[..., 0].max(axis=1)
-            per_pose = np.maximum(per_pose, vals)
+        stacks = [np.array([s.bases[name][part] for s in samples])  # (P, k, a, b)
+                  for part in range(len(samples[0].bases[name]))]
+        per_pose = sampled_maxima(stacks, _unit_directions(k), POLISHED_POSES)
         best, at = 0.0, int(np.argmax(per_pose))
         for i in np.argsort(per_pose)[::-1][:POLISHED_POSES]:
-            for basis in samples[i].bases[name]:
-                val, _ = max_norm_over_unit(basis)
+            for val in _polished(samples[i], name):
                 if val > best:
                     best, at = val, int(i)
         values[name] = float(max(best, per_pose.max()))
         where[name] = {"t": samples[at].t, "offset": samples[at].offset.tolist()}
     return values, where
+
+
+def _polished(sample: _PoseSample, name: str) -> list[float]:
+    """:func:`max_norm_over_unit` of each of ``sample``'s bases of ``name``, computed once.
+
+    A finer level holds the coarser one's poses (the same cached samples), and the
+    poses polished at both levels are mostly the same.
+    """
+    vals = sample.polished.get(name)
+    if vals is None:
+        vals = sample.polished[name] = [max_norm_over_unit(basis)[0] for basis in sample.bases[name]]
+    return vals
 
 
 def _relative_change(a: float, b: float) -> float:
@@ -427,7 +528,7 @@ def _relative_change(a: float, b: float) -> float:
 
 def estimate_bounds(system: CooperativeSystem, trajectory: Trajectory, disturbance: Disturbance, region: Region,
                     q0, branches=None, base_intervals: int | None = None, tolerance: float = DEFAULT_TOLERANCE,
-                    max_level: int = 2) -> BoundsEstimate:
+                    max_level: int = 2, progress: bool | None = False) -> BoundsEstimate:
     """Estimate every bound of :class:`~cooppin.theory.conditions.Bounds` over ``region``.
 
     Args:
@@ -443,6 +544,8 @@ def estimate_bounds(system: CooperativeSystem, trajectory: Trajectory, disturban
         tolerance: Largest relative change of any bound accepted between levels.
         max_level: Finest level tried. For a planar task level 1 costs about 6 times
             level 0 and level 2 about 9 times level 1 (poses already sampled are reused).
+        progress: Show a tqdm bar of each level's poses on stderr (after 1 s of wall
+            time); None: when stderr is a terminal.
 
     Raises:
         KinematicsError: If the tube leaves an arm's workspace.
@@ -470,8 +573,15 @@ def estimate_bounds(system: CooperativeSystem, trajectory: Trajectory, disturban
     max_changes: list[float] = []
     converged = False
     for level in range(max_level + 1):
-        samples = tube.level(level)
-        values, where = _reduce(samples)
+        bar = _progress_bar(tube.size(level), level, progress)
+        try:
+            samples = tube.level(level, None if bar is None else bar.update)
+            if bar is not None:
+                bar.set_description(f"bounds, level {level}, reducing")
+            values, where = _reduce(samples)
+        finally:
+            if bar is not None:
+                bar.close()
         tv, tw = traj_sups(level)
         values.update(tv)
         where.update(tw)
@@ -513,6 +623,17 @@ def estimate_bounds(system: CooperativeSystem, trajectory: Trajectory, disturban
     }
     M = np.array([s.M_c for s in samples])
     return BoundsEstimate(bounds, extras, {k: where[k] for k in where}, sampling, region, M)
+
+
+def _progress_bar(total: int, level: int, progress: bool | None):
+    """A tqdm bar over ``total`` poses (as :meth:`cooppin.sim.loop.Simulation.run` shows one), or None."""
+    if progress is None:
+        progress = sys.stderr.isatty()
+    if not progress:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=f"bounds, level {level}", unit="pose", delay=1.0, leave=False)
 
 
 def _extras(system, trajectory, disturbance, region, b: Bounds, values, tube: _Tube, level: int) -> dict[str, float]:

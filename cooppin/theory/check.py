@@ -183,7 +183,7 @@ REGION_FROM_RUN_FACTOR = 1.1
 
 
 def simulate_case(args: GainCheckOptions, controller: str, duration: float, gains: Gains | None = None,
-                  table: dict | None = None):
+                  table: dict | None = None, progress: bool | None = False):
     """A run of step 5: the same scenario, case, initial state and controller.
 
     With ``gains``, the controller's kp, ki, kd are replaced by theirs (the rest of its gain
@@ -196,6 +196,7 @@ def simulate_case(args: GainCheckOptions, controller: str, duration: float, gain
         gains: Gains whose kp, ki, kd replace the controller's (None: its own).
         table: The controller's gain table in the scenario (not read: only kp, ki, kd are
             overridden, so the rest of the table stays as the scenario has it).
+        progress: Show the run's tqdm bar (None: when stderr is a terminal).
 
     Returns:
         (prepared run, result, summary) like :func:`cooppin.runner.simulate`.
@@ -205,7 +206,7 @@ def simulate_case(args: GainCheckOptions, controller: str, duration: float, gain
     overrides = {}
     if gains is not None:
         overrides = {f"controllers.{controller}.{key}": getattr(gains, key).tolist() for key in ("kp", "ki", "kd")}
-    return simulate(_options(args, controller, duration, overrides), progress=False)
+    return simulate(_options(args, controller, duration, overrides), progress=progress)
 
 
 def _options(args: GainCheckOptions, controller: str | None, duration: float | None, overrides: dict | None = None):
@@ -269,8 +270,14 @@ def region_covering(simulated, region: Region, factor: float = REGION_FROM_RUN_F
                   velocity_fraction=region.velocity_fraction, velocity_offset=region.velocity_offset)
 
 
-def check_gains(args: GainCheckOptions) -> dict:
-    """Everything the command reports, as one JSON-ready dict."""
+def check_gains(args: GainCheckOptions, progress: bool | None = False) -> dict:
+    """Everything the command reports, as one JSON-ready dict.
+
+    Args:
+        args: What to check, and how.
+        progress: Show tqdm bars on stderr while the bounds are sampled and the runs
+            simulated (each after 1 s of wall time); None: when stderr is a terminal.
+    """
     from cooppin.runner import prepare
     from cooppin.scenario import load_scenario
     from cooppin.theory.bounds import DEFAULT_TOLERANCE, Region, estimate_bounds
@@ -293,12 +300,12 @@ def check_gains(args: GainCheckOptions) -> dict:
     region = Region(horizon=duration, position_margin=args.position_margin, angle_margin=args.angle_margin)
     simulated = None
     if args.region_from_run and args.simulate:
-        simulated = simulate_case(args, name, duration)
+        simulated = simulate_case(args, name, duration, progress=progress)
         region = region_covering(simulated, region)
     clock["first_run"] = time.perf_counter()
 
     est = estimate_bounds(system, trajectory, disturbance, region, initial.q0, initial.branches,
-                          tolerance=DEFAULT_TOLERANCE)
+                          tolerance=DEFAULT_TOLERANCE, progress=progress)
     clock["bounds"] = time.perf_counter()
     bounds = est.bounds
     y0 = initial_y(system, trajectory, initial)
@@ -309,12 +316,12 @@ def check_gains(args: GainCheckOptions) -> dict:
     selection = gain_selection(bounds, gains, y0_norm)
     clock["conditions"] = time.perf_counter()
     if simulated is None and args.simulate:
-        simulated = simulate_case(args, name, duration)
+        simulated = simulate_case(args, name, duration, progress=progress)
     sim = None if simulated is None else simulation_check(simulated, region, ev.varpi, args.transient)
     common = selection["common_scale"]
     if sim is not None and args.simulate_selected and common["factor"] is not None:
         scaled = gains.scaled(common["factor"])
-        run2 = simulate_case(args, name, duration, scaled, sc.controllers.get(name))
+        run2 = simulate_case(args, name, duration, scaled, sc.controllers.get(name), progress=progress)
         common["simulation"] = simulation_check(run2, region, common["varpi"], args.transient)
     clock["simulation"] = time.perf_counter()
 
