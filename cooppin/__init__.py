@@ -11,21 +11,11 @@ The names below are the public API; a script needs ``from cooppin import ...`` o
     run, result, summary = simulate(RunOptions(case="2", controller="pid"), out="runs/pid")
 """
 
-from cooppin.control import (
-    ControlLaw,
-    Controller,
-    InternalForceLaw,
-    Kinematics,
-    NPIDController,
-    NPIDGains,
-    PIDController,
-    PIDGains,
-    Reference,
-    build_controller,
-    controller_class,
-    controller_names,
-    register_controller,
-)
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
 from cooppin.errors import (
     CoopPinError,
     InputError,
@@ -36,22 +26,98 @@ from cooppin.errors import (
     SingularityError,
     URDFError,
 )
-from cooppin.model import Arm, placement
-from cooppin.plants import PLANTS, FullOrderPlant, Plant, PlantOutput, ReducedPlant
-from cooppin.record import Record, check_record, load_record, performance_indices
-from cooppin.runner import PreparedRun, RunOptions, prepare, run_prepared, simulate
-from cooppin.scenario import Scenario, apply_overrides, load_scenario, scenario_from_dict, scenario_to_dict
-from cooppin.signals import Measurement
-from cooppin.sim.digital import DigitalControl
-from cooppin.sim.disturbances import Disturbance
-from cooppin.sim.integrators import IntegratorSpec
-from cooppin.sim.loop import RunResult, Simulation
-from cooppin.sim.trajectories import Trajectory
-from cooppin.study import StudyResult, StudySpec, load_spec, run_study, study_table
-from cooppin.system import CooperativeSystem, Grasp, GraspMap, Payload
-from cooppin.theory.sampled import force_loop_design, lowest_stable_rate, motion_loop_radius
 
 __version__ = "0.2.0"
+
+#: Where each public name is defined. The modules are imported on first access
+#: (PEP 562 ``__getattr__``), so ``import cooppin`` stays cheap: a run imports the
+#: integrator, scipy.integrate, the study and theory packages only when it uses them.
+_LAZY: dict[str, str] = {
+    "ControlLaw": "cooppin.control",
+    "Controller": "cooppin.control",
+    "InternalForceLaw": "cooppin.control",
+    "Kinematics": "cooppin.control",
+    "NPIDController": "cooppin.control",
+    "NPIDGains": "cooppin.control",
+    "PIDController": "cooppin.control",
+    "PIDGains": "cooppin.control",
+    "Reference": "cooppin.control",
+    "build_controller": "cooppin.control",
+    "controller_class": "cooppin.control",
+    "controller_names": "cooppin.control",
+    "register_controller": "cooppin.control",
+    "Arm": "cooppin.model",
+    "placement": "cooppin.model",
+    "PLANTS": "cooppin.plants",
+    "FullOrderPlant": "cooppin.plants",
+    "Plant": "cooppin.plants",
+    "PlantOutput": "cooppin.plants",
+    "ReducedPlant": "cooppin.plants",
+    "Record": "cooppin.record",
+    "check_record": "cooppin.record",
+    "load_record": "cooppin.record",
+    "performance_indices": "cooppin.record",
+    "PreparedRun": "cooppin.runner",
+    "RunOptions": "cooppin.runner",
+    "prepare": "cooppin.runner",
+    "run_prepared": "cooppin.runner",
+    "simulate": "cooppin.runner",
+    "Scenario": "cooppin.scenario",
+    "apply_overrides": "cooppin.scenario",
+    "load_scenario": "cooppin.scenario",
+    "scenario_from_dict": "cooppin.scenario",
+    "scenario_to_dict": "cooppin.scenario",
+    "Measurement": "cooppin.signals",
+    "DigitalControl": "cooppin.sim.digital",
+    "Disturbance": "cooppin.sim.disturbances",
+    "IntegratorSpec": "cooppin.sim.integrators",
+    "RunResult": "cooppin.sim.loop",
+    "Simulation": "cooppin.sim.loop",
+    "Trajectory": "cooppin.sim.trajectories",
+    "StudyResult": "cooppin.study",
+    "StudySpec": "cooppin.study",
+    "load_spec": "cooppin.study",
+    "run_study": "cooppin.study",
+    "study_table": "cooppin.study",
+    "CooperativeSystem": "cooppin.system",
+    "Grasp": "cooppin.system",
+    "GraspMap": "cooppin.system",
+    "Payload": "cooppin.system",
+    "force_loop_design": "cooppin.theory.sampled",
+    "lowest_stable_rate": "cooppin.theory.sampled",
+    "motion_loop_radius": "cooppin.theory.sampled",
+}
+
+if TYPE_CHECKING:  # what type checkers and the API page see; at run time, __getattr__ below
+    from cooppin.control import (
+        ControlLaw,
+        Controller,
+        InternalForceLaw,
+        Kinematics,
+        NPIDController,
+        NPIDGains,
+        PIDController,
+        PIDGains,
+        Reference,
+        build_controller,
+        controller_class,
+        controller_names,
+        register_controller,
+    )
+    from cooppin.model import Arm, placement
+    from cooppin.plants import PLANTS, FullOrderPlant, Plant, PlantOutput, ReducedPlant
+    from cooppin.record import Record, check_record, load_record, performance_indices
+    from cooppin.runner import PreparedRun, RunOptions, prepare, run_prepared, simulate
+    from cooppin.scenario import Scenario, apply_overrides, load_scenario, scenario_from_dict, scenario_to_dict
+    from cooppin.signals import Measurement
+    from cooppin.sim.digital import DigitalControl
+    from cooppin.sim.disturbances import Disturbance
+    from cooppin.sim.integrators import IntegratorSpec
+    from cooppin.sim.loop import RunResult, Simulation
+    from cooppin.sim.trajectories import Trajectory
+    from cooppin.study import StudyResult, StudySpec, load_spec, run_study, study_table
+    from cooppin.system import CooperativeSystem, Grasp, GraspMap, Payload
+    from cooppin.theory.sampled import force_loop_design, lowest_stable_rate, motion_loop_radius
 
 __all__ = [
     "PLANTS",
@@ -117,3 +183,18 @@ __all__ = [
     "simulate",
     "study_table",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """Import the module that defines the public ``name`` on first access (PEP 562)."""
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'cooppin' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # later accesses are plain attribute lookups
+    return value
+
+
+def __dir__() -> list[str]:
+    """The module's names with every public one, loaded or not."""
+    return sorted(set(globals()) | set(__all__))

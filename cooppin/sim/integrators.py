@@ -25,6 +25,12 @@ Tightening the default 10x changes every metric by less than 0.01 %
 
 Integration runs step by step so that a run that must stop (non-finite
 state, singular configuration, IK failure) keeps every sample logged before.
+
+scipy.integrate is imported when a run first asks for an adaptive solver
+(:func:`solver_class`), not with this module: it takes about 0.23 s here after
+numpy, scipy.linalg and Pinocchio (its ``__init__`` imports scipy.special,
+scipy.sparse and scipy.optimize, and every solver module is inside it), which
+``import cooppin``, ``--help`` and a run with ``rk4`` do not need.
 """
 
 from __future__ import annotations
@@ -34,7 +40,6 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
-from scipy import integrate as sci
 
 from cooppin.errors import OptionError, SimulationError
 
@@ -42,7 +47,8 @@ from cooppin.errors import OptionError, SimulationError
 #: simulated second (the default run needs about 350 per second; RK4 at 0.1 ms, 40,000).
 MAX_EVALUATIONS_PER_SECOND = 200_000
 
-ADAPTIVE = {"lsoda": sci.LSODA, "radau": sci.Radau, "bdf": sci.BDF, "rk45": sci.RK45, "dop853": sci.DOP853}
+#: The adaptive methods: name -> the scipy.integrate solver class (:func:`solver_class`).
+ADAPTIVE = {"lsoda": "LSODA", "radau": "Radau", "bdf": "BDF", "rk45": "RK45", "dop853": "DOP853"}
 METHODS = tuple(ADAPTIVE) + ("rk4",)
 #: The methods that use a Jacobian (given to them when the loop can compute one cheaply).
 IMPLICIT = ("lsoda", "radau", "bdf")
@@ -94,6 +100,13 @@ class IntegrationStats:
     jacobian_states: int = 0  # states evaluated for those Jacobians
 
 
+def solver_class(method: str) -> type:
+    """The scipy.integrate ``OdeSolver`` class of the adaptive ``method`` (imports scipy.integrate)."""
+    from scipy import integrate  # the whole package: its submodules cannot be imported without it
+
+    return getattr(integrate, ADAPTIVE[method])
+
+
 class Counted:
     """Wrap a right-hand side to count its evaluations, and stop a runaway integration."""
 
@@ -140,7 +153,7 @@ def integrate(
         if spec.method == "rk4":
             _rk4(counted, y0, duration, spec.step, samples, on_sample, stats, on_progress)
             return stats
-        cls = ADAPTIVE[spec.method]
+        cls = solver_class(spec.method)
         kwargs: dict[str, Any] = {"rtol": spec.rtol, "atol": spec.atol}
         if spec.step > 0:
             kwargs["max_step"] = spec.step
