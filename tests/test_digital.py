@@ -147,6 +147,15 @@ def test_same_seed_same_record_other_seed_other_record(tmp_path):
     assert gap.max() <= step / 2 + 1e-12 and gap.max() > 0
 
 
+def test_noise_preset_velocity_filter_follows_slow_rates():
+    # 200 Hz, or 0.4 x the rate below 500 Hz (a cutoff must be below half the rate)
+    for rate, cutoff in ((100.0, 40.0), (200.0, 80.0), (500.0, 200.0), (10000.0, 200.0)):
+        spec = DigitalControl.from_dict({"rate_hz": rate, "noise": True})
+        assert spec.velocity_cutoff_hz == pytest.approx(cutoff) and spec.velocity == "filter"
+    explicit = DigitalControl.from_dict({"rate_hz": 1000.0, "noise": True, "velocity": "difference"})
+    assert explicit.velocity == "difference"  # what a scenario sets is kept
+
+
 # ------------------------------------------------------------------ sensors against closed forms
 @pytest.fixture(scope="module")
 def system():

@@ -134,15 +134,18 @@ def test_bad_option_is_one_line_exit_2(tmp_path, args, needle):
     assert not (tmp_path / "out" / "rate.csv").exists()
 
 
-def test_noise_preset_is_refused_below_its_velocity_filter():
-    """The preset's 200 Hz velocity filter needs a rate above 400 Hz: those pairs are listed, not run."""
+def test_a_pair_the_sensor_model_refuses_is_listed_not_run():
+    """A filter cutoff at or above half a rate of the grid: those pairs are listed with the reason, not run."""
+    import dataclasses
+
     from cooppin.study import load_spec
     from cooppin.study.rate import _plan
 
     spec = load_spec("rate")
+    spec = dataclasses.replace(spec, overrides={**spec.overrides, "control.ft_cutoff_hz": 150.0})
     plan = _plan(spec, "2", [200.0, 500.0], [False, True])
-    assert set(plan.refused) == {(True, 200.0)}
-    assert "velocity_cutoff_hz" in plan.refused[(True, 200.0)]
+    assert set(plan.refused) == {(False, 200.0), (True, 200.0)}
+    assert "ft_cutoff_hz" in plan.refused[(True, 200.0)]
     folders = {sub: s for sub, s, _ in plan.studies}
     assert set(folders) == {"case2/noise-off", "case2/noise-on", "case2/continuous"}
     on = {f.name: f.values for f in folders["case2/noise-on"].factors}

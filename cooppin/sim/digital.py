@@ -49,8 +49,9 @@ VELOCITY_ESTIMATES = ("exact", "difference", "filter")
 #: Internal-force feedback in a sampled loop (docs/digital.md).
 FORCE_LAWS = ("direct", "integral")
 #: The ``--noise`` preset: sensors typical of a lab arm, used where a scenario names none.
-#: A 17-bit absolute encoder (4.8e-5 rad), velocity from the filtered difference at 200 Hz,
-#: a six-axis wrist sensor with 0.5 N and 0.02 N m of noise per sample.
+#: A 17-bit absolute encoder (4.8e-5 rad), velocity from the filtered difference at 200 Hz
+#: (at most :data:`PRESET_VELOCITY_CUTOFF_FRACTION` of the control rate, so that slow
+#: controllers can have it too), a six-axis wrist sensor with 0.5 N and 0.02 N m of noise per sample.
 NOISE_PRESET: dict[str, Any] = {
     "encoder_counts_per_rev": 2**17,
     "velocity": "filter",
@@ -58,6 +59,8 @@ NOISE_PRESET: dict[str, Any] = {
     "ft_force_std": 0.5,
     "ft_torque_std": 0.02,
 }
+#: The preset's velocity cutoff is at most this fraction of the control rate (below Nyquist's 0.5).
+PRESET_VELOCITY_CUTOFF_FRACTION = 0.4
 #: Highest control rate [Hz] and longest delay [samples] accepted.
 MAX_RATE_HZ = 1e6
 MAX_DELAY = 1000
@@ -204,7 +207,9 @@ class DigitalControl:
         defaults = DigitalControl()
         if explicit is None:
             explicit = {k for k in NOISE_PRESET if getattr(self, k) != getattr(defaults, k)}
-        return replace(self, **{k: v for k, v in NOISE_PRESET.items() if k not in explicit})
+        preset = dict(NOISE_PRESET)
+        preset["velocity_cutoff_hz"] = min(preset["velocity_cutoff_hz"], PRESET_VELOCITY_CUTOFF_FRACTION * self.rate_hz)
+        return replace(self, **{k: v for k, v in preset.items() if k not in explicit})
 
     def torque_limits(self, system: CooperativeSystem) -> np.ndarray | None:
         """The N joint torque limits [N m or N], or None when unlimited.

@@ -199,7 +199,7 @@ def build_points(spec: StudySpec) -> list[Point]:
 def _culprit(spec: StudySpec, base, values: tuple, sample: int) -> ScenarioError:
     """The error of the first factor that alone makes the scenario refuse this sample."""
     for factor, value in zip(spec.factors, values):
-        one = dataclasses.replace(spec, overrides={}, truth={}, factors=(factor,))
+        one = dataclasses.replace(spec, factors=(factor,))  # on the spec's own overrides: they make the base
         overrides, truth = sample_options(one, (value,))
         try:
             scenario = resolve(base, overrides, truth)

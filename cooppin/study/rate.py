@@ -8,9 +8,9 @@ controller and case. Folders, under ``OUT``:
 
 - ``case{k}/noise-off/``, ``case{k}/noise-on/``: the sampled points of case k,
   one ordinary study each (``cooppin sweep-report`` reads them); a
-  (rate, noise) pair that the sensor model refuses (the noise preset's 200 Hz
-  velocity filter needs a rate above 400 Hz) is not run and is listed as
-  ``refused`` with the reason;
+  (rate, noise) pair that the sensor model refuses (a filter cutoff given at
+  or above half a rate of the grid) is not run and is listed as ``refused``
+  with the reason;
 - ``case{k}/continuous/``: one point per controller, the spec's run without
   its ``control.*`` overrides (``control.torque_limit`` kept: it applies to
   the continuous loop too);
