@@ -77,6 +77,7 @@ _LAZY: dict[str, str] = {
     "StudyResult": "cooppin.study",
     "StudySpec": "cooppin.study",
     "load_spec": "cooppin.study",
+    "rate_study": "cooppin.study",
     "run_study": "cooppin.study",
     "study_table": "cooppin.study",
     "CooperativeSystem": "cooppin.system",
@@ -115,7 +116,7 @@ if TYPE_CHECKING:  # what type checkers and the API page see; at run time, __get
     from cooppin.sim.integrators import IntegratorSpec
     from cooppin.sim.loop import RunResult, Simulation
     from cooppin.sim.trajectories import Trajectory
-    from cooppin.study import StudyResult, StudySpec, load_spec, run_study, study_table
+    from cooppin.study import StudyResult, StudySpec, load_spec, rate_study, run_study, study_table
     from cooppin.system import CooperativeSystem, Grasp, GraspMap, Payload
     from cooppin.theory.sampled import force_loop_design, lowest_stable_rate, motion_loop_radius
 
@@ -175,6 +176,7 @@ __all__ = [
     "performance_indices",
     "placement",
     "prepare",
+    "rate_study",
     "register_controller",
     "run_prepared",
     "run_study",
