@@ -75,13 +75,15 @@ def unpack(z: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
     return weights, z[start:]
 
 
-def test_chebyshev_recurrence_matches_numpy():
-    x = np.random.default_rng(1).uniform(-1.0, 1.0, 50)
+def test_chebyshev_basis_matches_numpy():
+    """T_k = cos(k arccos x) against numpy's Chebyshev series, on [-1, 1] ends included, and on a batch."""
+    x = np.concatenate([np.random.default_rng(1).uniform(-1.0, 1.0, 50), [-1.0, 0.0, 1.0]])
     for degree in (0, 1, 2, 6, 11):
         T = ChebyshevBasis(degree)(x)
         assert T.shape == (x.size, degree + 1)
         for k in range(degree + 1):
             assert_allclose(T[:, k], chebyshev.chebval(x, np.eye(degree + 1)[k]), rtol=0, atol=1e-12)
+        assert_allclose(ChebyshevBasis(degree)(x.reshape(1, -1))[0], T, rtol=0, atol=0)
 
 
 def test_dimensions_are_the_papers(kin, paper_setup):

@@ -97,12 +97,16 @@ def test_batched_law_and_rate_equal_each_row(kin, paper_setup, nondefault, share
 
 
 def test_batched_weights_are_views_of_z(kin):
-    """The weights of a batch are views of z, each row those of its own state."""
+    """The weights of a batch, one by one and stacked, are views of z (the rate (97) is written
+    into the stacked view in place), each row those of its own state."""
     ctrl = CNNController(kin)
     z = np.arange(3 * ctrl.state_dim, dtype=float).reshape(3, -1)
+    stacked = ctrl.layout.stacked_weights(z)
+    assert stacked.shape == (3, 444, kin.N) and np.shares_memory(stacked, z)
     for name, view in ctrl.layout.weights(z).items():
         assert view.shape == (3, ctrl.layout.rows[name], kin.N) and np.shares_memory(view, z)
         assert_allclose(view[1], ctrl.layout.weights(z[1])[name], rtol=0, atol=0, err_msg=name)
+        assert_allclose(view, stacked[:, ctrl.layout.row_slices[name]], rtol=0, atol=0, err_msg=name)
 
 
 @pytest.mark.parametrize("plant", ["full", "reduced"])

@@ -99,9 +99,17 @@ DEFAULT_SIGMA_TAU = LEAK_RATE * DEFAULT_Q_TAU
 
 
 class ChebyshevBasis:
-    """Chebyshev polynomials of the first kind T_0..T_p, by their recurrence.
+    """Chebyshev polynomials of the first kind T_0..T_p on [-1, 1], as ``T_k(cos t) = cos(k t)``.
 
-    T_0 = 1, T_1 = x, T_(k+1) = 2 x T_k - T_(k-1).
+    T_k(x) = cos(k arccos x), the same polynomials as the recurrence T_0 = 1,
+    T_1 = x, T_(k+1) = 2 x T_k - T_(k-1) (to about k^2 machine epsilons). A
+    measured speed reason: the closed form is three numpy calls where the
+    recurrence is 3 (p - 1), and on one state the cost is per-call overhead:
+    for the 12 inputs of one evaluation (6 angles, 6 rates), 3.3 us against
+    13 us. On batches it is the other way round (a batch of 40 logged samples:
+    47 us against 28 us; a Jacobian's 2,693 states: 6.3 ms against 0.6 ms), but
+    the integrator chosen (:attr:`CNNController.preferred_integrator`) makes
+    ~7,500 one-state evaluations, 31 sample batches and no Jacobian in a 6 s run.
 
     Args:
         degree: The highest degree p (>= 0).
@@ -111,6 +119,7 @@ class ChebyshevBasis:
         if degree < 0:
             raise OptionError(f"Chebyshev degree must be >= 0, got {degree}")
         self.degree = int(degree)
+        self._k = np.arange(self.degree + 1, dtype=float)
 
     @property
     def size(self) -> int:
@@ -118,18 +127,11 @@ class ChebyshevBasis:
         return self.degree + 1
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        """T_k(x) for every input (in [-1, 1]), on a new last axis: ``x.shape + (p + 1,)``.
+        """T_k(x) for every input x in [-1, 1] (NaN outside), on a new last axis: ``x.shape + (p + 1,)``.
 
         For a vector x, row j is [T_0..T_p](x_j); a batch (B x len) gives B such blocks.
         """
-        x = np.asarray(x, dtype=float)
-        out = np.empty(x.shape + (self.size,))
-        out[..., 0] = 1.0
-        if self.degree >= 1:
-            out[..., 1] = x
-        for k in range(1, self.degree):
-            out[..., k + 1] = 2.0 * x * out[..., k] - out[..., k - 1]
-        return out
+        return np.cos(np.arccos(np.asarray(x, dtype=float))[..., None] * self._k)
 
 
 class FunctionalLinkFeatures:
@@ -146,31 +148,41 @@ class FunctionalLinkFeatures:
         self.angle_scale = np.asarray(angle_scale, dtype=float)
         self.velocity_scale = np.asarray(velocity_scale, dtype=float)
         self.joints = self.angle_scale.size
-        self._angle_basis = ChebyshevBasis(order)
-        self._velocity_basis = ChebyshevBasis(order - 1)
+        self.order = int(order)
+        self._basis = ChebyshevBasis(order)  # T_0..T_p; the velocity terms are its first p columns
+        self._scales = np.concatenate([self.angle_scale, self.velocity_scale])
 
     @property
     def angle_size(self) -> int:
         """Length of phi_q: N (p + 1) (42 for the paper)."""
-        return self.joints * self._angle_basis.size
+        return self.joints * (self.order + 1)
 
     @property
     def coriolis_size(self) -> int:
         """Length of phi_c: N (2p + 1) (78 for the paper)."""
-        return self.angle_size + self.joints * self._velocity_basis.size
+        return self.angle_size + self.joints * self.order
+
+    def terms(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(phi_q, phi_c) at q, dq (B x len each for a batch).
+
+        phi_q = [T_0..T_p](tanh(q_j / angle_scale_j)), joint by joint: Z_G, Z_tau and the
+        block of Z_M; phi_c = [phi_q, [T_0..T_(p-1)](tanh(dq_j / velocity_scale_j))], the
+        block of Z_C. One pass over the 2N inputs (half the numpy calls of two).
+        """
+        x = np.tanh(np.concatenate([q, dq], axis=-1) / self._scales)
+        T = self._basis(x)  # (..., 2N, p + 1)
+        batch, N = x.shape[:-1], self.joints
+        phi_q = T[..., :N, :].reshape(batch + (-1,))
+        return phi_q, np.concatenate([phi_q, T[..., N:, : self.order].reshape(batch + (-1,))], axis=-1)
 
     def angle_terms(self, q: np.ndarray) -> np.ndarray:
-        """phi_q = [T_0..T_p](tanh(q_j / angle_scale_j)), joint by joint; also Z_G and Z_tau (B x len for a batch)."""
-        q = np.asarray(q)
-        return self._angle_basis(np.tanh(q / self.angle_scale)).reshape(q.shape[:-1] + (-1,))
+        """phi_q at q (see :meth:`terms`)."""
+        q = np.asarray(q, dtype=float)
+        return self.terms(q, np.zeros_like(q))[0]
 
-    def coriolis_terms(self, q: np.ndarray, dq: np.ndarray, phi_q: np.ndarray | None = None) -> np.ndarray:
-        """phi_c = [phi_q, [T_0..T_(p-1)](tanh(dq_j / velocity_scale_j))], one block of Z_C (B x len for a batch)."""
-        if phi_q is None:
-            phi_q = self.angle_terms(q)
-        dq = np.asarray(dq)
-        vel = self._velocity_basis(np.tanh(dq / self.velocity_scale)).reshape(dq.shape[:-1] + (-1,))
-        return np.concatenate([phi_q, vel], axis=-1)
+    def coriolis_terms(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """phi_c at q, dq (see :meth:`terms`)."""
+        return self.terms(np.asarray(q, dtype=float), np.asarray(dq, dtype=float))[1]
 
     def block_diagonal(self, phi: np.ndarray) -> np.ndarray:
         """blockdiag(phi, ..., phi) with n blocks: Z_M from phi_q, Z_C from phi_c (n len(phi) x n).
@@ -191,7 +203,9 @@ class FunctionalLinkFeatures:
 class WeightLayout:
     """Where W_M, W_C, W_G, W_tau and the force integral sit in the controller state z.
 
-    Each W is (basis length x N), stored row by row; the force integral (mn) comes last.
+    Each W is (basis length x N), stored row by row, one after the other, so
+    that together they are the stacked weights [W_M; W_C; W_G; W_tau]
+    (444 x N for the paper); the force integral (mn) comes last.
     """
 
     NAMES = ("M", "C", "G", "tau")
@@ -201,12 +215,14 @@ class WeightLayout:
                      "G": features.angle_size, "tau": features.angle_size}
         self.N = int(N)
         self.slices: dict[str, slice] = {}  # in z: W_* row by row
-        self.row_slices: dict[str, slice] = {}  # in the stacked regressor [Z_M dv, Z_C v, Z_G, Z_tau]
+        self.row_slices: dict[str, slice] = {}  # in the stacked weights [W_M; W_C; W_G; W_tau] and regressor
         row = 0
         for name in self.NAMES:
             self.row_slices[name] = slice(row, row + self.rows[name])
             row += self.rows[name]
             self.slices[name] = slice(self.row_slices[name].start * self.N, row * self.N)
+        #: Rows of the stacked weights (444 for the paper).
+        self.total_rows = row
         self.force = slice(row * self.N, row * self.N + int(wrenches))
         self.size = self.force.stop
 
@@ -214,6 +230,14 @@ class WeightLayout:
         """Views W_M, W_C, W_G, W_tau of z, each (rows x N) (B x rows x N for a batch B x size)."""
         batch = z.shape[:-1]
         return {k: z[..., self.slices[k]].reshape(batch + (self.rows[k], self.N)) for k in self.NAMES}
+
+    def stacked_weights(self, z: np.ndarray) -> np.ndarray:
+        """[W_M; W_C; W_G; W_tau] in z (total_rows x N; B x total_rows x N for a batch).
+
+        A view of z whenever z's last axis is contiguous (always for a C-ordered z, as the
+        loop's states are), so that what is written into it lands in z.
+        """
+        return z[..., : self.force.start].reshape(z.shape[:-1] + (self.total_rows, self.N))
 
     def force_integral(self, z: np.ndarray) -> np.ndarray:
         """View of int_0^t (F_Id - F_I) dt in z (mn; B x mn for a batch) [N s, N m s]."""
@@ -341,7 +365,9 @@ class CNNSignals:
         JT: J_e^T = blockdiag(J_ei^T) (N x mn).
         J_o: The grasp matrix (10) (mn x n).
         P: (J_o^T)^+ (12) (mn x n).
-        regressor: [Z_M dv, Z_C v, Z_G, Z_tau] end to end (444 for the paper).
+        projector: The null-space projector of (13), I - P J_o^T (mn x mn): F_I = projector F_e.
+        regressor: [Z_M dv, Z_C v, Z_G, Z_tau] end to end (444 for the paper), the
+            regressor of the stacked weights [W_M; W_C; W_G; W_tau].
         rows: Where each of the four sits in ``regressor`` (:attr:`WeightLayout.row_slices`).
     """
 
@@ -354,6 +380,7 @@ class CNNSignals:
     JT: np.ndarray
     J_o: np.ndarray
     P: np.ndarray
+    projector: np.ndarray
     regressor: np.ndarray
     rows: dict[str, slice]
 
@@ -376,13 +403,29 @@ class CNNController(Controller):
     """
 
     name = "cnn"
-    #: Chosen by measurement (defaults, 6 s, full-order plant): on both cases ISE,
-    #: IAE and ITAE differ from rtol 1e-7 / atol 1e-9 by < 1e-5 (relative) at a
-    #: third of its evaluations; rtol 1e-5 costs 1.4 times more for nothing. The
-    #: error norm is an RMS over the whole state, ~2700 weights included, which
-    #: is why the reference comparison, not the tolerance, is the evidence.
-    #: Implicit solvers are out of reach: a finite-difference Jacobian of this
-    #: state costs ~2700 evaluations.
+    #: Chosen by measurement (defaults, 6 s, full-order plant, Case 2 unless said):
+    #: worst relative error of ISE, IAE, ITAE against DOP853 at rtol = atol = 1e-10
+    #: (within 3e-11 of 1e-11), and the wall time of a run on the project's 2-core
+    #: machine (the implicit ones measured under load: bdf took 249 s of CPU):
+    #:
+    #:     method  rtol  atol  evaluations                   worst error           wall
+    #:     dop853  1e-4  1e-6  7562                          1.3e-6 (Case 1 2.6e-6)  2.1 s  <- chosen
+    #:     dop853  1e-5  1e-7  10763                         1.2e-7                  1.4 x
+    #:     dop853  1e-4  1e-5  6506                          2.1e-6, three_arms 6.9e-4
+    #:     dop853  1e-3  1e-5  5402                          1.2e-5, Case 1 3.3e-4
+    #:     rk45    1e-4  1e-6  6668                          2.4e-4
+    #:     lsoda   1e-6  1e-6  1502 + 64 Jacobians           3.0e-5                  320 s
+    #:     lsoda   1e-4  1e-6  1604 + 85 Jacobians           1.4e-4                  294 s
+    #:     bdf     1e-4  1e-6  1976 + 158 Jacobians          5.3e-4                  419 s
+    #:
+    #: The implicit methods get the loop's batched Jacobian (the controller takes
+    #: batches), but each is a batch of 2,693 states (0.15 s) and every
+    #: factorization of the 2,692 x 2,692 iteration matrix costs ~0.7 s (LAPACK;
+    #: LSODA's own LINPACK is slower): fewer evaluations, 100 times the time. With
+    #: three arms (three_arms.toml) the chosen tolerances give 7e-5, and atol 1e-5
+    #: already 7e-4: the tracking errors there are ten times smaller. The error
+    #: norm is an RMS over the whole state, ~2700 weights included, which is why
+    #: the reference comparison, not the tolerance, is the evidence.
     preferred_integrator = {"method": "dop853", "rtol": 1e-4, "atol": 1e-6}
 
     def __init__(self, kinematics: Kinematics, params: CNNParameters | None = None):
@@ -392,8 +435,13 @@ class CNNController(Controller):
         p = self.params
         self.features = FunctionalLinkFeatures(kinematics.n, p.angle_scale, p.velocity_scale, p.order)
         self.layout = WeightLayout(self.features, kinematics.N, kinematics.m * kinematics.n)
-        self._q_inv = {"M": 1.0 / p.q_m, "C": 1.0 / p.q_c, "G": 1.0 / p.q_g, "tau": 1.0 / p.q_tau}
-        self._sigma = {"M": p.sigma_m, "C": p.sigma_c, "G": p.sigma_g, "tau": p.sigma_tau}
+        # (97) for the stacked weights: dW = -Q^-1 (Z d^T + sigma W) = (-Q^-1 Z) d^T + (-Q^-1 sigma) W,
+        # Q^-1 and sigma one value per row.
+        q_inv = np.concatenate([1.0 / p.q_m, 1.0 / p.q_c, 1.0 / p.q_g, 1.0 / p.q_tau])
+        sigma = np.concatenate([np.full(self.layout.rows[k], s) for k, s in
+                                zip(WeightLayout.NAMES, (p.sigma_m, p.sigma_c, p.sigma_g, p.sigma_tau))])
+        self._rate = -q_inv  # multiplies the regressor
+        self._leak = (-q_inv * sigma)[:, None]  # multiplies the weights
         self._cache: tuple | None = None
 
     @classmethod
@@ -419,19 +467,17 @@ class CNNController(Controller):
         s = de + p.lam * e
         v = ref.dx - p.lam * e
         dv = ref.ddx - p.lam * de
-        J_o, P, _ = kin.grasps.force_matrices(meas.pose)  # J_o (10), (J_o^T)^+ (12), shared with the plant
+        J_o, P, projector = kin.grasps.force_matrices(meas.pose)  # J_o (10), (J_o^T)^+ (12), N (13)
         JT = transpose(kin.joint_jacobian(meas.q))  # J_e^T = blockdiag(J_ei^T)
         Lambda_phi = JT @ P
-        f = self.features
-        phi_q = f.angle_terms(meas.q)
-        phi_c = f.coriolis_terms(meas.q, meas.dq, phi_q)
+        phi_q, phi_c = self.features.terms(meas.q, meas.dq)
         # Z @ w for Z = blockdiag(phi, ..., phi) is kron(w, phi), written as an outer product (faster).
         batch = phi_q.shape[:-1]
         regressor = np.concatenate([(dv[..., :, None] * phi_q[..., None, :]).reshape(batch + (-1,)),
                                     (v[..., :, None] * phi_c[..., None, :]).reshape(batch + (-1,)), phi_q, phi_q],
                                    axis=-1)
         return CNNSignals(e=e, de=de, s=s, v=v, dv=dv, Lambda_phi=Lambda_phi, JT=JT, J_o=J_o, P=P,
-                          regressor=regressor, rows=self.layout.row_slices)
+                          projector=projector, regressor=regressor, rows=self.layout.row_slices)
 
     def _signals_cached(self, meas: Measurement, ref: Reference) -> CNNSignals:
         """:meth:`signals`, reused when called again with the very same measurement and reference objects.
@@ -447,29 +493,29 @@ class CNNController(Controller):
         return sig
 
     def law(self, meas: Measurement, ref: Reference, z: np.ndarray) -> ControlLaw:
-        """Eq. (94): the torque, with the internal-force term from the integral in z (no force_gain)."""
+        """Eq. (94): the torque, with the internal-force term from the integral in z (no force_gain).
+
+        ``tau = W^T Z + J_e^T (F_Id + K_I int (F_Id - F_I) - (J_o^T)^+ K_D s)`` with the stacked
+        weights and regressor (``Lambda_phi K_D s = J_e^T (J_o^T)^+ K_D s``).
+        """
         sig = self._signals_cached(meas, ref)
-        W = self.layout.weights(z)
-        regressors = sig.regressors
-        tau = sum(mv(transpose(W[k]), regressors[k]) for k in WeightLayout.NAMES)
-        tau = tau - mv(sig.Lambda_phi, self.params.kd * sig.s)
-        tau = tau + mv(sig.JT, ref.F_Id + self.params.force_ki * self.layout.force_integral(z))
+        p = self.params
+        wrench = ref.F_Id + p.force_ki * self.layout.force_integral(z) - mv(sig.P, p.kd * sig.s)
+        tau = mv(transpose(self.layout.stacked_weights(z)), sig.regressor) + mv(sig.JT, wrench)
         return ControlLaw(tau_free=tau, force_gain=None)
 
     def state_derivative(self, meas: Measurement, ref: Reference, z: np.ndarray, F_e: np.ndarray) -> np.ndarray:
         """Eq. (97) for the weights and F_Id - F_I for the force integral (F_I from the measured F_e, (13))."""
         sig = self._signals_cached(meas, ref)
-        W = self.layout.weights(z)
-        regressors = sig.regressors
-        direction = mv(sig.Lambda_phi, sig.s)[..., None, :]  # Lambda_phi s: Z s^T Lambda_phi^T = outer(Z, Lambda_phi s)
+        layout = self.layout
+        direction = mv(sig.Lambda_phi, sig.s)  # Lambda_phi s, so Z s^T Lambda_phi^T = outer(Z, Lambda_phi s)
         out = np.empty(np.shape(z))
-        for k in WeightLayout.NAMES:
-            dW = -self._q_inv[k][:, None] * (regressors[k][..., :, None] * direction + self._sigma[k] * W[k])
-            out[..., self.layout.slices[k]] = dW.reshape(dW.shape[:-2] + (-1,))
-        # F_I = F_e - (J_o^T)^+ J_o^T F_e, eqs. (12)-(13): GraspMap.split without its conditioning
-        # check, which the loop makes at every logged sample (and which costs more than this law).
-        F_I = F_e - mv(sig.P, mv(transpose(sig.J_o), F_e))
-        out[..., self.layout.force] = ref.F_Id - F_I
+        dW = layout.stacked_weights(out)  # a view of the new out: (97) is written in place
+        np.multiply(self._leak, layout.stacked_weights(z), out=dW)
+        dW += (self._rate * sig.regressor)[..., :, None] * direction[..., None, :]
+        # F_I = N F_e, eq. (13): GraspMap.split without its conditioning check, which the loop
+        # makes at every logged sample (and which costs more than this law).
+        out[..., layout.force] = ref.F_Id - mv(sig.projector, F_e)
         return out
 
     def parameters(self) -> dict[str, list]:
