@@ -256,10 +256,14 @@ def test_a_bad_sample_in_a_batch_stops_at_its_own_time(tmp_path):
 
 
 def test_batching_is_off_where_it_does_not_apply():
-    """The CNN (2,670 states: weights and a force integral; an explicit integrator) is called once
-    per state of the plant's batches, and says so; the spatial scenarios evaluate one state at a time."""
+    """A controller without supports_batch (a user's, by default) is called once per state of the
+    plant's batches, and the run says so; the CNN batches; the spatial scenarios evaluate one state
+    at a time."""
     cnn = prepare(RunOptions(controller="cnn", duration=0.1)).simulation
-    assert cnn.batched and "controller 'cnn' evaluated per state" in cnn.batching
+    assert cnn.batched and cnn.batching == "vectorised: plant and controller"
+    run = prepare(RunOptions(controller="pid", duration=0.1))
+    run.controller.supports_batch = False  # as a controller that does not set it
+    assert run.simulation.batched and "controller 'pid' evaluated per state" in run.simulation.batching
     assert not prepare(RunOptions(scenario="two_ur5", controller="npid", duration=0.1)).simulation.batched
     _, result, info = simulate(RunOptions(scenario="two_ur5", controller="npid", duration=0.05), progress=False)
     assert info["status"] == "ok" and result.extra["njev"] == 0

@@ -32,7 +32,7 @@ numpy's per-call cost is paid once for the batch rather than once per state
   still reported at its own time, with every sample before it kept.
 
 A controller that accepts batches too (``supports_batch``: the linear and
-nonlinear PID) is called once per batch; any other controller is called once
+nonlinear PID, the CNN) is called once per batch; any other controller is called once
 per state of the batch, and :attr:`Simulation.batching` (written to the run
 summary) says so.
 """
