@@ -26,16 +26,21 @@ def _share(text: str) -> float:
     return value
 
 
-def add_sweep_arguments(p: ArgumentParser) -> None:
-    """Options of ``sweep``."""
-    p.add_argument("spec", metavar="SPEC", help="study spec TOML file, or a shipped study (robustness, smoke)")
-    p.add_argument("--out", required=True, metavar="DIR",
-                   help="study folder: results.parquet, study.json, report.md, figures/ (a rerun resumes)")
+def _add_executor_arguments(p: ArgumentParser) -> None:
+    """``--workers N`` or ``--scheduler ADDRESS``: where a study's points run."""
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=_positive_int, default=None, metavar="N",
                        help="local worker processes (default: every core)")
     where.add_argument("--scheduler", default=None, metavar="ADDRESS",
                        help="run on the workers of a running dask.distributed scheduler (e.g. tcp://127.0.0.1:8786)")
+
+
+def add_sweep_arguments(p: ArgumentParser) -> None:
+    """Options of ``sweep``."""
+    p.add_argument("spec", metavar="SPEC", help="study spec TOML file, or a shipped study (robustness, smoke)")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="study folder: results.parquet, study.json, report.md, figures/ (a rerun resumes)")
+    _add_executor_arguments(p)
     p.add_argument("--limit", type=_positive_int, default=None, metavar="K", help="only the first K points")
     p.add_argument("--keep-records", action="store_true", help="keep each point's run record under DIR/runs/<id>/")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -126,11 +131,7 @@ def add_study_arguments(p: ArgumentParser) -> None:
                         "(a rerun resumes; default studies/rate)")
     p.add_argument("--spec", default="rate", metavar="SPEC",
                    help="study spec with a grid on control.rate_hz and control.noise (default: the shipped rate)")
-    where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=_positive_int, default=None, metavar="N",
-                       help="local worker processes (default: every core)")
-    where.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                       help="run on the workers of a running dask.distributed scheduler (e.g. tcp://127.0.0.1:8786)")
+    _add_executor_arguments(p)
     p.add_argument("--cases", type=_names, default=None, metavar="1,2", help="cases to run (default 1,2)")
     p.add_argument("--controllers", type=_names, default=None, metavar="pid,npid,cnn",
                    help="controllers (default: the spec's)")

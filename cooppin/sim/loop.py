@@ -110,6 +110,14 @@ class RunResult:
         """True when the run reached its end (status ``"ok"``)."""
         return self.status == "ok"
 
+    @classmethod
+    def logged(cls, times: np.ndarray, buffers: dict[str, np.ndarray], count: int, status: str, message: str,
+               t_stop: float, nfev: int, nsteps: int, wall: float, worst: dict, extra: dict) -> RunResult:
+        """The result of a loop that filled the first ``count`` rows of ``buffers`` (``worst``: cp, cv, je, jo)."""
+        return cls(t=times[:count], data={k: v[:count] for k, v in buffers.items()}, status=status, message=message,
+                   t_stop=t_stop, nfev=nfev, nsteps=nsteps, wall_time_s=wall, max_closure_position=worst["cp"],
+                   max_closure_velocity=worst["cv"], max_cond_Je=worst["je"], max_cond_JoJ=worst["jo"], extra=extra)
+
 
 def stop_status(failure: BaseException, t_stop: float) -> tuple[str, str]:
     """(status, message) of a run that ``failure`` stopped at ``t_stop`` [s]."""
@@ -374,21 +382,7 @@ class Simulation:
             extra["exit_code"] = int(getattr(failure, "exit_code", 130))  # 130 for SIGINT, 143 for SIGTERM
         if stats is not None:
             extra.update(njev=stats.njev, jacobian_states=stats.jacobian_states)
-        return RunResult(
-            t=times[:logged],
-            data={k: v[:logged] for k, v in buffers.items()},
-            status=status,
-            message=message,
-            t_stop=t_stop,
-            nfev=nfev,
-            nsteps=nsteps,
-            wall_time_s=wall,
-            max_closure_position=worst["cp"],
-            max_closure_velocity=worst["cv"],
-            max_cond_Je=worst["je"],
-            max_cond_JoJ=worst["jo"],
-            extra=extra,
-        )
+        return RunResult.logged(times, buffers, logged, status, message, t_stop, nfev, nsteps, wall, worst, extra)
 
     def _samples(self, ts: list[float], ys: np.ndarray, worst: dict) -> tuple[dict[str, np.ndarray], Exception | None]:
         """Logged rows (B x width per quantity) for the states ``ys`` at times ``ts``, up to the first bad one.

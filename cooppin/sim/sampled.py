@@ -187,18 +187,4 @@ def run_sampled(sim, initial, duration: float, log_rate: float, progress: bool |
                    "control_samples": samples}
     if isinstance(failure, KeyboardInterrupt):
         extra["exit_code"] = int(getattr(failure, "exit_code", 130))
-    return RunResult(
-        t=times[:logged],
-        data={k: v[:logged] for k, v in buffers.items()},
-        status=status,
-        message=message,
-        t_stop=t_stop,
-        nfev=nfev,
-        nsteps=nsteps,
-        wall_time_s=wall,
-        max_closure_position=worst["cp"],
-        max_closure_velocity=worst["cv"],
-        max_cond_Je=worst["je"],
-        max_cond_JoJ=worst["jo"],
-        extra=extra,
-    )
+    return RunResult.logged(times, buffers, logged, status, message, t_stop, nfev, nsteps, wall, worst, extra)
