@@ -376,6 +376,8 @@ def prepare(opts: RunOptions = RunOptions(), **options) -> PreparedRun:
     disturbance = disturbance_from_dict(scenario.disturbance, system.dofs)
     integrator = _integrator(scenario, opts, controller)
     check_integrator(integrator, plant.state_dim + controller.state_dim)
+    if integrator.method in _integrators.ADAPTIVE:
+        _integrators.solver_class(integrator.method)  # imports scipy.integrate now, not inside the timed run
     run = PreparedRun(scenario, nominal, plant, controller, trajectory, disturbance, initial, integrator, duration,
                       log_rate, opts, _digital(scenario))
     run.simulation  # noqa: B018 - builds the loop now, so that a bad F_Id fails here
