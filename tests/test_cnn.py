@@ -20,22 +20,6 @@ PAPER_ZM, PAPER_ZC, PAPER_ZG = (126, 3), (234, 3), 42
 N, n, MN = 6, 3, 6
 
 
-@pytest.fixture(scope="module")
-def kin(paper_setup) -> Kinematics:
-    return Kinematics(paper_setup["2"][1])
-
-
-@pytest.fixture(scope="module")
-def nondefault(kin) -> CNNParameters:
-    """Per-component Q's and nonzero sigmas, so every term of (94)-(97) is exercised."""
-    rng = np.random.default_rng(7)
-    return CNNParameters.make(
-        kin, lam=[20.0, 30.0, 40.0], kd=[400.0, 500.0, 600.0], force_ki=rng.uniform(50, 150, MN),
-        q_m=rng.uniform(0.5, 2.0, 126), q_c=rng.uniform(0.01, 0.03, 234), q_g=rng.uniform(1e-4, 3e-4, 42),
-        q_tau=rng.uniform(1e-4, 3e-4, 42), sigma_m=0.3, sigma_c=0.02, sigma_g=1e-3, sigma_tau=2e-3,
-        angle_scale=3.0, velocity_scale=[1.5, 2.0, 2.5, 1.5, 2.0, 2.5])
-
-
 def random_instant(paper_setup, seed: int):
     """A measurement near the Case 2 start and a reference at t = 0.3 s, both perturbed."""
     rng = np.random.default_rng(seed)

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from cooppin.control.cnn import CNNController, CNNParameters
+from cooppin.control.cnn import CNNController
 from cooppin.control.kinematics import Kinematics
 from cooppin.record.metrics import performance_indices
 from cooppin.runner import RunOptions, prepare
@@ -26,22 +26,6 @@ B = 7
 def close_rows(batch: np.ndarray, one: np.ndarray, what: str) -> None:
     """One row of a batch against the one-state result, to 1e-10 of the result's scale."""
     assert_allclose(batch, one, rtol=1e-10, atol=1e-10 * np.abs(one).max(), err_msg=what)
-
-
-@pytest.fixture(scope="module")
-def kin(paper_setup) -> Kinematics:
-    return Kinematics(paper_setup["2"][1])
-
-
-@pytest.fixture(scope="module")
-def nondefault(kin) -> CNNParameters:
-    """Per-component Q's and nonzero sigmas, so that every term of (94)-(97) is exercised."""
-    rng = np.random.default_rng(7)
-    return CNNParameters.make(
-        kin, lam=[20.0, 30.0, 40.0], kd=[400.0, 500.0, 600.0], force_ki=rng.uniform(50, 150, 6),
-        q_m=rng.uniform(0.5, 2.0, 126), q_c=rng.uniform(0.01, 0.03, 234), q_g=rng.uniform(1e-4, 3e-4, 42),
-        q_tau=rng.uniform(1e-4, 3e-4, 42), sigma_m=0.3, sigma_c=0.02, sigma_g=1e-3, sigma_tau=2e-3,
-        angle_scale=3.0, velocity_scale=[1.5, 2.0, 2.5, 1.5, 2.0, 2.5])
 
 
 def random_batch(paper_setup, kin: Kinematics, seed: int):
