@@ -24,7 +24,24 @@ if TYPE_CHECKING:
 
 def skew(v: np.ndarray) -> np.ndarray:
     """S(v), the matrix with S(v) x = v x x."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    x, y, z = np.asarray(v, dtype=float).tolist()
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+# The hot paths below work on 3-vectors as Python floats: numpy's per-call overhead (np.cross goes
+# through moveaxis, about 30 us) dwarfs the arithmetic. Each formula is numpy's own, term by term
+# (IEEE products and differences, no fused multiply-add), so the results are bit-identical to it.
+
+
+def _cross(a: list[float], b: list[float]) -> list[float]:
+    """The cross product a x b of two 3-vectors, its products and differences in ``np.cross``'s order."""
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def _neg_skew_entries(v: list[float]) -> list[float]:
+    """The 9 entries of -S(v), row by row, as ``-skew(v)`` gives them (a diagonal of -0.0)."""
+    x, y, z = v
+    return [-0.0, z, -y, -z, -0.0, x, y, -x, -0.0]
 
 
 class SpatialTaskSpace(TaskSpace):
@@ -37,10 +54,7 @@ class SpatialTaskSpace(TaskSpace):
 
     def difference(self, target: pin.SE3, current: pin.SE3) -> np.ndarray:
         """(p_t - p_c [m], log3(R_t R_c^T) [rad]): the rotation vector in world axes that turns current into target."""
-        out = np.empty(6)
-        out[:3] = target.translation - current.translation
-        out[3:] = pin.log3(target.rotation @ current.rotation.T)
-        return out
+        return _difference_into(np.empty(6), target, current)
 
     def integrate(self, pose: pin.SE3, delta: np.ndarray) -> pin.SE3:
         """Translate by ``delta[:3]`` [m] and rotate by ``exp3(delta[3:])`` on the left, in world axes [rad]."""
@@ -66,26 +80,26 @@ class SpatialTaskSpace(TaskSpace):
     def from_coords(self, coords) -> pin.SE3:
         """The ``pin.SE3`` of (position [m], quaternion x, y, z, w), the quaternion normalised first."""
         c = np.asarray(coords, dtype=float)
-        quat = pin.Quaternion(c[6], c[3], c[4], c[5])  # constructor takes w first
+        quat = pin.Quaternion(c[3:7])  # a 4-vector is read x, y, z, w
         quat.normalize()
-        return pin.SE3(quat.matrix(), c[:3].copy())
+        return pin.SE3(quat, c[:3])  # copies the translation
 
     def coords_rate(self, coords, velocity: np.ndarray) -> np.ndarray:
         """(v, dq/dt) with ``dq/dt = 1/2 [w; 0] (x) q`` for the world-axes angular velocity w [rad/s]."""
         c = np.asarray(coords, dtype=float)
         v = np.asarray(velocity, dtype=float)
-        x, y, z, w = c[3:7]
-        wx, wy, wz = v[3:6]
+        x, y, z, w = c[3:7].tolist()
+        wx, wy, wz = v[3:6].tolist()
+        out = np.empty(7)
+        out[:3] = v[:3]
         # dq/dt = 1/2 [w_world; 0] (x) q, for a world-frame angular velocity.
-        dquat = 0.5 * np.array(
-            [
-                wx * w + wy * z - wz * y,
-                -wx * z + wy * w + wz * x,
-                wx * y - wy * x + wz * w,
-                -wx * x - wy * y - wz * z,
-            ]
-        )
-        return np.concatenate([v[:3], dquat])
+        out[3:] = [
+            0.5 * (wx * w + wy * z - wz * y),
+            0.5 * (-wx * z + wy * w + wz * x),
+            0.5 * (wx * y - wy * x + wz * w),
+            0.5 * (-wx * x - wy * y - wz * z),
+        ]
+        return out
 
     position_dims = 3
     angle_dims = 3
@@ -123,7 +137,7 @@ class SpatialTaskSpace(TaskSpace):
         """D_o(x_o) = blockdiag(m I_3, R I R^T) of eq. (9), the inertia turned into world axes [kg, kg m^2]."""
         R = pose.rotation
         D = np.zeros((6, 6))
-        D[:3, :3] = mass * np.eye(3)
+        D[0, 0] = D[1, 1] = D[2, 2] = mass
         D[3:, 3:] = R @ inertia @ R.T
         return D
 
@@ -136,8 +150,9 @@ class SpatialTaskSpace(TaskSpace):
         R = pose.rotation
         Iw = R @ inertia @ R.T
         w = np.asarray(velocity, dtype=float)[3:]
+        Sw = skew(w)
         C = np.zeros((6, 6))
-        C[3:, 3:] = 0.5 * (skew(w) @ Iw - Iw @ skew(w) - skew(Iw @ w))
+        C[3:, 3:] = 0.5 * (Sw @ Iw - Iw @ Sw - skew(Iw @ w))
         return C
 
     def payload_weight(self, mass: float, gravity: np.ndarray) -> np.ndarray:
@@ -158,7 +173,10 @@ class SpatialTaskSpace(TaskSpace):
 
     def closure_gaps(self, current, targets) -> np.ndarray:
         """``current - target`` per gripper by :meth:`difference` (position, rotation vector): 6m values, no batch."""
-        return np.concatenate([self.difference(p, t) for p, t in zip(current, targets)])
+        out = np.empty(6 * len(current))
+        for i, (p, t) in enumerate(zip(current, targets)):
+            _difference_into(out[6 * i : 6 * i + 6], p, t)
+        return out
 
     def pose_key(self, pose) -> tuple:
         """The shape and bytes of the pose's 4 x 4 homogeneous matrix."""
@@ -172,6 +190,11 @@ class SpatialGrasps(GraspSet):
         self.m = len(offsets)
         self._r = [np.asarray(r, dtype=float) for r in offsets]
         self._rot = [pin.rpy.rpyToMatrix(np.asarray(rpy, dtype=float)) for rpy in rotations]
+        # J_o's constant part (an identity per grasp, stacked) and where each grasp's -S(.) block goes:
+        # flat indices of rows 6i..6i+2, columns 3..5 of the 6m x 6 matrix, row by row.
+        self._identities = np.tile(np.eye(6), (self.m, 1))
+        self._upper_right = np.array([(6 * i + a) * 6 + 3 + b
+                                      for i in range(self.m) for a in range(3) for b in range(3)])
 
     def lever_arms(self, pose) -> list[np.ndarray]:
         """p_i = R(x_o) r_i, 3-vectors in world axes [m]."""
@@ -180,7 +203,7 @@ class SpatialGrasps(GraspSet):
 
     def gripper_poses(self, pose) -> list:
         """``SE3(R R_gi, p_o + R r_i)`` for each grasp."""
-        return [pin.SE3(pose.rotation @ Rg, pose.translation + pose.rotation @ r) for r, Rg in zip(self._r, self._rot)]
+        return self._gripper_poses(pose, self.lever_arms(pose))
 
     def payload_pose_from_gripper(self, i: int, gripper_pose):
         """R_o = R_ei R_gi^T and p_o = p_ei - R_o r_i."""
@@ -188,25 +211,43 @@ class SpatialGrasps(GraspSet):
         return pin.SE3(R, gripper_pose.translation - R @ self._r[i])
 
     def jacobians(self, pose) -> list[np.ndarray]:
-        """J_oi = [[I, -S(p_i)], [0, I]] of eq. (20), 6 x 6, for each grasp."""
-        out = []
-        for p in self.lever_arms(pose):
-            J = np.eye(6)
-            J[:3, 3:] = -skew(p)
-            out.append(J)
-        return out
+        """J_oi = [[I, -S(p_i)], [0, I]] of eq. (20), 6 x 6, for each grasp (views of one stacked J_o)."""
+        return list(self._stacked_jacobian(self.lever_arms(pose)).reshape(self.m, 6, 6))
 
     def jacobian_derivatives(self, pose, velocity: np.ndarray) -> list[np.ndarray]:
-        """dJ_oi/dt = [[0, -S(w x p_i)], [0, 0]] for each grasp, since dp_i/dt = w x p_i."""
-        v = np.asarray(velocity, dtype=float)
-        out = []
-        for p in self.lever_arms(pose):
-            dJ = np.zeros((6, 6))
-            dJ[:3, 3:] = -skew(np.cross(v[3:], p))
-            out.append(dJ)
-        return out
+        """dJ_oi/dt = [[0, -S(w x p_i)], [0, 0]] for each grasp, since dp_i/dt = w x p_i (views of one stack)."""
+        return list(self._stacked_derivative(self.lever_arms(pose), velocity).reshape(self.m, 6, 6))
 
     def kinematics(self, pose, velocity: np.ndarray):
-        """See :meth:`GraspSet.kinematics`; the gripper poses as a list of ``pin.SE3``."""
-        return np.vstack(self.jacobians(pose)), np.vstack(self.jacobian_derivatives(pose, velocity)), \
-            self.gripper_poses(pose)
+        """See :meth:`GraspSet.kinematics`; the gripper poses as a list of ``pin.SE3``.
+
+        The lever arms are computed once for J_o, dJ_o/dt and the gripper poses.
+        """
+        arms = self.lever_arms(pose)
+        return self._stacked_jacobian(arms), self._stacked_derivative(arms, velocity), \
+            self._gripper_poses(pose, arms)
+
+    def _gripper_poses(self, pose, arms: list[np.ndarray]) -> list:
+        """``SE3(R R_gi, p_o + p_i)`` for each grasp, from the lever arms p_i of :meth:`lever_arms`."""
+        R, p_o = pose.rotation, pose.translation
+        return [pin.SE3(R @ Rg, p_o + p) for p, Rg in zip(arms, self._rot)]
+
+    def _stacked_jacobian(self, arms: list[np.ndarray]) -> np.ndarray:
+        """J_o of eq. (10), 6m x 6: the stacked identities with -S(p_i) in each grasp's upper-right block."""
+        J = self._identities.copy()
+        J.reshape(-1)[self._upper_right] = [e for p in arms for e in _neg_skew_entries(p.tolist())]
+        return J
+
+    def _stacked_derivative(self, arms: list[np.ndarray], velocity: np.ndarray) -> np.ndarray:
+        """dJ_o/dt, 6m x 6: -S(w x p_i) in each grasp's upper-right block, zeros elsewhere."""
+        w = np.asarray(velocity, dtype=float)[3:6].tolist()
+        dJ = np.zeros((6 * self.m, 6))
+        dJ.reshape(-1)[self._upper_right] = [e for p in arms for e in _neg_skew_entries(_cross(w, p.tolist()))]
+        return dJ
+
+
+def _difference_into(out: np.ndarray, target: pin.SE3, current: pin.SE3) -> np.ndarray:
+    """Write :meth:`SpatialTaskSpace.difference` of two poses into the 6-vector ``out`` and return it."""
+    out[:3] = target.translation - current.translation
+    out[3:] = pin.log3(target.rotation @ current.rotation.T)
+    return out
