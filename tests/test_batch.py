@@ -299,3 +299,26 @@ def test_samples_pending_at_a_failure_are_kept(error):
     np.testing.assert_array_equal(batched.t, plain.t)
     assert ("singular linear system" if error == "singular" else "KinematicsError") in batched.message
     assert 0.125 <= batched.t_stop <= 0.135 and np.all(np.isfinite(batched.data["tau"]))
+
+
+def test_a_sample_that_cannot_be_evaluated_keeps_the_samples_before_it():
+    """One state at a time, logged samples are still evaluated in chunks: a sample whose evaluation
+    fails (here a singular linear system at exactly t = 0.1 s, which only the logging asks for)
+    stops the run at its own time, with the 20 samples before it (0 to 0.095 s) kept."""
+    import numpy.linalg
+
+    run = prepare(RunOptions(controller="npid", duration=1.0))
+    _unbatched(run)
+    sim = run.simulation
+    healthy = sim._solve
+
+    def failing(t, y, *args, healthy=healthy):
+        if t == 0.1:
+            raise numpy.linalg.LinAlgError("singular matrix")
+        return healthy(t, y, *args)
+
+    sim._solve = failing
+    result = sim.run(run.initial, 1.0, run.integrator, run.log_rate, progress=False)
+    assert not result.ok and "singular linear system at t = 0.1 s" in result.message
+    np.testing.assert_allclose(result.t, np.arange(20) / 200.0)
+    assert result.t_stop == 0.1 and np.all(np.isfinite(result.data["tau"]))

@@ -309,7 +309,7 @@ class Simulation:
         worst = {"cp": 0.0, "cv": 0.0, "je": 0.0, "jo": 0.0}
         last_y = [y0]
         pending: list[tuple[float, np.ndarray]] = []
-        chunk = SAMPLE_BATCH if self.batched else 1
+        chunk = SAMPLE_BATCH
 
         def flush() -> None:
             # Log the pending samples; on a bad one, keep those before it and raise its error.
@@ -321,7 +321,7 @@ class Simulation:
             pending.clear()
             rows, error = self._samples(ts, ys, worst)
             good = len(next(iter(rows.values())))
-            for name, values in rows.items():
+            for name, values in rows.items() if good else ():
                 buffers[name][logged : logged + good] = values
             if good and on_logged is not None:
                 on_logged(times[logged : logged + good], {name: buffers[name][logged : logged + good] for name in rows})
@@ -387,42 +387,60 @@ class Simulation:
     def _samples(self, ts: list[float], ys: np.ndarray, worst: dict) -> tuple[dict[str, np.ndarray], Exception | None]:
         """Logged rows (B x width per quantity) for the states ``ys`` at times ``ts``, up to the first bad one.
 
-        A bad state is non-finite, or has J_ei or J_o^T J_o singular; its error is returned
-        with the rows (None when every state is good).
+        A bad state is non-finite, or has J_ei or J_o^T J_o singular, or cannot be
+        evaluated; its error is returned with the rows (None when every state is good).
+        Without batches the states are evaluated one by one, then checked together.
         """
         if self.batched:
             ref, tau_d = self._references(ts)
-            return self._rows(ts, *self._solve(ts[0], ys, ref, tau_d), worst)
-        parts, error = [], None
+            return self._checked(ts, [self._logged_row(*self._solve(ts[0], ys, ref, tau_d))], worst, None)
+        parts: list[tuple] = []
+        failure: Exception | None = None
         for t, y in zip(ts, ys):
-            rows, error = self._rows([t], *self._solve(t, y), worst)
-            parts.append(rows)
-            if error is not None:
+            try:
+                parts.append(self._logged_row(*self._solve(t, y)))
+            except (CoopPinError, np.linalg.LinAlgError) as exc:  # kept for after the good rows before it
+                exc.sample_time = t  # type: ignore[attr-defined]
+                failure = exc
                 break
-        return {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}, error
+        return self._checked(ts, parts, worst, failure)
 
-    def _rows(self, ts, ref, tau_d, prep, meas, tau, dz, worst: dict):
+    def _logged_row(self, ref, tau_d, prep, meas, tau, dz) -> tuple:
+        """(quantity -> values, condition numbers, closure gaps) of one evaluation (of a batch, or one state)."""
         out = prep.output(tau)
         task = self.system.task
-        conds = np.atleast_2d(self.system.condition_numbers(meas.q, meas.pose))
-        B = conds.shape[0]
-
-        def rows_of(values) -> np.ndarray:
-            return np.broadcast_to(np.asarray(values, dtype=float).reshape(B if np.ndim(values) > 1 else 1, -1),
-                                   (B, np.shape(values)[-1]))
-
-        row = {
+        values = {
             "xd": task.to_vector(ref.x), "dxd": ref.dx, "ddxd": ref.ddx,
             "xo": task.to_vector(out.pose), "dxo": out.velocity, "ddxo": out.acceleration,
             "e": task.difference(ref.x, out.pose),
             "q": out.q, "dq": out.dq, "ddq": out.ddq, "tau": tau, "taud": tau_d,
             "Fe": out.F_e, "FI": out.F_I, "FId": ref.F_Id,
         }
-        row = {name: rows_of(values) for name, values in row.items()}
+        conds = np.atleast_2d(self.system.condition_numbers(meas.q, meas.pose))
+        return values, conds, np.atleast_1d(out.closure_position), np.atleast_1d(out.closure_velocity)
+
+    def _checked(self, ts, parts: list[tuple], worst: dict, failure: Exception | None):
+        """The rows of the evaluated ``parts`` (see :meth:`_logged_row`) up to the first bad one, and its error.
+
+        ``failure`` is the error of the state after the parts (None if there is none).
+        """
+        if not parts:
+            return {name: np.empty((0, 0)) for name, _ in LOGGED}, failure  # nothing to log before it
+        conds = np.concatenate([p[1] for p in parts])
+        B = conds.shape[0]
+
+        def rows_of(values, b: int) -> np.ndarray:
+            # b states' values (b x width), or one value for all b of them (one state, or F_Id)
+            v = np.asarray(values, dtype=float)
+            v = v.reshape(b if v.ndim > 1 else 1, -1)
+            return np.broadcast_to(v, (b, v.shape[1]))
+
+        row = {name: np.concatenate([rows_of(values[name], len(c)) for values, c, _, _ in parts])
+               for name, _ in LOGGED}
         finite = np.all(np.isfinite(np.concatenate(list(row.values()), axis=1)), axis=1)
         good = finite & self.system.regular(conds)
         k = B if good.all() else int(np.argmin(good))
-        error: CoopPinError | None = None
+        error: Exception | None = failure
         if k < B:
             t_bad = float(ts[k])
             if not finite[k]:
@@ -431,12 +449,14 @@ class Simulation:
             else:
                 error = self.system.singularity(conds[k])
             assert error is not None  # the row is bad: non-finite or singular
-            error.sample_time = t_bad  # type: ignore[union-attr]
+            error.sample_time = t_bad  # type: ignore[attr-defined]
         if k:
+            cp = np.concatenate([p[2] for p in parts])
+            cv = np.concatenate([p[3] for p in parts])
             worst["je"] = max(worst["je"], float(conds[:k, :-1].max()))
             worst["jo"] = max(worst["jo"], float(conds[:k, -1].max()))
-            worst["cp"] = max(worst["cp"], float(np.max(out.closure_position if B == 1 else out.closure_position[:k])))
-            worst["cv"] = max(worst["cv"], float(np.max(out.closure_velocity if B == 1 else out.closure_velocity[:k])))
+            worst["cp"] = max(worst["cp"], float(cp[:k].max()))
+            worst["cv"] = max(worst["cv"], float(cv[:k].max()))
         return {name: values[:k] for name, values in row.items()}, error
 
     @staticmethod
