@@ -400,7 +400,7 @@ class Simulation:
             try:
                 parts.append(self._logged_row(*self._solve(t, y)))
             except (CoopPinError, np.linalg.LinAlgError) as exc:  # kept for after the good rows before it
-                exc.sample_time = t  # type: ignore[attr-defined]
+                exc.sample_time = t  # type: ignore[union-attr]
                 failure = exc
                 break
         return self._checked(ts, parts, worst, failure)
@@ -449,7 +449,7 @@ class Simulation:
             else:
                 error = self.system.singularity(conds[k])
             assert error is not None  # the row is bad: non-finite or singular
-            error.sample_time = t_bad  # type: ignore[attr-defined]
+            error.sample_time = t_bad  # type: ignore[union-attr]
         if k:
             cp = np.concatenate([p[2] for p in parts])
             cv = np.concatenate([p[3] for p in parts])

@@ -26,6 +26,7 @@ from concurrent.futures import FIRST_COMPLETED, CancelledError, Executor, Future
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 from cooppin.errors import MissingOptionalDependency, OptionError, SimulationError
@@ -293,21 +294,21 @@ def run_study(spec, out: str | Path, workers: int | None = None, scheduler: str 
         row.update(outcome)
         table.append(row)
 
-    common = dict(total=len(todo_points), initial=len(todo_points) - len(pending), initial_failed=failed_before,
-                  progress=progress)
+    run = partial(execute, total=len(todo_points), initial=len(todo_points) - len(pending),
+                  initial_failed=failed_before, progress=progress)
     tasks = (task(p) for p in pending)
     try:
         if not pending:
             state = Progress()
         elif executor is not None:
-            state = execute(tasks, executor, on_row, slots or executor_slots(executor), **common)
+            state = run(tasks, executor, on_row, slots or executor_slots(executor))
         elif scheduler is not None:
             with dask_executor(scheduler) as (ex, n):
-                state = execute(tasks, ex, on_row, slots or 2 * n, **common)
+                state = run(tasks, ex, on_row, slots or 2 * n)
         else:
             n = workers or default_workers()
             with local_executor(min(n, len(pending)), spec.scenario, spec.case) as ex:
-                state = execute(tasks, ex, on_row, slots or n + 2, **common)
+                state = run(tasks, ex, on_row, slots or n + 2)
     finally:
         table.flush()
     table.compact()

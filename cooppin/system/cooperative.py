@@ -68,7 +68,7 @@ class ClosedChainTerms:
 
     def u(self, tau: Sequence[np.ndarray]) -> np.ndarray:
         """The object-space wrench u = J_o^T J_e^-T tau of eq. (25), from per-arm torques [N, N m]."""
-        return sum(A.T @ t for A, t in zip(self.A, tau))
+        return np.sum([A.T @ t for A, t in zip(self.A, tau)], axis=0)
 
 
 @dataclass(frozen=True)

@@ -452,7 +452,7 @@ class _Tube:
             x, _, _ = self.trajectory.sample(float(t))
             nominal = task.from_vector(x)
             for off in offsets:
-                key = (round(float(t), 9), tuple(np.round(off, 12)))
+                key = (round(float(t), 9), tuple(np.round(np.asarray(off), 12).tolist()))
                 sample = self._cache.get(key)
                 if sample is None:
                     pose = task.integrate(nominal, off) if np.any(off) else nominal
