@@ -151,7 +151,7 @@ class ArmStack:
     def _poses(self, q: np.ndarray):
         oMf = self.data.oMf
         if not self._planar:
-            return [pin.SE3(oMf[f]) for f in self.frame_ids]
+            return [oMf[f].copy() for f in self.frame_ids]  # copies: data.oMf is overwritten by the next call
         out = np.array([oMf[f].translation for f in self.frame_ids])
         out[:, 2] = self._theta0 + self._angle @ q
         return out

@@ -27,7 +27,8 @@ def condition_numbers(matrices: np.ndarray) -> np.ndarray:
     """sigma_max / sigma_min of a matrix or of each matrix of a stack (inf when singular), one batched SVD."""
     sv = np.linalg.svd(matrices, compute_uv=False)
     small = sv[..., -1]
-    return np.where(small > 0, sv[..., 0] / np.where(small > 0, small, 1.0), np.inf)
+    # one masked division: sigma_max / sigma_min where sigma_min > 0, inf where it is not
+    return np.divide(sv[..., 0], small, out=np.full(small.shape, np.inf), where=small > 0)
 
 
 def singular(what: str, cond: float, limit: float) -> SingularityError:

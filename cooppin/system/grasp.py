@@ -143,7 +143,7 @@ class GraspMap:
         if self.task.batchable:  # poses are arrays: the one-pass kinematics
             pose = np.asarray(pose, dtype=float)
             return self.stacked_kinematics(pose, np.zeros_like(pose))[0]
-        return np.vstack(self.jacobians(pose))
+        return np.concatenate(self.jacobians(pose))
 
     # ------------------------------------------------------------- forces
     def pinv_transpose(self, J_o: np.ndarray, check: bool = True) -> np.ndarray:
