@@ -77,7 +77,17 @@ def test_record_satisfies_the_equations(short_run):
     worst = check_record(out, every=5)
     for key in ("eq1", "eq9", "split", "null_space", "error", "metrics"):
         assert worst[key] < 1e-6, (key, worst[key])
-    assert worst["closure"] < (1e-6 if plant == "full" else 1e-10)
+    assert worst["closure"] < (1e-7 if plant == "full" else 1e-10)
+
+
+def test_default_tolerance_keeps_the_grasps_closed(short_run):
+    """At the default tolerance the full-order plant's grasps stay closed to 1e-7 m and 1e-6 m/s
+    (1e-6 / 1e-6 left 1.2e-5 m/s within 0.25 s); the reduced plant closes them by construction."""
+    _, plant, _, result, info, out = short_run
+    gaps = json.loads((out / "summary.json").read_text())["max_constraint_violation"]
+    assert gaps == {"position": result.max_closure_position, "velocity": result.max_closure_velocity}
+    limits = (1e-7, 1e-6) if plant == "full" else (1e-12, 1e-12)
+    assert 0 <= gaps["position"] < limits[0] and 0 <= gaps["velocity"] < limits[1], gaps
 
 
 def test_stops_cleanly_and_keeps_samples(tmp_path):

@@ -3,25 +3,38 @@
 The paper's closed loop under the nonlinear PID is stiff (fastest eigenvalue
 about -2400 1/s near zero error, docs/design.md, the second numerical trap): explicit RK4 is stable only
 below about 1.2 ms steps. :data:`DEFAULT` is the method and tolerance chosen
-by measurement on the default run (Case 2, nonlinear PID, full-order plant,
-6 s), with the loop's batched Jacobian (:meth:`~cooppin.sim.loop.Simulation.jacobian`,
-one vectorised pass of 22 states); the worst of ISE, IAE, ITAE against the
-converged values (radau, rtol = atol = 1e-10):
+by measurement, with the loop's batched Jacobian
+(:meth:`~cooppin.sim.loop.Simulation.jacobian`, one vectorised pass of 23
+states), as the cheapest that keeps the grasps closed to 1e-6 m/s and 1e-7 m
+on the default run (Case 2, nonlinear PID, full-order plant, 6 s) and on
+three and six arms. Per 6 s run: closed-loop evaluations, Jacobians, the
+largest position and velocity gaps of the closed chain over the logged
+samples, and the worst of ISE, IAE, ITAE against the converged values
+(radau, rtol = atol = 1e-10):
 
-    method  rtol  atol   evaluations/s  Jacobians/s  worst metric  wall (one run here)
-    lsoda   1e-5  1e-5        214           14          3e-4         0.6 s
-    lsoda   1e-6  1e-6        348           20          5e-5         0.85 s  <- DEFAULT
-    lsoda   1e-7  1e-7       7607            0          3e-6        10.6 s   (never switches to BDF)
-    lsoda   1e-6  1e-8        700           81          3e-5         1.9 s
-    bdf     1e-6  1e-6        330           10          6e-5         0.9 s
-    radau   1e-6  1e-6        745           69          9e-7         2.1 s
-    rk4     step 0.5 ms      8000            -          1e-7        10.3 s
+    NPID, 2 arms (paper)  evaluations  Jacobians  position gap  velocity gap  worst metric
+    lsoda 1e-6 / 1e-6        2086        117        3.5e-7 m     1.2e-5 m/s     5e-5   (the previous default)
+    lsoda 1e-7 / 1e-7       45643          0        1.5e-8       4.1e-7         3e-6   (never switches to BDF)
+    lsoda 1e-8 / 1e-8        2869        167        7.1e-9       2.2e-7         7e-7   (but on 3 arms: 30594, 0)
+    lsoda 1e-7 / 1e-8        3173        228        2.2e-8       6.0e-7         8e-6   (PID: velocity gap 1.0e-6)
+    lsoda 1e-7 / 1e-9        5760        611        2.5e-8       5.4e-7         3e-6   <- DEFAULT
+    bdf   1e-7 / 1e-9        3966        161        5.3e-8       1.5e-6         2e-6
+    bdf   3e-8 / 1e-9        4470        125        1.9e-8       5.1e-7         2e-6
+    radau 1e-6 / 1e-6        4472        411        9.0e-8       1.1e-6         9e-7
+    radau 1e-7 / 1e-9       14101        469        1.6e-9       1.8e-8         4e-8
 
-LSODA switches between Adams and BDF by itself, which suits a loop that is
-stiff only near zero error; its switching is a heuristic, though, and at
-some tolerances (1e-7 above) it stays with Adams and takes tiny steps.
-Tightening the default 10x changes every metric by less than 0.01 %
-(tests/test_loop.py checks < 0.5 % on a short run).
+At the default, the linear PID takes 2094 evaluations and 126 Jacobians
+(gaps 2.3e-8 m, 4.9e-7 m/s); three arms 3471 and 302, six arms 2690 and 186,
+every gap within the targets. A BDF step costs fewer evaluations, but each
+one of scipy's BDF steps is Python, and LSODA's are Fortran: at equal
+accuracy LSODA was the faster here. LSODA switches between Adams and BDF by
+itself, which suits a loop that is stiff only near zero error; its switching
+is a heuristic, though: at some tolerances (1e-7 / 1e-7 above, or 1e-6 and
+1e-8 on three or more arms) it stays with Adams and takes tiny steps. The
+tight atol is what makes it switch on every system measured. The closure
+gaps are the integrator's own error in the velocities (the Baumgarte gains
+of the full-order plant do not change them), so only a tighter tolerance
+closes them; it costs 2.8 times the evaluations of the previous default.
 
 Integration runs step by step so that a run that must stop (non-finite
 state, singular configuration, IK failure) keeps every sample logged before.
@@ -65,8 +78,8 @@ class IntegratorSpec:
     """
 
     method: str = "lsoda"
-    rtol: float = 1e-6
-    atol: float = 1e-6
+    rtol: float = 1e-7
+    atol: float = 1e-9
     step: float = 0.0
 
     def __post_init__(self):
