@@ -25,9 +25,11 @@ samples, and the worst of ISE, IAE, ITAE against the converged values
 
 At the default, the linear PID takes 2094 evaluations and 126 Jacobians
 (gaps 2.3e-8 m, 4.9e-7 m/s); three arms 3471 and 302, six arms 2690 and 186,
-every gap within the targets. A BDF step costs fewer evaluations, but each
-one of scipy's BDF steps is Python, and LSODA's are Fortran: at equal
-accuracy LSODA was the faster here. LSODA switches between Adams and BDF by
+every gap within the targets. scipy's BDF (in Python) asks for far fewer
+Jacobians: at 3e-8 / 1e-9, which meets the targets too, it was 30 % faster
+than the default for the NPID on two arms (medians of 3 interleaved runs),
+but 25 % and 7 % slower on three and six arms, and twice as slow for the
+linear PID on two arms, so LSODA stays the one default. LSODA switches between Adams and BDF by
 itself, which suits a loop that is stiff only near zero error; its switching
 is a heuristic, though: at some tolerances (1e-7 / 1e-7 above, or 1e-6 and
 1e-8 on three or more arms) it stays with Adams and takes tiny steps. The
