@@ -393,7 +393,7 @@ class Simulation:
         """
         if self.batched:
             ref, tau_d = self._references(ts)
-            return self._checked(ts, [self._logged_row(*self._solve(ts[0], ys, ref, tau_d))], worst, None)
+            return self._rows(ts, *self._solve(ts[0], ys, ref, tau_d), worst)
         parts: list[tuple] = []
         failure: Exception | None = None
         for t, y in zip(ts, ys):
@@ -404,6 +404,10 @@ class Simulation:
                 failure = exc
                 break
         return self._checked(ts, parts, worst, failure)
+
+    def _rows(self, ts, ref, tau_d, prep, meas, tau, dz, worst: dict):
+        """The logged rows of one evaluation (of one state or a batch) up to the first bad one, and its error."""
+        return self._checked(ts, [self._logged_row(ref, tau_d, prep, meas, tau, dz)], worst, None)
 
     def _logged_row(self, ref, tau_d, prep, meas, tau, dz) -> tuple:
         """(quantity -> values, condition numbers, closure gaps) of one evaluation (of a batch, or one state)."""
