@@ -49,7 +49,8 @@ def test_the_default_runs_modules_defer_scipy_integrate_and_the_viewers():
     """The run's own modules (and ``--help``) load without scipy.integrate; the integrator names are there."""
     loaded = _loaded_after("import cooppin.runner, cooppin.cli.simulate, cooppin.__main__; "
                            "from cooppin.sim.integrators import METHODS, IMPLICIT; assert 'lsoda' in METHODS")
-    assert not {"scipy.integrate", "matplotlib", "pyarrow", "meshcat", "cooppin.study", "cooppin.viz"} & set(loaded)
+    assert not {"scipy.integrate", "sksundae", "matplotlib", "pyarrow", "meshcat", "cooppin.study",
+                "cooppin.viz"} & set(loaded)
 
 
 def test_every_public_name_resolves_in_a_fresh_interpreter():
@@ -81,10 +82,14 @@ def test_the_lazy_table_and_all_agree():
         cooppin.not_a_name  # noqa: B018 - the lookup is the test
 
 
-def test_solver_class_is_scipys():
+def test_solver_class_is_the_librarys():
+    """Each adaptive method is the library's own solver class: SUNDIALS' CVODE, or scipy's."""
     from scipy import integrate
+    from sksundae.cvode import CVODE
 
     from cooppin.sim.integrators import ADAPTIVE, solver_class
 
-    for method, name in ADAPTIVE.items():
-        assert solver_class(method) is getattr(integrate, name)
+    assert solver_class("cvode") is CVODE
+    for method, (module, name) in ADAPTIVE.items():
+        if method != "cvode":
+            assert module == "scipy.integrate" and solver_class(method) is getattr(integrate, name)

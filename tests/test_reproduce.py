@@ -43,7 +43,8 @@ def test_runs_ok_and_layout(short_case2):
         assert (out / "case2" / name).stat().st_size > 0, name
     assert not (out / "case1").exists()
     readme = (out / "README.md").read_text()
-    assert "Table 2 (Case 2)" in readme and "lsoda" in readme and f"{SHORT:g} s" in readme
+    method = load_record(out / "case2" / "npid").summary["integrator"]["method"]
+    assert "Table 2 (Case 2)" in readme and method in readme and f"{SHORT:g} s" in readme
 
 
 def test_table2_metrics_are_recomputed_from_records(short_case2):

@@ -1,10 +1,10 @@
-"""Integrators: scipy's adaptive solvers (stepped one step at a time) and a fixed-step classical RK4.
+"""Integrators: SUNDIALS' CVODE (the default) and scipy's adaptive solvers, stepped, and a fixed-step RK4.
 
 The paper's closed loop under the nonlinear PID is stiff (fastest eigenvalue
 about -2400 1/s near zero error, docs/design.md, the second numerical trap): explicit RK4 is stable only
 below about 1.2 ms steps. :data:`DEFAULT` is the method and tolerance chosen
 by measurement, with the loop's batched Jacobian
-(:meth:`~cooppin.sim.loop.Simulation.jacobian`, one vectorised pass of 23
+(:meth:`~cooppin.sim.loop.Simulation.jacobian`, one vectorised pass of 22
 states), as the cheapest that keeps the grasps closed to 1e-6 m/s and 1e-7 m
 on the default run (Case 2, nonlinear PID, full-order plant, 6 s) and on
 three and six arms. Per 6 s run: closed-loop evaluations, Jacobians, the
@@ -13,39 +13,45 @@ samples, and the worst of ISE, IAE, ITAE against the converged values
 (radau, rtol = atol = 1e-10):
 
     NPID, 2 arms (paper)  evaluations  Jacobians  position gap  velocity gap  worst metric
-    lsoda 1e-6 / 1e-6        2086        117        3.5e-7 m     1.2e-5 m/s     5e-5   (the previous default)
+    cvode 1e-6 / 1e-6        1357         19        9.7e-7 m     3.2e-5 m/s     1e-4
+    cvode 1e-7 / 1e-9        2128         29        6.8e-8       2.1e-6         3e-6
+    cvode 3e-8 / 1e-9        1983         29        1.7e-8       4.5e-7         4e-6   <- DEFAULT
+    lsoda 1e-6 / 1e-6        2086        117        3.5e-7       1.2e-5         5e-5   (the first default)
     lsoda 1e-7 / 1e-7       45643          0        1.5e-8       4.1e-7         3e-6   (never switches to BDF)
-    lsoda 1e-8 / 1e-8        2869        167        7.1e-9       2.2e-7         7e-7   (but on 3 arms: 30594, 0)
-    lsoda 1e-7 / 1e-8        3173        228        2.2e-8       6.0e-7         8e-6   (PID: velocity gap 1.0e-6)
-    lsoda 1e-7 / 1e-9        5760        611        2.5e-8       5.4e-7         3e-6   <- DEFAULT
+    lsoda 1e-8 / 1e-8        2869        167        7.1e-9       2.2e-7         7e-7   (on 3 arms: 30594, 0)
+    lsoda 1e-7 / 1e-9        5760        611        2.5e-8       5.4e-7         3e-6
     bdf   1e-7 / 1e-9        3966        161        5.3e-8       1.5e-6         2e-6
     bdf   3e-8 / 1e-9        4470        125        1.9e-8       5.1e-7         2e-6
     radau 1e-6 / 1e-6        4472        411        9.0e-8       1.1e-6         9e-7
     radau 1e-7 / 1e-9       14101        469        1.6e-9       1.8e-8         4e-8
 
-At the default, the linear PID takes 2094 evaluations and 126 Jacobians
-(gaps 2.3e-8 m, 4.9e-7 m/s); three arms 3471 and 302, six arms 2690 and 186,
-every gap within the targets. scipy's BDF (in Python) asks for far fewer
-Jacobians: at 3e-8 / 1e-9, which meets the targets too, it was 30 % faster
-than the default for the NPID on two arms (medians of 3 interleaved runs),
-but 25 % and 7 % slower on three and six arms, and twice as slow for the
-linear PID on two arms, so LSODA stays the one default. LSODA switches between Adams and BDF by
-itself, which suits a loop that is stiff only near zero error; its switching
-is a heuristic, though: at some tolerances (1e-7 / 1e-7 above, or 1e-6 and
-1e-8 on three or more arms) it stays with Adams and takes tiny steps. The
-tight atol is what makes it switch on every system measured. The closure
-gaps are the integrator's own error in the velocities (the Baumgarte gains
-of the full-order plant do not change them), so only a tighter tolerance
-closes them; it costs 2.8 times the evaluations of the previous default.
+At the default, the linear PID takes 1656 evaluations and 26 Jacobians (gaps
+2.3e-8 m, 6.8e-7 m/s), three arms 1840 and 30, six arms 1715 and 28 (gaps
+at most 1.2e-8 m and 3.4e-7 m/s): the cost per simulated second follows the
+cost of one evaluation. SUNDIALS' CVODE (variable-order BDF, through
+scikit-sundae) keeps a Jacobian for many steps and refactors only its
+iteration matrix, so it asks for 20 times fewer Jacobians than LSODA, each a
+batch of 22 states; the tightest LSODA that meets the targets everywhere
+(1e-7 / 1e-9, the only LSODA setting measured that switches to BDF on two,
+three and six arms alike) costs 2.9 times the evaluations and 21 times the
+Jacobians. LSODA's switching between Adams and BDF is a heuristic: at some
+tolerances (1e-7 / 1e-7 above, or 1e-6 and 1e-8 on three or more arms) it
+stays with Adams and takes tiny steps. The closure gaps are the integrator's
+own error in the velocities (ten times stronger Baumgarte gains in the
+full-order plant leave them unchanged), so only the tolerance closes them.
+CVODE returns states at the logged sample times by its own interpolation;
+the binding does not report its step count (``integrator_steps`` is null in
+the run summary).
 
 Integration runs step by step so that a run that must stop (non-finite
 state, singular configuration, IK failure) keeps every sample logged before.
 
-scipy.integrate is imported when a run first asks for an adaptive solver
-(:func:`solver_class`), not with this module: it takes about 0.23 s here after
-numpy, scipy.linalg and Pinocchio (its ``__init__`` imports scipy.special,
-scipy.sparse and scipy.optimize, and every solver module is inside it), which
-``import cooppin``, ``--help`` and a run with ``rk4`` do not need.
+A solver's package is imported when a run first asks for it
+(:func:`solver_class`), not with this module: scikit-sundae (which imports
+scipy.optimize) or scipy.integrate (whose ``__init__`` imports scipy.special,
+scipy.sparse and scipy.optimize) takes a few tenths of a second after numpy,
+scipy.linalg and Pinocchio, which ``import cooppin``, ``--help`` and a run
+with ``rk4`` do not need.
 """
 
 from __future__ import annotations
@@ -62,11 +68,17 @@ from cooppin.errors import OptionError, SimulationError
 #: simulated second (the default run needs about 350 per second; RK4 at 0.1 ms, 40,000).
 MAX_EVALUATIONS_PER_SECOND = 200_000
 
-#: The adaptive methods: name -> the scipy.integrate solver class (:func:`solver_class`).
-ADAPTIVE = {"lsoda": "LSODA", "radau": "Radau", "bdf": "BDF", "rk45": "RK45", "dop853": "DOP853"}
+#: The adaptive methods: name -> (module, class) of its solver (:func:`solver_class`): SUNDIALS'
+#: CVODE (BDF) through scikit-sundae, and scipy.integrate's solvers.
+ADAPTIVE = {"cvode": ("sksundae.cvode", "CVODE"), "lsoda": ("scipy.integrate", "LSODA"),
+            "radau": ("scipy.integrate", "Radau"), "bdf": ("scipy.integrate", "BDF"),
+            "rk45": ("scipy.integrate", "RK45"), "dop853": ("scipy.integrate", "DOP853")}
 METHODS = tuple(ADAPTIVE) + ("rk4",)
 #: The methods that use a Jacobian (given to them when the loop can compute one cheaply).
-IMPLICIT = ("lsoda", "radau", "bdf")
+IMPLICIT = ("cvode", "lsoda", "radau", "bdf")
+#: CVODE's cap on internal steps between two logged samples (its default, 500, is too few for
+#: a slow log rate; the runaway guard, :data:`MAX_EVALUATIONS_PER_SECOND`, still applies).
+CVODE_MAX_STEPS = 10**7
 
 
 @dataclass(frozen=True)
@@ -79,8 +91,8 @@ class IntegratorSpec:
         step: Step [s] of ``rk4``; for adaptive methods the largest step (0: unbounded).
     """
 
-    method: str = "lsoda"
-    rtol: float = 1e-7
+    method: str = "cvode"
+    rtol: float = 3e-8
     atol: float = 1e-9
     step: float = 0.0
 
@@ -109,17 +121,22 @@ class IntegrationStats:
     """What an integration did: evaluations, steps, and where it ended."""
 
     nfev: int = 0
-    nsteps: int = 0
+    nsteps: int | None = 0  # None: the integrator does not report its steps (cvode)
     t_end: float = 0.0
     njev: int = 0  # Jacobians asked for by an implicit method (given ``jac``)
     jacobian_states: int = 0  # states evaluated for those Jacobians
 
 
 def solver_class(method: str) -> type:
-    """The scipy.integrate ``OdeSolver`` class of the adaptive ``method`` (imports scipy.integrate)."""
-    from scipy import integrate  # the whole package: its submodules cannot be imported without it
+    """The solver class of the adaptive ``method``: sksundae's ``CVODE`` or a scipy.integrate ``OdeSolver``.
 
-    return getattr(integrate, ADAPTIVE[method])
+    Imports its package (scikit-sundae, or the whole of scipy.integrate, whose
+    submodules cannot be imported without it).
+    """
+    import importlib
+
+    module, name = ADAPTIVE[method]
+    return getattr(importlib.import_module(module), name)
 
 
 class Counted:
@@ -172,6 +189,7 @@ def integrate(
         kwargs: dict[str, Any] = {"rtol": spec.rtol, "atol": spec.atol}
         if spec.step > 0:
             kwargs["max_step"] = spec.step
+        counted_jac = None
         if jac is not None and spec.method in IMPLICIT:
             y_size = len(y0)
 
@@ -180,14 +198,20 @@ def integrate(
                 stats.jacobian_states += y_size + 1
                 return jac(t, y)
 
+        if spec.method == "cvode":
+            _cvode(cls, kwargs, counted, counted_jac, y0, duration, samples, on_sample, stats, on_progress)
+            return stats
+        if counted_jac is not None:
             kwargs["jac"] = counted_jac
         solver = cls(counted, 0.0, np.asarray(y0, dtype=float), duration, **kwargs)
         while k < len(samples) and samples[k] <= 0.0:
             on_sample(samples[k], np.array(y0, dtype=float))
             k += 1
+        steps = 0
         while solver.status == "running":
             message = solver.step()
-            stats.nsteps += 1
+            steps += 1
+            stats.nsteps = steps
             stats.nfev = counted.count
             if solver.status == "failed":
                 raise SimulationError(f"integrator {spec.method} failed at t = {solver.t:.6g} s: {message}")
@@ -207,6 +231,49 @@ def integrate(
         stats.nfev = counted.count
         exc.stats = stats  # type: ignore[union-attr]
         raise
+
+
+def _cvode(cls, kwargs, fun, jac, y0, duration, samples, on_sample, stats, on_progress) -> None:
+    """CVODE (BDF, dense direct linear solver) from one logged sample to the next.
+
+    CVODE steps past each sample time and interpolates to it; ``tstop`` keeps it from
+    stepping past the run's end. Its arrays are SUNDIALS' memory: the right-hand side
+    and the Jacobian write into them, and the states handed on are copies. scikit-sundae
+    does not report CVODE's step count, so ``stats.nsteps`` stays None.
+    """
+
+    def rhs(t, y, yp):
+        yp[:] = fun(t, y)
+
+    options = dict(kwargs, method="BDF", max_num_steps=CVODE_MAX_STEPS)
+    if jac is not None:
+
+        def jacfn(t, y, yp, JJ):
+            JJ[:, :] = jac(t, y)
+
+        options["jacfn"] = jacfn
+    solver = cls(rhs, **options)
+    y = np.array(y0, dtype=float)
+    solver.init_step(0.0, y)
+    stats.nsteps = None
+    for ts in samples:
+        if ts <= 0.0:
+            on_sample(ts, y.copy())
+    logged = [ts for ts in samples if ts > 0.0]
+    stops = logged + ([duration] if not logged or logged[-1] < duration else [])
+    for i, ts in enumerate(stops):
+        result = solver.step(ts, tstop=duration)
+        stats.nfev = fun.count
+        if not result.success:
+            raise SimulationError(f"integrator cvode failed at t = {result.t:.6g} s: {result.message}")
+        y = np.array(result.y, dtype=float).reshape(-1)
+        if not np.all(np.isfinite(y)):
+            raise SimulationError(f"non-finite state at t = {result.t:.6g} s")
+        stats.t_end = float(result.t)
+        if i < len(logged):
+            on_sample(ts, y)
+        if on_progress is not None:
+            on_progress(stats.t_end)
 
 
 def _rk4(fun, y0, duration, h, samples, on_sample, stats, on_progress) -> None:
@@ -229,7 +296,7 @@ def _rk4(fun, y0, duration, h, samples, on_sample, stats, on_progress) -> None:
         k3 = fun(t + 0.5 * h, y + 0.5 * h * k2)
         k4 = fun(t + h, y + h * k3)
         y = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        stats.nsteps += 1
+        stats.nsteps = k + 1
         stats.nfev = fun.count
         stats.t_end = (k + 1) * h
         if not np.all(np.isfinite(y)):

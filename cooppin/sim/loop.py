@@ -84,7 +84,7 @@ class RunResult:
         message: Why the run stopped ("" when ok).
         t_stop: Time reached [s].
         nfev: Closed-loop evaluations made by the integrator.
-        nsteps: Integrator steps.
+        nsteps: Integrator steps (None when the integrator does not report them: cvode).
         wall_time_s: Wall-clock time of the integration [s].
         max_closure_position, max_closure_velocity: Largest grasp-constraint
             violation over the samples [m or rad, m/s or rad/s].
@@ -97,7 +97,7 @@ class RunResult:
     message: str
     t_stop: float
     nfev: int
-    nsteps: int
+    nsteps: int | None
     wall_time_s: float
     max_closure_position: float
     max_closure_velocity: float
@@ -112,7 +112,7 @@ class RunResult:
 
     @classmethod
     def logged(cls, times: np.ndarray, buffers: dict[str, np.ndarray], count: int, status: str, message: str,
-               t_stop: float, nfev: int, nsteps: int, wall: float, worst: dict, extra: dict) -> RunResult:
+               t_stop: float, nfev: int, nsteps: int | None, wall: float, worst: dict, extra: dict) -> RunResult:
         """The result of a loop that filled the first ``count`` rows of ``buffers`` (``worst``: cp, cv, je, jo)."""
         return cls(t=times[:count], data={k: v[:count] for k, v in buffers.items()}, status=status, message=message,
                    t_stop=t_stop, nfev=nfev, nsteps=nsteps, wall_time_s=wall, max_closure_position=worst["cp"],

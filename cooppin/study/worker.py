@@ -27,9 +27,9 @@ def worker_init(scenario: str | None = None, case: str | None = None) -> None:
     """Process-pool initializer: Ctrl-C is the parent's to handle; import a run's modules, load the base once."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     import cooppin.runner  # noqa: F401 - the import is the point (``import cooppin`` alone is lazy)
-    from cooppin.sim.integrators import solver_class
+    from cooppin.sim.integrators import DEFAULT, solver_class
 
-    solver_class("lsoda")  # scipy.integrate, imported on a run's first use, once per worker
+    solver_class(DEFAULT.method)  # the default integrator's package, imported on a run's first use, once per worker
 
     if scenario is not None:
         from cooppin.study.design import base_scenario
