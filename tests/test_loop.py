@@ -123,6 +123,23 @@ def test_metrics_converge_with_tolerance_and_step():
         assert abs(rk4_half[k] - tight[k]) < 5e-3 * abs(tight[k]), k
 
 
+@pytest.mark.parametrize("controller", ["npid", "pid"])
+def test_default_integrator_agrees_with_converged_radau_and_lsoda(controller):
+    """CVODE at the default tolerance against two other integrators run tight (Radau 1e-10, LSODA
+    1e-9 / 1e-11) over 1 s: metrics within 1e-5 relative, payload path within 1e-7 m."""
+    def run(**kw):
+        return simulate(RunOptions(controller=controller, duration=1.0, **kw), progress=False)
+
+    _, default, info = run()
+    assert info["integrator"]["method"] == "cvode" and info["jacobians"] > 0
+    for kw in ({"integrator": "radau", "rtol": 1e-10, "atol": 1e-10},
+               {"integrator": "lsoda", "rtol": 1e-9, "atol": 1e-11}):
+        _, ref, ref_info = run(**kw)
+        for k, v in ref_info["metrics"].items():
+            assert info["metrics"][k] == pytest.approx(v, rel=1e-5), (kw, k)
+        np.testing.assert_allclose(default.data["xo"], ref.data["xo"], rtol=0, atol=1e-7)
+
+
 def test_loader_refuses_damaged_records(short_run, tmp_path):
     """A truncated row, a non-number, or a summary whose layout disagrees: one InputError each."""
     import shutil
