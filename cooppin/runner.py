@@ -325,7 +325,8 @@ def check_integrator(spec: IntegratorSpec, state_dim: int) -> None:
         if per_second > guard:
             raise OptionError(f"integrator step {spec.step:g} s needs {per_second:.3g} evaluations per simulated "
                               f"second, more than the {guard} the runaway guard allows")
-    if spec.method in _integrators.IMPLICIT:
+    dense = spec.method != "cvode" or state_dim <= _integrators.CVODE_DENSE_MAX  # else matrix-free GMRES
+    if spec.method in _integrators.IMPLICIT and dense:
         need = 8.0 * (state_dim + 1) ** 2 * 3  # the Jacobian, its LU factors and the batch that builds it
         cap, what = _memory_cap()
         if need > cap:

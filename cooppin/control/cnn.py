@@ -108,8 +108,8 @@ class ChebyshevBasis:
     for the 12 inputs of one evaluation (6 angles, 6 rates), 3.3 us against
     13 us. On batches it is the other way round (a batch of 40 logged samples:
     47 us against 28 us; a Jacobian's 2,693 states: 6.3 ms against 0.6 ms), but
-    the integrator chosen (:attr:`CNNController.preferred_integrator`) makes
-    ~7,500 one-state evaluations, 31 sample batches and no Jacobian in a 6 s run.
+    the integrator (CVODE with GMRES, see :attr:`CNNController.preferred_integrator`)
+    makes ~7,200 one-state evaluations, 31 sample batches and no Jacobian in a 6 s run.
 
     Args:
         degree: The highest degree p (>= 0).
@@ -403,30 +403,23 @@ class CNNController(Controller):
     """
 
     name = "cnn"
-    #: Chosen by measurement (defaults, 6 s, full-order plant, Case 2 unless said):
-    #: worst relative error of ISE, IAE, ITAE against DOP853 at rtol = atol = 1e-10
-    #: (within 3e-11 of 1e-11), and the wall time of a run on the project's 2-core
-    #: machine (the implicit ones measured under load: bdf took 249 s of CPU):
+    #: None: the package default, CVODE at rtol 3e-8, atol 1e-9, which solves its
+    #: Newton systems for this controller's 2,693 states by matrix-free GMRES
+    #: (:data:`~cooppin.sim.integrators.CVODE_DENSE_MAX`). Measured (6 s, full-order
+    #: plant; medians of 2 interleaved runs on the project's 2-core machine, under
+    #: load; error: the worst of ISE, IAE, ITAE against DOP853 at 1e-8 / 1e-10):
     #:
-    #:     method  rtol  atol  evaluations                   worst error           wall
-    #:     dop853  1e-4  1e-6  7562                          1.3e-6 (Case 1 2.6e-6)  2.1 s  <- chosen
-    #:     dop853  1e-5  1e-7  10763                         1.2e-7                  1.4 x
-    #:     dop853  1e-4  1e-5  6506                          2.1e-6, three_arms 6.9e-4
-    #:     dop853  1e-3  1e-5  5402                          1.2e-5, Case 1 3.3e-4
-    #:     rk45    1e-4  1e-6  6668                          2.4e-4
-    #:     lsoda   1e-6  1e-6  1502 + 64 Jacobians           3.0e-5                  320 s
-    #:     lsoda   1e-4  1e-6  1604 + 85 Jacobians           1.4e-4                  294 s
-    #:     bdf     1e-4  1e-6  1976 + 158 Jacobians          5.3e-4                  419 s
+    #:     Case 2         evaluations  wall    error    velocity gap
+    #:     dop853 1e-4/1e-6    7562    2.37 s  1.4e-6   1.2e-6 m/s   (the previous choice)
+    #:     cvode  3e-8/1e-9    7211    2.20 s  1.6e-7   4.0e-8
+    #:     three_arms.toml
+    #:     dop853 1e-4/1e-6    2786    1.63 s  4.4e-5   3.0e-7
+    #:     cvode  3e-8/1e-9    2846    1.38 s  1.1e-6   1.5e-8
     #:
-    #: The implicit methods get the loop's batched Jacobian (the controller takes
-    #: batches), but each is a batch of 2,693 states (0.15 s) and every
-    #: factorization of the 2,692 x 2,692 iteration matrix costs ~0.7 s (LAPACK;
-    #: LSODA's own LINPACK is slower): fewer evaluations, 100 times the time. With
-    #: three arms (three_arms.toml) the chosen tolerances give 7e-5, and atol 1e-5
-    #: already 7e-4: the tracking errors there are ten times smaller. The error
-    #: norm is an RMS over the whole state, ~2700 weights included, which is why
-    #: the reference comparison, not the tolerance, is the evidence.
-    preferred_integrator = {"method": "dop853", "rtol": 1e-4, "atol": 1e-6}
+    #: A dense Newton matrix would need the loop's Jacobian, a batch of 2,693 states
+    #: (0.15 s), and a factorization of a 2,692 x 2,692 matrix (~0.7 s) each time:
+    #: LSODA and BDF that way took 300-400 s.
+    preferred_integrator = None
 
     def __init__(self, kinematics: Kinematics, params: CNNParameters | None = None):
         super().__init__(kinematics)

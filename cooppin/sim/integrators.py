@@ -76,6 +76,11 @@ ADAPTIVE = {"cvode": ("sksundae.cvode", "CVODE"), "lsoda": ("scipy.integrate", "
 METHODS = tuple(ADAPTIVE) + ("rk4",)
 #: The methods that use a Jacobian (given to them when the loop can compute one cheaply).
 IMPLICIT = ("cvode", "lsoda", "radau", "bdf")
+#: The largest state CVODE solves its Newton systems for with a dense matrix (and the loop's
+#: Jacobian); a larger one (the CNN's 2,693 states) uses matrix-free GMRES, whose products with
+#: the Jacobian are difference quotients of the right-hand side. Measured on the default run
+#: (21 states): dense 1,983 evaluations, GMRES 7,770; on two_ur5 (43): 1,454 against 6,721.
+CVODE_DENSE_MAX = 500
 #: CVODE's cap on internal steps between two logged samples (its default, 500, is too few for
 #: a slow log rate; the runaway guard, :data:`MAX_EVALUATIONS_PER_SECOND`, still applies).
 CVODE_MAX_STEPS = 10**7
@@ -234,7 +239,10 @@ def integrate(
 
 
 def _cvode(cls, kwargs, fun, jac, y0, duration, samples, on_sample, stats, on_progress) -> None:
-    """CVODE (BDF, dense direct linear solver) from one logged sample to the next.
+    """CVODE (BDF) from one logged sample to the next.
+
+    Its Newton systems are solved densely with ``jac`` (or CVODE's own difference
+    quotients) up to :data:`CVODE_DENSE_MAX` states, by GMRES beyond.
 
     CVODE steps past each sample time and interpolates to it; ``tstop`` keeps it from
     stepping past the run's end. Its arrays are SUNDIALS' memory: the right-hand side
@@ -246,7 +254,9 @@ def _cvode(cls, kwargs, fun, jac, y0, duration, samples, on_sample, stats, on_pr
         yp[:] = fun(t, y)
 
     options = dict(kwargs, method="BDF", max_num_steps=CVODE_MAX_STEPS)
-    if jac is not None:
+    if len(y0) > CVODE_DENSE_MAX:
+        options["linsolver"] = "gmres"
+    elif jac is not None:
 
         def jacfn(t, y, yp, JJ):
             JJ[:, :] = jac(t, y)
