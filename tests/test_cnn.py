@@ -202,7 +202,8 @@ def test_short_closed_loop_run_tracks(paper_setup):
     bound = np.linalg.norm(dx0) * m_max / K_D + load / (K_D * lam)
     _, result, info = simulate(RunOptions(controller="cnn", case="2", duration=0.5), progress=False)
     assert result.ok, info["status"]
-    assert CNNController.preferred_integrator is None and info["integrator"]["method"] == "cvode"
+    assert info["integrator"] == {**CNNController.preferred_integrator, "step": 0.0}
+    assert info["integrator"]["method"] == "cvode"
     assert info["jacobians"] == 0  # 2,693 states: Newton by matrix-free GMRES, no Jacobian asked for
     e = np.linalg.norm(result.data["e"], axis=1)
     assert e.max() < bound

@@ -109,7 +109,7 @@ class ChebyshevBasis:
     13 us. On batches it is the other way round (a batch of 40 logged samples:
     47 us against 28 us; a Jacobian's 2,693 states: 6.3 ms against 0.6 ms), but
     the integrator (CVODE with GMRES, see :attr:`CNNController.preferred_integrator`)
-    makes ~7,200 one-state evaluations, 31 sample batches and no Jacobian in a 6 s run.
+    makes ~9,500 one-state evaluations, 31 sample batches and no Jacobian in a 6 s run.
 
     Args:
         degree: The highest degree p (>= 0).
@@ -403,23 +403,27 @@ class CNNController(Controller):
     """
 
     name = "cnn"
-    #: None: the package default, CVODE at rtol 3e-8, atol 1e-9, which solves its
-    #: Newton systems for this controller's 2,693 states by matrix-free GMRES
-    #: (:data:`~cooppin.sim.integrators.CVODE_DENSE_MAX`). Measured (6 s, full-order
-    #: plant; medians of 2 interleaved runs on the project's 2-core machine, under
-    #: load; error: the worst of ISE, IAE, ITAE against DOP853 at 1e-8 / 1e-10):
+    #: CVODE, tighter than the package default: its error norm is an RMS over the
+    #: whole state, thousands of weights included, which lets the few physical
+    #: states err by far more than the tolerance (two_ur5, 19,345 states, at the
+    #: default 3e-8 / 1e-9: ITAE 1.7e-4 off). Its Newton systems
+    #: are solved by matrix-free GMRES (:data:`~cooppin.sim.integrators.CVODE_DENSE_MAX`).
+    #: Measured (6 s, full-order plant, one run each on the project's 2-core
+    #: machine under load; error: the worst of ISE, IAE, ITAE against DOP853 at
+    #: 1e-8 / 1e-10, for two_ur5 CVODE at 1e-9 / 1e-11):
     #:
-    #:     Case 2         evaluations  wall    error    velocity gap
-    #:     dop853 1e-4/1e-6    7562    2.37 s  1.4e-6   1.2e-6 m/s   (the previous choice)
-    #:     cvode  3e-8/1e-9    7211    2.20 s  1.6e-7   4.0e-8
-    #:     three_arms.toml
-    #:     dop853 1e-4/1e-6    2786    1.63 s  4.4e-5   3.0e-7
-    #:     cvode  3e-8/1e-9    2846    1.38 s  1.1e-6   1.5e-8
+    #:                      evaluations  wall    error    velocity gap
+    #:     Case 2, dop853 1e-4 / 1e-6   7562  2.4 s   1.4e-6   1.2e-6 m/s  (the previous choice)
+    #:     Case 2, cvode  1e-8 / 1e-10  9475  2.8 s   2e-7     1.1e-8      <- chosen
+    #:     three_arms, dop853            2786  1.6 s   4.4e-5   3.0e-7
+    #:     three_arms, cvode             3505  1.4 s   8e-7     1.0e-8
+    #:     two_ur5, dop853              89027  36-54 s 1.5e-5   2.1e-8
+    #:     two_ur5, cvode               11226  8.6 s   3.5e-5   (7e-9 at 3e-8)
     #:
     #: A dense Newton matrix would need the loop's Jacobian, a batch of 2,693 states
     #: (0.15 s), and a factorization of a 2,692 x 2,692 matrix (~0.7 s) each time:
     #: LSODA and BDF that way took 300-400 s.
-    preferred_integrator = None
+    preferred_integrator = {"method": "cvode", "rtol": 1e-8, "atol": 1e-10}
 
     def __init__(self, kinematics: Kinematics, params: CNNParameters | None = None):
         super().__init__(kinematics)
