@@ -45,7 +45,7 @@ def add_simulate_arguments(p: ArgumentParser) -> None:
     p.add_argument("--duration", type=positive_float, default=None, metavar="S",
                    help="simulated time [s] (paper scenario: 6)")
     p.add_argument("--integrator", choices=METHODS, default=None,
-                   help="integrator (default: lsoda, or the controller's preferred one)")
+                   help="integrator (default: cvode, or the controller's preferred one)")
     p.add_argument("--rtol", type=positive_float, default=None, help="relative tolerance (adaptive integrators)")
     p.add_argument("--atol", type=positive_float, default=None, help="absolute tolerance (adaptive integrators)")
     p.add_argument("--step", type=positive_float, default=None, metavar="S",

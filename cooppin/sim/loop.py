@@ -26,8 +26,8 @@ numpy's per-call cost is paid once for the batch rather than once per state
 
 - the implicit integrators get the closed loop's Jacobian from
   :meth:`Simulation.jacobian`, all forward-difference columns in one pass,
-  instead of one full evaluation per column (LSODA's own finite differences
-  cost 22 evaluations per Jacobian on the paper's system, 70 % of all);
+  instead of one full evaluation per column (an integrator's own finite
+  differences cost 22 evaluations per Jacobian on the paper's system);
 - logged samples are evaluated :data:`SAMPLE_BATCH` at a time. A bad sample is
   still reported at its own time, with every sample before it kept.
 
