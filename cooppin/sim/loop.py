@@ -43,7 +43,7 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -117,6 +117,18 @@ class RunResult:
         return cls(t=times[:count], data={k: v[:count] for k, v in buffers.items()}, status=status, message=message,
                    t_stop=t_stop, nfev=nfev, nsteps=nsteps, wall_time_s=wall, max_closure_position=worst["cp"],
                    max_closure_velocity=worst["cv"], max_cond_Je=worst["je"], max_cond_JoJ=worst["jo"], extra=extra)
+
+
+class _Evaluated(NamedTuple):
+    """One evaluation's logged values (quantity -> values), condition numbers and closure gaps.
+
+    Of one state, or of a batch (then every field has a leading batch axis).
+    """
+
+    values: dict
+    conds: np.ndarray
+    closure_position: np.ndarray
+    closure_velocity: np.ndarray
 
 
 def stop_status(failure: BaseException, t_stop: float) -> tuple[str, str]:
@@ -321,8 +333,9 @@ class Simulation:
             pending.clear()
             rows, error = self._samples(ts, ys, worst)
             good = len(next(iter(rows.values())))
-            for name, values in rows.items() if good else ():
-                buffers[name][logged : logged + good] = values
+            if good:
+                for name, values in rows.items():
+                    buffers[name][logged : logged + good] = values
             if good and on_logged is not None:
                 on_logged(times[logged : logged + good], {name: buffers[name][logged : logged + good] for name in rows})
             logged += good
@@ -394,7 +407,7 @@ class Simulation:
         if self.batched:
             ref, tau_d = self._references(ts)
             return self._rows(ts, *self._solve(ts[0], ys, ref, tau_d), worst)
-        parts: list[tuple] = []
+        parts: list[_Evaluated] = []
         failure: Exception | None = None
         for t, y in zip(ts, ys):
             try:
@@ -409,8 +422,8 @@ class Simulation:
         """The logged rows of one evaluation (of one state or a batch) up to the first bad one, and its error."""
         return self._checked(ts, [self._logged_row(ref, tau_d, prep, meas, tau, dz)], worst, None)
 
-    def _logged_row(self, ref, tau_d, prep, meas, tau, dz) -> tuple:
-        """(quantity -> values, condition numbers, closure gaps) of one evaluation (of a batch, or one state)."""
+    def _logged_row(self, ref, tau_d, prep, meas, tau, dz) -> _Evaluated:
+        """The logged values, condition numbers and closure gaps of one evaluation (of a batch, or one state)."""
         out = prep.output(tau)
         task = self.system.task
         values = {
@@ -421,16 +434,16 @@ class Simulation:
             "Fe": out.F_e, "FI": out.F_I, "FId": ref.F_Id,
         }
         conds = np.atleast_2d(self.system.condition_numbers(meas.q, meas.pose))
-        return values, conds, np.atleast_1d(out.closure_position), np.atleast_1d(out.closure_velocity)
+        return _Evaluated(values, conds, np.atleast_1d(out.closure_position), np.atleast_1d(out.closure_velocity))
 
-    def _checked(self, ts, parts: list[tuple], worst: dict, failure: Exception | None):
+    def _checked(self, ts, parts: list[_Evaluated], worst: dict, failure: Exception | None):
         """The rows of the evaluated ``parts`` (see :meth:`_logged_row`) up to the first bad one, and its error.
 
         ``failure`` is the error of the state after the parts (None if there is none).
         """
         if not parts:
             return {name: np.empty((0, 0)) for name, _ in LOGGED}, failure  # nothing to log before it
-        conds = np.concatenate([p[1] for p in parts])
+        conds = np.concatenate([p.conds for p in parts])
         B = conds.shape[0]
 
         def rows_of(values, b: int) -> np.ndarray:
@@ -439,8 +452,7 @@ class Simulation:
             v = v.reshape(b if v.ndim > 1 else 1, -1)
             return np.broadcast_to(v, (b, v.shape[1]))
 
-        row = {name: np.concatenate([rows_of(values[name], len(c)) for values, c, _, _ in parts])
-               for name, _ in LOGGED}
+        row = {name: np.concatenate([rows_of(p.values[name], len(p.conds)) for p in parts]) for name, _ in LOGGED}
         finite = np.all(np.isfinite(np.concatenate(list(row.values()), axis=1)), axis=1)
         good = finite & self.system.regular(conds)
         k = B if good.all() else int(np.argmin(good))
@@ -455,8 +467,8 @@ class Simulation:
             assert error is not None  # the row is bad: non-finite or singular
             error.sample_time = t_bad  # type: ignore[union-attr]
         if k:
-            cp = np.concatenate([p[2] for p in parts])
-            cv = np.concatenate([p[3] for p in parts])
+            cp = np.concatenate([p.closure_position for p in parts])
+            cv = np.concatenate([p.closure_velocity for p in parts])
             worst["je"] = max(worst["je"], float(conds[:k, :-1].max()))
             worst["jo"] = max(worst["jo"], float(conds[:k, -1].max()))
             worst["cp"] = max(worst["cp"], float(cp[:k].max()))
