@@ -505,7 +505,8 @@ def summary(run: PreparedRun, result: RunResult, robots: dict[str, dict] | None 
             "joints": arm.joint_names,
         })
     ic = run.initial
-    metrics = (performance_indices(result.t, result.data["e"]) if result.t.size
+    # The integrals need an interval: with fewer than two samples there is none to integrate over.
+    metrics = (performance_indices(result.t, result.data["e"]) if result.t.size >= 2
                else {"ISE": None, "IAE": None, "ITAE": None})
     plant: dict = {"name": run.plant.name}
     if isinstance(run.plant, FullOrderPlant):

@@ -30,6 +30,21 @@ def test_short_default_run_writes_the_record(tmp_path):
     assert header[:8] == ["t", "xd_1", "dxd_1", "ddxd_1", "xo_1", "dxo_1", "ddxo_1", "e_1"]
 
 
+def test_one_sample_run_has_no_metrics(tmp_path):
+    """A run shorter than one log period logs only t = 0: there is no interval to integrate over,
+    so (101)-(103) are null (not 0), the command says so, and check-record accepts the record."""
+    proc = simulate("--duration", "0.001", "--out", str(tmp_path / "r"))
+    assert proc.returncode == 0, proc.stderr
+    assert "ISE, IAE, ITAE: none (1 logged sample; the integrals need two)" in proc.stdout
+    summary = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert summary["samples"] == 1 and summary["status"] == "ok"
+    assert summary["metrics"] == {"ISE": None, "IAE": None, "ITAE": None}
+    from cooppin import check_record
+
+    residuals = check_record(tmp_path / "r")
+    assert residuals["metrics"] == 0.0 and max(residuals.values()) < 1e-6
+
+
 @pytest.mark.parametrize(
     "args,needle",
     [

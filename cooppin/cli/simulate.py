@@ -296,6 +296,9 @@ def _simulate(args, RunOptions, simulate, scratch, viewer=None) -> int:  # noqa:
             print(f"record: {args.out}")
     if m["ISE"] is not None:
         print(f"ISE {m['ISE']:.6g}  IAE {m['IAE']:.6g}  ITAE {m['ITAE']:.6g}")
+    elif not args.quiet:
+        print(f"ISE, IAE, ITAE: none ({result.t.size} logged sample{'' if result.t.size == 1 else 's'}; "
+              "the integrals need two)")
     terminated = result.status == "interrupted" and int(result.extra.get("exit_code", 130)) == 143
     if viewing and not terminated:  # SIGTERM asks the process to end: no viewer is started
         viewer.show(out, system=run.system, interrupted=result.status == "interrupted")

@@ -171,9 +171,14 @@ def check_record(record: Record | str | Path, every: int = 1) -> dict:
         _worse(worst, "error", np.abs(e_ref - e[k]).max(), rec, k)
     recomputed = performance_indices(rec.t, e)
     stored = rec.summary["metrics"]
-    if any(stored.get(k) is None for k in recomputed):
+    if rec.t.size < 2:  # no interval to integrate over: the metrics are null
+        if any(stored.get(k) is not None for k in recomputed):
+            raise InputError(f"{rec.path}: summary.json gives metrics for a single sample (they need two)")
+        worst["metrics"] = 0.0
+    elif any(stored.get(k) is None for k in recomputed):
         raise InputError(f"{rec.path}: summary.json has no metrics for its {rec.t.size} samples")
-    worst["metrics"] = max(abs(recomputed[k] - stored[k]) / max(abs(stored[k]), 1e-300) for k in recomputed)
+    else:
+        worst["metrics"] = max(abs(recomputed[k] - stored[k]) / max(abs(stored[k]), 1e-300) for k in recomputed)
     if not all(np.isfinite(v) for v in worst.values()):
         raise InputError(f"{rec.path}: the recomputed metrics are not finite numbers")
     return worst
