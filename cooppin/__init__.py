@@ -71,6 +71,7 @@ _LAZY: dict[str, str] = {
     "DigitalControl": "cooppin.sim.digital",
     "Disturbance": "cooppin.sim.disturbances",
     "IntegratorSpec": "cooppin.sim.integrators",
+    "Evaluation": "cooppin.sim.loop",
     "RunResult": "cooppin.sim.loop",
     "Simulation": "cooppin.sim.loop",
     "Trajectory": "cooppin.sim.trajectories",
@@ -114,7 +115,7 @@ if TYPE_CHECKING:  # what type checkers and the API page see; at run time, __get
     from cooppin.sim.digital import DigitalControl
     from cooppin.sim.disturbances import Disturbance
     from cooppin.sim.integrators import IntegratorSpec
-    from cooppin.sim.loop import RunResult, Simulation
+    from cooppin.sim.loop import Evaluation, RunResult, Simulation
     from cooppin.sim.trajectories import Trajectory
     from cooppin.study import StudyResult, StudySpec, load_spec, rate_study, run_study, study_table
     from cooppin.system import CooperativeSystem, Grasp, GraspMap, Payload
@@ -129,6 +130,7 @@ __all__ = [
     "CooperativeSystem",
     "DigitalControl",
     "Disturbance",
+    "Evaluation",
     "FullOrderPlant",
     "Grasp",
     "GraspMap",

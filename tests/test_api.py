@@ -254,3 +254,27 @@ def test_a_controller_that_needs_a_model_says_so_without_one():
     kin = prepare(RunOptions(duration=0.1)).controller.kin
     with pytest.raises(OptionError, match="needs a model"):
         NeedsModel(kin)
+
+
+def test_a_loop_of_ones_own_evaluates_and_logs_through_the_simulation():
+    """``Simulation.evaluate`` and ``Simulation.logged_rows``, the seam a loop of one's own (the sampled
+    loop among them) builds on: at the start they give the record's first sample, and a torque swapped
+    into the evaluation is what its log shows."""
+    from cooppin import Evaluation
+
+    run = prepare(RunOptions(duration=0.1))
+    result = run.run(progress=False)
+    sim = run.simulation
+    y0 = np.concatenate([sim.plant.initial_state(run.initial.q0, run.initial.pose0, run.initial.velocity0),
+                         sim.controller.initial_state()])
+    ev = sim.evaluate(0.0, y0)
+    assert isinstance(ev, Evaluation) and ev.meas is ev.prep.measurement
+    worst = {"cp": 0.0, "cv": 0.0, "je": 0.0, "jo": 0.0}
+    rows, error = sim.logged_rows([0.0], ev, worst)
+    assert error is None and worst["je"] > 1.0
+    for name, values in rows.items():
+        np.testing.assert_allclose(values[0], result.data[name][0], rtol=1e-12, atol=1e-12, err_msg=name)
+    held = np.zeros_like(ev.tau)
+    rows, _ = sim.logged_rows([0.0], ev._replace(tau=held, dz=None), worst)
+    np.testing.assert_array_equal(rows["tau"][0], held)
+    assert not np.allclose(rows["ddq"][0], result.data["ddq"][0])  # the plant under the swapped torque

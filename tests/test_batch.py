@@ -310,14 +310,14 @@ def test_a_sample_that_cannot_be_evaluated_keeps_the_samples_before_it():
     run = prepare(RunOptions(controller="npid", duration=1.0))
     _unbatched(run)
     sim = run.simulation
-    healthy = sim._solve
+    healthy = sim.evaluate
 
     def failing(t, y, *args, healthy=healthy):
         if t == 0.1:
             raise numpy.linalg.LinAlgError("singular matrix")
         return healthy(t, y, *args)
 
-    sim._solve = failing
+    sim.evaluate = failing
     result = sim.run(run.initial, 1.0, run.integrator, run.log_rate, progress=False)
     assert not result.ok and "singular linear system at t = 0.1 s" in result.message
     np.testing.assert_allclose(result.t, np.arange(20) / 200.0)

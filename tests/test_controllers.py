@@ -129,7 +129,7 @@ def test_instantaneous_force_loop_gives_eq62(setup, plant_cls, rng):
     x0 = plant.initial_state(ic.q0, ic.pose0)
     y = np.concatenate([x0, np.array([0.01, -0.02, 0.0])])
     t = 0.4
-    ref, tau_d, prep, meas, tau, _ = sim._solve(t, y)
+    ref, tau_d, prep, meas, tau, _ = sim.evaluate(t, y)
     out = prep.output(tau)
     F_e = prep.forces(tau)
     # Internal wrench from the plant's truth
@@ -160,7 +160,7 @@ def test_stale_force_feedback_diverges(setup):
     ctrl = PIDController(kin)
     sim = Simulation(plant, ctrl, traj, PaperDisturbance(system.dofs))
     y = np.concatenate([plant.initial_state(ic.q0, ic.pose0), np.zeros(3)])
-    ref, tau_d, prep, meas, tau_exact, _ = sim._solve(0.2, y)
+    ref, tau_d, prep, meas, tau_exact, _ = sim.evaluate(0.2, y)
     F_exact = prep.forces(tau_exact)
     law = ctrl.law(meas, ref, np.zeros(3))
     F = np.zeros(6)

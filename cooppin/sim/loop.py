@@ -43,7 +43,7 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
@@ -117,6 +117,26 @@ class RunResult:
         return cls(t=times[:count], data={k: v[:count] for k, v in buffers.items()}, status=status, message=message,
                    t_stop=t_stop, nfev=nfev, nsteps=nsteps, wall_time_s=wall, max_closure_position=worst["cp"],
                    max_closure_velocity=worst["cv"], max_cond_Je=worst["je"], max_cond_JoJ=worst["jo"], extra=extra)
+
+
+class Evaluation(NamedTuple):
+    """One closed-loop evaluation (:meth:`Simulation.evaluate`): of one state, or of a batch.
+
+    Attributes:
+        ref: The reference (x_od, dx_od, ddx_od, F_Id) at t.
+        tau_d: The disturbance torque at t.
+        prep: The prepared plant (:class:`~cooppin.plants.base.Prepared`) at the state.
+        meas: What the controller reads (``prep.measurement``).
+        tau: The joint torque applied.
+        dz: The controller state's rate, or None where it is not wanted (a sampled loop's log).
+    """
+
+    ref: Reference
+    tau_d: np.ndarray
+    prep: Prepared
+    meas: Measurement
+    tau: np.ndarray
+    dz: np.ndarray | None
 
 
 class _Evaluated(NamedTuple):
@@ -224,12 +244,12 @@ class Simulation:
         tau_d = np.array([self.disturbance(t) for t in times])
         return Reference(t=np.asarray(times, dtype=float), x=x, dx=dx, ddx=ddx, F_Id=self.F_Id), tau_d
 
-    def _solve(self, t: float, y: np.ndarray, ref: Reference | None = None,
-               tau_d: np.ndarray | None = None) -> tuple[Reference, Any, Prepared, Measurement, np.ndarray, np.ndarray]:
-        """One closed-loop evaluation at (t, y).
+    def evaluate(self, t: float, y: np.ndarray, ref: Reference | None = None,
+                 tau_d: np.ndarray | None = None) -> Evaluation:
+        """One closed-loop evaluation at (t, y) = (time, [plant state, controller state]).
 
         ``y`` may be a batch (B x dim) when :attr:`batched`, with ``ref`` and ``tau_d`` then one
-        for all rows or stacked per row.
+        for all rows or stacked per row; by default the reference and disturbance at t.
         """
         xp, z = y[..., : self._np], y[..., self._np :]
         shared_ref = ref is None
@@ -237,6 +257,9 @@ class Simulation:
             if t != self._instant[0]:  # implicit methods evaluate several states at one t
                 self._instant = (t, self.reference(t), self.disturbance(t))
             _, ref, tau_d = self._instant
+        elif tau_d is None:
+            tau_d = self.disturbance(t)
+        assert tau_d is not None  # the instant's disturbance, or the caller's
         prep: Prepared = self.plant.prepare(t, xp, tau_d)
         meas = prep.measurement
         law = self._law(meas, ref, z, shared_ref)
@@ -251,11 +274,11 @@ class Simulation:
             dz = law.state_rate
         else:
             dz = self._state_rate(meas, ref, z, prep.forces(tau), shared_ref)
-        return ref, tau_d, prep, meas, tau, dz
+        return Evaluation(ref, tau_d, prep, meas, tau, dz)
 
     def closed_loop(self, t: float, y: np.ndarray) -> np.ndarray:
         """d/dt [plant state, z] (a fresh array)."""
-        _, _, prep, _, tau, dz = self._solve(t, y)
+        _, _, prep, _, tau, dz = self.evaluate(t, y)
         return np.concatenate([prep.derivative(tau), dz])
 
     def closed_loop_batch(self, t: float, ys: np.ndarray) -> np.ndarray:
@@ -265,7 +288,7 @@ class Simulation:
         """
         if not self.batched:
             return np.stack([self.closed_loop(t, y) for y in ys])
-        _, _, prep, _, tau, dz = self._solve(t, ys)
+        _, _, prep, _, tau, dz = self.evaluate(t, ys)
         return np.concatenate([prep.derivative(tau), dz], axis=-1)
 
     def jacobian(self, t: float, y: np.ndarray) -> np.ndarray:
@@ -349,7 +372,7 @@ class Simulation:
             if len(pending) >= chunk:
                 flush()
 
-        bar = self._progress_bar(duration, progress)
+        bar = progress_bar(duration, progress)
         last = [0.0]
 
         def on_progress(t: float) -> None:
@@ -406,24 +429,36 @@ class Simulation:
         """
         if self.batched:
             ref, tau_d = self._references(ts)
-            return self._rows(ts, *self._solve(ts[0], ys, ref, tau_d), worst)
+            return self.logged_rows(ts, self.evaluate(ts[0], ys, ref, tau_d), worst)
         parts: list[_Evaluated] = []
         failure: Exception | None = None
         for t, y in zip(ts, ys):
             try:
-                parts.append(self._logged_row(*self._solve(t, y)))
+                parts.append(self._logged_row(self.evaluate(t, y)))
             except (CoopPinError, np.linalg.LinAlgError) as exc:  # kept for after the good rows before it
                 exc.sample_time = t  # type: ignore[union-attr]
                 failure = exc
                 break
         return self._checked(ts, parts, worst, failure)
 
-    def _rows(self, ts, ref, tau_d, prep, meas, tau, dz, worst: dict):
-        """The logged rows of one evaluation (of one state or a batch) up to the first bad one, and its error."""
-        return self._checked(ts, [self._logged_row(ref, tau_d, prep, meas, tau, dz)], worst, None)
+    def logged_rows(self, ts, ev: Evaluation, worst: dict) -> tuple[dict[str, np.ndarray], Exception | None]:
+        """The logged rows of ``ev`` (one state at ``ts[0]``, or a batch at ``ts``), up to the first bad one.
 
-    def _logged_row(self, ref, tau_d, prep, meas, tau, dz) -> _Evaluated:
+        Args:
+            ts: The evaluation's times.
+            ev: The evaluation (:meth:`evaluate`; a loop of its own may swap in the torque it applied).
+            worst: Largest closure gaps and condition numbers so far (``cp``, ``cv``, ``je``, ``jo``),
+                updated with those of the good rows.
+
+        Returns:
+            ``{quantity: rows x width}`` of :data:`LOGGED`, and the error of the first bad row
+            (non-finite, or J_ei or J_o^T J_o singular), None when every row is good.
+        """
+        return self._checked(ts, [self._logged_row(ev)], worst, None)
+
+    def _logged_row(self, ev: Evaluation) -> _Evaluated:
         """The logged values, condition numbers and closure gaps of one evaluation (of a batch, or one state)."""
+        ref, tau_d, prep, meas, tau = ev.ref, ev.tau_d, ev.prep, ev.meas, ev.tau
         out = prep.output(tau)
         task = self.system.task
         values = {
@@ -475,14 +510,17 @@ class Simulation:
             worst["cv"] = max(worst["cv"], float(cv[:k].max()))
         return {name: values[:k] for name, values in row.items()}, error
 
-    @staticmethod
-    def _progress_bar(duration: float, progress: bool | None):
-        if progress is None:
-            progress = sys.stderr.isatty()
-        if not progress:
-            return None
-        from tqdm import tqdm
 
-        return tqdm(total=duration, unit="s", unit_scale=False, delay=1.0, leave=False,
-                    bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s simulated [{elapsed}<{remaining}]")
+def progress_bar(duration: float, progress: bool | None):
+    """A tqdm bar over ``duration`` simulated seconds, shown after 1 s of wall time; None when not wanted.
 
+    ``progress`` None shows it when stderr is a terminal.
+    """
+    if progress is None:
+        progress = sys.stderr.isatty()
+    if not progress:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=duration, unit="s", unit_scale=False, delay=1.0, leave=False,
+                bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s simulated [{elapsed}<{remaining}]")

@@ -73,7 +73,7 @@ def run_sampled(sim, initial, duration: float, log_rate: float, progress: bool |
 
     Same arguments and result as :meth:`~cooppin.sim.loop.Simulation.run`.
     """
-    from cooppin.sim.loop import LOGGED, RunResult, stop_status
+    from cooppin.sim.loop import LOGGED, Evaluation, RunResult, progress_bar, stop_status
 
     spec, s, plant, ctrl = sim.digital, sim.system, sim.plant, sim.controller
     h = spec.period
@@ -91,12 +91,12 @@ def run_sampled(sim, initial, duration: float, log_rate: float, progress: bool |
     x = plant.initial_state(initial.q0, initial.pose0, initial.velocity0)
     z = np.array(ctrl.state, dtype=float)
     nfev, nsteps, logged, samples = 0, 0, 0, 0
-    held = sim._solve(0.0, np.concatenate([x, z]))[4]  # the continuous loop's torque at t = 0
+    held = sim.evaluate(0.0, np.concatenate([x, z])).tau  # the continuous loop's torque at t = 0
     queue = deque([held] * spec.delay_samples)
     psi = np.zeros(s.m * s.n)
     kin = ctrl.kin  # the controller's own (nominal) kinematics: the integral law is controller code
     seen: dict[str, np.ndarray] = {}
-    bar = sim._progress_bar(duration, progress)
+    bar = progress_bar(duration, progress)
     failure: BaseException | None = None
     t = 0.0
 
@@ -159,7 +159,8 @@ def run_sampled(sim, initial, duration: float, log_rate: float, progress: bool |
                 samples += 1
             if log >= 0:
                 ref = sim.reference(t)
-                rows, error = sim._rows([t], ref, tau_d, prep, prep.measurement, held, None, worst)
+                ev = Evaluation(ref, tau_d, prep, prep.measurement, held, None)  # the true state, the held torque
+                rows, error = sim.logged_rows([t], ev, worst)
                 if len(next(iter(rows.values()))):
                     for name, values in rows.items():
                         buffers[name][logged] = values[0]
