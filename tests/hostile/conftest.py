@@ -122,7 +122,15 @@ def set_key(doc: dict, dotted: str, value) -> dict:
     return doc
 
 
-DELETE = object()
+class _Delete:
+    """The sentinel "remove this key", with a repr that is the same in every process: test ids
+    built from it must not differ between pytest-xdist workers (an address would)."""
+
+    def __repr__(self) -> str:
+        return "DELETE"
+
+
+DELETE = _Delete()
 
 
 def write_scenario(folder: Path, edits: dict | None = None, name: str = "hostile.toml",
