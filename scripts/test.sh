@@ -24,7 +24,9 @@ fi
 # Lint and types first: they take seconds and name the file and line of what is wrong.
 python -m ruff check cooppin tests scripts examples
 python -m mypy
-python -m pytest -q "$@"
+# One pytest worker per core (pytest-xdist): the suite is mostly independent subprocess and
+# simulation tests, so two cores take about two thirds of the time of one.
+python -m pytest -q -n auto "$@"
 
 # The documentation site (docs/, mkdocs.yml) must build without a warning.
 site=$(mktemp -d)
