@@ -22,7 +22,10 @@ from cooppin's kinematics on MuJoCo's ``q`` (the controller code path is
 are taken as ``F_e = 0``: the law's internal-force feedback ``force_gain @ F_e``
 is not closed. In a rigid chain a wrench in the null space of ``J_o^T`` moves
 nothing (it changes the grasp forces, not the motion), so the payload's
-tracking is the same with or without it; the torques the law applies are its
+tracking is the same with or without it. Closing it on MuJoCo's weld forces,
+which are the last step's, would be the paper's law (35) sampled, which
+diverges at every rate with its K_I = 100 (docs/digital.md); cooppin solves it
+with the plant at each instant instead. The torques the law applies are its
 ``tau_free``, plus ``tau_d(t)``, as ``qfrc_applied``. The controller's state
 (the error integral) is integrated with explicit Euler at the same step.
 
