@@ -427,7 +427,15 @@ def test_breaking_points_from_the_nominal_bin_outward():
 def test_bench_sweep_small():
     from cooppin.bench import bench_sweep, format_sweep
 
-    many, one = bench_sweep(points=6, workers=2, single_points=3, duration=0.5)
-    assert (many.points, many.failed, one.points, one.failed) == (6, 0, 3, 0)
-    assert many.throughput > 0 and one.throughput > 0
-    assert any("throughput 2 workers / 1 worker" in line for line in format_sweep(many, one, 0.5))
+    phases: list[str] = []
+    many, one = bench_sweep(points=7, workers=2, single_points=4, duration=0.5, rounds=2, on_phase=phases.append)
+    # 7 and 4 points spread over two interleaved rounds: 4 + 3 on two workers, 2 + 2 on one
+    assert phases == ["4 points on 2 workers (round 1/2)", "2 points on 1 worker (round 1/2)",
+                      "3 points on 2 workers (round 2/2)", "2 points on 1 worker (round 2/2)"]
+    assert (many.points, many.failed, one.points, one.failed) == (7, 0, 4, 0)
+    assert len(many.rounds) == len(one.rounds) == 2
+    # the summed timing's throughput is the points over the summed steady time, not a mean of the rounds'
+    assert many.throughput == pytest.approx(many.steady_points / many.steady_s)
+    assert many.steady_points == 7 - 2 * 2 and one.steady_points == 4 - 2  # each round's first per worker is start-up
+    lines = format_sweep(many, one, 0.5)
+    assert any("throughput 2 workers / 1 worker" in line and "rounds:" in line for line in lines)

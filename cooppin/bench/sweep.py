@@ -2,11 +2,18 @@
 
 N points of the default run through the study's own path (a local process pool,
 :func:`~cooppin.study.worker.run_point`, one parquet row each) on 2 workers and on 1,
-and the ratio of their throughputs.
+and the ratio of their throughputs. The points are run in rounds, each round a
+share of the points on the workers and then a share on one, so that a shared
+machine's slow spells fall on both alike (the ratio of a 2-worker phase and a
+1-worker phase run minutes apart can come out above 2 on 2 cores).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import functools
+import operator
+import statistics
 import time
 from dataclasses import dataclass
 
@@ -15,15 +22,16 @@ from cooppin.scenario import scenario_to_dict
 
 @dataclass(frozen=True)
 class SweepTiming:
-    """One timed batch of study points on a local process pool.
+    """Timed batches of study points on a local process pool, one per round, summed.
 
     Attributes:
         workers: Worker processes.
         points: Points run.
-        wall_s: From creating the pool to the last row written [s] (start-up included).
-        steady_s: From each worker's first finished point to the last one [s].
+        wall_s: From creating each round's pool to its last row written, summed [s] (start-ups included).
+        steady_s: From each worker's first finished point to the last one, summed over the rounds [s].
         steady_points: Points finished in ``steady_s``.
         failed: Points whose row is not ``ok``.
+        rounds: The throughput of each round [1/s].
     """
 
     workers: int
@@ -32,11 +40,23 @@ class SweepTiming:
     steady_s: float
     steady_points: int
     failed: int
+    rounds: tuple[float, ...] = ()
 
     @property
     def throughput(self) -> float:
         """Points per second once every worker is up [1/s]."""
         return self.steady_points / self.steady_s if self.steady_s > 0 else float("nan")
+
+    @property
+    def startup_s(self) -> float:
+        """The wall time of one round beyond its steady throughput: the pool's start-up [s]."""
+        return (self.wall_s - self.steady_s * self.points / max(self.steady_points, 1)) / max(len(self.rounds), 1)
+
+    def __add__(self, other: SweepTiming) -> SweepTiming:
+        """Two timings of the same pool size, summed."""
+        return SweepTiming(self.workers, self.points + other.points, self.wall_s + other.wall_s,
+                           self.steady_s + other.steady_s, self.steady_points + other.steady_points,
+                           self.failed + other.failed, self.rounds + other.rounds)
 
 
 def _time_sweep(task: dict, workers: int, points: int, folder) -> SweepTiming:
@@ -60,12 +80,16 @@ def _time_sweep(task: dict, workers: int, points: int, folder) -> SweepTiming:
     wall = time.perf_counter() - start
     k = min(workers, len(finished) - 1)
     steady = finished[-1] - finished[k - 1] if k >= 1 else wall
-    return SweepTiming(workers, points, wall, steady, len(finished) - k, failed[0])
+    timing = SweepTiming(workers, points, wall, steady, len(finished) - k, failed[0])
+    return dataclasses.replace(timing, rounds=(timing.throughput,))
 
 
 def bench_sweep(points: int = 1000, workers: int = 2, single_points: int | None = None, scenario: str = "paper",
-                duration: float | None = None, on_phase=None) -> tuple[SweepTiming, SweepTiming]:
-    """Time ``points`` points of the default run on ``workers`` processes, then ``single_points`` on one.
+                duration: float | None = None, rounds: int = 1, on_phase=None) -> tuple[SweepTiming, SweepTiming]:
+    """Time ``points`` points of the default run on ``workers`` processes and ``single_points`` on one.
+
+    In ``rounds`` rounds, each running its share of the points on ``workers`` processes, then its
+    share on one (a fresh pool each time), so that both see the machine alike.
 
     Every point goes the way a study's does (:func:`cooppin.study.execute.execute`
     on a local pool, :func:`~cooppin.study.execute.run_point`, one row each
@@ -89,13 +113,18 @@ def bench_sweep(points: int = 1000, workers: int = 2, single_points: int | None 
             "settings": settings, "point_id": run_id(scenario_to_dict(base), sim.controller, settings),
             "record": None}
     single_points = max(10, points // 4) if single_points is None else single_points
-    out = []
-    for n_workers, n in ((workers, points), (1, single_points)):
-        if on_phase is not None:
-            on_phase(f"{n} points on {n_workers} worker{'s' if n_workers > 1 else ''}")
-        with tempfile.TemporaryDirectory() as folder:
-            out.append(_time_sweep(task, n_workers, n, folder))
-    return out[0], out[1]
+    rounds = max(1, min(rounds, points, single_points))
+    out: dict[int, list[SweepTiming]] = {workers: [], 1: []}
+    for r in range(rounds):
+        for n_workers, total in ((workers, points), (1, single_points)):
+            n = total // rounds + (r < total % rounds)  # the points spread evenly over the rounds
+            if on_phase is not None:
+                where = f" (round {r + 1}/{rounds})" if rounds > 1 else ""
+                on_phase(f"{n} points on {n_workers} worker{'s' if n_workers > 1 else ''}{where}")
+            with tempfile.TemporaryDirectory() as folder:
+                out[n_workers].append(_time_sweep(task, n_workers, n, folder))
+    many, one = (functools.reduce(operator.add, out[k]) for k in (workers, 1))
+    return many, one
 
 
 def format_sweep(many: SweepTiming, one: SweepTiming, duration: float) -> list[str]:
@@ -105,8 +134,12 @@ def format_sweep(many: SweepTiming, one: SweepTiming, duration: float) -> list[s
         lines.append(f"{t.workers} worker{'s' if t.workers > 1 else ' '}: {t.points:5d} points of the default "
                      f"{duration:g} s run in {t.wall_s:7.1f} s ({t.wall_s / t.points:.3f} s/point with start-up), "
                      f"{t.throughput:.2f} points/s steady, {t.failed} failed")
-    lines.append(f"throughput {many.workers} workers / 1 worker = {many.throughput / one.throughput:.2f}")
-    startup = many.wall_s - many.steady_s * many.points / max(many.steady_points, 1)
-    lines.append(f"1000 points on {many.workers} workers: about {1000 / many.throughput + startup:.0f} s "
-                 "(steady throughput plus the measured start-up)")
+    ratio = f"throughput {many.workers} workers / 1 worker = {many.throughput / one.throughput:.2f}"
+    if len(many.rounds) > 1:
+        each = [a / b for a, b in zip(many.rounds, one.rounds)]
+        ratio += f" (rounds: {', '.join(f'{x:.2f}' for x in each)}; median {statistics.median(each):.2f})"
+    lines.append(ratio)
+    lines.append(f"{many.points} points on {many.workers} workers at once: about "
+                 f"{many.points / many.throughput + many.startup_s:.0f} s (steady throughput plus one pool's "
+                 "measured start-up)")
     return lines

@@ -16,7 +16,8 @@ def add_bench_arguments(p: ArgumentParser) -> None:
     """Options of ``bench``."""
     p.add_argument("--duration", type=positive_float, default=6.0, help="simulated seconds per run (default 6)")
     p.add_argument("--repeats", type=int, default=3,
-                   help="runs per configuration, interleaved; medians reported (default 3)")
+                   help="runs per configuration, interleaved; medians reported (default 3); with --sweep: "
+                        "rounds, each a share of the points on --workers, then on one")
     p.add_argument("--controllers", default=None,
                    help="comma-separated (default npid,pid,cnn; with --arms or --peer: npid,pid)")
     p.add_argument("--plants", default=None, help="comma-separated (default full,reduced; with --arms: full)")
@@ -30,8 +31,8 @@ def add_bench_arguments(p: ArgumentParser) -> None:
     p.add_argument("--peer-dt", default="1e-4,5e-4,1e-3", metavar="LIST",
                    help="with --peer: MuJoCo's time steps [s] (default 1e-4,5e-4,1e-3)")
     p.add_argument("--sweep", action="store_true",
-                   help="time study points instead: --points of the default run on --workers processes, then a "
-                        "quarter as many on one, and the throughput ratio")
+                   help="time study points instead: --points of the default run on --workers processes and a "
+                        "quarter as many on one, in --repeats interleaved rounds, and the throughput ratio")
     p.add_argument("--points", type=int, default=1000, help="with --sweep: points on --workers (default 1000)")
     p.add_argument("--workers", type=int, default=2, help="with --sweep: worker processes (default 2)")
     p.add_argument("--single-points", type=int, default=None,
@@ -116,6 +117,7 @@ def _bench_sweep(args) -> int:
     if args.points < 1 or args.workers < 1 or (args.single_points is not None and args.single_points < 1):
         raise CoopPinErrorFromArgs("--points, --workers and --single-points must be >= 1")
     many, one = bench_sweep(args.points, args.workers, args.single_points, duration=args.duration,
+                            rounds=args.repeats,
                             on_phase=lambda text: print(f"running {text} ...", file=sys.stderr, flush=True))
     for line in format_sweep(many, one, args.duration):
         print(line)
