@@ -433,7 +433,7 @@ def test_bench_sweep_small():
     assert phases == ["4 points on 2 workers (round 1/2)", "2 points on 1 worker (round 1/2)",
                       "3 points on 2 workers (round 2/2)", "2 points on 1 worker (round 2/2)"]
     assert (many.points, many.failed, one.points, one.failed) == (7, 0, 4, 0)
-    assert len(many.rounds) == len(one.rounds) == 2
+    assert len(many.round_throughputs) == len(one.round_throughputs) == 2
     # the summed timing's throughput is the points over the summed steady time, not a mean of the rounds'
     assert many.throughput == pytest.approx(many.steady_points / many.steady_s)
     assert many.steady_points == 7 - 2 * 2 and one.steady_points == 4 - 2  # each round's first per worker is start-up

@@ -31,7 +31,7 @@ class SweepTiming:
         steady_s: From each worker's first finished point to the last one, summed over the rounds [s].
         steady_points: Points finished in ``steady_s``.
         failed: Points whose row is not ``ok``.
-        rounds: The throughput of each round [1/s].
+        round_throughputs: The throughput of each round [1/s].
     """
 
     workers: int
@@ -40,7 +40,7 @@ class SweepTiming:
     steady_s: float
     steady_points: int
     failed: int
-    rounds: tuple[float, ...] = ()
+    round_throughputs: tuple[float, ...] = ()
 
     @property
     def throughput(self) -> float:
@@ -50,13 +50,14 @@ class SweepTiming:
     @property
     def startup_s(self) -> float:
         """The wall time of one round beyond its steady throughput: the pool's start-up [s]."""
-        return (self.wall_s - self.steady_s * self.points / max(self.steady_points, 1)) / max(len(self.rounds), 1)
+        beyond = self.wall_s - self.steady_s * self.points / max(self.steady_points, 1)
+        return beyond / max(len(self.round_throughputs), 1)
 
     def __add__(self, other: SweepTiming) -> SweepTiming:
         """Two timings of the same pool size, summed."""
         return SweepTiming(self.workers, self.points + other.points, self.wall_s + other.wall_s,
                            self.steady_s + other.steady_s, self.steady_points + other.steady_points,
-                           self.failed + other.failed, self.rounds + other.rounds)
+                           self.failed + other.failed, self.round_throughputs + other.round_throughputs)
 
 
 def _time_sweep(task: dict, workers: int, points: int, folder) -> SweepTiming:
@@ -81,7 +82,7 @@ def _time_sweep(task: dict, workers: int, points: int, folder) -> SweepTiming:
     k = min(workers, len(finished) - 1)
     steady = finished[-1] - finished[k - 1] if k >= 1 else wall
     timing = SweepTiming(workers, points, wall, steady, len(finished) - k, failed[0])
-    return dataclasses.replace(timing, rounds=(timing.throughput,))
+    return dataclasses.replace(timing, round_throughputs=(timing.throughput,))
 
 
 def bench_sweep(points: int = 1000, workers: int = 2, single_points: int | None = None, scenario: str = "paper",
@@ -135,8 +136,8 @@ def format_sweep(many: SweepTiming, one: SweepTiming, duration: float) -> list[s
                      f"{duration:g} s run in {t.wall_s:7.1f} s ({t.wall_s / t.points:.3f} s/point with start-up), "
                      f"{t.throughput:.2f} points/s steady, {t.failed} failed")
     ratio = f"throughput {many.workers} workers / 1 worker = {many.throughput / one.throughput:.2f}"
-    if len(many.rounds) > 1:
-        each = [a / b for a, b in zip(many.rounds, one.rounds)]
+    if len(many.round_throughputs) > 1:
+        each = [a / b for a, b in zip(many.round_throughputs, one.round_throughputs)]
         ratio += f" (rounds: {', '.join(f'{x:.2f}' for x in each)}; median {statistics.median(each):.2f})"
     lines.append(ratio)
     lines.append(f"{many.points} points on {many.workers} workers at once: about "
