@@ -15,9 +15,11 @@ from cooppin.cli import ArgumentParser, run
 #: command -> (module, function adding its options, function running it, one-line help)
 COMMANDS: dict[str, tuple[str, str, str, str]] = {
     "simulate": ("cooppin.cli.simulate", "add_simulate_arguments", "simulate_command",
-                 "run one simulation (default: the paper's Case 2, nonlinear PID, full-order plant, 6 s)"),
+                 "run one simulation (default: the paper's Case 2, nonlinear PID, Pinocchio plant, 6 s)"),
     "describe": ("cooppin.cli.simulate", "add_describe_arguments", "describe_command",
                  "what cooppin reads from a URDF, and D, C, G, J_e at a state"),
+    "check-plants": ("cooppin.cli.check_plants", "add_check_plants_arguments", "check_plants_command",
+                     "the three plants (pinocchio, full, reduced) side by side: at consistent states and over runs"),
     "check-gains": ("cooppin.cli.check_gains", "add_check_gains_arguments", "check_gains_command",
                     "the paper's stability conditions (Lemma 1, Theorems 1-2) for a scenario's gains"),
     "reproduce": ("cooppin.cli.paper", "add_reproduce_arguments", "reproduce_command",

@@ -31,7 +31,7 @@ from cooppin.control.kinematics import Kinematics
 from cooppin.control.registry import controller_class
 from cooppin.errors import CoopPinError, OptionError, ScenarioError
 from cooppin.model.task_space import task_space
-from cooppin.plants import PLANTS, FullOrderPlant, Plant
+from cooppin.plants import PLANTS, JointSpacePlant, PinocchioPlant, Plant
 from cooppin.record.metrics import performance_indices
 from cooppin.record.record import check_record_target, record_lock, write_record
 from cooppin.scenario import (
@@ -77,7 +77,8 @@ class RunOptions:
         initial: Initial-state mode override (``ik``, ``paper``, ``q``).
         controller: A controller name, ``file.py:Class``, ``module:Class`` or
             class (see :func:`~cooppin.control.registry.controller_class`).
-        plant: ``"full"``, ``"reduced"`` or a :class:`~cooppin.plants.Plant` subclass.
+        plant: ``"pinocchio"``, ``"full"``, ``"reduced"`` (see :data:`~cooppin.plants.PLANTS`) or a
+            :class:`~cooppin.plants.Plant` subclass; None: the scenario's.
         duration: Simulated time [s].
         integrator: Method override; ``rtol``, ``atol``, ``step`` its settings.
         urdf: Replace every arm's robot with this URDF (its only tip is the end effector).
@@ -155,7 +156,8 @@ class PreparedRun:
         it unless the options fixed it.
         """
         if plant is not None:
-            changes["plant"] = plant if isinstance(plant, Plant) else make_plant(plant, self.system)
+            changes["plant"] = plant if isinstance(plant, Plant) else make_plant(
+                plant, self.system, self.scenario.simulation.proximal_mu)
         if controller is not None:
             if not isinstance(controller, Controller):
                 controller = _build_controller(controller, self.scenario, self.nominal)
@@ -174,13 +176,20 @@ class PreparedRun:
         return summary(self, result)
 
 
-def make_plant(spec: str | type[Plant], system: CooperativeSystem) -> Plant:
-    """The plant ``"full"``, ``"reduced"`` (see :data:`~cooppin.plants.PLANTS`) or of a given class."""
+def make_plant(spec: str | type[Plant], system: CooperativeSystem, proximal_mu: float | None = None) -> Plant:
+    """The plant ``"pinocchio"``, ``"full"``, ``"reduced"`` (see :data:`~cooppin.plants.PLANTS`) or of a given class.
+
+    ``proximal_mu`` sets the Pinocchio plant's solver damping (None: its default).
+    """
     if isinstance(spec, type) and issubclass(spec, Plant):
-        return spec(system)
-    if spec not in PLANTS:
+        cls = spec
+    elif spec in PLANTS:
+        cls = PLANTS[spec]
+    else:
         raise OptionError(f"unknown plant {spec!r}; choose one of: {', '.join(PLANTS)}")
-    return PLANTS[spec](system)
+    if proximal_mu is not None and issubclass(cls, PinocchioPlant):
+        return cls(system, mu=proximal_mu)
+    return cls(system)
 
 
 def _integrator(scenario: Scenario, opts: RunOptions, controller: Controller) -> IntegratorSpec:
@@ -372,7 +381,7 @@ def prepare(opts: RunOptions = RunOptions(), **options) -> PreparedRun:
     system = nominal if truth is scenario else build_system(truth)
     trajectory = build_trajectory(scenario)
     initial = initial_condition(truth, system, trajectory)
-    plant = make_plant(opts.plant or sim_spec.plant, system)
+    plant = make_plant(opts.plant or sim_spec.plant, system, sim_spec.proximal_mu)
     controller = _build_controller(opts.controller or sim_spec.controller, scenario, nominal)
     disturbance = disturbance_from_dict(scenario.disturbance, system.dofs)
     integrator = _integrator(scenario, opts, controller)
@@ -509,8 +518,10 @@ def summary(run: PreparedRun, result: RunResult, robots: dict[str, dict] | None 
     metrics = (performance_indices(result.t, result.data["e"]) if result.t.size >= 2
                else {"ISE": None, "IAE": None, "ITAE": None})
     plant: dict = {"name": run.plant.name}
-    if isinstance(run.plant, FullOrderPlant):
+    if isinstance(run.plant, JointSpacePlant):
         plant["baumgarte_kp"], plant["baumgarte_kd"] = run.plant.baumgarte
+    if isinstance(run.plant, PinocchioPlant):
+        plant["proximal_mu"] = run.plant.mu
     return {
         "status": result.status if result.status in ("ok", "interrupted") else f"stopped: {result.message}",
         "stop_reason": None if result.ok else result.message,

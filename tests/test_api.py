@@ -243,7 +243,7 @@ def test_overrides_name_the_key_and_round_trip():
 def test_swapping_the_controller_or_plant_of_a_prepared_run_is_one_call():
     run = prepare(RunOptions(duration=0.2))
     other = run.replace(controller="pid", plant="reduced")
-    assert run.controller.label() == "npid" and run.plant.name == "full"
+    assert run.controller.label() == "npid" and run.plant.name == "pinocchio"
     assert other.controller.label() == "pid" and other.plant.name == "reduced"
     result = other.run(progress=False)
     assert result.ok and other.summary(result)["controller"]["name"] == "pid"

@@ -112,7 +112,7 @@ def _perturbed_states(sim, run, rng, count):
     return ys
 
 
-@pytest.mark.parametrize("plant", ["full", "reduced"])
+@pytest.mark.parametrize("plant", ["pinocchio", "full", "reduced"])
 def test_batched_prepare_equals_one_state_prepare(plant, rng):
     """Every quantity of a batched Prepared equals that of the same state prepared alone."""
     run = prepare(RunOptions(plant=plant, duration=0.1))
@@ -138,7 +138,8 @@ def test_batched_prepare_equals_one_state_prepare(plant, rng):
         assert out_b.closure_position[k] == pytest.approx(out.closure_position, rel=1e-6, abs=1e-15)
 
 
-@pytest.mark.parametrize("controller,plant", [("pid", "full"), ("npid", "full"), ("npid", "reduced")])
+@pytest.mark.parametrize("controller,plant", [("pid", "pinocchio"), ("npid", "pinocchio"), ("pid", "full"),
+                                              ("npid", "full"), ("npid", "reduced")])
 def test_closed_loop_batch_equals_rows(controller, plant, rng):
     run = prepare(RunOptions(controller=controller, plant=plant, duration=0.1))
     sim = run.simulation
@@ -149,7 +150,7 @@ def test_closed_loop_batch_equals_rows(controller, plant, rng):
         np.testing.assert_allclose(batch[k], sim.closed_loop(0.2, ys[k].copy()), rtol=1e-10, atol=1e-8)
 
 
-@pytest.mark.parametrize("plant", ["full", "reduced"])
+@pytest.mark.parametrize("plant", ["pinocchio", "full", "reduced"])
 def test_a_batch_of_one_after_the_same_state_alone(plant, rng):
     """The caches keyed on a state's value (J_e, J_o and the force split) tell one state from a
     batch holding only it: same bytes, not the same shape."""
@@ -163,7 +164,7 @@ def test_a_batch_of_one_after_the_same_state_alone(plant, rng):
     np.testing.assert_allclose(sim.closed_loop(0.1, y), one, rtol=0, atol=0)
 
 
-@pytest.mark.parametrize("plant", ["full", "reduced"])
+@pytest.mark.parametrize("plant", ["pinocchio", "full", "reduced"])
 def test_jacobian_matches_central_differences(plant, rng):
     """Simulation.jacobian (forward differences, one batch) against central differences of the one-state loop."""
     run = prepare(RunOptions(controller="npid", plant=plant, duration=0.1))
@@ -181,9 +182,9 @@ def test_jacobian_matches_central_differences(plant, rng):
     scale = np.abs(central).max(axis=0)  # per column: entries reach ~1e5 (the stiff gains)
     assert np.all(np.abs(J - central) <= 1e-5 * scale + 1e-6), np.max(np.abs(J - central) / (scale + 1))
     # the kinematic rows are exact: d(q)/dt = dq and, planar, d(x_o)/dt = dx_o
-    n_q = sim.system.N if plant == "full" else 0
+    n_q = 0 if plant == "reduced" else sim.system.N
     n_x = 3
-    if plant == "full":
+    if n_q:
         np.testing.assert_allclose(J[:n_q, n_q + n_x : 2 * n_q + n_x], np.eye(n_q), atol=1e-7)
     np.testing.assert_allclose(J[n_q : n_q + n_x, 2 * n_q + n_x : 2 * n_q + 2 * n_x], np.eye(3), atol=1e-7)
 
@@ -199,7 +200,7 @@ def _unbatched(run, plant: bool = True):
 
 
 @pytest.mark.parametrize("whole", [True, False], ids=["unbatched", "controller-per-state"])
-@pytest.mark.parametrize("plant", ["full", "reduced"])
+@pytest.mark.parametrize("plant", ["pinocchio", "full", "reduced"])
 def test_batched_samples_equal_one_by_one(plant, whole, rng):
     """The logged rows of a batch of samples equal those logged one at a time, and those of a
     batch whose controller is called once per state (the fallback for controllers without batches)."""

@@ -12,7 +12,7 @@ import pytest
 from conftest import REPO
 from scipy.integrate import solve_ivp
 
-from cooppin.plants import FullOrderPlant
+from cooppin.plants import FullOrderPlant, PinocchioPlant
 from cooppin.record import load_record
 from cooppin.record.check import check_record
 from cooppin.runner import RunOptions, simulate
@@ -38,9 +38,9 @@ def name(request):
 
 @pytest.fixture(scope="module")
 def both_plants(name, tmp_path_factory):
-    """NPID runs on both plants at tight tolerances, and their records."""
+    """NPID runs on the three plants at tight tolerances, and their records."""
     out = {}
-    for plant in ("full", "reduced"):
+    for plant in ("pinocchio", "full", "reduced"):
         folder = tmp_path_factory.mktemp(f"{name}-{plant}")
         simulate(RunOptions(scenario=SCENARIOS[name], plant=plant, controller="npid", duration=DURATION,
                             rtol=1e-9, atol=1e-9), out=folder, progress=False)
@@ -61,17 +61,18 @@ def test_layout(name):
     assert np.linalg.matrix_rank(system.grasps.null_projector(J_o)) == (system.m - 1) * system.n
 
 
-def test_full_and_reduced_plants_agree(both_plants):
-    full, reduced = both_plants["full"], both_plants["reduced"]
-    assert full.summary["status"] == reduced.summary["status"] == "ok"
-    assert np.abs(full.task("xo") - reduced.task("xo")).max() < 1e-6
-    assert np.abs(full.joints("q") - reduced.joints("q")).max() < 1e-6
+@pytest.mark.parametrize("other", ["pinocchio", "reduced"])
+def test_the_plants_agree_with_the_full_order_plant(both_plants, other):
+    full, rec = both_plants["full"], both_plants[other]
+    assert full.summary["status"] == rec.summary["status"] == "ok"
+    assert np.abs(full.task("xo") - rec.task("xo")).max() < 1e-6
+    assert np.abs(full.joints("q") - rec.joints("q")).max() < 1e-6
     scale = np.abs(full.grasp("Fe")).max()
-    assert np.abs(full.grasp("FI") - reduced.grasp("FI")).max() < 1e-5 * scale
+    assert np.abs(full.grasp("FI") - rec.grasp("FI")).max() < 1e-5 * scale
 
 
 def test_record_satisfies_the_equations(both_plants):
-    for plant in ("full", "reduced"):
+    for plant in ("pinocchio", "full", "reduced"):
         rec = both_plants[plant]
         worst = check_record(rec, every=4)
         for key in ("eq1", "eq9", "split", "null_space", "error", "metrics"):
@@ -79,11 +80,12 @@ def test_record_satisfies_the_equations(both_plants):
         assert worst["closure"] < 1e-7
 
 
-def test_energy_conserved_without_torques(name):
+@pytest.mark.parametrize("plant_cls", [FullOrderPlant, PinocchioPlant])
+def test_energy_conserved_without_torques(name, plant_cls):
     sc = load_scenario(SCENARIOS[name])
     system = build_system(sc)
     ic = initial_condition(sc, system, build_trajectory(sc))
-    plant = FullOrderPlant(system)
+    plant = plant_cls(system)
     x0 = plant.initial_state(ic.q0, ic.pose0)
     zero = np.zeros(system.N)
     sol = solve_ivp(lambda t, x: plant.derivative(t, x, zero), (0, 0.5), x0, method="DOP853", rtol=1e-10, atol=1e-10)

@@ -26,7 +26,7 @@ DURATION = 0.4  # [s]
 BOUND = {"pid": 0.10, "npid": 0.01}
 
 
-@pytest.fixture(scope="module", params=[("pid", "full"), ("pid", "reduced"), ("npid", "full"), ("npid", "reduced")],
+@pytest.fixture(scope="module", params=[(c, p) for c in ("pid", "npid") for p in ("pinocchio", "full", "reduced")],
                 ids=lambda p: "-".join(p))
 def short_run(request, tmp_path_factory):
     controller, plant = request.param
@@ -77,7 +77,7 @@ def test_record_satisfies_the_equations(short_run):
     worst = check_record(out, every=5)
     for key in ("eq1", "eq9", "split", "null_space", "error", "metrics"):
         assert worst[key] < 1e-6, (key, worst[key])
-    assert worst["closure"] < (1e-7 if plant == "full" else 1e-10)
+    assert worst["closure"] < (1e-10 if plant == "reduced" else 1e-7)
 
 
 def test_default_tolerance_keeps_the_grasps_closed(short_run):
@@ -86,7 +86,7 @@ def test_default_tolerance_keeps_the_grasps_closed(short_run):
     _, plant, _, result, info, out = short_run
     gaps = json.loads((out / "summary.json").read_text())["max_constraint_violation"]
     assert gaps == {"position": result.max_closure_position, "velocity": result.max_closure_velocity}
-    limits = (1e-7, 1e-6) if plant == "full" else (1e-12, 1e-12)
+    limits = (1e-12, 1e-12) if plant == "reduced" else (1e-7, 1e-6)
     assert 0 <= gaps["position"] < limits[0] and 0 <= gaps["velocity"] < limits[1], gaps
 
 

@@ -24,7 +24,7 @@ def test_short_default_run_writes_the_record(tmp_path):
     assert proc.stdout.startswith("ISE ")
     summary = json.loads((tmp_path / "r" / "summary.json").read_text())
     assert summary["status"] == "ok"
-    assert summary["controller"]["name"] == "npid" and summary["plant"]["name"] == "full"
+    assert summary["controller"]["name"] == "npid" and summary["plant"]["name"] == "pinocchio"
     assert summary["scenario"]["scenario"]["case"] == "2" and summary["duration_s"] == 0.2
     header = (tmp_path / "r" / "timeseries.csv").read_text().splitlines()[0].split(",")
     assert header[:8] == ["t", "xd_1", "dxd_1", "ddxd_1", "xo_1", "dxo_1", "ddxo_1", "e_1"]

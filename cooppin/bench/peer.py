@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from cooppin.bench.runs import interleaved, run_once
+from cooppin.plants import DEFAULT_PLANT
 from cooppin.runner import RunOptions, prepare
 
 
@@ -25,7 +26,7 @@ class PeerRow:
     Attributes:
         engine: ``"cooppin"`` or ``"mujoco"``.
         controller: The controller (the same Python object-space law in both engines).
-        setting: cooppin's plant (``"full"``) or MuJoCo's step (``"dt=0.1ms"``).
+        setting: cooppin's plant (``"pinocchio"``) or MuJoCo's step (``"dt=0.1ms"``).
         duration: Simulated seconds per run.
         wall_s: Median wall time of a run [s].
         evaluations: Closed-loop states evaluated (cooppin) or steps, one controller call each (MuJoCo).
@@ -76,8 +77,9 @@ def _step_label(dt: float) -> str:
 
 
 def bench_peer(duration: float = 6.0, repeats: int = 3, steps: Sequence[float] | None = None,
-               controllers: Sequence[str] = ("npid", "pid"), on_round=None) -> list[PeerRow]:
-    """Time cooppin (full-order plant) and MuJoCo at each step, every controller: medians of interleaved repeats.
+               controllers: Sequence[str] = ("npid", "pid"), on_round=None,
+               plant: str = DEFAULT_PLANT) -> list[PeerRow]:
+    """Time cooppin (on ``plant``) and MuJoCo at each step, every controller: medians of interleaved repeats.
 
     MuJoCo runs :class:`~cooppin.peers.mujoco.MujocoPeer` on the paper's scenario (Case 2), the
     controller called before every ``mj_step``; its models are built before the timing.
@@ -88,9 +90,9 @@ def bench_peer(duration: float = 6.0, repeats: int = 3, steps: Sequence[float] |
     steps = tuple(DEFAULT_STEPS if steps is None else steps)
     jobs: dict[tuple[str, str, str], Callable[[], Any]] = {}
     for controller in controllers:
-        jobs[("cooppin", controller, "full")] = partial(run_once, controller, "full", duration, "paper", None, None)
+        jobs[("cooppin", controller, plant)] = partial(run_once, controller, plant, duration, "paper", None, None)
     for controller in controllers:
-        run = prepare(RunOptions(controller=controller, plant="full", duration=duration))
+        run = prepare(RunOptions(controller=controller, plant=plant, duration=duration))
         for dt in steps:
             peer = MujocoPeer(run, dt)
             jobs[("mujoco", controller, _step_label(dt))] = partial(peer.simulate, duration)

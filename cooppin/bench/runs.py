@@ -7,9 +7,11 @@ state_dim + 1 states, :meth:`~cooppin.sim.loop.Simulation.jacobian`) and the
 logged samples; the states evaluated in all; microseconds per state; the
 real-time factor (simulated / wall seconds); and, measured in the same process
 right after, the time the same number of states spends in the Pinocchio calls
-alone (those one evaluation of the stacked arm model needs: crba, non-linear
-effects, the Jacobians and their time variation, the frame placements). The
-ratio of the two says how far the Python layer is from the library's floor.
+alone: for the Pinocchio plant, ``pin.constraintDynamics`` and the
+factorisation's solve for the torque gains; for the numpy plants, those one
+evaluation of the stacked arm model needs (crba, non-linear effects, the
+Jacobians and their time variation, the frame placements). The ratio of the
+two says how far the Python layer is from the library's floor.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from cooppin.plants import PinocchioPlant
 from cooppin.runner import RunOptions, prepare
 from cooppin.scenario import Scenario
 
@@ -57,6 +60,8 @@ class BenchRow:
 
 def pinocchio_floor(run, states: int, repeats: int = 3) -> float:
     """Seconds that ``states`` closed-loop evaluations spend in Pinocchio calls alone."""
+    if isinstance(run.plant, PinocchioPlant):
+        return _constrained_floor(run.plant, run, states, repeats)
     stack = run.system.stack
     m, d = stack.model, stack.data
     q = np.concatenate([np.asarray(q, dtype=float) for q in run.initial.q0])
@@ -74,6 +79,28 @@ def pinocchio_floor(run, states: int, repeats: int = 3) -> float:
             for f in stack.frame_ids:
                 pin.getFrameJacobian(m, d, f, lwa)
                 pin.getFrameJacobianTimeVariation(m, d, f, lwa)
+        return (time.perf_counter() - start) / calls
+
+    return statistics.median(once() for _ in range(repeats)) * states
+
+
+def _constrained_floor(plant: PinocchioPlant, run, states: int, repeats: int) -> float:
+    """:func:`pinocchio_floor` of the Pinocchio plant: its two calls per state, on its own model."""
+    chain = plant.chain
+    pose = run.initial.pose0
+    q = chain.configuration(np.concatenate([np.asarray(q, dtype=float) for q in run.initial.q0]), pose)
+    v = chain.velocity(np.full(run.system.N, 0.1), pose, np.zeros(run.system.n))
+    tau = np.zeros(chain.model.nv)
+    unit = np.zeros((chain.nc + chain.model.nv, run.system.N))
+    unit[chain.nc : chain.nc + run.system.N] = np.eye(run.system.N)
+    m, d, cms, cds, settings = chain.model, chain.data, chain.constraint_models, chain.constraint_datas, chain.settings
+    calls = min(states, 2000)
+
+    def once() -> float:
+        start = time.perf_counter()
+        for _ in range(calls):
+            pin.constraintDynamics(m, d, q, v, tau, cms, cds, settings)
+            d.constraint_chol.solve(unit)
         return (time.perf_counter() - start) / calls
 
     return statistics.median(once() for _ in range(repeats)) * states
@@ -131,14 +158,18 @@ def bench(configs: list[tuple[str, str]], duration: float, repeats: int, scenari
     return [median_row(config, duration, runs[config]) for config in configs]
 
 
-def plant_ratios(rows: list[BenchRow]) -> list[str]:
-    """For each controller with both plants: the reduced plant's wall time over the full plant's."""
+def plant_ratios(rows: list[BenchRow], reference: str = "full") -> list[str]:
+    """For each controller: the ``reference`` plant's wall time over each other plant's (its speed-up)."""
     by = {(r.controller, r.plant): r for r in rows}
     out = []
     for controller in dict.fromkeys(r.controller for r in rows):
-        full, reduced = by.get((controller, "full")), by.get((controller, "reduced"))
-        if full and reduced:
-            out.append(f"{controller}: reduced / full wall time = {reduced.wall_s / full.wall_s:.2f}")
+        ref = by.get((controller, reference))
+        if ref is None:
+            continue
+        for r in rows:
+            if r.controller == controller and r.plant != reference:
+                out.append(f"{controller}: {reference} / {r.plant} wall time = {ref.wall_s / r.wall_s:.2f} "
+                           f"(the {r.plant} plant is {ref.wall_s / r.wall_s:.2f}x as fast)")
     return out
 
 

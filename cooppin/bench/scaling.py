@@ -12,12 +12,13 @@ from dataclasses import dataclass
 from functools import partial
 
 from cooppin.bench.runs import BenchRow, interleaved, median_row, run_once
+from cooppin.plants import DEFAULT_PLANT
 from cooppin.scenario import Scenario, load_scenario, scenario_from_dict, scenario_to_dict
 
 #: Numbers of arms ``cooppin bench --arms`` times by default.
 SCALING_ARMS = (2, 3, 4, 6)
-#: Configurations of the scaling bench: the default controller and the linear PID, full-order plant.
-DEFAULT_CONFIGS = (("npid", "full"), ("pid", "full"))
+#: Configurations of the scaling bench: the default controller and the linear PID, on the default plant.
+DEFAULT_CONFIGS = (("npid", DEFAULT_PLANT), ("pid", DEFAULT_PLANT))
 
 
 def ring_scenario(m: int, base_radius: float = 3.25, rim: float = 0.5,

@@ -20,7 +20,15 @@ def add_bench_arguments(p: ArgumentParser) -> None:
                         "rounds, each a share of the points on --workers, then on one")
     p.add_argument("--controllers", default=None,
                    help="comma-separated (default npid,pid,cnn; with --arms or --peer: npid,pid)")
-    p.add_argument("--plants", default=None, help="comma-separated (default full,reduced; with --arms: full)")
+    p.add_argument("--plants", default=None,
+                   help="comma-separated (default pinocchio,full,reduced; with --arms or --peer: pinocchio); "
+                        "each plant's speed-up over the numpy full-order plant is printed")
+    p.add_argument("--scenario", default="paper", metavar="FILE",
+                   help="scenario TOML file or shipped name (default: paper, Case 2)")
+    p.add_argument("--case", default=None, help="case of the scenario (paper: 1 or 2; default 2)")
+    p.add_argument("--profile", action="store_true",
+                   help="profile one run of the first controller and plant instead: where the Python time goes "
+                        "per evaluation (cProfile, the functions with the most time of their own)")
     p.add_argument("--arms", default=None, metavar="LIST",
                    help="time the controllers on m planar arms around one payload for each m in LIST "
                         "(e.g. 2,3,4,6): cost per simulated second, states, us/state, and cost(m)/cost(m_min) "
@@ -44,7 +52,7 @@ def bench_command(args) -> int:
     from cooppin.bench import bench, format_rows, plant_ratios
     from cooppin.cli import CoopPinErrorFromArgs
     from cooppin.control.registry import controller_class
-    from cooppin.plants import PLANTS
+    from cooppin.plants import DEFAULT_PLANT, PLANTS
 
     if args.sweep:
         return _bench_sweep(args)
@@ -54,7 +62,8 @@ def bench_command(args) -> int:
         raise CoopPinErrorFromArgs("--arms and --peer are separate benches; give one")
     focused = args.arms is not None or args.peer is not None
     controllers = [c for c in (args.controllers or ("npid,pid" if focused else "npid,pid,cnn")).split(",") if c]
-    plants = [p for p in (args.plants or ("full" if focused else "full,reduced")).split(",") if p]
+    plants = [p for p in (args.plants or (DEFAULT_PLANT if focused or args.profile else
+                                          f"{DEFAULT_PLANT},full,reduced")).split(",") if p]
     configs = []
     for controller in controllers:
         controller_class(controller)  # an unknown name is one line, before anything runs
@@ -62,16 +71,41 @@ def bench_command(args) -> int:
             if plant not in PLANTS:
                 raise CoopPinErrorFromArgs(f"unknown plant {plant!r}; choose one of: {', '.join(PLANTS)}")
             configs.append((controller, plant))
+    if args.profile:
+        return _bench_profile(args, configs[0])
     if args.peer is not None:
-        if args.plants is not None and plants != ["full"]:
-            raise CoopPinErrorFromArgs("--peer compares cooppin's full-order plant; leave --plants out")
-        return _bench_peer(args, controllers)
+        if len(plants) != 1:
+            raise CoopPinErrorFromArgs("--peer compares one cooppin plant with MuJoCo; give one in --plants")
+        return _bench_peer(args, controllers, plants[0])
     if args.arms is not None:
         return _bench_scaling(args, configs)
-    rows = bench(configs, args.duration, args.repeats, on_round=_round_printer(args.repeats))
+    rows = bench(configs, args.duration, args.repeats, scenario=args.scenario, case=args.case,
+                 on_round=_round_printer(args.repeats))
     print(format_rows(rows))
     for line in plant_ratios(rows):
         print(line)
+    return 0
+
+
+def _bench_profile(args, config: tuple[str, str]) -> int:
+    """``bench --profile``: one run of ``config`` (controller, plant) under cProfile, after a warm-up run."""
+    import cProfile
+    import io
+    import pstats
+
+    from cooppin.bench.runs import run_once
+
+    run_once(*config, args.duration, args.scenario, args.case, None)  # imports and first-call costs out
+    profiler = cProfile.Profile()
+    profiler.enable()
+    _, result, counts = run_once(*config, args.duration, args.scenario, args.case, None)
+    profiler.disable()
+    text = io.StringIO()
+    pstats.Stats(profiler, stream=text).sort_stats("tottime").print_stats(25)
+    print(f"{config[0]} on the {config[1]} plant, {args.duration:g} s: {counts[3]} states evaluated "
+          f"({result.nfev} one-state, {counts[1]} Jacobians, {counts[2]} samples); status {result.status}")
+    print("The profiler's own overhead inflates every time below; the proportions are what counts.")
+    print(text.getvalue().rstrip())
     return 0
 
 
@@ -96,7 +130,7 @@ def _bench_scaling(args, configs: list[tuple[str, str]]) -> int:
     return 0
 
 
-def _bench_peer(args, controllers: list[str]) -> int:
+def _bench_peer(args, controllers: list[str], plant: str) -> int:
     """``bench --peer mujoco``: cooppin and MuJoCo, interleaved (see :func:`cooppin.bench.bench_peer`)."""
     from cooppin.bench import bench_peer, format_peer
     from cooppin.cli import CoopPinErrorFromArgs, float_list
@@ -104,7 +138,8 @@ def _bench_peer(args, controllers: list[str]) -> int:
     steps = float_list([args.peer_dt])
     if not steps or min(steps) <= 0:
         raise CoopPinErrorFromArgs(f"--peer-dt takes time steps > 0 s, got {args.peer_dt!r}")
-    rows = bench_peer(args.duration, args.repeats, steps, controllers, on_round=_round_printer(args.repeats))
+    rows = bench_peer(args.duration, args.repeats, steps, controllers, on_round=_round_printer(args.repeats),
+                      plant=plant)
     print(format_peer(rows))
     return 0
 

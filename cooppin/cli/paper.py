@@ -11,7 +11,7 @@ from cooppin.cli import ArgumentParser, positive_float
 
 def add_reproduce_arguments(p: ArgumentParser) -> None:
     """Options of ``reproduce``."""
-    from cooppin.plants import PLANTS
+    from cooppin.plants import DEFAULT_PLANT, PLANTS
     from cooppin.reproduce import CASES, DEFAULT_DURATION, PAPER_CONTROLLERS
 
     p.add_argument("--out", required=True, metavar="DIR",
@@ -22,8 +22,9 @@ def add_reproduce_arguments(p: ArgumentParser) -> None:
                    help=f"comma-separated controllers, from {','.join(PAPER_CONTROLLERS)} (default all)")
     p.add_argument("--duration", type=positive_float, default=DEFAULT_DURATION, metavar="S",
                    help=f"simulated time per run [s] (default {DEFAULT_DURATION:g}; the paper does not state it)")
-    p.add_argument("--plant", choices=tuple(PLANTS), default="full",
-                   help="full (all joints, grasps as constraints, default) or reduced (eq. 25)")
+    p.add_argument("--plant", choices=tuple(PLANTS), default=DEFAULT_PLANT,
+                   help=f"the plant (default {DEFAULT_PLANT}): pinocchio (Pinocchio's constrained dynamics), "
+                        "full (the same in numpy) or reduced (eq. 25)")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
 
 

@@ -32,7 +32,7 @@ def describe_command(args) -> int:
 def add_simulate_arguments(p: ArgumentParser) -> None:
     """Options of ``simulate`` (shared with scripts/simulate.py)."""
     from cooppin.control.registry import controller_names
-    from cooppin.plants import PLANTS
+    from cooppin.plants import DEFAULT_PLANT, PLANTS
     from cooppin.scenario.spec import INITIAL_MODES
     from cooppin.sim.integrators import METHODS
 
@@ -41,7 +41,8 @@ def add_simulate_arguments(p: ArgumentParser) -> None:
                    help=f"{', '.join(controller_names())} (pid (28), npid (63), cnn (94)), or FILE.py:CLASS "
                         "for your own; default: the scenario's (paper: npid)")
     p.add_argument("--plant", choices=tuple(PLANTS), default=None,
-                   help="full (all joints, grasps as constraints) or reduced (eq. 25); default full")
+                   help=f"pinocchio (Pinocchio's constrained dynamics of the whole chain), full (the same "
+                        f"in numpy) or reduced (eq. 25); default: the scenario's ({DEFAULT_PLANT})")
     p.add_argument("--duration", type=positive_float, default=None, metavar="S",
                    help="simulated time [s] (paper scenario: 6)")
     p.add_argument("--integrator", choices=METHODS, default=None,

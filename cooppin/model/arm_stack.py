@@ -202,6 +202,14 @@ class ArmStack:
             h, dJdq = h[inverse], dJdq[inverse]
         return h, dJdq
 
+    def remember_jacobian(self, q: np.ndarray, J: np.ndarray) -> None:
+        """Keep ``J = J_e(q)`` (computed elsewhere from the same arms) for the next :meth:`jacobian` at q.
+
+        A plant that already has the end effectors' Jacobians at a state hands them on this way,
+        so that a controller built on the same arms reads them instead of computing them again.
+        """
+        self._jac_key, self._jac = array_key(q), J
+
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """J_e(q) = blockdiag(J_ei), mn x N (B x mn x N for a batch).
 

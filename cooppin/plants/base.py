@@ -23,6 +23,7 @@ import numpy as np
 
 from cooppin.linalg import mv
 from cooppin.signals import Measurement
+from cooppin.system.closed_chain import BAUMGARTE_KD, BAUMGARTE_KP, check_baumgarte
 from cooppin.system.cooperative import CooperativeSystem
 
 
@@ -135,3 +136,129 @@ class Plant(ABC):
         if isinstance(values, (tuple, list)):
             return np.concatenate([np.asarray(v, dtype=float) for v in values])
         return np.asarray(values, dtype=float)
+
+
+class JointSpacePlant(Plant):
+    """A plant that integrates every joint and the payload, the grasps held as constraints.
+
+    Its state is ``[q (N), payload coordinates (3 planar, 7 spatial), dq (N), dx_o (n)]``, and
+    its unknowns at a state ``z = [ddq (N), ddx_o (n), F_e (mn)]`` are affine in tau. The
+    numpy full-order plant and the Pinocchio plant share this layout, so their records and
+    their states are interchangeable.
+
+    Args:
+        system: The cooperative system.
+        baumgarte: (K_p [1/s^2], K_d [1/s]) of the drift stabilization, >= 0.
+    """
+
+    def __init__(self, system: CooperativeSystem, baumgarte: tuple[float, float] = (BAUMGARTE_KP, BAUMGARTE_KD)):
+        super().__init__(system)
+        self.baumgarte = check_baumgarte(baumgarte)
+        s = system
+        self._nc = s.task.coord_dim
+        self._iq = slice(0, s.N)
+        self._ix = slice(s.N, s.N + self._nc)
+        self._idq = slice(s.N + self._nc, 2 * s.N + self._nc)
+        self._iv = slice(2 * s.N + self._nc, 2 * s.N + self._nc + s.n)
+
+    @property
+    def state_dim(self) -> int:
+        """2N + coord_dim + n: ``[q, payload coordinates (3 planar, 7 spatial), dq, dx_o]``."""
+        return 2 * self.system.N + self._nc + self.system.n
+
+    def initial_state(self, q0, pose0, velocity0=None) -> np.ndarray:
+        """``[q0, coordinates of pose0, dq0, velocity0]``, with dq0 from (22) for the payload velocity."""
+        s = self.system
+        v0 = np.zeros(s.n) if velocity0 is None else np.asarray(velocity0, dtype=float)
+        qs = s._per_arm(q0)
+        dqs = s.joint_velocities(qs, pose0, v0)
+        return np.concatenate([np.concatenate(qs), s.task.to_coords(pose0), np.concatenate(dqs), v0])
+
+    def split_state(self, state: np.ndarray):
+        """(q, payload coordinates, dq, dx_o) views of a state vector (or of each state of a batch)."""
+        return state[..., self._iq], state[..., self._ix], state[..., self._idq], state[..., self._iv]
+
+    def payload_coords(self, state: np.ndarray) -> np.ndarray:
+        """The entries after q (3 planar, 7 spatial), a view; of each state of a batch too."""
+        return state[..., self._ix]
+
+    def measure(self, state: np.ndarray) -> Measurement:
+        """Copies of q, dq and dx_o from the state, and the payload pose of its coordinates."""
+        q, xc, dq, v = self.split_state(state)
+        return Measurement(q=q.copy(), dq=dq.copy(), pose=self.system.task.from_coords(xc), velocity=v.copy())
+
+    def closure_gaps(self, q: np.ndarray, dq: np.ndarray, pose, velocity: np.ndarray):
+        """(e_p, e_v): each end effector's pose gap to its grasp and ``J_e dq - J_o dx_o``, stacked (mn each).
+
+        From the arms' forward kinematics and the grasp layer (world-aligned task coordinates);
+        of each state of a planar batch too.
+        """
+        s = self.system
+        J_o, _, targets = s.grasps.stacked_kinematics(pose, velocity)
+        e_p = s.task.closure_gaps(s.stack.poses(q), targets)
+        return e_p, mv(s.stack.jacobian(q), dq) - mv(J_o, velocity)
+
+
+def _largest(gaps: np.ndarray):
+    """Largest |entry| of the stacked gaps: a float, or one per state of a batch."""
+    worst = np.abs(gaps).max(axis=-1)
+    return float(worst) if worst.ndim == 0 else worst
+
+
+class ChainPrepared(Prepared):
+    """A :class:`JointSpacePlant` at one state (or a batch): its unknowns ``z = z0 + Z tau``.
+
+    Args:
+        plant: The plant.
+        state: The state (or a batch of states).
+        z0: ``[ddq, ddx_o, F_e]`` at tau = 0; ``Z`` its gain d z / d tau.
+        pose: The payload pose of the state.
+        gaps: The closure gaps (e_p, e_v) when already known, else None (computed for an output).
+    """
+
+    def __init__(self, plant: JointSpacePlant, state: np.ndarray, z0: np.ndarray, Z: np.ndarray, pose,
+                 gaps: tuple[np.ndarray, np.ndarray] | None = None):
+        s = plant.system
+        q, xc, dq, v = plant.split_state(state)
+        self._plant = plant
+        self._z0, self._Z = z0, Z
+        self._N, self._n = s.N, s.n
+        self._pose, self._q, self._dq, self._v = pose, q, dq, v
+        self._rate = s.task.coords_rate(xc, v)
+        self._gaps = gaps
+        f = slice(s.N + s.n, None)
+        self.force_offset = z0[..., f]
+        self.force_gain = Z[..., f, :]
+        self.measurement = Measurement(q=q.copy(), dq=dq.copy(), pose=pose, velocity=v.copy())
+
+    def _unknowns(self, tau):
+        return self._z0 + mv(self._Z, tau)
+
+    def derivative(self, tau):
+        """``[dq, payload coordinates' rate, ddq, ddx_o]`` for torques tau (a fresh array)."""
+        z = self._unknowns(tau)
+        return np.concatenate([self._dq, self._rate, z[..., : self._N + self._n]], axis=-1)
+
+    def output(self, tau):
+        """The logged outputs for torques tau (the closure gaps from the arms' kinematics unless known)."""
+        s = self._plant.system
+        z = self._unknowns(tau)
+        N, n = self._N, self._n
+        F_e = z[..., N + n :]
+        F_I = mv(s.grasps.force_matrices(self._pose)[2], F_e)  # N F_e, eq. (13)
+        gaps = self._gaps
+        if gaps is None:
+            gaps = self._plant.closure_gaps(self._q, self._dq, self._pose, self._v)
+        return PlantOutput(
+            derivative=np.concatenate([self._dq, self._rate, z[..., : N + n]], axis=-1),
+            q=self._q.copy(),
+            dq=self._dq.copy(),
+            ddq=z[..., :N].copy(),
+            pose=self._pose,
+            velocity=self._v.copy(),
+            acceleration=z[..., N : N + n].copy(),
+            F_e=F_e.copy(),
+            F_I=F_I,
+            closure_position=_largest(gaps[0]),
+            closure_velocity=_largest(gaps[1]),
+        )

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from cooppin.errors import CoopPinError, InputError, OptionError
-from cooppin.plants import PLANTS
+from cooppin.plants import DEFAULT_PLANT, PLANTS
 from cooppin.record.metrics import performance_indices
 from cooppin.record.record import SUMMARY, TIMESERIES, Record, load_record
 from cooppin.reproduce.paper import CASES, DEFAULT_DURATION, PAPER_CONTROLLERS
@@ -28,7 +28,7 @@ class ReproduceOptions:
         cases: Paper cases, from ``"1"``, ``"2"``.
         controllers: From :data:`PAPER_CONTROLLERS`, in legend order.
         duration: Simulated time per run [s].
-        plant: ``"full"`` or ``"reduced"``.
+        plant: A name of :data:`~cooppin.plants.PLANTS`.
         scenario: Scenario file or shipped name (default the paper's).
         figures: Draw the figures (needs matplotlib).
     """
@@ -37,7 +37,7 @@ class ReproduceOptions:
     cases: tuple[str, ...] = CASES
     controllers: tuple[str, ...] = PAPER_CONTROLLERS
     duration: float = DEFAULT_DURATION
-    plant: str = "full"
+    plant: str = DEFAULT_PLANT
     scenario: str | Path = "paper"
     figures: bool = True
 

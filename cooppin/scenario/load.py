@@ -43,6 +43,7 @@ from cooppin.scenario.table import is_number as _is_number
 from cooppin.scenario.table import shown as _shown
 from cooppin.sim.disturbances import disturbance_from_dict
 from cooppin.sim.trajectories import trajectory_from_dict
+from cooppin.system.closed_chain import PROXIMAL_MU_MAX
 
 #: Largest scenario file read [bytes] (a scenario is a few kilobytes of text).
 MAX_SCENARIO_BYTES = 4 * 1024 * 1024
@@ -187,7 +188,8 @@ def scenario_to_dict(scenario: Scenario) -> dict:
                                "paper_q0": None if sc.paper_q0 is None else list(sc.paper_q0)}),
         "trajectory": dict(sc.trajectory),
         "simulation": {"duration": sc.simulation.duration, "plant": sc.simulation.plant,
-                       "controller": sc.simulation.controller, "log_rate": sc.simulation.log_rate},
+                       "controller": sc.simulation.controller, "log_rate": sc.simulation.log_rate,
+                       "proximal_mu": sc.simulation.proximal_mu},
         "integrator": dict(sc.integrator),
         "disturbance": dict(sc.disturbance),
         "controllers": {k: dict(v) for k, v in sc.controllers.items()},
@@ -378,6 +380,8 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
         controller=controller,
         log_rate=st.number("log_rate", required=False, default=default_sim.log_rate, positive=True,
                            hi=MAX_LOG_RATE),
+        proximal_mu=st.number("proximal_mu", required=False, default=default_sim.proximal_mu, positive=True,
+                              hi=PROXIMAL_MU_MAX),
     )
     st.done()
     integrator = _integrator_table(top.table("integrator", required=False) or {})

@@ -6,6 +6,9 @@ import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from cooppin.plants import DEFAULT_PLANT
+from cooppin.system.closed_chain import PROXIMAL_MU
+
 #: IK branch choices for an arm's starting configuration.
 ELBOW_CHOICES = ("outward", "inward", "positive", "negative")
 #: What a scenario's truth may change: the physical system, not the controllers or the run.
@@ -71,12 +74,16 @@ class InitialSpec:
 
 @dataclass(frozen=True)
 class SimulationSpec:
-    """How long and with what: duration [s], plant, controller, log rate [Hz]."""
+    """How long and with what: duration [s], plant, controller, log rate [Hz].
+
+    ``proximal_mu`` is the damping of the Pinocchio plant's constraint solver (in (0, 1e-6]).
+    """
 
     duration: float = 6.0
-    plant: str = "full"
+    plant: str = DEFAULT_PLANT
     controller: str = "npid"
     log_rate: float = 200.0
+    proximal_mu: float = PROXIMAL_MU
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ points are drawn, and any number of ``[[vary]]`` tables, the factors::
     scenario = "paper"            # shipped scenario name, or a path relative to this file
     case = "2"
     controllers = ["pid", "npid"]
-    plant = "full"
+    plant = "pinocchio"           # default: the scenario's
     duration = 6.0                # [s] simulated per point
     design = "lhs"                # grid | lhs | sobol | random
     samples = 100                 # draws of the factors (not with design = "grid")
@@ -66,7 +66,7 @@ class StudySpec:
         scenario: The base scenario as workers load it (shipped name or absolute path).
         case: Its case (None: the scenario's default).
         controllers: Controller names, each run at every sample.
-        plant: ``"full"`` or ``"reduced"``.
+        plant: A name of :data:`~cooppin.plants.PLANTS` (default: the scenario's).
         duration: Simulated time per point [s].
         design: ``grid``, ``lhs``, ``sobol`` or ``random``.
         samples: Draws of the factors (None for a grid: every combination).

@@ -32,6 +32,7 @@ from cooppin.errors import ScenarioError, SingularityError
 from cooppin.linalg import inv, mv, solve
 from cooppin.model.arm import Arm, ArmTerms
 from cooppin.model.arm_stack import ArmStack
+from cooppin.system.closed_chain import BAUMGARTE_KD, BAUMGARTE_KP, PROXIMAL_MU, ClosedChainModel
 from cooppin.system.conditioning import JE_COND_MAX, JOJ_COND_MAX, condition_numbers, singular
 from cooppin.system.grasp import GraspMap
 from cooppin.system.payload import Payload
@@ -175,11 +176,26 @@ class CooperativeSystem:
         self.stack = ArmStack(self.arms)
         self.dofs = tuple(a.dof for a in self.arms)
         self.N = sum(self.dofs)
+        self._chains: dict[tuple[float, float, float], ClosedChainModel] = {}
         self._slices = []
         start = 0
         for d in self.dofs:
             self._slices.append(slice(start, start + d))
             start += d
+
+    def pinocchio_model(self, baumgarte: tuple[float, float] = (BAUMGARTE_KP, BAUMGARTE_KD),
+                        mu: float = PROXIMAL_MU) -> ClosedChainModel:
+        """The whole closed chain as one Pinocchio model: the arms, the payload on a free-flyer, a weld per grasp.
+
+        Built once per (Baumgarte gains, proximal mu) and kept: the Pinocchio plant solves on it,
+        and its ``model``, ``data``, ``constraint_models`` and ``constraint_datas`` are there for
+        Pinocchio's other algorithms (see :class:`~cooppin.system.closed_chain.ClosedChainModel`).
+        """
+        key = (float(baumgarte[0]), float(baumgarte[1]), float(mu))
+        chain = self._chains.get(key)
+        if chain is None:
+            chain = self._chains[key] = ClosedChainModel(self, baumgarte, mu)
+        return chain
 
     # ------------------------------------------------------------ layout
     def split_joints(self, vector) -> tuple[np.ndarray, ...]:

@@ -82,6 +82,7 @@ class GraspMap:
             rot = np.asarray(g.rotation, dtype=float).reshape(-1)
             offsets.append(r)
             rotations.append(rot if rot.size == 3 else np.array([0.0, 0.0, rot[0]]))
+        self._placements = tuple((r.copy(), rot.copy()) for r, rot in zip(offsets, rotations))
         try:
             #: The task space's grasp kinematics (eqs. (20), (93)); GraspMap adds J_o's force split.
             self.kinematics = task.grasp_set(offsets, rotations)
@@ -89,6 +90,10 @@ class GraspMap:
             raise ScenarioError(str(exc)) from None
 
     # --------------------------------------------------------- kinematics
+    def placements(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Each gripper frame in the payload frame: (offset r_i [m], roll-pitch-yaw [rad]), 3-vectors (copies)."""
+        return [(r.copy(), rot.copy()) for r, rot in self._placements]
+
     def lever_arms(self, pose) -> list[np.ndarray]:
         """p_i = R(x_o) r_i, each grasp point relative to the payload centre, world axes [m]."""
         return self.kinematics.lever_arms(pose)
@@ -140,10 +145,9 @@ class GraspMap:
 
     def stacked(self, pose) -> np.ndarray:
         """J_o(x_o) of eq. (10), mn x n (B x mn x n for a batch of planar poses)."""
-        if self.task.batchable:  # poses are arrays: the one-pass kinematics
+        if self.task.batchable:
             pose = np.asarray(pose, dtype=float)
-            return self.stacked_kinematics(pose, np.zeros_like(pose))[0]
-        return np.concatenate(self.jacobians(pose))
+        return self.kinematics.stacked_jacobian(pose)
 
     # ------------------------------------------------------------- forces
     def pinv_transpose(self, J_o: np.ndarray, check: bool = True) -> np.ndarray:

@@ -24,6 +24,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
+import pinocchio as pin
 
 if TYPE_CHECKING:
     from cooppin.model.arm import Arm
@@ -147,6 +148,18 @@ class TaskSpace(ABC):
     def position(self, pose) -> np.ndarray:
         """The pose's position in the world (2 planar coordinates, or 3) [m]."""
 
+    @abstractmethod
+    def free_flyer(self, pose) -> tuple[np.ndarray, np.ndarray]:
+        """The pose as Pinocchio's free-flyer configuration ``[p, quaternion x, y, z, w]`` and its rotation.
+
+        A planar pose lies in the plane z = 0, turned about z. Returns (7-vector, 3 x 3 rotation).
+        """
+
+    def placement(self, pose) -> pin.SE3:
+        """The pose as a placement in the world (see :meth:`free_flyer`)."""
+        coords, rotation = self.free_flyer(pose)
+        return pin.SE3(rotation, coords[:3])
+
     # --------------------------------------------------------------- grasps, closure
     @abstractmethod
     def grasp_set(self, offsets: Sequence[np.ndarray], rotations: Sequence[np.ndarray]) -> GraspSet:
@@ -200,6 +213,10 @@ class GraspSet(ABC):
     @abstractmethod
     def jacobian_derivatives(self, pose, velocity: np.ndarray) -> list[np.ndarray]:
         """dJ_oi/dt at (x_o, dx_o)."""
+
+    def stacked_jacobian(self, pose) -> np.ndarray:
+        """J_o of eq. (10), mn x n: the :meth:`jacobians` stacked."""
+        return np.concatenate(self.jacobians(pose))
 
     @abstractmethod
     def kinematics(self, pose, velocity: np.ndarray):

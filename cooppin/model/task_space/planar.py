@@ -142,6 +142,14 @@ class PlanarTaskSpace(TaskSpace):
         """(x, y) of a pose, or of each pose of a batch [m]."""
         return np.asarray(pose, dtype=float)[..., :2]
 
+    def free_flyer(self, pose) -> tuple[np.ndarray, np.ndarray]:
+        """``[x, y, 0, 0, 0, sin(theta/2), cos(theta/2)]`` and Rz(theta), of one pose."""
+        x, y, theta = pose.tolist()
+        c, s = math.cos(theta), math.sin(theta)
+        half = 0.5 * theta
+        return (np.array([x, y, 0.0, 0.0, 0.0, math.sin(half), math.cos(half)]),
+                np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]))
+
     def grasp_set(self, offsets: Sequence[np.ndarray], rotations: Sequence[np.ndarray]) -> PlanarGrasps:
         """The :class:`PlanarGrasps` of the grasps (each rotation may turn about z only)."""
         return PlanarGrasps(offsets, rotations)
@@ -210,6 +218,17 @@ class PlanarGrasps(GraspSet):
             dJ[1, 2] = -v[2] * p[1]
             out.append(dJ)
         return out
+
+    def stacked_jacobian(self, pose) -> np.ndarray:
+        """J_o of eq. (10), 3m x 3, of one pose (in floats) or of each of a batch (B x 3m x 3)."""
+        if np.ndim(pose) > 1:
+            return self.kinematics(pose, np.zeros_like(pose))[0]
+        theta = float(pose[2])
+        c, s = math.cos(theta), math.sin(theta)
+        J: list[float] = []
+        for rx, ry, _ in self._floats:
+            J += (1.0, 0.0, -(s * rx + c * ry), 0.0, 1.0, c * rx - s * ry, 0.0, 0.0, 1.0)
+        return np.array(J).reshape(3 * self.m, 3)
 
     def kinematics(self, pose, velocity: np.ndarray):
         """See :meth:`GraspSet.kinematics`; the gripper poses as an m x 3 array.

@@ -167,6 +167,10 @@ class SpatialTaskSpace(TaskSpace):
         """The pose's translation, 3 world coordinates [m]."""
         return pose.translation
 
+    def free_flyer(self, pose) -> tuple[np.ndarray, np.ndarray]:
+        """``[p, quaternion x, y, z, w]`` and the rotation of the ``pin.SE3`` pose."""
+        return pin.SE3ToXYZQUAT(pose), pose.rotation
+
     def grasp_set(self, offsets: Sequence[np.ndarray], rotations: Sequence[np.ndarray]) -> SpatialGrasps:
         """The :class:`SpatialGrasps` of the offsets and roll-pitch-yaw rotations."""
         return SpatialGrasps(offsets, rotations)
@@ -213,6 +217,10 @@ class SpatialGrasps(GraspSet):
     def jacobians(self, pose) -> list[np.ndarray]:
         """J_oi = [[I, -S(p_i)], [0, I]] of eq. (20), 6 x 6, for each grasp (views of one stacked J_o)."""
         return list(self._stacked_jacobian(self.lever_arms(pose)).reshape(self.m, 6, 6))
+
+    def stacked_jacobian(self, pose) -> np.ndarray:
+        """J_o of eq. (10), 6m x 6."""
+        return self._stacked_jacobian(self.lever_arms(pose))
 
     def jacobian_derivatives(self, pose, velocity: np.ndarray) -> list[np.ndarray]:
         """dJ_oi/dt = [[0, -S(w x p_i)], [0, 0]] for each grasp, since dp_i/dt = w x p_i (views of one stack)."""
