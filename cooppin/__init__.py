@@ -50,7 +50,10 @@ _LAZY: dict[str, str] = {
     "placement": "cooppin.model",
     "PLANTS": "cooppin.plants",
     "FullOrderPlant": "cooppin.plants",
+    "PinocchioPlant": "cooppin.plants",
     "Plant": "cooppin.plants",
+    "PlantAgreement": "cooppin.plant_check",
+    "check_plants": "cooppin.plant_check",
     "PlantOutput": "cooppin.plants",
     "ReducedPlant": "cooppin.plants",
     "Record": "cooppin.record",
@@ -81,6 +84,7 @@ _LAZY: dict[str, str] = {
     "rate_study": "cooppin.study",
     "run_study": "cooppin.study",
     "study_table": "cooppin.study",
+    "ClosedChainModel": "cooppin.system.closed_chain",
     "CooperativeSystem": "cooppin.system",
     "Grasp": "cooppin.system",
     "GraspMap": "cooppin.system",
@@ -107,7 +111,8 @@ if TYPE_CHECKING:  # what type checkers and the API page see; at run time, __get
         register_controller,
     )
     from cooppin.model import Arm, placement
-    from cooppin.plants import PLANTS, FullOrderPlant, Plant, PlantOutput, ReducedPlant
+    from cooppin.plant_check import PlantAgreement, check_plants
+    from cooppin.plants import PLANTS, FullOrderPlant, PinocchioPlant, Plant, PlantOutput, ReducedPlant
     from cooppin.record import Record, check_record, load_record, performance_indices
     from cooppin.runner import PreparedRun, RunOptions, prepare, run_prepared, simulate
     from cooppin.scenario import Scenario, apply_overrides, load_scenario, scenario_from_dict, scenario_to_dict
@@ -119,11 +124,13 @@ if TYPE_CHECKING:  # what type checkers and the API page see; at run time, __get
     from cooppin.sim.trajectories import Trajectory
     from cooppin.study import StudyResult, StudySpec, load_spec, rate_study, run_study, study_table
     from cooppin.system import CooperativeSystem, Grasp, GraspMap, Payload
+    from cooppin.system.closed_chain import ClosedChainModel
     from cooppin.theory.sampled import force_loop_design, lowest_stable_rate, motion_loop_radius
 
 __all__ = [
     "PLANTS",
     "Arm",
+    "ClosedChainModel",
     "ControlLaw",
     "Controller",
     "CoopPinError",
@@ -146,7 +153,9 @@ __all__ = [
     "PIDController",
     "PIDGains",
     "Payload",
+    "PinocchioPlant",
     "Plant",
+    "PlantAgreement",
     "PlantOutput",
     "PreparedRun",
     "Record",
@@ -157,15 +166,16 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "Simulation",
-    "StudyResult",
-    "StudySpec",
     "SimulationError",
     "SingularityError",
+    "StudyResult",
+    "StudySpec",
     "Trajectory",
     "URDFError",
     "__version__",
     "apply_overrides",
     "build_controller",
+    "check_plants",
     "check_record",
     "controller_class",
     "controller_names",
