@@ -71,7 +71,8 @@ def test_the_model_is_one_pinocchio_model_of_the_whole_chain():
     chain = run.system.pinocchio_model()
     assert isinstance(chain, ClosedChainModel) and chain is run.plant.chain
     model = chain.model
-    assert model.nv == run.system.N + 6 and model.nq == run.system.N + 7
+    # the payload's joint moves as cooppin's planar coordinates do: (x, y, theta), world axes
+    assert model.nv == model.nq == run.system.N + 3
     assert model.names[chain.payload_joint] == "payload" and len(chain.constraint_models) == 2
     assert all(cm.type == pin.ContactType.CONTACT_6D for cm in chain.constraint_models)
     assert chain.constraint_models[0].m_baumgarte_parameters.Kp == 2500.0

@@ -1,11 +1,11 @@
 """The Pinocchio plant: the closed chain's constrained dynamics solved by Pinocchio itself.
 
 The whole chain is one Pinocchio model, :class:`~cooppin.system.closed_chain.ClosedChainModel`:
-the arms appended at their bases, the payload on a free-flyer joint, each grasp a
-6-D weld with Baumgarte drift correction. At each evaluation one
-``pin.constraintDynamics`` call gives the accelerations and the weld wrenches
-at the disturbance torque, and the factorisation it leaves behind gives their
-gains in the joint torques, so that
+the arms appended at their bases, the payload on one joint whose coordinates
+are cooppin's, each grasp a 6-D weld with Baumgarte drift correction. At each
+evaluation one ``pin.constraintDynamics`` call gives the accelerations and the
+weld forces at the disturbance torque, and the factorisation it leaves behind
+gives their gains in the joint torques, so that
 
     [ddq, ddx_o, F_e] = z0 + Z tau
 
@@ -15,22 +15,15 @@ The two are independent formulations of the same physics: the numpy plant
 assembles the KKT system of eqs. (1), (9) and the grasp constraints from each
 arm's D_i, C_i, G_i, J_ei; this one leaves all of it to Pinocchio's
 algorithms. On the constraint manifold they agree to rounding; off it, the
-Baumgarte terms differ (world-aligned task coordinates there, each weld's own
-frame here) by the closure gaps times the gains.
+Baumgarte terms differ (task coordinates there, each weld's 6-D gap here) by
+the closure gaps times the gains.
 
-Conversions, per state:
-
-- the payload's world-aligned task velocity dx_o becomes the free-flyer's body
-  twist ``[R^T v_o, R^T w_o]``;
-- the free-flyer's acceleration a_b (the derivative of that twist) becomes
-  ``ddx_o = [R (a_lin + w_b x v_b), R a_ang]`` (the classical acceleration of the
-  centre of mass, and the angular acceleration in world axes);
-- each weld's force lambda_i (the wrench on the arm, world axes: the welds are
-  ``LOCAL_WORLD_ALIGNED``) becomes ``F_ei = -lambda_i``, the gripper's wrench on
-  the payload about the end-effector point.
-
-Only the task rows (:attr:`TaskSpace.rows`) are kept: a planar payload's
-out-of-plane accelerations and wrenches are zero.
+The state is the model's configuration and velocity as it stands, but for a
+spatial payload's angular velocity, which the model holds in the payload's
+axes. Out of Pinocchio's unknowns, ``ddx_o`` is the payload joint's acceleration
+(its angular part turned to world axes, spatial) and ``F_ei = -lambda_i`` on
+the task rows: each weld's force lambda_i is the wrench on the arm, in world
+axes about the end-effector point (the welds are ``LOCAL_WORLD_ALIGNED``).
 """
 
 from __future__ import annotations
@@ -69,14 +62,15 @@ class PinocchioPlant(JointSpacePlant):
         self.supports_batch = s.task.batchable  # a batch is solved state by state, outputs stacked
         self._rows = list(s.task.rows)
         self._size = s.N + s.n + s.m * s.n
-        self._weld_rows = [6 * i + r for i in range(s.m) for r in self._rows]
-        self._embed = np.eye(6)[:, self._rows]  # 6 x n: a task vector's place in a 6-D twist
-        self._blocks = np.zeros((6, 6))  # blockdiag(R, R), rewritten per state
+        weld_rows = [6 * i + r for i in range(s.m) for r in self._rows]
         nc, N, n = self.chain.nc, s.N, s.n
-        self._map = np.zeros((self._size, nc + N + 6))  # W of _solve
-        self._map[np.arange(N), nc + np.arange(N)] = 1.0
-        self._map[N + n + np.arange(s.m * n), self._weld_rows] = 1.0
-        self._payload_rows, self._payload_cols = slice(N, N + n), slice(nc + N, nc + N + 6)
+        self._map = np.zeros((self._size, nc + N + n))  # W of _solve, for the unknowns
+        self._map[np.arange(N + n), nc + np.arange(N + n)] = 1.0
+        self._map[N + n + np.arange(s.m * n), weld_rows] = -1.0
+        self._gain_map = self._map.copy()  # and for their gains
+        self._gain_map[N + n + np.arange(s.m * n), weld_rows] = 1.0
+        p = s.task.position_dims  # a spatial payload's angular rows, turned per state
+        self._angular, self._angular_cols = slice(N + p, N + n), slice(nc + N + p, nc + N + n)
 
     def initial_state(self, q0, pose0, velocity0=None) -> np.ndarray:
         """As the full-order plant's, once every weld is checked closed at the start.
@@ -99,40 +93,50 @@ class PinocchioPlant(JointSpacePlant):
 
     def prepare(self, t: float, state: np.ndarray, tau_d=None) -> ChainPrepared:
         """Pinocchio's solution at ``state`` as z0 + Z tau (a batch: state by state; ``t`` is not used)."""
+        s = self.system
         if state.ndim == 1:
-            z0, Z, pose = self._solve(state, tau_d)
+            z0, Z, pose, J_e = self._solve(state, tau_d)
+            s.stack.remember_jacobian(state[self._iq], J_e)  # for a controller on these arms
             return ChainPrepared(self, state, z0, Z, pose)
         B = state.shape[0]
         z0 = np.empty((B, self._size))
-        Z = np.empty((B, self._size, self.system.N))
-        td = None if tau_d is None else np.broadcast_to(tau_d, (B, self.system.N))
+        Z = np.empty((B, self._size, s.N))
+        J_e = np.empty((B, s.m * s.n, s.N))
+        td = None if tau_d is None else np.broadcast_to(tau_d, (B, s.N))
+        seen: dict[bytes, int] = {}  # a Jacobian's columns that perturb a controller state share the plant's
         for k in range(B):
-            z0[k], Z[k], _ = self._solve(state[k], None if td is None else td[k])
-        return ChainPrepared(self, state, z0, Z, self.system.task.from_coords(self.payload_coords(state)))
+            key = state[k].tobytes() + (b"" if td is None else td[k].tobytes())
+            j = seen.setdefault(key, k)
+            if j < k:
+                z0[k], Z[k], J_e[k] = z0[j], Z[j], J_e[j]
+            else:
+                z0[k], Z[k], _, J_e[k] = self._solve(state[k], None if td is None else td[k])
+        s.stack.remember_jacobian(state[..., self._iq], J_e)
+        return ChainPrepared(self, state, z0, Z, s.task.from_coords(self.payload_coords(state)))
 
     def _solve(self, state: np.ndarray, tau_d):
-        """(z0, Z, pose) at one state.
+        """(z0, Z, pose, J_e) at one state.
 
-        ``z = W u`` maps Pinocchio's unknowns u (:class:`~cooppin.system.closed_chain.ChainSolution`)
-        to cooppin's ``[ddq, ddx_o, F_e]``: identities for ddq and for the task rows of the grasp
-        wrenches, and ``E^T blockdiag(R, R)`` for the payload, plus the classical acceleration's
-        ``w x v`` (E: the task rows of a 6-D twist). Only that block of W changes with the state.
+        ``z = W u`` maps Pinocchio's unknowns ``u = [lambda, a]`` to cooppin's ``[ddq, ddx_o, F_e]``:
+        identities for the accelerations, minus the identity for the task rows of the welds' forces
+        (plus the identity for their gains, which are ``-Y``), and, spatial, the payload's rotation for
+        its angular acceleration (the one block of W that changes with the state).
         """
         s = self.system
         q, xc, dq, v = self.split_state(state)
         pose = s.task.from_coords(xc)
-        coords, R = s.task.free_flyer(pose)
-        Rb, W = self._blocks, self._map
-        Rb[:3, :3] = R
-        Rb[3:, 3:] = R
-        ER = self._embed.T @ Rb  # n x 6: world-aligned task rows of a body-frame twist
-        W[self._payload_rows, self._payload_cols] = ER
-        sol = self.chain.solve(np.concatenate([q, coords]), np.concatenate([dq, ER.T @ v]), tau_d)
+        R = s.task.body_rotation(pose)
+        W, W_gain = self._map, self._gain_map
+        if R is None:  # the model's configuration and velocity are the state's own
+            q_model, v_model = state[: self._ix.stop], state[self._idq.start :]
+        else:
+            q_model = np.concatenate([q, s.task.to_coords(pose)])
+            v_model = np.concatenate([dq, v[: self._angular.start - s.N], R.T @ v[self._angular.start - s.N :]])
+            W[self._angular, self._angular_cols] = R
+            W_gain[self._angular, self._angular_cols] = R
+        sol = self.chain.solve(q_model, v_model, tau_d)
         z0 = W @ sol.unknowns
         if not math.isfinite(float(z0.sum())):
             raise SingularityError("Pinocchio's constraint solver returned non-finite accelerations or "
                                    "grasp wrenches: the welds are singular at this state")
-        s.stack.remember_jacobian(q, self.chain.arm_jacobian())  # for a controller on these arms
-        vx, vy, vz, wx, wy, wz = (self._embed @ v).tolist()  # w x v in floats: np.cross costs 30 us
-        z0[self._payload_rows] += self._embed[:3].T @ (wy * vz - wz * vy, wz * vx - wx * vz, wx * vy - wy * vx)
-        return z0, W @ sol.gain, pose
+        return z0, W_gain @ sol.gain, pose, self.chain.arm_jacobian()

@@ -4,26 +4,25 @@
 
 - every arm, appended at its base with its joint and frame names prefixed (the
   system's :class:`~cooppin.model.arm_stack.ArmStack` model, eq. (3));
-- the payload as one body on a free-flyer joint ``"payload"`` (its frame at the
-  centre of mass, the body's inertia about it), after the arms: the model's
-  configuration is ``[q (N), p_o (3), quaternion x, y, z, w]`` and its velocity
-  ``[dq (N), v_o, w_o]`` with the payload's twist in its own frame
-  (Pinocchio's free-flyer convention);
+- the payload as one body (its frame at the centre of mass, the body's inertia
+  about it) on one joint ``"payload"`` after the arms, whose configuration is
+  the task space's integration coordinates and whose velocity is cooppin's task
+  velocity (:meth:`~cooppin.model.task_space.TaskSpace.payload_joint`): planar,
+  slides along x and y and a turn about z, so that ``[q, x, y, theta]`` and
+  ``[dq, vx, vy, wz]`` are the model's configuration and velocity as they stand
+  in the state and its acceleration is ``[ddq, ddx_o]``; spatial, a translation
+  in world axes and a spherical joint (a free-flyer whose linear velocity is
+  the world one), whose angular velocity is in the payload's own axes;
 - each grasp as a 6-D ``pin.RigidConstraintModel`` (``CONTACT_6D``, in
   ``LOCAL_WORLD_ALIGNED`` axes) welding the end-effector frame (joint 1) to the
   gripper's frame on the payload (joint 2), with Baumgarte drift correction.
 
-A planar payload also rides a free-flyer; the welds hold its out-of-plane
-motion at zero. Its out-of-plane inertia is not in the paper: cooppin takes
-``I_o`` about every axis, which the planar motion never excites (no
-out-of-plane force or gyroscopic moment arises when every rotation is about z).
-A planar arm's end-effector frame may sit above the plane or be turned about
-x or y; each weld's payload-side placement carries that constant offset, so
-that the in-plane grasp is the scenario's.
-
-Two 6-D welds of a planar payload constrain its out-of-plane motion twice (3
-of the 12 rows are redundant); Pinocchio's proximal solver handles that with
-a damping ``mu > 0`` (:data:`PROXIMAL_MU`).
+A planar payload cannot leave the plane: the out-of-plane rows of its welds
+are empty (6 of 12 rows for two arms), which Pinocchio's proximal solver
+handles with a damping ``mu > 0`` (:data:`PROXIMAL_MU`; mu = 0 gives NaN). A
+planar arm's end-effector frame may sit above the plane or be turned over;
+each weld's payload-side placement carries that constant offset, so that the
+in-plane grasp is the scenario's.
 
 With ``pin.constraintDynamics`` every acceleration and every constraint force
 at a state is affine in the joint torques; the factorisation it leaves behind
@@ -34,7 +33,7 @@ Sign and frame: Pinocchio's force of a weld (``data.lambda_c``, each weld's
 ``contact_force``) is the wrench the constraint applies to joint 1's side (the
 arm), at the end-effector point; with ``LOCAL_WORLD_ALIGNED`` welds it is in world
 axes. The wrench the gripper applies to the payload, cooppin's F_ei, is its
-negative (moment about the end-effector point): :attr:`ChainSolution.grasp_wrench`.
+negative (moment about the end-effector point).
 """
 
 from __future__ import annotations
@@ -93,32 +92,16 @@ def check_mu(mu) -> float:
 class ChainSolution(NamedTuple):
     """Pinocchio's constrained dynamics at one state, as an affine map of the arms' torques tau (N).
 
-    ``unknowns + gain @ tau`` is ``[grasp wrenches (6m); model acceleration (N + 6)]``:
-
-    - the wrench each gripper applies to the payload, about its end-effector point, in
-      world axes, stacked ``[f_1, m_1, f_2, m_2, ...]`` (:attr:`grasp_wrench`);
-    - the model's acceleration ``[ddq (N), payload twist rate (6)]``, the payload's in its
-      own frame (Pinocchio's free-flyer convention) (:attr:`acceleration`).
-
     Attributes:
-        unknowns: At tau = 0 (6m + N + 6).
-        gain: d unknowns / d tau ((6m + N + 6) x N).
-        nc: 6m, where the accelerations start.
+        unknowns: At tau = 0, ``[lambda (6m); a (nv)]``: each weld's force on its arm (world
+            axes, about the end-effector point, ``[f_1, m_1, f_2, ...]``) and the model's
+            acceleration ``[ddq (N), the payload joint's acceleration]``.
+        gain: ``[Y; Z]`` ((6m + nv) x N), the arms' columns of the damped KKT inverse: the
+            welds' forces change by ``-Y tau`` and the accelerations by ``Z tau``.
     """
 
     unknowns: np.ndarray
     gain: np.ndarray
-    nc: int
-
-    @property
-    def grasp_wrench(self) -> np.ndarray:
-        """The grippers' wrenches on the payload at tau = 0 (6m)."""
-        return self.unknowns[: self.nc]
-
-    @property
-    def acceleration(self) -> np.ndarray:
-        """The model's acceleration at tau = 0 (N + 6)."""
-        return self.unknowns[self.nc :]
 
 
 class ClosedChainModel:
@@ -147,7 +130,7 @@ class ClosedChainModel:
         model = pin.Model(stack.model)
         inertia = np.asarray(payload.inertia, dtype=float)
         body = np.eye(3) * float(inertia) if inertia.ndim == 0 else inertia
-        jid = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "payload")
+        jid = model.addJoint(0, task.payload_joint(), pin.SE3.Identity(), "payload")
         model.appendBodyToJoint(jid, pin.Inertia(payload.mass, np.zeros(3), body), pin.SE3.Identity())
         self.payload_frame = model.addFrame(pin.Frame("payload", jid, 0, pin.SE3.Identity(), pin.FrameType.BODY))
         model.gravity = stack.model.gravity
@@ -174,6 +157,9 @@ class ClosedChainModel:
         self.settings = pin.ProximalSettings(1e-13, self.mu, 20)
         self.nc = 6 * system.m
         self._tau = np.zeros(model.nv)
+        # the task rows of each weld and the arms' columns, as flat indices into the welds' Jacobian
+        weld_rows = np.array([6 * i + r for i in range(system.m) for r in task.rows])
+        self._arm_entries = (weld_rows[:, None] * model.nv + np.arange(self.N)).reshape(-1)
         self._unit_torques = np.zeros((self.nc + model.nv, self.N))
         self._unit_torques[self.nc : self.nc + self.N] = np.eye(self.N)
 
@@ -199,15 +185,17 @@ class ClosedChainModel:
 
     # ------------------------------------------------------------ coordinates
     def configuration(self, q: np.ndarray, pose) -> np.ndarray:
-        """The model's configuration ``[q, p_o, quaternion x, y, z, w]`` for joint positions q and the payload pose."""
-        return np.concatenate([q, self.system.task.free_flyer(pose)[0]])
+        """The model's configuration ``[q, payload coordinates]`` for joint positions q and the payload pose."""
+        return np.concatenate([q, self.system.task.to_coords(pose)])
 
     def velocity(self, dq: np.ndarray, pose, velocity: np.ndarray) -> np.ndarray:
-        """The model's velocity ``[dq, R^T v_o, R^T w_o]`` for the payload's world-aligned task velocity."""
-        v6 = np.zeros(6)
-        v6[self._rows] = velocity
-        RT = self.system.task.free_flyer(pose)[1].T
-        return np.concatenate([dq, RT @ v6[:3], RT @ v6[3:]])
+        """The model's velocity ``[dq, payload joint velocity]`` for the payload's world-aligned task velocity."""
+        task = self.system.task
+        v = np.array(velocity, dtype=float)
+        R = task.body_rotation(pose)
+        if R is not None:
+            v[task.position_dims :] = R.T @ v[task.position_dims :]
+        return np.concatenate([dq, v])
 
     # ------------------------------------------------------------ dynamics
     def solve(self, q_model: np.ndarray, v_model: np.ndarray, tau_d: np.ndarray | None) -> ChainSolution:
@@ -215,26 +203,27 @@ class ClosedChainModel:
 
         The gains come from the factorisation of the damped KKT matrix that the solve leaves in
         ``data.constraint_chol``: with ``K^-1 = [[X, Y], [Y^T, Z]]`` (constraints first),
-        ``d a / d tau = Z`` and ``d lambda / d tau = -Y`` on the arms' columns, so the grippers'
-        wrenches, ``-lambda``, have the gain ``Y``: both are one ``solve`` of the unit torques.
+        ``d a / d tau = Z`` and ``d lambda / d tau = -Y`` on the arms' columns: one ``solve`` of
+        the unit torques.
         """
         tau = self._tau
         tau[: self.N] = 0.0 if tau_d is None else tau_d
         data = self.data
         a = pin.constraintDynamics(self.model, data, q_model, v_model, tau, self.constraint_models,
                                    self.constraint_datas, self.settings)
-        unknowns = np.concatenate([-data.lambda_c, a])
-        return ChainSolution(unknowns, data.constraint_chol.solve(self._unit_torques), self.nc)
+        return ChainSolution(np.concatenate([data.lambda_c, a]), data.constraint_chol.solve(self._unit_torques))
 
     def arm_jacobian(self) -> np.ndarray:
         """J_e = blockdiag(J_ei), mn x N, the end effectors' task rows, at the latest :meth:`solve`.
 
-        ``pin.constraintDynamics`` leaves the joint Jacobians in ``data.J``; each end-effector
-        frame's world-aligned Jacobian is read from them.
+        ``pin.constraintDynamics`` leaves the joint Jacobians in ``data.J``; the welds' Jacobian
+        J_c (``pin.getConstraintsJacobian``, world-aligned: the end effector's velocity minus the
+        grasp point's, both at the end-effector point) holds each J_ei in its arm's columns. (Its
+        payload columns are J_o only on the constraint manifold: off it they are taken at the end
+        effector, not at the grasp point.)
         """
-        model, data, rows, N = self.model, self.data, self._rows, self.N
-        lwa = pin.LOCAL_WORLD_ALIGNED
-        return np.concatenate([pin.getFrameJacobian(model, data, f, lwa)[rows, :N] for f in self.ee_frames])
+        J_c = pin.getConstraintsJacobian(self.model, self.data, self.constraint_models, self.constraint_datas)
+        return J_c.take(self._arm_entries).reshape(-1, self.N)
 
     def weld_gaps(self, q_model: np.ndarray) -> np.ndarray:
         """Each weld's gap ``log6(c1Mc2)`` at a configuration, m x 6 [m, rad] (joint 1's constraint frame)."""

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cooppin.errors import ScenarioError
-from cooppin.linalg import solve, transpose
+from cooppin.linalg import solve
 from cooppin.model.task_space import TaskSpace
 from cooppin.system.conditioning import JOJ_COND_MAX, condition_numbers, singular
 
@@ -137,8 +137,8 @@ class GraspMap:
         if key == self._force_key:
             return self._force
         J_o = self._kin_J_o if key == self._kin_key and self._kin_J_o is not None else self.stacked(pose)
-        JoT = transpose(J_o)
-        P = transpose(solve(JoT @ J_o, JoT))
+        JoT = J_o.mT
+        P = solve(JoT @ J_o, JoT).mT  # J_o (J_o^T J_o)^-1: (J_o^T J_o) is symmetric
         N = self._eye_mn - P @ JoT
         self._force_key, self._force = key, (J_o, P, N)
         return self._force

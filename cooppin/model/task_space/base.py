@@ -149,6 +149,22 @@ class TaskSpace(ABC):
         """The pose's position in the world (2 planar coordinates, or 3) [m]."""
 
     @abstractmethod
+    def payload_joint(self) -> pin.JointModel:
+        """The payload's joint in one Pinocchio model of the closed chain.
+
+        Its configuration is the pose's integration coordinates (:meth:`to_coords`), its velocity
+        the task velocity, but for an angular velocity in the payload's own axes where
+        :meth:`body_rotation` says so.
+        """
+
+    def body_rotation(self, pose) -> np.ndarray | None:
+        """The rotation that takes :meth:`payload_joint`'s angular velocity to world axes.
+
+        None when it is in world axes already: the joint's velocity is then the task velocity itself.
+        """
+        return None
+
+    @abstractmethod
     def free_flyer(self, pose) -> tuple[np.ndarray, np.ndarray]:
         """The pose as Pinocchio's free-flyer configuration ``[p, quaternion x, y, z, w]`` and its rotation.
 

@@ -142,6 +142,16 @@ class PlanarTaskSpace(TaskSpace):
         """(x, y) of a pose, or of each pose of a batch [m]."""
         return np.asarray(pose, dtype=float)[..., :2]
 
+    def payload_joint(self) -> pin.JointModel:
+        """Slides along the world's x and y, then turns about z.
+
+        Configuration (x, y, theta) and velocity (vx, vy, wz), in world axes: its acceleration is ddx_o.
+        """
+        joint = pin.JointModelComposite(pin.JointModelPX())
+        joint.addJoint(pin.JointModelPY())
+        joint.addJoint(pin.JointModelRZ())
+        return joint
+
     def free_flyer(self, pose) -> tuple[np.ndarray, np.ndarray]:
         """``[x, y, 0, 0, 0, sin(theta/2), cos(theta/2)]`` and Rz(theta), of one pose."""
         x, y, theta = pose.tolist()

@@ -167,6 +167,19 @@ class SpatialTaskSpace(TaskSpace):
         """The pose's translation, 3 world coordinates [m]."""
         return pose.translation
 
+    def payload_joint(self) -> pin.JointModel:
+        """Translates along the world's axes, then turns about its centre.
+
+        Configuration (p, quaternion x, y, z, w), velocity (v, angular velocity in the payload's axes).
+        """
+        joint = pin.JointModelComposite(pin.JointModelTranslation())
+        joint.addJoint(pin.JointModelSpherical())
+        return joint
+
+    def body_rotation(self, pose) -> np.ndarray | None:
+        """The payload's rotation: :meth:`payload_joint`'s angular velocity is in its own axes."""
+        return pose.rotation
+
     def free_flyer(self, pose) -> tuple[np.ndarray, np.ndarray]:
         """``[p, quaternion x, y, z, w]`` and the rotation of the ``pin.SE3`` pose."""
         return pin.SE3ToXYZQUAT(pose), pose.rotation
