@@ -130,6 +130,14 @@ class Plant(ABC):
         """Time derivative of the state (a fresh array)."""
         return self.prepare(t, state, tau_d).derivative(self._stack(tau))
 
+    def sense(self, t: float, state: np.ndarray, tau, tau_d=None) -> tuple[Measurement, np.ndarray]:
+        """What the sensors read at ``state`` while torques tau act: the measurement and the grasp wrenches F_e.
+
+        A sampled controller's reading, where the torque is known (held) and no gain in it is needed.
+        """
+        prep = self.prepare(t, state, tau_d)
+        return prep.measurement, prep.forces(self._stack(tau))
+
     def _stack(self, values) -> np.ndarray:
         if values is None:
             return np.zeros(self.system.N)

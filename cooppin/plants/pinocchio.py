@@ -34,6 +34,7 @@ import numpy as np
 
 from cooppin.errors import SimulationError, SingularityError
 from cooppin.plants.base import ChainPrepared, JointSpacePlant
+from cooppin.signals import Measurement
 from cooppin.system.closed_chain import BAUMGARTE_KD, BAUMGARTE_KP, PROXIMAL_MU, WELD_TOLERANCE
 from cooppin.system.cooperative import CooperativeSystem
 
@@ -63,6 +64,7 @@ class PinocchioPlant(JointSpacePlant):
         self._rows = list(s.task.rows)
         self._size = s.N + s.n + s.m * s.n
         weld_rows = [6 * i + r for i in range(s.m) for r in self._rows]
+        self._force_rows = np.array(weld_rows)
         nc, N, n = self.chain.nc, s.N, s.n
         self._map = np.zeros((self._size, nc + N + n))  # W of _solve, for the unknowns
         self._map[np.arange(N + n), nc + np.arange(N + n)] = 1.0
@@ -114,6 +116,53 @@ class PinocchioPlant(JointSpacePlant):
         s.stack.remember_jacobian(state[..., self._iq], J_e)
         return ChainPrepared(self, state, z0, Z, s.task.from_coords(self.payload_coords(state)))
 
+    def derivative(self, t: float, state: np.ndarray, tau, tau_d=None) -> np.ndarray:
+        """The state's rate at torques tau: one ``constraintDynamics`` at tau + tau_d, without the gains.
+
+        What a loop that holds the torque between samples asks for (the sampled loop's RK4 stages).
+        """
+        s = self.system
+        torque = self._stack(tau) if tau_d is None else self._stack(tau) + tau_d
+        if state.ndim != 1:
+            return super().derivative(t, state, tau, tau_d)
+        pose = s.task.from_coords(state[self._ix])
+        R = s.task.body_rotation(pose)
+        q_model, v_model = self._model_state(state, pose, R)
+        a = self.chain.acceleration(q_model, v_model, torque)
+        if R is not None:
+            a[self._angular] = R @ a[self._angular]
+        rate = np.concatenate([state[self._idq], s.task.coords_rate(state[self._ix], state[self._iv]), a])
+        if not math.isfinite(float(rate.sum())):
+            raise SingularityError("Pinocchio's constraint solver returned non-finite accelerations: "
+                                   "the welds are singular at this state")
+        return rate
+
+    def sense(self, t: float, state: np.ndarray, tau, tau_d=None) -> tuple[Measurement, np.ndarray]:
+        """The measurement and F_e at torques tau: one ``constraintDynamics`` at tau + tau_d, without the gains."""
+        if state.ndim != 1:
+            return super().sense(t, state, tau, tau_d)
+        s = self.system
+        torque = self._stack(tau) if tau_d is None else self._stack(tau) + tau_d
+        pose = s.task.from_coords(state[self._ix])
+        self.chain.acceleration(*self._model_state(state, pose, s.task.body_rotation(pose)), torque)
+        F_e = -self.chain.data.lambda_c[self._force_rows]
+        if not math.isfinite(float(F_e.sum())):
+            raise SingularityError("Pinocchio's constraint solver returned non-finite grasp wrenches: "
+                                   "the welds are singular at this state")
+        q, _, dq, v = self.split_state(state)
+        s.stack.remember_jacobian(q, self.chain.arm_jacobian())  # for a controller on these arms
+        return Measurement(q=q.copy(), dq=dq.copy(), pose=pose, velocity=v.copy()), F_e
+
+    def _model_state(self, state: np.ndarray, pose, R: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """The model's configuration and velocity at a state (its slices when the payload joint is in world axes)."""
+        if R is None:
+            return state[: self._ix.stop], state[self._idq.start :]
+        s = self.system
+        q, v = state[self._iq], state[self._iv]
+        p = s.task.position_dims
+        return (np.concatenate([q, s.task.to_coords(pose)]),
+                np.concatenate([state[self._idq], v[:p], R.T @ v[p:]]))
+
     def _solve(self, state: np.ndarray, tau_d):
         """(z0, Z, pose, J_e) at one state.
 
@@ -122,16 +171,11 @@ class PinocchioPlant(JointSpacePlant):
         (plus the identity for their gains, which are ``-Y``), and, spatial, the payload's rotation for
         its angular acceleration (the one block of W that changes with the state).
         """
-        s = self.system
-        q, xc, dq, v = self.split_state(state)
-        pose = s.task.from_coords(xc)
-        R = s.task.body_rotation(pose)
+        pose = self.system.task.from_coords(state[self._ix])
+        R = self.system.task.body_rotation(pose)
         W, W_gain = self._map, self._gain_map
-        if R is None:  # the model's configuration and velocity are the state's own
-            q_model, v_model = state[: self._ix.stop], state[self._idq.start :]
-        else:
-            q_model = np.concatenate([q, s.task.to_coords(pose)])
-            v_model = np.concatenate([dq, v[: self._angular.start - s.N], R.T @ v[self._angular.start - s.N :]])
+        q_model, v_model = self._model_state(state, pose, R)  # slices of the state, planar
+        if R is not None:
             W[self._angular, self._angular_cols] = R
             W_gain[self._angular, self._angular_cols] = R
         sol = self.chain.solve(q_model, v_model, tau_d)

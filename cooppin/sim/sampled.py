@@ -42,6 +42,7 @@ from collections.abc import Callable
 import numpy as np
 
 from cooppin.errors import CoopPinError, SimulationError
+from cooppin.linalg import solve
 from cooppin.sim.digital import Sensors
 
 #: A commanded joint torque above this [N m or N] means the sampled loop has diverged.
@@ -101,7 +102,7 @@ def run_sampled(sim, initial, duration: float, log_rate: float, progress: bool |
     t = 0.0
 
     def deriv(tt: float, xx: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        return plant.prepare(tt, xx, sim.disturbance(tt)).derivative(tau)
+        return plant.derivative(tt, xx, tau, sim.disturbance(tt))  # a plant may skip the torque gains here
 
     start = time.perf_counter()
     saved = np.seterr(over="ignore", invalid="ignore")  # a diverging loop is stopped below, not warned of
@@ -125,11 +126,12 @@ def run_sampled(sim, initial, duration: float, log_rate: float, progress: bool |
                 if bar is not None:
                     bar.update(dt * steps)
             tau_d = sim.disturbance(t)
-            prep = plant.prepare(t, x, tau_d)
+            prep = plant.prepare(t, x, tau_d) if log >= 0 else None  # the whole evaluation only to log it
             nfev += 1
             if control:
-                F_true = prep.forces(held)
-                meas, F = sensors.read(prep.measurement, F_true)
+                true, F_true = (plant.sense(t, x, held, tau_d) if prep is None else
+                                (prep.measurement, prep.forces(held)))
+                meas, F = sensors.read(true, F_true)
                 ref = sim.reference(t)
                 law = ctrl.law(meas, ref, z)
                 if law.force_gain is None:
@@ -138,14 +140,15 @@ def run_sampled(sim, initial, duration: float, log_rate: float, progress: bool |
                     cmd = law.tau_free + law.force_gain @ F
                 else:  # the integral law, in wrench space: psi integrates G (F - F_Id), G = J_e^-T L
                     JT = kin.joint_jacobian(meas.q).T
-                    G = np.linalg.solve(JT, law.force_gain)
+                    G = solve(JT, law.force_gain)
                     if samples == 0:  # the integral starts where the continuous loop is at t = 0
                         psi = G @ (F_true - F_Id)
                     psi = psi + spec.force_integral_rate * h * (G @ (F - F_Id))
                     N_proj = kin.grasps.force_matrices(meas.pose)[2]
                     cmd = law.tau_free + law.force_gain @ F_Id + JT @ (N_proj @ psi)
                 dz = law.state_rate if law.state_rate is not None else ctrl.state_derivative(meas, ref, z, F)
-                peak = float(np.max(np.abs(cmd))) if np.all(np.isfinite(cmd)) else math.inf
+                peak = float(np.abs(cmd).max())
+                peak = peak if math.isfinite(peak) else math.inf  # NaN too
                 if not peak < RUNAWAY_TORQUE:
                     raise SimulationError(
                         "the sampled control loop diverged: commanded torque "
@@ -157,7 +160,7 @@ def run_sampled(sim, initial, duration: float, log_rate: float, progress: bool |
                 seen = {"qm": meas.q, "dqm": meas.dq, "xom": task.to_vector(meas.pose), "dxom": meas.velocity,
                         "Fem": F, "taucmd": cmd}
                 samples += 1
-            if log >= 0:
+            if prep is not None:
                 ref = sim.reference(t)
                 ev = Evaluation(ref, tau_d, prep, prep.measurement, held, None)  # the true state, the held torque
                 rows, error = sim.logged_rows([t], ev, worst)

@@ -213,6 +213,13 @@ class ClosedChainModel:
                                    self.constraint_datas, self.settings)
         return ChainSolution(np.concatenate([data.lambda_c, a]), data.constraint_chol.solve(self._unit_torques))
 
+    def acceleration(self, q_model: np.ndarray, v_model: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """The model's acceleration at (q, v) for the arms' torques tau (N): one ``constraintDynamics``, no gains."""
+        full = self._tau
+        full[: self.N] = tau
+        return pin.constraintDynamics(self.model, self.data, q_model, v_model, full, self.constraint_models,
+                                      self.constraint_datas, self.settings)
+
     def arm_jacobian(self) -> np.ndarray:
         """J_e = blockdiag(J_ei), mn x N, the end effectors' task rows, at the latest :meth:`solve`.
 
