@@ -28,6 +28,7 @@ import numpy as np
 
 from cooppin.control.base import Controller
 from cooppin.control.kinematics import Kinematics
+from cooppin.control.null_space import NullSpacePosture
 from cooppin.control.registry import controller_class
 from cooppin.errors import CoopPinError, OptionError, ScenarioError
 from cooppin.model.task_space import task_space
@@ -159,6 +160,8 @@ class PreparedRun:
         if controller is not None:
             if not isinstance(controller, Controller):
                 controller = _build_controller(controller, self.scenario, self.nominal)
+            if controller.null_space is None:
+                controller.null_space = null_space_term(self.scenario, self.nominal, self.initial)
             changes["controller"] = controller
             if "integrator" not in changes:
                 changes["integrator"] = _integrator(self.scenario, self.options, controller)
@@ -181,6 +184,22 @@ def make_plant(spec: str | type[Plant], system: CooperativeSystem) -> Plant:
     if spec not in PLANTS:
         raise OptionError(f"unknown plant {spec!r}; choose one of: {', '.join(PLANTS)}")
     return PLANTS[spec](system)
+
+
+def null_space_term(scenario: Scenario, nominal: CooperativeSystem, initial) -> NullSpacePosture | None:
+    """The redundant arms' null-space posture term: the scenario's ``null_kp``, ``null_kd``, ``q_rest`` (else q(0)).
+
+    None when no arm is redundant.
+    """
+    if not nominal.redundant:
+        return None
+    rests = [np.asarray(spec.q_rest if spec.q_rest is not None else q0, dtype=float)
+             for spec, q0 in zip(scenario.arms, initial.q0)]
+    for spec, arm, rest in zip(scenario.arms, nominal.arms, rests):
+        if rest.size != arm.dof:
+            raise ScenarioError(f"{_where(scenario)}[[arms]] ({spec.name}).q_rest has {rest.size} values; "
+                                f"the arm has {arm.dof} joints")
+    return NullSpacePosture(nominal, rests, [s.null_kp for s in scenario.arms], [s.null_kd for s in scenario.arms])
 
 
 def _integrator(scenario: Scenario, opts: RunOptions, controller: Controller) -> IntegratorSpec:
@@ -374,6 +393,7 @@ def prepare(opts: RunOptions = RunOptions(), **options) -> PreparedRun:
     initial = initial_condition(truth, system, trajectory)
     plant = make_plant(opts.plant or sim_spec.plant, system)
     controller = _build_controller(opts.controller or sim_spec.controller, scenario, nominal)
+    controller.null_space = null_space_term(scenario, nominal, initial)
     disturbance = disturbance_from_dict(scenario.disturbance, system.dofs)
     integrator = _integrator(scenario, opts, controller)
     check_integrator(integrator, plant.state_dim + controller.state_dim)
@@ -503,6 +523,8 @@ def summary(run: PreparedRun, result: RunResult, robots: dict[str, dict] | None 
             "link_inertia_scale": spec.link_inertia_scale,
             "link_com_scale": spec.link_com_scale,
             "joints": arm.joint_names,
+            "root": arm.root,
+            "locked": dict(arm.locked),
         })
     ic = run.initial
     # The integrals need an interval: with fewer than two samples there is none to integrate over.

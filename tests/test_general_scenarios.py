@@ -120,11 +120,9 @@ def test_every_controller_tracks(name, controller):
 
 
 def test_refusals():
-    """A redundant arm (panda, 7 joints) and an under-actuated one are refused for the task."""
+    """An under-actuated arm is refused for the task (a redundant one is an arm: tests/test_redundant.py)."""
     from cooppin.errors import DOFMismatch
     from cooppin.model import Arm
 
-    with pytest.raises(DOFMismatch, match="7 joints"):
-        Arm("panda", task="spatial")
-    with pytest.raises(DOFMismatch, match="has 2 joints"):
+    with pytest.raises(DOFMismatch, match="too few joints.*has 2 joints"):
         Arm(REPO / "tests" / "data" / "two_link.urdf", ee_frame="ee")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import warnings
 
+import numpy as np
 import pytest
 from conftest import DATA, PAPER_URDF, assert_one_line_error, run_cli
 
@@ -55,9 +56,20 @@ def test_missing_frame_lists_existing_frames():
     assert_one_line_error(proc, "gripper", "link3, ee")
 
 
-def test_redundant_arm_refused():
-    with pytest.raises(DOFMismatch, match="7 joints"):
-        Arm("panda", task="spatial")
+def test_redundant_arm_accepted_and_square_assumption_refused():
+    """A 7-joint Panda is an arm (J_e 6 x 7); only what assumes square J_ei refuses it, naming Assumption 1."""
+    from cooppin.model.urdf_intake import require_square
+
+    arm = Arm("panda", task="spatial")
+    assert arm.dof == 7 and arm.jacobian(np.zeros(7)).shape == (6, 7)
+    with pytest.raises(DOFMismatch, match=r"arm has 7 joints for a 6-D task \(redundant\).*Assumption 1.*--plant full"):
+        require_square([arm], "eq. (25)")
+
+
+def test_too_few_joints_told_apart():
+    """Too few joints for the task is its own message, not a redundancy one."""
+    with pytest.raises(DOFMismatch, match="too few joints.*has 2 joints.*needs at least 3"):
+        Arm(DATA / "two_link.urdf", ee_frame="ee")
 
 
 def test_unknown_robot_name():

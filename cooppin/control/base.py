@@ -28,6 +28,7 @@ from __future__ import annotations
 import inspect
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -36,6 +37,9 @@ from cooppin.control.kinematics import Kinematics
 from cooppin.errors import OptionError, ScenarioError
 from cooppin.signals import ControlLaw, Measurement, Reference
 from cooppin.system.cooperative import CooperativeSystem
+
+if TYPE_CHECKING:
+    from cooppin.control.null_space import NullSpacePosture
 
 #: Arguments of a controller's ``__init__`` that are not its parameters.
 _NOT_PARAMETERS = ("self", "kinematics", "model")
@@ -112,6 +116,9 @@ class Controller(ABC):
     supports_batch: bool = False
     #: True when the controller needs the nominal dynamic model (``model`` argument).
     needs_model: bool = False
+    #: The null-space posture term of redundant arms (:mod:`cooppin.control.null_space`), set by the
+    #: run for a system with redundant arms and added by :meth:`torque_law`; None: no term.
+    null_space: NullSpacePosture | None = None
 
     def __init__(self, kinematics: Kinematics, model: CooperativeSystem | None = None):
         if self.needs_model and model is None:
@@ -190,6 +197,17 @@ class Controller(ABC):
     def law(self, meas: Measurement, ref: Reference, z: np.ndarray) -> ControlLaw:
         """The torque law at this instant (see :class:`~cooppin.signals.ControlLaw`)."""
 
+    def torque_law(self, meas: Measurement, ref: Reference, z: np.ndarray) -> ControlLaw:
+        """:meth:`law` plus the null-space posture term of redundant arms (what the simulation loop applies).
+
+        The term does not depend on F_e, so it only adds to ``tau_free``; every controller gets it
+        without code of its own.
+        """
+        law = self.law(meas, ref, z)
+        if self.null_space is None or not self.null_space.active:
+            return law
+        return law._replace(tau_free=law.tau_free + self.null_space.torque(meas.q, meas.dq))
+
     def state_derivative(self, meas: Measurement, ref: Reference, z: np.ndarray, F_e: np.ndarray) -> np.ndarray:
         """dz/dt given the measured grasp wrenches F_e (needed only when :meth:`law` gives no ``state_rate``)."""
         if self.state_dim:
@@ -236,8 +254,9 @@ class Controller(ABC):
         return int(sum(np.asarray(v).size for v in self.parameters().values()))
 
     def describe(self) -> dict:
-        """JSON-ready description for run records."""
+        """JSON-ready description for run records (``null_space``: the redundant arms' posture terms)."""
         return {"name": self.label(), "class": f"{type(self).__module__}.{type(self).__qualname__}",
                 "parameters": {k: np.asarray(v).tolist() for k, v in self.parameters().items()},
                 "parameter_count": self.parameter_count(), "state_dim": self.state_dim,
-                "needs_model": self.needs_model}
+                "needs_model": self.needs_model,
+                "null_space": None if self.null_space is None else self.null_space.describe()}

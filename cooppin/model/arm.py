@@ -23,7 +23,7 @@ For a joint state it gives the terms of the paper's eq. (1),
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import NamedTuple
 
@@ -74,7 +74,7 @@ class ArmTerms(NamedTuple):
 
 
 class Arm:
-    """A non-redundant serial arm whose end effector works in a task space.
+    """A serial arm whose end effector works in a task space (n_i >= n joints: J_ei is n x n_i).
 
     Args:
         robot: A URDF path, the name of a shipped URDF (``"planar_3r"``) or of an
@@ -92,10 +92,16 @@ class Arm:
             rotational inertia about the centre of mass, and the centre of
             mass's position in the link frame (to model a plant that differs
             from the nominal URDF; 1 keeps the URDF's values).
+        root: The link the chain starts at (None: the URDF's root). Every joint
+            off the chain from ``root`` to ``ee_frame`` (a torso, a head, the
+            other arm of a dual-arm robot, a gripper's fingers) is locked
+            (``pin.buildReducedModel``); ``base`` still places the URDF's root.
+        locked: URDF joint name -> position [rad or m] of locked joints (the
+            others stay at their neutral value).
 
     Raises:
         URDFError: If the URDF is missing, malformed, unsafe, or does not
-            describe a non-redundant arm for the task space.
+            describe an arm with enough joints for the task space.
     """
 
     def __init__(
@@ -110,11 +116,15 @@ class Arm:
         mass_scale: float = 1.0,
         inertia_scale: float = 1.0,
         com_scale: float = 1.0,
+        root: str | None = None,
+        locked: Mapping[str, float] | None = None,
     ):
         self.task: TaskSpace = task_space(task)
         self.source: RobotSource = resolve_robot(robot, robots_dir)
         frame = ee_frame if ee_frame is not None else self.source.default_ee_frame
-        self.info: ChainInfo = read_urdf(self.source.urdf, frame, self.task.dim)
+        self.info: ChainInfo = read_urdf(self.source.urdf, frame, self.task.dim, root=root)
+        self.root = root
+        self.locked = {str(k): float(v) for k, v in (locked or {}).items()}
         frame = self.info.ee_frame
         self.name = str(name)
         self.prefix = f"{self.name}:"
@@ -131,11 +141,11 @@ class Arm:
         self.ee_frame = frame
         self.ee_frame_id = self.model.getFrameId(self.prefix + frame)
         self.dof = self.model.nv
-        if self.model.nq != self.model.nv or self.dof != self.task.dim:
+        if self.model.nq != self.model.nv or self.dof != self.info.dof:
             raise URDFError(
                 self.source.urdf,
                 f"Pinocchio built nq={self.model.nq}, nv={self.model.nv} for the chain; "
-                f"expected {self.task.dim} one-DOF joints",
+                f"expected {self.info.dof} one-DOF joints",
             )
         self.joint_names = [self.model.names[i] for i in range(1, self.model.njoints)]
         self.lower = np.array(self.model.lowerPositionLimit, dtype=float)
@@ -160,12 +170,30 @@ class Arm:
             raise URDFError(self.source.urdf, f"Pinocchio could not build the model: {exc}") from None
         chain = {j.name for j in self.info.actuated_joints}
         locked = [i for i in range(1, full.njoints) if full.names[i] not in chain]
+        names = list(full.names)
+        for name in self.locked:
+            if name in chain:
+                raise OptionError(f"{self.name}: joint {name!r} is on the arm's chain and cannot be locked")
+            if name not in names:
+                others = ", ".join(full.names[i] for i in locked) or "none"
+                raise OptionError(f"{self.name}: no joint {name!r} to lock in {self.source.urdf}; "
+                                  f"locked joints: {others}")
+            if full.joints[names.index(name)].nq != 1:
+                raise OptionError(f"{self.name}: joint {name!r} is not a one-DOF joint; it cannot be set")
         return full, locked
+
+    def locked_configuration(self, full: pin.Model) -> np.ndarray:
+        """The full model's configuration the locked joints are held at: neutral, then :attr:`locked`."""
+        q = pin.neutral(full)
+        names = list(full.names)
+        for name, value in self.locked.items():
+            q[full.joints[names.index(name)].idx_q] = value
+        return q
 
     def _reduce(self, full: pin.Model) -> pin.Model:
         if not self._locked:
             return full
-        return pin.buildReducedModel(full, self._locked, pin.neutral(full))
+        return pin.buildReducedModel(full, self._locked, self.locked_configuration(full))
 
     def _scale_inertias(self, mass: float, inertia: float, com: float) -> None:
         for name, value in (("mass", mass), ("inertia", inertia), ("centre-of-mass", com)):
@@ -191,16 +219,32 @@ class Arm:
         self._prefix_names(model)
         return pin.appendModel(pin.Model(), model, 0, self.base)
 
-    def visual_model(self) -> pin.GeometryModel:
+    def visual_model(self, static: bool = True, hide_joints: Sequence[str] = ()) -> pin.GeometryModel:
         """The URDF's visual geometry, reduced and placed like :attr:`model`.
 
         Built on demand (meshes load slowly); geometry names carry the prefix.
+
+        Args:
+            static: Keep the bodies this arm's joints do not move (its base, and
+                the rest of the robot it is locked to), drawn where they are locked.
+            hide_joints: URDF joint names whose bodies are left out (those of another
+                arm of the same robot, which draws them itself).
         """
         dirs = [str(p) for p in self.source.package_dirs]
         full = pin.buildModelFromUrdf(str(self.source.urdf))
         geom = pin.buildGeomFromUrdf(full, str(self.source.urdf), pin.VISUAL, package_dirs=dirs)
+        if not static or hide_joints:
+            chain = {full.getJointId(j.name) for j in self.info.actuated_joints}
+            hidden = {full.getJointId(name) for name in hide_joints if full.existJointName(name)}
+            kept = pin.GeometryModel()
+            for obj in geom.geometryObjects:
+                support = set(full.supports[obj.parentJoint])
+                if (support & hidden) or (not static and not support & chain):
+                    continue
+                kept.addGeometryObject(obj)
+            geom = kept
         if self._locked:
-            full, geom = pin.buildReducedModel(full, geom, self._locked, pin.neutral(full))
+            full, geom = pin.buildReducedModel(full, geom, self._locked, self.locked_configuration(full))
         self._prefix_names(full)
         for obj in geom.geometryObjects:
             obj.name = self.prefix + obj.name
@@ -366,13 +410,16 @@ class Arm:
         return 1 if np.sin(beta) >= 0.0 else -1
 
     def ik(self, pose, seed=None, branch: int | str | None = None, tol: float = 1e-10,
-           max_iter: int = 200) -> np.ndarray:
+           max_iter: int = 200, rest=None) -> np.ndarray:
         """Joint angles that put the end effector at ``pose`` (see :func:`cooppin.model.ik.solve`).
+
+        ``rest``: the posture a redundant arm's IK settles toward (default: ``seed``, else the
+        joint-limit centres).
 
         Raises:
             KinematicsError: If the pose is out of reach or the iteration does not converge.
         """
-        return ik.solve(self, pose, seed, branch, tol, max_iter)
+        return ik.solve(self, pose, seed, branch, tol, max_iter, rest)
 
     def closed_form_ik(self, pose: np.ndarray, seed: np.ndarray | None = None, branch: int | str | None = None):
         """The closed-form planar 3R solution for one pose (3) or a batch (B x 3).

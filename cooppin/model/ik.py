@@ -67,7 +67,7 @@ def branch_sign(branch: int | str) -> int:
 
 
 def solve(arm: Arm, pose, seed=None, branch: int | str | None = None, tol: float = 1e-10,
-          max_iter: int = 200) -> np.ndarray:
+          max_iter: int = 200, rest=None) -> np.ndarray:
     """Joint angles that put ``arm``'s end effector at ``pose``.
 
     A planar 3R is solved in closed form, on the elbow ``branch`` (+1 /
@@ -77,7 +77,11 @@ def solve(arm: Arm, pose, seed=None, branch: int | str | None = None, tol: float
     (continuity along a run), or in (-pi, pi] without one; joint 3 then makes
     the end-effector angle exactly the target's (angles are never wrapped).
     Other arms use damped least squares from ``seed`` (default: mid-range of
-    the joint limits). The result is checked by forward kinematics.
+    the joint limits). A redundant arm (more joints than task coordinates) uses
+    :func:`redundant`: among the joint states that reach the pose, the one the
+    posture term settles on, toward ``rest`` (default: ``seed``, else the
+    joint-limit centres), within the joint limits. The result is checked by
+    forward kinematics.
 
     Raises:
         KinematicsError: If the pose is out of reach or DLS does not converge
@@ -89,7 +93,11 @@ def solve(arm: Arm, pose, seed=None, branch: int | str | None = None, tol: float
     else:
         if branch is not None:
             raise OptionError(f"{arm.name}: an IK branch is only defined for planar 3R arms; give a seed")
-        q = damped_least_squares(arm, pose, seed_arr, tol, max_iter)
+        if arm.dof > arm.task.dim:
+            rest_arr = seed_arr if rest is None else arm._check_state(rest)[0]
+            q = redundant(arm, pose, seed_arr, rest_arr, tol, max(max_iter, REDUNDANT_MAX_ITER))
+        else:
+            q = damped_least_squares(arm, pose, seed_arr, tol, max_iter)
     residual = np.linalg.norm(arm.task.difference(pose, arm.pose(q)))
     if not residual <= max(tol, 1e-9) * 10:
         raise KinematicsError(f"{arm.name}: IK residual {residual:.3g} after solving for {arm._fmt(pose)}")
@@ -172,6 +180,80 @@ def closed_form_floats(arm: Arm, pose: Sequence[float], seed: Sequence[float] | 
     return best
 
 
+#: Iterations of the redundant IK (task steps and posture steps together), and its posture gain per step.
+REDUNDANT_MAX_ITER = 400
+POSTURE_STEP = 0.5
+#: Largest joint step of one iteration [rad].
+MAX_STEP = 0.5
+
+
+def limit_centres(arm: Arm) -> np.ndarray:
+    """The centre of each joint's range (within [-pi, pi] for unlimited joints) [rad or m]."""
+    lo = np.where(np.isfinite(arm.lower), arm.lower, -np.pi)
+    hi = np.where(np.isfinite(arm.upper), arm.upper, np.pi)
+    return 0.5 * (np.clip(lo, -np.pi, np.pi) + np.clip(hi, -np.pi, np.pi))
+
+
+def redundant(arm: Arm, pose, seed, rest, tol: float, max_iter: int) -> np.ndarray:
+    """Posture-regularised IK of a redundant arm: deterministic, within the joint limits.
+
+    Each iteration takes the damped least-squares task step ``J^T (J J^T + mu^2 I)^-1 e`` plus
+    a step toward ``rest`` in the null space of J, ``POSTURE_STEP (I - J^+ J)(q_rest - q)``,
+    clipped to the joint limits; mu shrinks after a step that lowers the task error and grows
+    (without the posture step) after one that does not. It stops when the task error is below
+    ``tol`` and the posture step below ``tol``.
+
+    Args:
+        arm: The arm (more joints than task coordinates).
+        pose: The end-effector pose to reach.
+        seed: Where to start (default: ``rest``).
+        rest: The posture to settle toward (default: the joint-limit centres).
+        tol: Largest task error and posture step at convergence [m, rad].
+        max_iter: Most iterations.
+
+    Raises:
+        KinematicsError: Naming the arm and the residual task error, if the pose is not reached.
+    """
+    lo = np.where(np.isfinite(arm.lower), arm.lower, -np.inf)
+    hi = np.where(np.isfinite(arm.upper), arm.upper, np.inf)
+    rest = limit_centres(arm) if rest is None else np.clip(rest, lo, hi)
+    q = np.clip(rest if seed is None else seed, lo, hi)
+    err = arm.task.difference(pose, arm.pose(q))
+    norm = float(np.linalg.norm(err))
+    damping, eye_n, eye_N = 1e-2, np.eye(arm.task.dim), np.eye(arm.dof)
+    for _ in range(max_iter):
+        J = arm.jacobian(q)
+        JJt = J @ J.T
+        task_step = J.T @ np.linalg.solve(JJt + damping**2 * eye_n, err)
+        null = eye_N - J.T @ np.linalg.solve(JJt, J)  # I - J^+ J
+        posture = POSTURE_STEP * (null @ (rest - q))
+        if norm < tol and float(np.max(np.abs(posture))) < tol:
+            return q
+        for with_posture in (True, False):
+            step = task_step + posture if with_posture else task_step
+            biggest = float(np.max(np.abs(step)))
+            if biggest > MAX_STEP:
+                step *= MAX_STEP / biggest
+            trial = np.clip(q + step, lo, hi)
+            trial_err = arm.task.difference(pose, arm.pose(trial))
+            trial_norm = float(np.linalg.norm(trial_err))
+            # accept a lower task error, or a posture step that keeps it below the tolerance
+            if trial_norm < norm or (with_posture and trial_norm < tol):
+                q, err, norm = trial, trial_err, trial_norm
+                damping = max(1e-9, damping / 3.0)
+                break
+        else:
+            damping *= 4.0
+            if damping > 1e6:
+                break  # no descent even with heavy damping: a local minimum or out of reach
+    if norm < max(tol, 1e-9) * 10:
+        return q
+    raise KinematicsError(
+        f"{arm.name}: IK of the redundant arm did not reach {arm._fmt(pose)} within its joint limits: "
+        f"residual task error {norm:.3g} (unreachable, or a bad q_seed)"
+    )
+
+
 def damped_least_squares(arm: Arm, pose, seed, tol: float, max_iter: int) -> np.ndarray:
     """Levenberg-Marquardt on the task-space error.
 
@@ -180,11 +262,7 @@ def damped_least_squares(arm: Arm, pose, seed, tol: float, max_iter: int) -> np.
     Raises:
         KinematicsError: If it does not converge (unreachable, or a bad seed).
     """
-    if seed is None:
-        lo = np.where(np.isfinite(arm.lower), arm.lower, -np.pi)
-        hi = np.where(np.isfinite(arm.upper), arm.upper, np.pi)
-        seed = 0.5 * (np.clip(lo, -np.pi, np.pi) + np.clip(hi, -np.pi, np.pi))
-    q = seed.copy()
+    q = limit_centres(arm) if seed is None else seed.copy()
     err = arm.task.difference(pose, arm.pose(q))
     norm = float(np.linalg.norm(err))
     damping = 1e-2

@@ -2,9 +2,13 @@
 
 example-robot-data 6 ships data only (its Python loaders were removed), under
 ``<site-packages>/cmeel.prefix/share/example-robot-data/robots``. cooppin finds
-that folder from the installed distribution's file list, and passes its parent
-``share`` folder as Pinocchio's ``package_dirs`` so ``package://`` mesh URIs
-resolve.
+that folder from the installed distribution's file list.
+
+Mesh URIs ``package://NAME/rest`` resolve without ``ROS_PACKAGE_PATH``
+(:func:`package_dirs`): against the URDF's own ancestor folders (a URDF inside
+its ROS package, ``NAME/urdf/arm.urdf``, finds ``NAME/meshes/...``) and then
+against the installed example-robot-data ``share`` folder (so a URDF copied out
+of it, anywhere, still finds ``package://example-robot-data/...``).
 """
 
 from __future__ import annotations
@@ -65,6 +69,29 @@ def erd_robots_dir() -> Path | None:
     return None
 
 
+def erd_share_dir() -> Path | None:
+    """The ``share`` folder that holds the installed ``example-robot-data`` package, or None."""
+    robots = erd_robots_dir()
+    return None if robots is None else robots.parent.parent
+
+
+def package_dirs(urdf: Path, *first: Path) -> tuple[Path, ...]:
+    """Folders ``package://NAME/...`` URIs of ``urdf`` are looked up in, in order.
+
+    ``first`` (if any), the URDF's folder and each of its ancestors (so that an
+    ancestor named NAME is the package), then example-robot-data's ``share``
+    folder. Pinocchio tries ``<folder>/NAME/...`` in this order; the viewer
+    embeds a mesh only from a package that is an ancestor of the URDF or lies in
+    that ``share`` folder (:func:`cooppin.viz.meshes.mesh_roots`).
+    """
+    here = Path(urdf).expanduser().resolve().parent
+    dirs = [*first, here, *here.parents]
+    share = erd_share_dir()
+    if share is not None:
+        dirs.append(share.resolve())
+    return tuple(dict.fromkeys(dirs))
+
+
 def resolve_robot(spec: str | Path, robots_dir: str | Path | None = None) -> RobotSource:
     """Resolve a robot spec to a URDF file.
 
@@ -81,10 +108,10 @@ def resolve_robot(spec: str | Path, robots_dir: str | Path | None = None) -> Rob
     looks_like_path = path.suffix.lower() in (".urdf", ".xml") or "/" in text or "\\" in text
     if looks_like_path or path.exists():
         # Missing files are reported by the URDF intake, with the path.
-        return RobotSource(text, path, (path.resolve().parent,), None)
+        return RobotSource(text, path, package_dirs(path), None)
     shipped = shipped_urdf(text)
     if shipped is not None:
-        return RobotSource(text, shipped, (shipped.parent,), SHIPPED_EE_FRAME)
+        return RobotSource(text, shipped, package_dirs(shipped), SHIPPED_EE_FRAME)
     if text in ERD_ROBOTS:
         root = Path(robots_dir) if robots_dir is not None else erd_robots_dir()
         if root is None or not root.is_dir():
@@ -94,7 +121,7 @@ def resolve_robot(spec: str | Path, robots_dir: str | Path | None = None) -> Rob
             )
         rel, frame = ERD_ROBOTS[text]
         # share/ holds example-robot-data/, so package://example-robot-data/... resolves.
-        return RobotSource(text, root / rel, (root.parent.parent,), frame)
+        return RobotSource(text, root / rel, package_dirs(root / rel, root.parent.parent.resolve()), frame)
     known = sorted(set(shipped_urdfs()) | set(ERD_ROBOTS))
     raise RobotNotFound(
         f"{text!r} is not a file, nor a known robot; known robots: {', '.join(known)}"

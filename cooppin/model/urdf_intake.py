@@ -19,10 +19,13 @@ and the cause:
 - the end-effector frame does not exist (the error lists the frames that do);
 - a joint on the path from the root link to the frame is not revolute,
   prismatic or fixed;
-- the path's DOF differs from the task dimension (Assumption 1: each arm is
-  non-redundant, its DOF equals the task dimension);
-- a link declares a zero or negative mass, an inertia that is not
-  symmetric positive definite, or principal moments that violate the
+- the path has fewer joints than the task has coordinates (too few to hold a
+  rigid grasp); more are accepted: a redundant arm (the paper's Assumption 1,
+  non-redundant arms, is asked for only by the reduced model (25) and the
+  theorems, :func:`require_square`);
+- a moving link declares a zero or negative mass, an inertia that is not
+  symmetric positive definite (a frame link on a fixed joint, merged into its
+  parent body by Pinocchio, may be massless with a zero inertia), or principal moments that violate the
   triangle inequality (each at most the sum of the other two, as for every
   rigid body). An all-zero inertial (mass 0 and inertia 0,
   the usual idiom for a pure frame link such as UR's ``tool0``) is read as
@@ -273,7 +276,17 @@ def _float_or_none(value) -> float | None:
     return None if value is None else float(value)
 
 
+def _fixed_links(robot) -> set[str]:
+    """Links that no joint of their own moves: the root and every child of a fixed joint (frame links).
+
+    Pinocchio merges such a link's inertia into its parent body, so it may be massless.
+    """
+    children = {joint.child: joint.type for joint in robot.joints}
+    return {link.name for link in robot.links if children.get(link.name, "fixed") == "fixed"}
+
+
 def _check_inertials(path: Path, robot) -> tuple[LinkInfo, ...]:
+    fixed = _fixed_links(robot)
     infos = []
     for link in robot.links:
         inertial = link.inertial
@@ -289,12 +302,15 @@ def _check_inertials(path: Path, robot) -> tuple[LinkInfo, ...]:
             # an all-zero inertial is no body at all, not a zero-mass body.
             infos.append(LinkInfo(link.name, None, None))
             continue
-        if mass is None or not np.isfinite(mass) or mass <= 0.0:
-            raise URDFError(path, f"link {link.name!r} has mass {mass} kg; a body's mass must be > 0")
+        frame_link = link.name in fixed
+        if mass is None or not np.isfinite(mass) or mass < 0.0 or (mass == 0.0 and not frame_link):
+            raise URDFError(path, f"link {link.name!r} has mass {mass} kg; a moving body's mass must be > 0")
         if not np.all(np.isfinite(inertia)) or np.max(np.abs(inertia - inertia.T)) > 1e-12:
             raise URDFError(path, f"link {link.name!r} has a non-finite or non-symmetric inertia")
         eig = np.linalg.eigvalsh(inertia)
-        if eig[0] <= 0.0:
+        # A frame link on a fixed joint (SO-101's gripper_frame_link: 1e-9 kg, zero inertia) only adds
+        # to its parent body: a positive semi-definite inertia is enough there.
+        if eig[0] < (-1e-12 * max(1.0, abs(eig[-1])) if frame_link else 0.0) or (eig[0] == 0.0 and not frame_link):
             raise URDFError(
                 path,
                 f"link {link.name!r} has an inertia that is not positive definite "
@@ -311,15 +327,20 @@ def _check_inertials(path: Path, robot) -> tuple[LinkInfo, ...]:
     return tuple(infos)
 
 
-def read_urdf(path: str | Path, ee_frame: str | None, task_dim: int | None = None) -> ChainInfo:
+def read_urdf(path: str | Path, ee_frame: str | None, task_dim: int | None = None,
+              root: str | None = None) -> ChainInfo:
     """Read and validate a URDF for an arm whose end effector is ``ee_frame``.
 
     Args:
         path: The URDF file.
         ee_frame: Name of a link, or of a fixed joint, that is the end effector;
             None takes the tree's only tip link (an error if there are several).
+        root: The link the arm's chain starts at (None: the tree's root); the joints
+            above it belong to the rest of the robot, locked like every joint off the chain.
         task_dim: The task dimension (3 planar, 6 spatial). When given, the
-            chain's DOF must equal it (Assumption 1).
+            chain needs at least that many joints; more make a redundant arm
+            (the paper's Assumption 1, exactly as many, is checked where it is
+            used: :func:`require_square`).
 
     Returns:
         The chain from the root link to the end-effector frame.
@@ -378,6 +399,13 @@ def read_urdf(path: str | Path, ee_frame: str | None, task_dim: int | None = Non
     if link != roots[0]:
         raise URDFError(path, f"no path from the root link {roots[0]!r} to frame {ee_frame!r}")
     chain.reverse()
+    if root is not None:
+        if root not in links:
+            raise FrameNotFound(path, root, list(links))
+        above = [k for k, joint in enumerate(chain) if joint.parent == root]
+        if root != roots[0] and not above:
+            raise URDFError(path, f"root link {root!r} is not on the path from {roots[0]!r} to frame {ee_frame!r}")
+        chain = chain[above[0]:] if above else chain
 
     infos = []
     for joint in chain:
@@ -421,12 +449,30 @@ def read_urdf(path: str | Path, ee_frame: str | None, task_dim: int | None = Non
             g.geometry.mesh.filename for link in robot.links for g in (*link.visuals, *link.collisions)
             if g.geometry is not None and g.geometry.mesh is not None and g.geometry.mesh.filename)),
     )
-    if task_dim is not None and info.dof != task_dim:
-        names = ", ".join(j.name for j in info.actuated_joints)
+    if task_dim is not None and info.dof < task_dim:
+        names = ", ".join(j.name for j in info.actuated_joints) or "none"
         raise DOFMismatch(
             path,
-            f"the chain to {ee_frame!r} has {info.dof} joints ({names}) but the task space has "
-            f"{task_dim} coordinates; cooppin needs non-redundant arms (DOF = task dimension, "
-            "the paper's Assumption 1)",
+            f"too few joints: the chain to {ee_frame!r} has {info.dof} joints ({names}) but a rigid grasp in a "
+            f"{task_dim}-D task needs at least {task_dim}, one per task coordinate",
         )
     return info
+
+
+def require_square(arms, what: str) -> None:
+    """Refuse redundant arms where the paper's Assumption 1 (square J_ei, n_i = n) is needed.
+
+    Args:
+        arms: The arms (each with ``name``, ``dof`` and ``task.dim``).
+        what: What needs it, e.g. ``"the reduced plant (25)"``.
+
+    Raises:
+        DOFMismatch: One line naming the first redundant arm, the assumption and the full-order plant.
+    """
+    for arm in arms:
+        if arm.dof != arm.task.dim:
+            raise DOFMismatch(
+                arm.source.urdf,
+                f"arm {arm.name} has {arm.dof} joints for a {arm.task.dim}-D task (redundant), but {what} needs "
+                f"square J_ei (the paper's Assumption 1, n_i = n); simulate it on a full-order plant (--plant full)",
+            )

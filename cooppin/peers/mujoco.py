@@ -318,7 +318,7 @@ class MujocoPeer:
             t = k * dt
             meas = Measurement(qpos[arm_q].copy(), qvel[arm_v].copy(), qpos[pay_q].copy(), qvel[pay_v].copy())
             ref = reference(t)
-            law = ctrl.law(meas, ref, z)
+            law = ctrl.torque_law(meas, ref, z)
             rate = law.state_rate if law.state_rate is not None else ctrl.state_derivative(meas, ref, z, no_force)
             qfrc[arm_v] = law.tau_free + disturbance(t)
             if k % every == 0:

@@ -32,6 +32,7 @@ from __future__ import annotations
 import numpy as np
 
 from cooppin.linalg import inv, mv
+from cooppin.model.urdf_intake import require_square
 from cooppin.plants.base import Plant, PlantOutput, Prepared
 from cooppin.signals import Measurement
 from cooppin.system.cooperative import CooperativeSystem, object_space_dynamics, velocity_map
@@ -43,6 +44,7 @@ class ReducedPlant(Plant):
     name = "reduced"
 
     def __init__(self, system: CooperativeSystem):
+        require_square(system.arms, "the reduced plant (eq. (25) in x_o, q by inverse kinematics)")
         super().__init__(system)
         self._nc = system.task.coord_dim
         self._seeds: tuple[np.ndarray, ...] | None = None

@@ -1,11 +1,13 @@
 """Re-check a run record independently of the simulator.
 
 From ``summary.json`` and the URDF copies a record holds (base placements,
-end-effector frames, grasp offsets, link scales, payload, gravity) this rebuilds each arm with Pinocchio
+end-effector frames, the chain's joints and the locked rest of the robot, grasp
+offsets, link scales, payload, gravity) this rebuilds each arm with Pinocchio
 directly (not through :class:`cooppin.model.Arm`) and evaluates, at every
 logged sample of ``timeseries.csv``:
 
-- eq. (1): ``D_i ddq_i + C_i dq_i + G_i + J_ei^T F_ei - tau_i - tau_di``;
+- eq. (1): ``D_i ddq_i + C_i dq_i + G_i + J_ei^T F_ei - tau_i - tau_di``, with
+  J_ei n x n_i (rectangular for a redundant arm);
 - eq. (9) with (11): ``D_o ddx_o + C_o dx_o + G_o - J_o^T F_e``;
 - the closure: each end effector's pose against its grasp on the payload;
 - the split (12)-(13): ``F_I = N F_e`` and ``J_o^T F_I = 0``;
@@ -48,7 +50,12 @@ class _ArmCheck:
         if missing:
             raise InputError(f"{urdf}: the record names joints {missing} that this URDF does not have")
         lock = [i for i in range(1, full.njoints) if full.names[i] not in names]
-        model = pin.buildReducedModel(full, lock, pin.neutral(full)) if lock else full
+        q_lock = pin.neutral(full)  # the rest of the robot (a torso, the other arm) where the run locked it
+        for name, value in (spec.get("locked") or {}).items():
+            if not full.existJointName(name) or full.joints[full.getJointId(name)].nq != 1:
+                raise InputError(f"{urdf}: the record locks joint {name!r}, which this URDF does not have")
+            q_lock[full.joints[full.getJointId(name)].idx_q] = float(value)
+        model = pin.buildReducedModel(full, lock, q_lock) if lock else full
         if model.nv != len(names) or model.nq != model.nv:
             raise InputError(f"{urdf}: the record's joints {names} are not {len(names)} one-DOF joints here")
         base = pin.SE3(pin.rpy.rpyToMatrix(np.array(spec["base_rpy"])), np.array(spec["base_xyz"]))

@@ -101,6 +101,8 @@ def build_arms(scenario: Scenario) -> tuple[Arm, ...]:
                 mass_scale=spec.link_mass_scale,
                 inertia_scale=spec.link_inertia_scale,
                 com_scale=spec.link_com_scale,
+                root=spec.root,
+                locked=dict(spec.locked),
             ))
         except CoopPinError as exc:
             raise _named(exc, f"{_file(scenario)}{_arm_key(scenario, k)}: ") from None
@@ -187,6 +189,17 @@ def _seeds(scenario: Scenario, system: CooperativeSystem):
     return out
 
 
+def _rests(scenario: Scenario, system: CooperativeSystem):
+    """Per-arm rest postures a redundant arm's start IK settles toward (None where not given), or None."""
+    if all(spec.q_rest is None for spec in scenario.arms):
+        return None
+    for spec, arm in zip(scenario.arms, system.arms):
+        if spec.q_rest is not None and len(spec.q_rest) != arm.dof:
+            raise ScenarioError(f"{_file(scenario)}[[arms]] ({spec.name}).q_rest has {len(spec.q_rest)} values; "
+                                f"the arm has {arm.dof} joints")
+    return [None if spec.q_rest is None else np.asarray(spec.q_rest, dtype=float) for spec in scenario.arms]
+
+
 def initial_condition(scenario: Scenario, system: CooperativeSystem, trajectory: Trajectory) -> InitialCondition:
     """A consistent initial state (see the module docstring).
 
@@ -203,7 +216,7 @@ def initial_condition(scenario: Scenario, system: CooperativeSystem, trajectory:
         try:
             branches = resolve_branches(scenario, system, pose0)
             seeds = _seeds(scenario, system)
-            q0 = system.joint_positions(pose0, seeds=seeds, branches=branches)
+            q0 = system.joint_positions(pose0, seeds=seeds, branches=branches, rests=_rests(scenario, system))
         except KinematicsError as exc:
             msg = str(exc)
             arm = next((k for k, a in enumerate(scenario.arms) if msg.startswith(f"{a.name}:")), None)

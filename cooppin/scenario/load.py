@@ -53,6 +53,8 @@ MAX_LENGTH = 1e3
 MAX_ANGLE = 1e3
 #: Masses [kg] and inertias [kg m^2] of the payload.
 MAX_MASS = 1e6
+#: Largest null-space gain of a redundant arm (null_kp [N m/rad], null_kd [N m s/rad]).
+MAX_NULL_GAIN = 1e6
 #: |g_k| [m/s^2].
 MAX_GRAVITY = 1e3
 #: Link mass, inertia and centre-of-mass scales: [1 / MAX_SCALE, MAX_SCALE].
@@ -176,7 +178,8 @@ def scenario_to_dict(scenario: Scenario) -> dict:
             "base_rpy": list(a.base_rpy), "grasp_xyz": list(a.grasp_xyz), "grasp_rpy": list(a.grasp_rpy),
             "elbow": a.elbow, "q_seed": None if a.q_seed is None else list(a.q_seed),
             "link_mass_scale": a.link_mass_scale, "link_inertia_scale": a.link_inertia_scale,
-            "link_com_scale": a.link_com_scale,
+            "link_com_scale": a.link_com_scale, "root": a.root, "locked": dict(a.locked) or None,
+            "q_rest": None if a.q_rest is None else list(a.q_rest), "null_kp": a.null_kp, "null_kd": a.null_kd,
         }))
     return _drop_none({
         "scenario": _drop_none({"name": sc.name, "task": sc.task, "gravity": list(sc.gravity), "case": sc.case}),
@@ -195,6 +198,21 @@ def scenario_to_dict(scenario: Scenario) -> dict:
         "truth": dict(sc.truth),
         "control": dict(sc.control) or None,  # absent when continuous (run ids of older studies stay)
     })
+
+
+def _locked_joints(where: str, table) -> tuple[tuple[str, float], ...]:
+    """A ``locked`` table (joint name -> position [rad or m]) as sorted pairs."""
+    if table is None:
+        return ()
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{where} must be a table of joint name = position, got {_shown(table)}")
+    out = []
+    for name, value in table.items():
+        if not _is_number(value) or not abs(value) <= MAX_ANGLE:
+            raise ScenarioError(f"{where}.{name} must be a finite position (|value| <= {MAX_ANGLE:g}), "
+                                f"got {_shown(value)}")
+        out.append((str(name), float(value)))
+    return tuple(sorted(out))
 
 
 def _relative_to(path: Path | None, text: str) -> str:
@@ -307,13 +325,20 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
             raise ScenarioError(f"[[arms]] #{k}.name = {arm_name!r}: a name is 1 to 64 letters, digits, '_', '.' "
                                 "or '-' (it prefixes the arm's joints and frames)")
         q_seed = at.vector("q_seed", None, required=False, limit=MAX_ANGLE)
-        if q_seed is not None and len(q_seed) != n:
-            raise ScenarioError(f"[[arms]] #{k}.q_seed has {len(q_seed)} values; a {task} arm has {n} joints")
+        if q_seed is not None and len(q_seed) < n:
+            raise ScenarioError(f"[[arms]] #{k}.q_seed has {len(q_seed)} values; a {task} arm has at least {n} "
+                                "joints")
+        ee_frame = at.string("ee_frame", required=False)
+        tip = at.string("tip", required=False)
+        if tip is not None and ee_frame is not None and tip != ee_frame:
+            raise ScenarioError(f"[[arms]] #{k}: tip = {tip!r} and ee_frame = {ee_frame!r} name two end "
+                                "effectors; give one")
+        locked = _locked_joints(f"[[arms]] #{k}.locked", at.table("locked", required=False))
         arms.append(
             ArmSpec(
                 name=arm_name,
                 robot=_relative_to(path, robot) if _looks_like_path(robot) else robot,
-                ee_frame=at.string("ee_frame", required=False),
+                ee_frame=ee_frame if ee_frame is not None else tip,
                 base_xyz=at.vector("base_xyz", 3, required=False, default=[0.0, 0.0, 0.0], limit=MAX_LENGTH),
                 base_rpy=at.vector("base_rpy", 3, required=False, default=[0.0, 0.0, 0.0], limit=MAX_ANGLE),
                 grasp_xyz=at.vector("grasp_xyz", 3, limit=MAX_LENGTH),
@@ -323,6 +348,11 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
                 link_mass_scale=at.number("link_mass_scale", **scale),
                 link_inertia_scale=at.number("link_inertia_scale", **scale),
                 link_com_scale=at.number("link_com_scale", **scale),
+                root=at.string("root", required=False),
+                locked=locked,
+                q_rest=at.vector("q_rest", None, required=False, limit=MAX_ANGLE),
+                null_kp=at.number("null_kp", required=False, default=25.0, lo=0.0, hi=MAX_NULL_GAIN),
+                null_kd=at.number("null_kd", required=False, default=10.0, lo=0.0, hi=MAX_NULL_GAIN),
             )
         )
         at.done()
@@ -330,11 +360,11 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
     if len(set(names)) != len(names):
         raise ScenarioError(f"arm names must be unique, got {names}")
 
-    joints = n * len(arms)  # non-redundant arms (Assumption 1): n joints each
+    # at least n joints per arm; a redundant arm has more (the count is checked against the built arms)
     it = TableReader("[initial]", top.table("initial", required=False) or {})
     mode = it.string("mode", required=False, default="ik", choices=INITIAL_MODES)
-    q0 = it.vector("q0", joints, required=False, limit=MAX_ANGLE)
-    paper_q0 = it.vector("paper_q0", joints, required=False, limit=MAX_ANGLE)  # a resolved scenario's
+    q0 = it.vector("q0", None, required=False, limit=MAX_ANGLE)
+    paper_q0 = it.vector("paper_q0", None, required=False, limit=MAX_ANGLE)  # a resolved scenario's
     it.done()
 
     trajectory = top.table("trajectory", required=False)
@@ -352,7 +382,7 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
             raise ScenarioError(f"no case {chosen!r}; cases: {', '.join(map(str, cases))}")
         ct = TableReader(f"[cases.{chosen}]", cases[chosen])
         case_traj = ct.table("trajectory", required=trajectory is None)
-        paper_q0 = ct.vector("paper_q0", joints, required=False, limit=MAX_ANGLE)
+        paper_q0 = ct.vector("paper_q0", None, required=False, limit=MAX_ANGLE)
         ct.done()
         if case_traj is not None:
             traj_where = f"[cases.{chosen}].trajectory"

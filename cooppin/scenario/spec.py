@@ -30,6 +30,13 @@ class ArmSpec:
         link_mass_scale, link_inertia_scale, link_com_scale: Factors on every
             link's mass, rotational inertia about its centre of mass, and
             centre-of-mass position in its joint frame (1: the URDF's values).
+        root: The link the arm's chain starts at (None: the URDF's root). The
+            joints above it and off the chain (a torso, a head, the other arm)
+            are locked at ``locked`` (their neutral value otherwise); ``base_xyz``
+            / ``base_rpy`` place the URDF's root, so two arms of one robot share them.
+        locked: Joint name -> position [rad or m] of the locked joints off the chain.
+        q_rest: Rest posture of a redundant arm [rad] for its null-space term (None: q(0)).
+        null_kp, null_kd: Gains of that term, [N m/rad] and [N m s/rad] (0 and 0: none).
     """
 
     name: str
@@ -44,6 +51,11 @@ class ArmSpec:
     link_mass_scale: float = 1.0
     link_inertia_scale: float = 1.0
     link_com_scale: float = 1.0
+    root: str | None = None
+    locked: tuple[tuple[str, float], ...] = ()
+    q_rest: tuple[float, ...] | None = None
+    null_kp: float = 25.0
+    null_kd: float = 10.0
 
 
 @dataclass(frozen=True)

@@ -219,8 +219,8 @@ class Simulation:
     def _law(self, meas: Measurement, ref: Reference, z: np.ndarray, shared_ref: bool) -> ControlLaw:
         """The controller's law; for a batch and a controller without batch support, row by row."""
         if np.ndim(z) < 2 or self.controller.supports_batch:
-            return self.controller.law(meas, ref, z)
-        laws = [self.controller.law(*self._row(meas, ref, i, shared_ref), z[i]) for i in range(z.shape[0])]
+            return self.controller.torque_law(meas, ref, z)
+        laws = [self.controller.torque_law(*self._row(meas, ref, i, shared_ref), z[i]) for i in range(z.shape[0])]
         return ControlLaw(*(None if any(getattr(law, f) is None for law in laws)  # type: ignore[arg-type]
                             else np.stack([getattr(law, f) for law in laws]) for f in ControlLaw._fields))
 

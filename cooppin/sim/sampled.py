@@ -131,7 +131,7 @@ def run_sampled(sim, initial, duration: float, log_rate: float, progress: bool |
                 F_true = prep.forces(held)
                 meas, F = sensors.read(prep.measurement, F_true)
                 ref = sim.reference(t)
-                law = ctrl.law(meas, ref, z)
+                law = ctrl.torque_law(meas, ref, z)
                 if law.force_gain is None:
                     cmd = law.tau_free
                 elif spec.force_law == "direct":

@@ -32,6 +32,7 @@ from cooppin.errors import ScenarioError, SingularityError
 from cooppin.linalg import inv, mv, solve
 from cooppin.model.arm import Arm, ArmTerms
 from cooppin.model.arm_stack import ArmStack
+from cooppin.model.urdf_intake import require_square
 from cooppin.system.conditioning import JE_COND_MAX, JOJ_COND_MAX, condition_numbers, singular
 from cooppin.system.grasp import GraspMap
 from cooppin.system.payload import Payload
@@ -193,13 +194,14 @@ class CooperativeSystem:
         return tuple(self._slices)
 
     # -------------------------------------------------------- kinematics
-    def joint_positions(self, pose, seeds=None, branches=None) -> tuple[np.ndarray, ...]:
+    def joint_positions(self, pose, seeds=None, branches=None, rests=None) -> tuple[np.ndarray, ...]:
         """q_i from x_o: every arm's IK to its gripper pose.
 
         Args:
             pose: The payload pose x_o.
             seeds: Per-arm previous q_i (keeps branches and turns continuous).
             branches: Per-arm elbow branch for closed-form IK (or None).
+            rests: Per-arm rest posture a redundant arm's IK settles toward (or None).
 
         Raises:
             KinematicsError: If an arm cannot reach its gripper pose.
@@ -209,7 +211,8 @@ class CooperativeSystem:
         for i, (arm, target) in enumerate(zip(self.arms, targets)):
             seed = None if seeds is None else seeds[i]
             branch = None if branches is None else branches[i]
-            out.append(arm.ik(target, seed=seed, branch=branch))
+            rest = None if rests is None else rests[i]
+            out.append(arm.ik(target, seed=seed, branch=branch, rest=rest))
         return tuple(out)
 
     def payload_pose(self, q, arm_index: int = 0):
@@ -224,7 +227,11 @@ class CooperativeSystem:
         return np.array([self.task.difference(t, a.pose(qi)) for a, qi, t in zip(self.arms, qs, targets)])
 
     def joint_velocities(self, q, pose, velocity) -> tuple[np.ndarray, ...]:
-        """dq_i = J_ei^-1 J_oi dx_o, eqs. (21)-(22)."""
+        """dq_i = J_ei^-1 J_oi dx_o, eqs. (21)-(22).
+
+        For a redundant arm (J_ei n x n_i, n_i > n) the minimum-norm solution
+        ``J_ei^T (J_ei J_ei^T)^-1 J_oi dx_o``: no self-motion at the start.
+        """
         qs = self._per_arm(q)
         J_oi = self.grasps.jacobians(pose)
         return tuple(self._solve_je(arm, arm.jacobian(qi), Jo @ velocity) for arm, qi, Jo in zip(self.arms, qs, J_oi))
@@ -241,7 +248,10 @@ class CooperativeSystem:
         n = self.n
         blocks = [J[..., i * n : (i + 1) * n, sl] for i, sl in enumerate(self._slices)]
         J_o = self.grasps.force_matrices(pose)[0]
-        return condition_numbers(np.stack([*blocks, J_o.mT @ J_o], axis=-3))
+        if len(set(self.dofs)) == 1 and self.dofs[0] == n:
+            return condition_numbers(np.stack([*blocks, J_o.mT @ J_o], axis=-3))
+        # rectangular or unequal blocks (redundant arms): one SVD per shape; sigma_max / sigma_min of J_ei
+        return np.stack([condition_numbers(b) for b in (*blocks, J_o.mT @ J_o)], axis=-1)
 
     @property
     def condition_limits(self) -> np.ndarray:
@@ -269,7 +279,14 @@ class CooperativeSystem:
 
     def _solve_je(self, arm: Arm, J: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         self._check_je(arm, J)
-        return solve(J, rhs)
+        if J.shape[0] == J.shape[1]:
+            return solve(J, rhs)
+        return J.T @ solve(J @ J.T, rhs)  # minimum norm, for a redundant arm
+
+    @property
+    def redundant(self) -> bool:
+        """True when some arm has more joints than the task has coordinates (a rectangular J_ei)."""
+        return any(d != self.n for d in self.dofs)
 
     # ----------------------------------------------------------- dynamics
     def terms(self, q, pose, velocity, tau_d=None, check: bool = True) -> ClosedChainTerms:
@@ -286,7 +303,9 @@ class CooperativeSystem:
 
         Raises:
             SingularityError: If ``check`` and some J_ei is singular.
+            DOFMismatch: For a redundant arm (eq. (25) needs square J_ei, Assumption 1).
         """
+        require_square(self.arms, "eq. (25) (M_c, C_c, G_c)")
         qs = self._per_arm(q)
         v = np.asarray(velocity, dtype=float)
         td = np.concatenate(self._per_arm(tau_d))

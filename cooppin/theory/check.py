@@ -278,6 +278,7 @@ def check_gains(args: GainCheckOptions, progress: bool | None = False) -> dict:
         progress: Show tqdm bars on stderr while the bounds are sampled and the runs
             simulated (each after 1 s of wall time); None: when stderr is a terminal.
     """
+    from cooppin.model.urdf_intake import require_square
     from cooppin.runner import prepare
     from cooppin.scenario import load_scenario
     from cooppin.theory.bounds import DEFAULT_TOLERANCE, Region, estimate_bounds
@@ -293,6 +294,7 @@ def check_gains(args: GainCheckOptions, progress: bool | None = False) -> dict:
                           f"horizons up to {MAX_HORIZON:g} s (the paper's paths repeat every 2 pi s); give a shorter "
                           "--duration")
     run = prepare(_options(args, name, args.duration))
+    require_square(run.system.arms, "the theorems of check-gains (Lemma 1, Theorems 1-2, on eq. (25))")
     duration = run.duration
     system, trajectory, disturbance, initial, controller = (run.system, run.trajectory, run.disturbance, run.initial,
                                                            run.controller)

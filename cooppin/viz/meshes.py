@@ -28,28 +28,63 @@ from cooppin.viz.geometry import color, mc
 _VISUALS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def visual_model(arm) -> pin.GeometryModel:
+def shared_robot(arm, system) -> tuple[bool, tuple[str, ...]]:
+    """How ``arm`` is drawn beside the other arms of one robot (arms of one URDF at one base).
+
+    The first such arm draws the robot's locked rest (torso, head) once; each arm hides
+    the bodies its siblings move, which they draw themselves.
+
+    Returns:
+        (static: whether the arm draws the locked rest, hide: URDF joint names of its siblings' chains).
+    """
+    if system is None:
+        return True, ()
+    key = (Path(arm.source.urdf).resolve(), arm.base.homogeneous.round(12).tobytes())
+    group = [a for a in system.arms
+             if (Path(a.source.urdf).resolve(), a.base.homogeneous.round(12).tobytes()) == key]
+    if len(group) < 2:
+        return True, ()
+    hide = tuple(j.name for a in group if a is not arm for j in a.info.actuated_joints)
+    return group[0] is arm, hide
+
+
+def visual_model(arm, system=None) -> pin.GeometryModel:
     """The arm's visual geometry (built once per arm; Pinocchio reads the meshes).
+
+    With the ``system``, an arm that shares its robot with others draws only its own part
+    (:func:`shared_robot`).
 
     Raises:
         InputError: If a mesh the URDF names cannot be found (one line).
     """
-    model = _VISUALS.get(arm)
+    static, hide = shared_robot(arm, system)
+    models = _VISUALS.setdefault(arm, {})
+    model = models.get((static, hide))
     if model is None:
         try:
-            model = arm.visual_model()
+            model = arm.visual_model(static=static, hide_joints=hide)
         except ValueError as exc:  # Pinocchio: "Mesh X could not be found.", or its mesh reader's complaint
             text = " ".join(str(exc).split()).rstrip(".")
             if "could not be found" not in text:
                 text = f"a mesh cannot be read ({text})"
             raise InputError(f"arm {arm.name}: {arm.source.urdf}: {text}") from None
-        _VISUALS[arm] = model
+        models[(static, hide)] = model
     return model
 
 
 def mesh_roots(arm) -> list[Path]:
-    """Folders the arm's meshes may come from: the URDF's folder, and each ROS package it names."""
-    roots = [Path(arm.source.urdf).resolve().parent]
+    """Folders the arm's meshes may come from: the URDF's folder, and each ROS package it names.
+
+    A package ``package://NAME/...`` counts when it is found where Pinocchio looks
+    (:func:`cooppin.model.robots.package_dirs`) and is an ancestor folder of the URDF
+    (the URDF lies in its package) or lies in example-robot-data's ``share`` folder.
+    """
+    from cooppin.model.robots import erd_share_dir
+
+    urdf = Path(arm.source.urdf).resolve()
+    share = erd_share_dir()
+    share = None if share is None else share.resolve()
+    roots = [urdf.parent]
     for uri in getattr(arm.info, "meshes", ()):
         if not uri.startswith("package://"):
             continue
@@ -57,9 +92,11 @@ def mesh_roots(arm) -> list[Path]:
         if not package or package in (".", "..") or "\\" in package:
             continue
         for folder in arm.source.package_dirs:
-            candidate = Path(folder) / package
-            if candidate.is_dir():
-                roots.append(candidate.resolve())
+            candidate = (Path(folder) / package).resolve()
+            if candidate.is_dir():  # the folder Pinocchio takes the package from
+                if candidate in urdf.parents or (share is not None and candidate.parent == share):
+                    roots.append(candidate)
+                break
     return list(dict.fromkeys(roots))
 
 
@@ -90,7 +127,7 @@ def check_meshes(system, allow_dirs: Sequence[str | Path] = ()) -> list[Path]:
     files = []
     for arm in system.arms:
         roots = mesh_roots(arm) + extra
-        for obj in visual_model(arm).geometryObjects:
+        for obj in visual_model(arm, system).geometryObjects:
             name = str(obj.meshPath)
             if not name or name.isupper() and "/" not in name and "\\" not in name:
                 continue  # a primitive (BOX, CYLINDER, ...) has no file

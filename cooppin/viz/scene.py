@@ -235,7 +235,7 @@ class RunScene:
         self._draw_grid(root)
         self._visualizers = []
         for arm in self.system.arms:
-            viz = MeshcatVisualizer(arm.model, None, visual_model(arm))
+            viz = MeshcatVisualizer(arm.model, None, visual_model(arm, self.system))
             viz.initViewer(viewer=vis, open=False, loadModel=False)
             viz.loadViewerModel(rootNodeName=f"{ROOT}/arms/{arm.name}")
             redraw_collada_meshes(vis, viz)

@@ -94,7 +94,8 @@ class PlanarTaskSpace(TaskSpace):
                 raise URDFError(
                     arm.source.urdf,
                     f"joint {joint.name!r} turns about {np.round(axis_world, 6).tolist()} in the "
-                    "world, not about z: the arm is not planar in the x-y plane",
+                    f"world, not about z: the arm is not planar in the x-y plane (a {arm.dof}-joint spatial arm? "
+                    "use --task spatial, or task = \"spatial\" in a scenario)",
                 )
             if joint.type == "prismatic" and abs(axis_world[2]) > AXIS_TOL:
                 raise URDFError(
