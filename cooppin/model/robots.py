@@ -21,15 +21,22 @@ from cooppin.errors import RobotNotFound
 from cooppin.resources import shipped_urdf, shipped_urdfs
 
 #: example-robot-data robots cooppin knows by name: URDF path below ``robots/``
-#: and the end-effector frame used when none is given. Only non-redundant arms
-#: (6 joints for a 6-D task) work as cooppin arms; panda (7 joints) is listed so
-#: that asking for it gives the clear "redundant" refusal, not "not found".
-ERD_ROBOTS: dict[str, tuple[str, str]] = {
+#: and the end-effector frame used when none is given. 6-joint arms are square
+#: (the paper's Assumption 1), the 7-joint ones redundant (full-order plants);
+#: the SO arms have 5 joints to their gripper frame, too few for a 6-D grasp.
+#: baxter is a dual-arm robot: name the arm's end effector (``left_gripper`` or
+#: ``right_gripper``; the other arm, the head and the fingers are locked).
+ERD_ROBOTS: dict[str, tuple[str, str | None]] = {
     "ur3": ("ur_description/urdf/ur3_robot.urdf", "tool0"),
     "ur5": ("ur_description/urdf/ur5_robot.urdf", "tool0"),
     "ur10": ("ur_description/urdf/ur10_robot.urdf", "tool0"),
     "z1": ("z1_description/urdf/z1.urdf", "link06"),
+    "kinova": ("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector"),
     "panda": ("panda_description/urdf/panda.urdf", "panda_hand"),
+    "xarm7": ("xarm_description/urdf/xarm7.urdf", "link_eef"),
+    "so100": ("so_arm_description/urdf/so100.urdf", None),
+    "so101": ("so_arm_description/urdf/so101.urdf", "gripper_frame_link"),
+    "baxter": ("baxter_description/urdf/baxter.urdf", None),
 }
 
 #: End-effector frame of the URDFs shipped with cooppin.
