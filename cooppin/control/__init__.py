@@ -1,13 +1,14 @@
 """Controllers: the base class, the registry and the paper's control laws.
 
-Linear PID (28), nonlinear PID (63), the internal-force law (34)-(35); the Chebyshev
-NN (94) loads from :mod:`cooppin.control.cnn`.
+Linear PID (28), nonlinear PID (63), the internal-force law (34)-(35), the null-space
+posture term of redundant arms; the Chebyshev NN (94) loads from :mod:`cooppin.control.cnn`.
 """
 
 from cooppin.control.base import Controller, diagonal, tracking_error
 from cooppin.control.internal_force import InternalForceLaw
 from cooppin.control.kinematics import Kinematics
 from cooppin.control.npid import NPIDController, NPIDGains, scaled_error
+from cooppin.control.null_space import NullSpacePosture
 from cooppin.control.pid import PIDController, PIDGains
 from cooppin.control.registry import (
     ENTRY_POINT_GROUP,
@@ -26,6 +27,7 @@ __all__ = [
     "Kinematics",
     "NPIDController",
     "NPIDGains",
+    "NullSpacePosture",
     "PIDController",
     "PIDGains",
     "Reference",

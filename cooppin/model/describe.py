@@ -79,13 +79,21 @@ def _description(arm: Arm, qv: np.ndarray, dqv: np.ndarray, terms) -> dict:
     }
 
 
+def _redundancy(dof: int, n: int) -> str:
+    """`` (redundant: ...)`` for an arm with more joints than task coordinates, else empty."""
+    if dof <= n:
+        return ""
+    return (f"  (redundant: {dof - n} more than the task's {n} coordinates; full-order plants only, "
+            "with a null-space posture term)")
+
+
 def format_description(desc: dict, with_state: bool) -> str:
     """Human-readable text of :func:`describe_arm`'s dict."""
     lines = [
         f"URDF:        {desc['urdf']}  (robot {desc['robot']!r})",
         f"task space:  {desc['task']} (n = {len(desc['pose'])})",
         f"end effector frame: {desc['frame']}",
-        f"DOF:         {desc['dof']}",
+        f"DOF:         {desc['dof']}" + _redundancy(desc['dof'], len(desc['pose'])),
         f"gravity:     {desc['gravity']} m/s^2",
         "joints:",
     ]
