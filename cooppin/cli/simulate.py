@@ -14,7 +14,7 @@ def describe_command(args) -> int:
     from cooppin.model.arm import Arm
     from cooppin.model.describe import describe_arm, format_description
 
-    arm = Arm(args.urdf, ee_frame=args.frame, task=args.task, name="arm")
+    arm = Arm(args.urdf, ee_frame=args.frame, task=args.task, name="arm", root=args.root)
     q = float_list(args.q) if args.q else None
     dq = float_list(args.dq) if args.dq else None
     desc = describe_arm(arm, q, dq)
@@ -318,6 +318,8 @@ def add_describe_arguments(d: ArgumentParser) -> None:
     """Options of ``describe``."""
     d.add_argument("urdf", help="URDF path, shipped URDF name (planar_3r) or example-robot-data robot (ur5)")
     d.add_argument("--frame", default=None, help="end-effector frame (link or fixed joint); default: the robot's")
+    d.add_argument("--root", default=None, help="link the chain starts at (one arm of a dual-arm robot); "
+                   "default: the URDF's root")
     d.add_argument("--task", choices=("planar", "spatial"), default="planar", help="task space (default planar)")
     d.add_argument("--q", nargs="+", metavar="RAD", help="joint positions [rad or m], spaces or commas")
     d.add_argument("--dq", nargs="+", metavar="RAD/S", help="joint velocities [rad/s or m/s]")
