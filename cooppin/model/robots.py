@@ -23,7 +23,8 @@ from cooppin.resources import shipped_urdf, shipped_urdfs
 #: example-robot-data robots cooppin knows by name: URDF path below ``robots/``
 #: and the end-effector frame used when none is given. 6-joint arms are square
 #: (the paper's Assumption 1), the 7-joint ones redundant (full-order plants);
-#: the SO arms have 5 joints to their gripper frame, too few for a 6-D grasp.
+#: the SO arms have 5 joints to their gripper frame, too few for a 6-D grasp
+#: (example-robot-data's Kinova has continuous joints, which cooppin does not take).
 #: baxter is a dual-arm robot: name the arm's end effector (``left_gripper`` or
 #: ``right_gripper``; the other arm, the head and the fingers are locked).
 ERD_ROBOTS: dict[str, tuple[str, str | None]] = {
@@ -31,10 +32,9 @@ ERD_ROBOTS: dict[str, tuple[str, str | None]] = {
     "ur5": ("ur_description/urdf/ur5_robot.urdf", "tool0"),
     "ur10": ("ur_description/urdf/ur10_robot.urdf", "tool0"),
     "z1": ("z1_description/urdf/z1.urdf", "link06"),
-    "kinova": ("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector"),
     "panda": ("panda_description/urdf/panda.urdf", "panda_hand"),
     "xarm7": ("xarm_description/urdf/xarm7.urdf", "link_eef"),
-    "so100": ("so_arm_description/urdf/so100.urdf", None),
+    "so100": ("so_arm_description/urdf/so100.urdf", "gripper"),
     "so101": ("so_arm_description/urdf/so101.urdf", "gripper_frame_link"),
     "baxter": ("baxter_description/urdf/baxter.urdf", None),
 }

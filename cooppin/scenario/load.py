@@ -32,6 +32,8 @@ from cooppin.scenario.overrides import flatten
 from cooppin.scenario.spec import (
     ELBOW_CHOICES,
     INITIAL_MODES,
+    NULL_KD,
+    NULL_KP,
     ArmSpec,
     InitialSpec,
     PayloadSpec,
@@ -179,7 +181,10 @@ def scenario_to_dict(scenario: Scenario) -> dict:
             "elbow": a.elbow, "q_seed": None if a.q_seed is None else list(a.q_seed),
             "link_mass_scale": a.link_mass_scale, "link_inertia_scale": a.link_inertia_scale,
             "link_com_scale": a.link_com_scale, "root": a.root, "locked": dict(a.locked) or None,
-            "q_rest": None if a.q_rest is None else list(a.q_rest), "null_kp": a.null_kp, "null_kd": a.null_kd,
+            "q_rest": None if a.q_rest is None else list(a.q_rest),
+            # the gains only where they differ from the defaults (run ids of older studies stay)
+            "null_kp": None if a.null_kp == NULL_KP else a.null_kp,
+            "null_kd": None if a.null_kd == NULL_KD else a.null_kd,
         }))
     return _drop_none({
         "scenario": _drop_none({"name": sc.name, "task": sc.task, "gravity": list(sc.gravity), "case": sc.case}),
@@ -198,6 +203,15 @@ def scenario_to_dict(scenario: Scenario) -> dict:
         "truth": dict(sc.truth),
         "control": dict(sc.control) or None,  # absent when continuous (run ids of older studies stay)
     })
+
+
+def _joint_vector(table: TableReader, where: str, key: str, n: int, m: int) -> tuple[float, ...] | None:
+    """Stacked joint positions [rad]: at least n per arm (the exact count is checked against the built arms)."""
+    values = table.vector(key, None, required=False, limit=MAX_ANGLE)
+    if values is not None and len(values) < n * m:
+        raise ScenarioError(f"{where}.{key} has {len(values)} values; {m} arms in a {n}-D task have at least "
+                            f"{n * m} joints in all")
+    return values
 
 
 def _locked_joints(where: str, table) -> tuple[tuple[str, float], ...]:
@@ -351,8 +365,8 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
                 root=at.string("root", required=False),
                 locked=locked,
                 q_rest=at.vector("q_rest", None, required=False, limit=MAX_ANGLE),
-                null_kp=at.number("null_kp", required=False, default=25.0, lo=0.0, hi=MAX_NULL_GAIN),
-                null_kd=at.number("null_kd", required=False, default=10.0, lo=0.0, hi=MAX_NULL_GAIN),
+                null_kp=at.number("null_kp", required=False, default=NULL_KP, lo=0.0, hi=MAX_NULL_GAIN),
+                null_kd=at.number("null_kd", required=False, default=NULL_KD, lo=0.0, hi=MAX_NULL_GAIN),
             )
         )
         at.done()
@@ -363,8 +377,8 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
     # at least n joints per arm; a redundant arm has more (the count is checked against the built arms)
     it = TableReader("[initial]", top.table("initial", required=False) or {})
     mode = it.string("mode", required=False, default="ik", choices=INITIAL_MODES)
-    q0 = it.vector("q0", None, required=False, limit=MAX_ANGLE)
-    paper_q0 = it.vector("paper_q0", None, required=False, limit=MAX_ANGLE)  # a resolved scenario's
+    q0 = _joint_vector(it, "[initial]", "q0", n, len(arms))
+    paper_q0 = _joint_vector(it, "[initial]", "paper_q0", n, len(arms))  # a resolved scenario's
     it.done()
 
     trajectory = top.table("trajectory", required=False)
@@ -382,7 +396,7 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
             raise ScenarioError(f"no case {chosen!r}; cases: {', '.join(map(str, cases))}")
         ct = TableReader(f"[cases.{chosen}]", cases[chosen])
         case_traj = ct.table("trajectory", required=trajectory is None)
-        paper_q0 = ct.vector("paper_q0", None, required=False, limit=MAX_ANGLE)
+        paper_q0 = _joint_vector(ct, f"[cases.{chosen}]", "paper_q0", n, len(arms))
         ct.done()
         if case_traj is not None:
             traj_where = f"[cases.{chosen}].trajectory"

@@ -10,6 +10,8 @@ from pathlib import Path
 ELBOW_CHOICES = ("outward", "inward", "positive", "negative")
 #: What a scenario's truth may change: the physical system, not the controllers or the run.
 TRUTH_PREFIXES = ("payload.", "arms.", "scenario.gravity")
+#: Default null-space posture gains of a redundant arm: null_kp [N m/rad], null_kd [N m s/rad].
+NULL_KP, NULL_KD = 25.0, 10.0
 #: How the initial joint angles are obtained.
 INITIAL_MODES = ("ik", "paper", "q")
 
@@ -54,8 +56,8 @@ class ArmSpec:
     root: str | None = None
     locked: tuple[tuple[str, float], ...] = ()
     q_rest: tuple[float, ...] | None = None
-    null_kp: float = 25.0
-    null_kd: float = 10.0
+    null_kp: float = NULL_KP
+    null_kd: float = NULL_KD
 
 
 @dataclass(frozen=True)

@@ -101,8 +101,8 @@ def test_every_shipped_urdf_passes_the_new_checks():
         read_urdf(DATA / f"{name}.urdf", "ee")
     root = erd_robots_dir()
     if root is not None:
-        for rel, frame in ERD_ROBOTS.values():
-            read_urdf(root / rel, frame)
+        for name, (rel, frame) in ERD_ROBOTS.items():
+            read_urdf(root / rel, frame or {"baxter": "left_gripper"}[name])  # a dual-arm robot: name the arm
 
 
 @pytest.mark.parametrize("make, needle", [
