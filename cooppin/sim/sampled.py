@@ -138,7 +138,9 @@ def run_sampled(sim, initial, duration: float, log_rate: float, progress: bool |
                     cmd = law.tau_free + law.force_gain @ F
                 else:  # the integral law, in wrench space: psi integrates G (F - F_Id), G = J_e^-T L
                     JT = kin.joint_jacobian(meas.q).T
-                    G = np.linalg.solve(JT, law.force_gain)
+                    # G = J_e^-T L; for redundant arms J_e^T is tall and L lies in its range: least squares is exact
+                    G = (np.linalg.solve(JT, law.force_gain) if JT.shape[0] == JT.shape[1]
+                         else np.linalg.lstsq(JT, law.force_gain, rcond=None)[0])
                     if samples == 0:  # the integral starts where the continuous loop is at t = 0
                         psi = G @ (F_true - F_Id)
                     psi = psi + spec.force_integral_rate * h * (G @ (F - F_Id))
