@@ -76,6 +76,8 @@ def test_planar_4r_ik_is_the_posture_closest_to_rest(four_r, rng):
     null = np.eye(4) - np.linalg.pinv(J) @ J
     np.testing.assert_allclose(null @ (q - rest), 0.0, atol=1e-8)
     np.testing.assert_array_equal(q, four_r.ik(target, rest=rest))  # deterministic
+    # from the joint-limit centres (the straight, singular arm) too
+    np.testing.assert_allclose(four_r_closed_form(four_r.ik(target))[0], target, atol=1e-9)
 
 
 def test_panda_ik_within_limits_and_deterministic(panda):

@@ -225,7 +225,7 @@ def redundant(arm: Arm, pose, seed, rest, tol: float, max_iter: int) -> np.ndarr
         J = arm.jacobian(q)
         JJt = J @ J.T
         task_step = J.T @ np.linalg.solve(JJt + damping**2 * eye_n, err)
-        null = eye_N - J.T @ np.linalg.solve(JJt, J)  # I - J^+ J
+        null = eye_N - np.linalg.pinv(J) @ J  # I - J^+ J (pinv: a straight start, J singular, is fine)
         posture = POSTURE_STEP * (null @ (rest - q))
         if norm < tol and float(np.max(np.abs(posture))) < tol:
             return q
