@@ -15,7 +15,9 @@ from cooppin.plants import DEFAULT_PLANT, FullOrderPlant, PinocchioPlant
 from cooppin.record.record import load_record
 from cooppin.system.closed_chain import ClosedChainModel
 
-SHIPPED = ("paper", "short_arms", "three_arms", "two_ur5")
+SHIPPED = ("paper", "short_arms", "three_arms", "two_ur5", "two_panda", "baxter", "mixed")
+#: Scenarios with redundant arms: the reduced model (25) assumes square J_ei and is not compared.
+REDUNDANT = ("two_panda", "baxter", "mixed")
 
 
 @pytest.mark.parametrize("scenario", SHIPPED)
@@ -24,9 +26,11 @@ def test_accelerations_and_grasp_wrenches_equal_the_numpy_plant_at_50_states(sce
     F_e of the Pinocchio plant equal the numpy KKT plant's to 1e-9 relative (and the reduced model's
     to 1e-7: its q comes from iterative IK for the UR5)."""
     run = prepare(RunOptions(scenario=scenario, duration=1.0))
-    comparisons = {c.plant: c for c in compare_instants(run, 50, seed=3)}
+    plants = ["pinocchio"] if scenario in REDUNDANT else ["pinocchio", "reduced"]
+    comparisons = {c.plant: c for c in compare_instants(run, 50, seed=3, plants=plants)}
     assert comparisons["pinocchio"].worst < 1e-9, comparisons["pinocchio"]
-    assert comparisons["reduced"].worst < 1e-7, comparisons["reduced"]
+    if scenario not in REDUNDANT:
+        assert comparisons["reduced"].worst < 1e-7, comparisons["reduced"]
 
 
 def test_the_gain_in_the_torques_equals_solving_again_at_another_torque():
@@ -108,6 +112,12 @@ def test_table2_digits_are_the_default_plants():
     assert info["plant"]["name"] == "pinocchio"
     m = info["metrics"]
     assert (f"{m['ISE']:.4g}", f"{m['IAE']:.4g}", f"{m['ITAE']:.4g}") == ("1.652e-05", "0.009377", "0.02667")
+
+
+def test_check_plants_leaves_the_reduced_model_out_for_redundant_arms():
+    agreement = check_plants("two_panda", states=5, controllers=[], duration=0.5)
+    assert [c.plant for c in agreement.instant] == ["pinocchio"] and agreement.instant[0].worst < 1e-9
+    assert "Assumption 1" in agreement.left_out["reduced"] and "\n" not in agreement.left_out["reduced"]
 
 
 def test_check_plants_reports_the_three_plants():

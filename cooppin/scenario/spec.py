@@ -13,6 +13,8 @@ from cooppin.system.closed_chain import PROXIMAL_MU
 ELBOW_CHOICES = ("outward", "inward", "positive", "negative")
 #: What a scenario's truth may change: the physical system, not the controllers or the run.
 TRUTH_PREFIXES = ("payload.", "arms.", "scenario.gravity")
+#: Default null-space posture gains of a redundant arm: null_kp [N m/rad], null_kd [N m s/rad].
+NULL_KP, NULL_KD = 25.0, 10.0
 #: How the initial joint angles are obtained.
 INITIAL_MODES = ("ik", "paper", "q")
 
@@ -33,6 +35,13 @@ class ArmSpec:
         link_mass_scale, link_inertia_scale, link_com_scale: Factors on every
             link's mass, rotational inertia about its centre of mass, and
             centre-of-mass position in its joint frame (1: the URDF's values).
+        root: The link the arm's chain starts at (None: the URDF's root). The
+            joints above it and off the chain (a torso, a head, the other arm)
+            are locked at ``locked`` (their neutral value otherwise); ``base_xyz``
+            / ``base_rpy`` place the URDF's root, so two arms of one robot share them.
+        locked: Joint name -> position [rad or m] of the locked joints off the chain.
+        q_rest: Rest posture of a redundant arm [rad] for its null-space term (None: q(0)).
+        null_kp, null_kd: Gains of that term, [N m/rad] and [N m s/rad] (0 and 0: none).
     """
 
     name: str
@@ -47,6 +56,11 @@ class ArmSpec:
     link_mass_scale: float = 1.0
     link_inertia_scale: float = 1.0
     link_com_scale: float = 1.0
+    root: str | None = None
+    locked: tuple[tuple[str, float], ...] = ()
+    q_rest: tuple[float, ...] | None = None
+    null_kp: float = NULL_KP
+    null_kd: float = NULL_KD
 
 
 @dataclass(frozen=True)
