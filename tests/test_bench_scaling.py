@@ -85,5 +85,5 @@ def test_bench_arms_command():
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()
     assert lines[0].split()[:3] == ["arms", "controller", "plant"]
-    assert [x.split()[:3] for x in lines[2:]] == [["2", "pid", "full"], ["3", "pid", "full"]]
+    assert [x.split()[:3] for x in lines[2:]] == [["2", "pid", "pinocchio"], ["3", "pid", "pinocchio"]]
     assert all(x.rstrip().endswith("ok") for x in lines[2:])

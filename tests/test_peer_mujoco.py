@@ -79,7 +79,7 @@ def test_peer_rows_and_ratios():
 
 def test_bench_peer_runs_both_engines_interleaved():
     rows = bench_peer(duration=0.05, repeats=1, steps=(5e-4,), controllers=("pid",))
-    assert [(r.engine, r.controller, r.setting) for r in rows] == [("cooppin", "pid", "full"),
+    assert [(r.engine, r.controller, r.setting) for r in rows] == [("cooppin", "pid", "pinocchio"),
                                                                   ("mujoco", "pid", "dt=0.5ms")]
     assert all(r.status == "ok" for r in rows)
     assert rows[1].evaluations == 100 and 0 < rows[1].physics_s < rows[1].wall_s
@@ -89,5 +89,5 @@ def test_bench_peer_command():
     proc = run_cli("bench", "--peer", "mujoco", "--duration", "0.05", "--repeats", "1", "--peer-dt", "1e-3")
     assert proc.returncode == 0, proc.stderr
     engines = [line.split()[:3] for line in proc.stdout.splitlines()[2:6]]
-    assert engines == [["cooppin", "npid", "full"], ["cooppin", "pid", "full"], ["mujoco", "npid", "dt=1ms"],
+    assert engines == [["cooppin", "npid", "pinocchio"], ["cooppin", "pid", "pinocchio"], ["mujoco", "npid", "dt=1ms"],
                        ["mujoco", "pid", "dt=1ms"]]
