@@ -74,6 +74,34 @@ class SimulationError(CoopPinError):
     exit_code = 3
 
 
+class UserCodeError(CoopPinError):
+    """Code of the user's (a controller's ``__init__`` or ``law``, a plug-in file) failed or returned a bad value.
+
+    Attributes:
+        user_traceback: The traceback of a real exception, cut to the user's own frames
+            (formatted lines, "" when the user's code returned a bad value rather than raising).
+    """
+
+    def __init__(self, message: str, user_traceback: str = ""):
+        super().__init__(message)
+        self.user_traceback = user_traceback
+
+
+class ControllerError(UserCodeError, SimulationError):
+    """A controller's ``law`` or ``state_derivative`` raised, or returned a wrong shape, type or value.
+
+    The run stops there (exit code 3), every sample before it kept.
+    """
+
+    exit_code = 3
+
+
+class PluginError(UserCodeError, OptionError):
+    """A controller's file failed to import, or its ``__init__`` raised (exit code 2)."""
+
+    exit_code = 2
+
+
 class MissingOptionalDependency(CoopPinError):
     """An optional package (meshcat, matplotlib) is needed but not installed."""
 

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from cooppin.control.base import Controller
+from cooppin.control.guard import is_user_class, plugin_error, source_site
 from cooppin.control.kinematics import Kinematics
 from cooppin.control.registry import controller_class
 from cooppin.errors import CoopPinError, OptionError, ScenarioError
@@ -221,6 +222,10 @@ def _build_controller(spec, scenario: Scenario, nominal: CooperativeSystem) -> C
     except MemoryError:
         raise OptionError(f"{_where(scenario)}[controllers.{name}]: the controller's parameters ask for more "
                           "memory than this machine has") from None
+    except Exception as exc:
+        if not is_user_class(cls) or isinstance(exc, CoopPinError):
+            raise  # a bug in cooppin's own controller (its whole traceback), or an error already one line
+        raise plugin_error(f"controller {cls.__name__}: its __init__ ({source_site(cls.__init__)})", exc, cls) from None
 
 
 def _where(scenario: Scenario) -> str:

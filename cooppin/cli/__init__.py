@@ -206,6 +206,9 @@ def run(main: Callable[[Sequence[str] | None], int | None], argv: Sequence[str] 
         try:
             code = main(argv)
         except CoopPinError as exc:
+            user_frames = getattr(exc, "user_traceback", "")
+            if user_frames:  # an exception in the user's own code: their frames, then the one line
+                print(user_frames, file=sys.stderr)
             print(f"{PROG}: error: {one_line(exc)}", file=sys.stderr)
             return exc.exit_code
         except KeyboardInterrupt as exc:

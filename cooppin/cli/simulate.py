@@ -309,6 +309,8 @@ def _simulate(args, RunOptions, simulate, scratch, viewer=None) -> int:  # noqa:
         print(f"cooppin: {one_line(result.message)}{kept}", file=sys.stderr)
         return int(result.extra.get("exit_code", 130))
     if not result.ok:
+        if result.extra.get("user_traceback"):  # the user's controller raised: their own frames first
+            print(result.extra["user_traceback"], file=sys.stderr)
         print(f"cooppin: error: run {one_line(info['status'])}", file=sys.stderr)
         return 3
     return 0

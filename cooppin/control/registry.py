@@ -27,6 +27,7 @@ from importlib import metadata
 from pathlib import Path
 
 from cooppin.control.base import Controller
+from cooppin.control.guard import plugin_error
 from cooppin.control.kinematics import Kinematics
 from cooppin.errors import OptionError
 from cooppin.system.cooperative import CooperativeSystem
@@ -88,9 +89,9 @@ def _load_file(path: Path, spec: str):
     sys.modules[name] = module
     try:
         module_spec.loader.exec_module(module)
-    except Exception as exc:  # the user's file: any failure is reported in one line
+    except Exception as exc:  # the user's file: any failure is reported in one line, with its own frames
         sys.modules.pop(name, None)
-        raise OptionError(f"controller {spec}: importing {path} failed: {type(exc).__name__}: {exc}") from None
+        raise plugin_error(f"controller {spec}: importing {path}", exc) from None
     _from_files[key] = module
     return module
 
@@ -106,7 +107,7 @@ def _from_target(target: str, spec: str) -> type[Controller]:
         try:
             module = importlib.import_module(where)
         except Exception as exc:
-            raise OptionError(f"controller {spec}: cannot import {where}: {type(exc).__name__}: {exc}") from None
+            raise plugin_error(f"controller {spec}: importing {where}", exc) from None
     if not hasattr(module, attr):
         raise OptionError(f"controller {spec}: {where} has no {attr!r}")
     return _check_class(getattr(module, attr), spec)
@@ -134,7 +135,7 @@ def controller_class(spec: str | type[Controller]) -> type[Controller]:
         except OptionError:
             raise
         except Exception as exc:
-            raise OptionError(f"controller {text}: entry point {entry.value} failed to load: {exc}") from None
+            raise plugin_error(f"controller {text}: loading the entry point {entry.value}", exc) from None
     raise OptionError(f"unknown controller {text!r}; choose one of: {', '.join(controller_names())}, "
                       "or give FILE.py:CLASS")
 

@@ -249,9 +249,23 @@ def _cvode(cls, kwargs, fun, jac, y0, duration, samples, on_sample, stats, on_pr
     and the Jacobian write into them, and the states handed on are copies. scikit-sundae
     does not report CVODE's step count, so ``stats.nsteps`` stays None.
     """
+    # An exception inside the right-hand side or the Jacobian would cross SUNDIALS' C code, which
+    # loses its traceback (or prints it as ignored): it is kept here, CVODE is stopped, and it is
+    # raised again, whole, once CVODE has returned.
+    failure: list[BaseException] = []
 
-    def rhs(t, y, yp):
-        yp[:] = fun(t, y)
+    def kept(call, t, y):
+        # call(t, y); an exception is kept aside, and CVODE stopped
+        if failure:
+            raise _Abort()
+        try:
+            return call(t, y)
+        except BaseException as exc:  # noqa: BLE001 - interrupts too: raised again below, unchanged
+            failure.append(exc)
+            raise _Abort() from None
+
+    def rhs(t, y, yp):  # sksundae checks these signatures: no *args
+        yp[:] = kept(fun, t, y)
 
     options = dict(kwargs, method="BDF", max_num_steps=CVODE_MAX_STEPS)
     if len(y0) > CVODE_DENSE_MAX:
@@ -259,12 +273,25 @@ def _cvode(cls, kwargs, fun, jac, y0, duration, samples, on_sample, stats, on_pr
     elif jac is not None:
 
         def jacfn(t, y, yp, JJ):
-            JJ[:, :] = jac(t, y)
+            JJ[:, :] = kept(jac, t, y)
 
         options["jacfn"] = jacfn
+
+    def checked(call, *args, **kw):
+        # CVODE's call, then the right-hand side's own exception if there was one
+        try:
+            out = call(*args, **kw)
+        except Exception:
+            if not failure:
+                raise
+        if failure:
+            stats.nfev = fun.count
+            raise failure[0]
+        return out
+
     solver = cls(rhs, **options)
     y = np.array(y0, dtype=float)
-    solver.init_step(0.0, y)
+    checked(solver.init_step, 0.0, y)
     stats.nsteps = None
     for ts in samples:
         if ts <= 0.0:
@@ -272,7 +299,7 @@ def _cvode(cls, kwargs, fun, jac, y0, duration, samples, on_sample, stats, on_pr
     logged = [ts for ts in samples if ts > 0.0]
     stops = logged + ([duration] if not logged or logged[-1] < duration else [])
     for i, ts in enumerate(stops):
-        result = solver.step(ts, tstop=duration)
+        result = checked(solver.step, ts, tstop=duration)
         stats.nfev = fun.count
         if not result.success:
             raise SimulationError(f"integrator cvode failed at t = {result.t:.6g} s: {result.message}")
@@ -284,6 +311,10 @@ def _cvode(cls, kwargs, fun, jac, y0, duration, samples, on_sample, stats, on_pr
             on_sample(ts, y)
         if on_progress is not None:
             on_progress(stats.t_end)
+
+
+class _Abort(Exception):
+    """Raised through CVODE to stop it once the right-hand side has failed (the failure is kept aside)."""
 
 
 def _rk4(fun, y0, duration, h, samples, on_sample, stats, on_progress) -> None:

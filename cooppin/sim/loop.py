@@ -48,7 +48,8 @@ from typing import NamedTuple
 import numpy as np
 
 from cooppin.control.base import Controller
-from cooppin.errors import CoopPinError, InputError, OptionError, SimulationError
+from cooppin.control.guard import LawGuard, is_user_class
+from cooppin.errors import CoopPinError, InputError, OptionError, SimulationError, UserCodeError
 from cooppin.linalg import mv, solve
 from cooppin.plants.base import Plant, Prepared
 from cooppin.signals import ControlLaw, Measurement, Reference
@@ -139,6 +140,24 @@ class Evaluation(NamedTuple):
     dz: np.ndarray | None
 
 
+@dataclass
+class PerState:
+    """The calls a controller without batch support took, once per state of a batch, and their time.
+
+    Attributes:
+        states: States evaluated one by one (law calls).
+        seconds: Wall-clock time spent in those calls [s] (law and dz/dt).
+    """
+
+    states: int = 0
+    seconds: float = 0.0
+
+    def add(self, states: int, seconds: float) -> None:
+        """Count ``states`` more calls that took ``seconds``."""
+        self.states += states
+        self.seconds += seconds
+
+
 class _Evaluated(NamedTuple):
     """One evaluation's logged values (quantity -> values), condition numbers and closure gaps.
 
@@ -190,6 +209,9 @@ class Simulation:
         self._np = plant.state_dim
         self._eye = np.eye(s.N)
         self._instant: tuple = (None, None, None)  # (t, reference, tau_d) of the latest evaluation
+        self._guard: LawGuard | None = None
+        #: What evaluating the controller once per state of a batch cost in the latest run.
+        self.per_state = PerState()
 
     # ----------------------------------------------------------- one instant
     @property
@@ -216,21 +238,35 @@ class Simulation:
         row_ref = ref if shared_ref else Reference(ref.t[i], ref.x[i], ref.dx[i], ref.ddx[i], ref.F_Id)
         return Measurement(*(f[i] for f in meas)), row_ref
 
+    @property
+    def calls(self) -> Controller | LawGuard:
+        """What the loop calls for the law: the controller, or a user's controller through a :class:`LawGuard`."""
+        if self._guard is None or self._guard.controller is not self.controller:
+            guarded = is_user_class(type(self.controller))
+            self._guard = LawGuard(self.controller, self.system.N, self.system.m * self.system.n) if guarded else None
+        return self.controller if self._guard is None else self._guard
+
     def _law(self, meas: Measurement, ref: Reference, z: np.ndarray, shared_ref: bool) -> ControlLaw:
         """The controller's law; for a batch and a controller without batch support, row by row."""
+        calls = self.calls
         if np.ndim(z) < 2 or self.controller.supports_batch:
-            return self.controller.law(meas, ref, z)
-        laws = [self.controller.law(*self._row(meas, ref, i, shared_ref), z[i]) for i in range(z.shape[0])]
+            return calls.law(meas, ref, z)
+        start = time.perf_counter()
+        laws = [calls.law(*self._row(meas, ref, i, shared_ref), z[i]) for i in range(z.shape[0])]
+        self.per_state.add(len(laws), time.perf_counter() - start)
         return ControlLaw(*(None if any(getattr(law, f) is None for law in laws)  # type: ignore[arg-type]
                             else np.stack([getattr(law, f) for law in laws]) for f in ControlLaw._fields))
 
     def _state_rate(self, meas: Measurement, ref: Reference, z: np.ndarray, F_e: np.ndarray,
                     shared_ref: bool) -> np.ndarray:
         """The controller's dz/dt; row by row as :meth:`_law`."""
+        calls = self.calls
         if np.ndim(z) < 2 or self.controller.supports_batch:
-            return self.controller.state_derivative(meas, ref, z, F_e)
-        return np.stack([self.controller.state_derivative(*self._row(meas, ref, i, shared_ref), z[i], F_e[i])
-                         for i in range(z.shape[0])])
+            return calls.state_derivative(meas, ref, z, F_e)
+        start = time.perf_counter()
+        rates = [calls.state_derivative(*self._row(meas, ref, i, shared_ref), z[i], F_e[i]) for i in range(z.shape[0])]
+        self.per_state.add(0, time.perf_counter() - start)
+        return np.stack(rates)
 
     def reference(self, t: float) -> Reference:
         """The reference at t [s]: x_od as a task-space pose, dx_od, ddx_od of the trajectory, and F_Id."""
@@ -337,6 +373,7 @@ class Simulation:
         count = int(np.floor(duration * log_rate + 1e-9)) + 1
         times = np.arange(count) / log_rate
         self.controller.reset()
+        self.per_state = PerState()
         y0 = np.concatenate([self.plant.initial_state(initial.q0, initial.pose0, initial.velocity0),
                              self.controller.state])
         buffers = {name: np.full((count, widths[w]), np.nan) for name, w in LOGGED}
@@ -414,6 +451,10 @@ class Simulation:
         wall = time.perf_counter() - start
         self.controller.state = np.array(last_y[0][self._np :])
         extra: dict = {"batching": self.batching}
+        if isinstance(failure, UserCodeError) and failure.user_traceback:
+            extra["user_traceback"] = failure.user_traceback
+        if self.per_state.states:
+            extra["per_state"] = {"states": self.per_state.states, "seconds": self.per_state.seconds}
         if isinstance(failure, KeyboardInterrupt):
             extra["exit_code"] = int(getattr(failure, "exit_code", 130))  # 130 for SIGINT, 143 for SIGTERM
         if stats is not None:

@@ -41,7 +41,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from cooppin.errors import CoopPinError, SimulationError
+from cooppin.errors import CoopPinError, SimulationError, UserCodeError
 from cooppin.sim.digital import Sensors
 
 #: A commanded joint torque above this [N m or N] means the sampled loop has diverged.
@@ -91,11 +91,12 @@ def run_sampled(sim, initial, duration: float, log_rate: float, progress: bool |
     x = plant.initial_state(initial.q0, initial.pose0, initial.velocity0)
     z = np.array(ctrl.state, dtype=float)
     nfev, nsteps, logged, samples = 0, 0, 0, 0
-    held = sim.evaluate(0.0, np.concatenate([x, z])).tau  # the continuous loop's torque at t = 0
-    queue = deque([held] * spec.delay_samples)
     psi = np.zeros(s.m * s.n)
     kin = ctrl.kin  # the controller's own (nominal) kinematics: the integral law is controller code
     seen: dict[str, np.ndarray] = {}
+    calls = sim.calls  # the controller, or a user's controller through its guard
+    held = np.zeros(s.N)
+    queue: deque = deque()
     bar = progress_bar(duration, progress)
     failure: BaseException | None = None
     t = 0.0
@@ -106,6 +107,8 @@ def run_sampled(sim, initial, duration: float, log_rate: float, progress: bool |
     start = time.perf_counter()
     saved = np.seterr(over="ignore", invalid="ignore")  # a diverging loop is stopped below, not warned of
     try:
+        held = sim.evaluate(0.0, np.concatenate([x, z])).tau  # the continuous loop's torque at t = 0
+        queue.extend([held] * spec.delay_samples)
         for t_event, control, log in _events(duration, h, times):
             if t_event > t:  # the plant under the held torque, to this event
                 steps = max(1, math.ceil((t_event - t) / spec.substep - 1e-9))
@@ -131,7 +134,7 @@ def run_sampled(sim, initial, duration: float, log_rate: float, progress: bool |
                 F_true = prep.forces(held)
                 meas, F = sensors.read(prep.measurement, F_true)
                 ref = sim.reference(t)
-                law = ctrl.law(meas, ref, z)
+                law = calls.law(meas, ref, z)
                 if law.force_gain is None:
                     cmd = law.tau_free
                 elif spec.force_law == "direct":
@@ -144,7 +147,7 @@ def run_sampled(sim, initial, duration: float, log_rate: float, progress: bool |
                     psi = psi + spec.force_integral_rate * h * (G @ (F - F_Id))
                     N_proj = kin.grasps.force_matrices(meas.pose)[2]
                     cmd = law.tau_free + law.force_gain @ F_Id + JT @ (N_proj @ psi)
-                dz = law.state_rate if law.state_rate is not None else ctrl.state_derivative(meas, ref, z, F)
+                dz = law.state_rate if law.state_rate is not None else calls.state_derivative(meas, ref, z, F)
                 peak = float(np.max(np.abs(cmd))) if np.all(np.isfinite(cmd)) else math.inf
                 if not peak < RUNAWAY_TORQUE:
                     raise SimulationError(
@@ -186,6 +189,8 @@ def run_sampled(sim, initial, duration: float, log_rate: float, progress: bool |
     ctrl.state = z
     extra: dict = {"batching": f"none: a sampled controller at {spec.rate_hz:g} Hz, one state per sample",
                    "control_samples": samples}
+    if isinstance(failure, UserCodeError) and failure.user_traceback:
+        extra["user_traceback"] = failure.user_traceback
     if isinstance(failure, KeyboardInterrupt):
         extra["exit_code"] = int(getattr(failure, "exit_code", 130))
     return RunResult.logged(times, buffers, logged, status, message, t_stop, nfev, nsteps, wall, worst, extra)
