@@ -50,6 +50,7 @@ from cooppin.sim.disturbances import Disturbance, disturbance_from_dict
 from cooppin.sim.integrators import DEFAULT, IntegratorSpec
 from cooppin.sim.loop import RunResult, Simulation
 from cooppin.sim.trajectories import Trajectory
+from cooppin.suggest import did_you_mean
 from cooppin.system.cooperative import CooperativeSystem
 
 #: Folder of a run record that holds copies of the URDFs the run used.
@@ -180,7 +181,7 @@ def make_plant(spec: str | type[Plant], system: CooperativeSystem) -> Plant:
     if isinstance(spec, type) and issubclass(spec, Plant):
         return spec(system)
     if spec not in PLANTS:
-        raise OptionError(f"unknown plant {spec!r}; choose one of: {', '.join(PLANTS)}")
+        raise OptionError(f"unknown plant {spec!r}; choose one of: {', '.join(PLANTS)}{did_you_mean(spec, PLANTS)}")
     return PLANTS[spec](system)
 
 
@@ -209,8 +210,14 @@ _GAIN_ERRORS = (OptionError, ScenarioError)
 _USER_GAIN_ERRORS = (OptionError, ScenarioError, TypeError, ValueError, ArithmeticError)
 
 
-def _build_controller(spec, scenario: Scenario, nominal: CooperativeSystem) -> Controller:
-    cls = controller_class(spec)
+def _build_controller(spec, scenario: Scenario, nominal: CooperativeSystem, from_scenario: bool = False,
+                      overridden: tuple[str, ...] = ()) -> Controller:
+    try:
+        cls = controller_class(spec)
+    except OptionError as exc:
+        if from_scenario and scenario.source is not None:  # the scenario named it: say where
+            exc.args = (f"{scenario.source}: [simulation].controller: {exc}",)
+        raise exc from None
     name = spec if isinstance(spec, str) and spec in scenario.controllers else cls.label()
     table = scenario.controllers.get(name)
     kin = Kinematics(nominal)
@@ -218,7 +225,7 @@ def _build_controller(spec, scenario: Scenario, nominal: CooperativeSystem) -> C
     try:
         return cls.from_parameters(kin, table, model=nominal)
     except refused as exc:
-        raise _gain_error(cls, kin, nominal, table, name, scenario, exc) from None
+        raise _gain_error(cls, kin, nominal, table, name, scenario, exc, overridden) from None
     except MemoryError:
         raise OptionError(f"{_where(scenario)}[controllers.{name}]: the controller's parameters ask for more "
                           "memory than this machine has") from None
@@ -232,7 +239,8 @@ def _where(scenario: Scenario) -> str:
     return "" if scenario.source is None else f"{scenario.source}: "
 
 
-def _gain_error(cls, kin, nominal, table, name: str, scenario: Scenario, exc: Exception) -> CoopPinError:
+def _gain_error(cls, kin, nominal, table, name: str, scenario: Scenario, exc: Exception,
+                overridden: tuple[str, ...] = ()) -> CoopPinError:
     """``exc`` (a refused gain table) as one line naming the scenario file and ``[controllers.NAME].key``.
 
     The key is found by building the controller with each key of the table alone.
@@ -240,8 +248,9 @@ def _gain_error(cls, kin, nominal, table, name: str, scenario: Scenario, exc: Ex
     where = _where(scenario)
     message = str(exc) if isinstance(exc, CoopPinError) else f"{type(exc).__name__}: {exc}"
     kind = OptionError if type(exc) is OptionError else ScenarioError
+    blamed = [k for k in overridden if k.startswith(f"controllers.{name}.")]
     if message.startswith("[controllers."):  # unknown keys: the table is already named
-        return kind(f"{where}{message}")
+        return kind(f"{'override: ' if blamed else where}{message}")
     culprit = None
     if table:
         try:
@@ -257,6 +266,8 @@ def _gain_error(cls, kin, nominal, table, name: str, scenario: Scenario, exc: Ex
                     culprit = key
                     break
     at = f"[controllers.{name}].{culprit}" if culprit is not None else f"[controllers.{name}]"
+    if f"controllers.{name}.{culprit}" in overridden:
+        where = "override: "  # the override set the refused value, not the scenario file
     return kind(f"{where}{at}: {message}")
 
 
@@ -378,7 +389,8 @@ def prepare(opts: RunOptions = RunOptions(), **options) -> PreparedRun:
     trajectory = build_trajectory(scenario)
     initial = initial_condition(truth, system, trajectory)
     plant = make_plant(opts.plant or sim_spec.plant, system)
-    controller = _build_controller(opts.controller or sim_spec.controller, scenario, nominal)
+    controller = _build_controller(opts.controller or sim_spec.controller, scenario, nominal,
+                                   from_scenario=opts.controller is None, overridden=tuple(map(str, opts.overrides)))
     disturbance = disturbance_from_dict(scenario.disturbance, system.dofs)
     integrator = _integrator(scenario, opts, controller)
     check_integrator(integrator, plant.state_dim + controller.state_dim)

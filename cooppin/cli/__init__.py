@@ -43,7 +43,21 @@ class ArgumentParser(argparse.ArgumentParser):
     """argparse with a one-line error message (no usage dump) and exit code 2."""
 
     def error(self, message: str):  # noqa: D102 - argparse API
-        self.exit(2, f"{self.prog}: error: {one_line(message)}\n")
+        self.exit(2, f"{self.prog}: error: {one_line(message)}{_choice_hint(message)}\n")
+
+
+_INVALID_CHOICE = re.compile(r"invalid choice: '([^']*)' \(choose from (.*)\)")
+
+
+def _choice_hint(message: str) -> str:
+    """Argparse's "invalid choice" answered with the closest choice ("; did you mean 'cvode'?"), else ""."""
+    from cooppin.suggest import did_you_mean
+
+    match = _INVALID_CHOICE.search(message)
+    if match is None:
+        return ""
+    choices = [c.strip().strip("'") for c in match.group(2).split(",")]
+    return did_you_mean(match.group(1), choices)
 
 
 def finite_float(text: str) -> float:

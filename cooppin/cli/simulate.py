@@ -11,10 +11,15 @@ from cooppin.errors import OptionError
 
 def describe_command(args) -> int:
     """Print what cooppin reads from a URDF (and D, C, G, J_e at a state)."""
+    from cooppin.errors import RobotNotFound
     from cooppin.model.arm import Arm
     from cooppin.model.describe import describe_arm, format_description
+    from cooppin.scenario.build import robot_hint
 
-    arm = Arm(args.urdf, ee_frame=args.frame, task=args.task, name="arm")
+    try:
+        arm = Arm(args.urdf, ee_frame=args.frame, task=args.task, name="arm")
+    except RobotNotFound as exc:
+        raise RobotNotFound(f"{exc}{robot_hint(args.urdf)}") from None
     q = float_list(args.q) if args.q else None
     dq = float_list(args.dq) if args.dq else None
     desc = describe_arm(arm, q, dq)

@@ -35,6 +35,7 @@ from cooppin.control.internal_force import InternalForceLaw
 from cooppin.control.kinematics import Kinematics
 from cooppin.errors import OptionError, ScenarioError
 from cooppin.signals import ControlLaw, Measurement, Reference
+from cooppin.suggest import suggestions
 from cooppin.system.cooperative import CooperativeSystem
 
 #: Arguments of a controller's ``__init__`` that are not its parameters.
@@ -142,8 +143,8 @@ class Controller(ABC):
         keys = cls.accepted_parameters()
         unknown = [] if keys is None else sorted(set(table) - set(keys))
         if unknown:
-            raise ScenarioError(f"[controllers.{cls.label()}]: unknown key(s) {', '.join(unknown)}; "
-                                f"known keys: {', '.join(keys or ()) or 'none'}")
+            raise ScenarioError(f"[controllers.{cls.label()}]: unknown key(s) {', '.join(unknown)}"
+                                f"{suggestions(unknown, keys or ())}; known keys: {', '.join(keys or ()) or 'none'}")
         return table
 
     @classmethod

@@ -30,6 +30,7 @@ from cooppin.control.base import Controller
 from cooppin.control.guard import plugin_error
 from cooppin.control.kinematics import Kinematics
 from cooppin.errors import OptionError
+from cooppin.suggest import did_you_mean
 from cooppin.system.cooperative import CooperativeSystem
 
 #: Entry-point group under which installed packages offer controllers.
@@ -109,7 +110,8 @@ def _from_target(target: str, spec: str) -> type[Controller]:
         except Exception as exc:
             raise plugin_error(f"controller {spec}: importing {where}", exc) from None
     if not hasattr(module, attr):
-        raise OptionError(f"controller {spec}: {where} has no {attr!r}")
+        classes = [k for k, v in vars(module).items() if isinstance(v, type) and issubclass(v, Controller)]
+        raise OptionError(f"controller {spec}: {where} has no {attr!r}{did_you_mean(attr, classes)}")
     return _check_class(getattr(module, attr), spec)
 
 
@@ -137,7 +139,7 @@ def controller_class(spec: str | type[Controller]) -> type[Controller]:
         except Exception as exc:
             raise plugin_error(f"controller {text}: loading the entry point {entry.value}", exc) from None
     raise OptionError(f"unknown controller {text!r}; choose one of: {', '.join(controller_names())}, "
-                      "or give FILE.py:CLASS")
+                      f"or give FILE.py:CLASS{did_you_mean(text, controller_names())}")
 
 
 def build_controller(spec: str | type[Controller], kinematics: Kinematics, table: Mapping | None = None,

@@ -23,11 +23,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cooppin.errors import CoopPinError, KinematicsError, ScenarioError
+from cooppin.errors import CoopPinError, KinematicsError, RobotNotFound, ScenarioError
 from cooppin.model.arm import Arm, placement
+from cooppin.model.robots import ERD_ROBOTS
 from cooppin.model.task_space import task_space
+from cooppin.resources import shipped_urdfs
 from cooppin.scenario.spec import Scenario
 from cooppin.sim.trajectories import Trajectory, trajectory_from_dict
+from cooppin.suggest import did_you_mean
 from cooppin.system.cooperative import CooperativeSystem
 from cooppin.system.grasp import Grasp, GraspMap
 from cooppin.system.payload import Payload
@@ -103,8 +106,15 @@ def build_arms(scenario: Scenario) -> tuple[Arm, ...]:
                 com_scale=spec.link_com_scale,
             ))
         except CoopPinError as exc:
+            if isinstance(exc, RobotNotFound):
+                exc.args = (f"{exc}{robot_hint(spec.robot)}",)
             raise _named(exc, f"{_file(scenario)}{_arm_key(scenario, k)}: ") from None
     return tuple(arms)
+
+
+def robot_hint(name: str) -> str:
+    """``"; did you mean 'ur5'?"`` for a robot name close to a shipped or example-robot-data robot, or ``""``."""
+    return did_you_mean(name, set(shipped_urdfs()) | set(ERD_ROBOTS))
 
 
 def build_system(scenario: Scenario, arms: tuple[Arm, ...] | None = None) -> CooperativeSystem:

@@ -43,6 +43,7 @@ from cooppin.scenario.table import is_number as _is_number
 from cooppin.scenario.table import shown as _shown
 from cooppin.sim.disturbances import disturbance_from_dict
 from cooppin.sim.trajectories import trajectory_from_dict
+from cooppin.suggest import did_you_mean
 
 #: Largest scenario file read [bytes] (a scenario is a few kilobytes of text).
 MAX_SCENARIO_BYTES = 4 * 1024 * 1024
@@ -100,7 +101,8 @@ def resolve_scenario_path(spec: str | Path) -> Path:
     path, shipped = shipped_toml(spec, "scenarios")
     if path is not None:
         return path
-    raise ScenarioError(f"{spec!r} is not a file nor a shipped scenario; shipped: {', '.join(shipped)}")
+    raise ScenarioError(f"{spec!r} is not a file nor a shipped scenario; shipped: {', '.join(shipped)}"
+                        f"{did_you_mean(spec, shipped)}")
 
 
 def load_scenario(spec: str | Path, case: str | int | None = None, initial: str | None = None) -> Scenario:
@@ -349,7 +351,7 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
             raise ScenarioError("[cases] must hold at least one [cases.NAME] table")
         chosen = str(case if case is not None else default_case if default_case is not None else next(iter(cases)))
         if chosen not in cases:
-            raise ScenarioError(f"no case {chosen!r}; cases: {', '.join(map(str, cases))}")
+            raise ScenarioError(f"no case {chosen!r}; cases: {', '.join(map(str, cases))}{did_you_mean(chosen, cases)}")
         ct = TableReader(f"[cases.{chosen}]", cases[chosen])
         case_traj = ct.table("trajectory", required=trajectory is None)
         paper_q0 = ct.vector("paper_q0", joints, required=False, limit=MAX_ANGLE)
@@ -406,7 +408,8 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
 
     if initial_override is not None:
         if initial_override not in INITIAL_MODES:
-            raise ScenarioError(f"initial mode {initial_override!r}; choose one of: {', '.join(INITIAL_MODES)}")
+            raise ScenarioError(f"initial mode {initial_override!r}; choose one of: {', '.join(INITIAL_MODES)}"
+                                f"{did_you_mean(initial_override, INITIAL_MODES)}")
         mode = initial_override
     if mode == "paper":
         if paper_q0 is None:

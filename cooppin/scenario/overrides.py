@@ -15,6 +15,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from cooppin.errors import ScenarioError
+from cooppin.suggest import did_you_mean
 
 
 def flatten(table: Mapping, prefix: str = "") -> dict[str, Any]:
@@ -46,7 +47,7 @@ def _children(node: Any, part: str, key: str, create: bool) -> list[tuple[Any, A
             return [(node, k) for k in node]
         if part not in node and not create:
             known = ", ".join(map(str, node)) or "none"
-            raise ScenarioError(f"{key}: no key {part!r} here; known: {known}")
+            raise ScenarioError(f"{key}: no key {part!r} here{did_you_mean(part, node)}; known: {known}")
         return [(node, part)]
     raise ScenarioError(f"{key}: {part!r} goes below a value, not a table")
 
@@ -109,4 +110,7 @@ def apply_overrides(scenario, overrides: Mapping[str, Any], where: str = "overri
         return scenario_from_dict(raw, source=scenario.source)
     except ScenarioError as exc:
         keys = ", ".join(map(str, overrides))
-        raise ScenarioError(f"{where} ({keys}): {exc}") from None
+        msg = str(exc)
+        if scenario.source is not None and msg.startswith(f"{scenario.source}: "):
+            msg = msg[len(f"{scenario.source}: "):]  # the override is at fault, not the file it starts from
+        raise ScenarioError(f"{where} ({keys}): {msg}") from None

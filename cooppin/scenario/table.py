@@ -17,6 +17,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from cooppin.errors import ScenarioError
+from cooppin.suggest import closest, did_you_mean, suggestions
 
 
 def is_number(value: Any) -> bool:
@@ -57,8 +58,8 @@ class TableReader:
         if known is not None:
             unknown = sorted(set(map(str, self.data)) - set(self.known))
             if unknown:
-                raise ScenarioError(f"{where}: unknown key(s) {', '.join(unknown)}; "
-                                    f"known keys: {', '.join(self.known)}")
+                raise ScenarioError(f"{where}: unknown key(s) {', '.join(unknown)}"
+                                    f"{suggestions(unknown, self.known)}; known keys: {', '.join(self.known)}")
 
     def __contains__(self, key: object) -> bool:
         return key in self.data
@@ -69,7 +70,9 @@ class TableReader:
             self.known.append(key)
         if key not in self.data:
             if required:
-                raise ScenarioError(f"{self.where}: missing key {key!r}")
+                near = [k for k in map(str, self.data) if k not in self.known and closest(k, [key]) == key]
+                typo = f"; {near[0]!r} is not a key: did you mean {key!r}?" if near else ""
+                raise ScenarioError(f"{self.where}: missing key {key!r}{typo}")
             return default
         return self.data[key]
 
@@ -95,7 +98,8 @@ class TableReader:
         if not isinstance(value, str):
             raise ScenarioError(f"{self.where}.{key} must be a string, got {shown(value)}")
         if choices is not None and value not in choices:
-            raise ScenarioError(f"{self.where}.{key} = {value!r}; choose one of: {', '.join(map(str, choices))}")
+            raise ScenarioError(f"{self.where}.{key} = {value!r}; choose one of: {', '.join(map(str, choices))}"
+                                f"{did_you_mean(value, choices)}")
         if len(value) > 4096 or any(ord(c) < 32 or ord(c) == 127 for c in value):
             raise ScenarioError(f"{self.where}.{key} must be a printable string of at most 4096 characters")
         return value
@@ -149,7 +153,7 @@ class TableReader:
         Raises:
             ScenarioError: If the table holds such keys.
         """
-        unknown = [k for k in self.data if k not in self.known]
+        unknown = sorted(str(k) for k in self.data if k not in self.known)
         if unknown:
-            raise ScenarioError(f"{self.where}: unknown key(s) {', '.join(sorted(map(str, unknown)))}; "
-                                f"known keys: {', '.join(self.known)}")
+            raise ScenarioError(f"{self.where}: unknown key(s) {', '.join(unknown)}"
+                                f"{suggestions(unknown, self.known)}; known keys: {', '.join(self.known)}")

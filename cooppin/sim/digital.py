@@ -39,6 +39,7 @@ import numpy as np
 
 from cooppin.errors import OptionError
 from cooppin.signals import Measurement
+from cooppin.suggest import did_you_mean
 
 if TYPE_CHECKING:  # numpy only at run time: cooppin.theory imports this module
     from cooppin.system.cooperative import CooperativeSystem
@@ -131,9 +132,10 @@ class DigitalControl:
         object.__setattr__(self, "substep", _number("substep", self.substep, hi=1.0, positive=True))
         if self.velocity not in VELOCITY_ESTIMATES:
             raise OptionError(f"control.velocity must be one of {', '.join(VELOCITY_ESTIMATES)}, "
-                              f"got {self.velocity!r}")
+                              f"got {self.velocity!r}{did_you_mean(self.velocity, VELOCITY_ESTIMATES)}")
         if self.force_law not in FORCE_LAWS:
-            raise OptionError(f"control.force_law must be one of {', '.join(FORCE_LAWS)}, got {self.force_law!r}")
+            raise OptionError(f"control.force_law must be one of {', '.join(FORCE_LAWS)}, got {self.force_law!r}"
+                              f"{did_you_mean(self.force_law, FORCE_LAWS)}")
         object.__setattr__(self, "torque_limit", _limit(self.torque_limit))
         if self.velocity == "filter" and self.velocity_cutoff_hz <= 0:
             raise OptionError("control.velocity = 'filter' needs control.velocity_cutoff_hz > 0")
@@ -187,7 +189,8 @@ class DigitalControl:
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(table) - known - {"noise"})
         if unknown:
-            raise OptionError(f"control.{unknown[0]} is not an option; known: {', '.join(sorted(known | {'noise'}))}")
+            raise OptionError(f"control.{unknown[0]} is not an option{did_you_mean(unknown[0], known | {'noise'})}; "
+                              f"known: {', '.join(sorted(known | {'noise'}))}")
         noise = table.pop("noise", False)
         if not isinstance(noise, bool):
             raise OptionError(f"control.noise must be true or false, got {noise!r}")

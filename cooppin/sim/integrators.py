@@ -63,6 +63,7 @@ from typing import Any
 import numpy as np
 
 from cooppin.errors import OptionError, SimulationError
+from cooppin.suggest import did_you_mean
 
 #: Runaway guard: a run stops once it has made this many closed-loop evaluations per
 #: simulated second (the default run needs about 350 per second; RK4 at 0.1 ms, 40,000).
@@ -103,7 +104,8 @@ class IntegratorSpec:
 
     def __post_init__(self):
         if self.method not in METHODS:
-            raise OptionError(f"unknown integrator {self.method!r}; choose one of: {', '.join(METHODS)}")
+            raise OptionError(f"unknown integrator {self.method!r}; choose one of: {', '.join(METHODS)}"
+                              f"{did_you_mean(self.method, METHODS)}")
         for name in ("rtol", "atol"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cooppin.errors import ScenarioError
+from cooppin.suggest import did_you_mean
 
 
 class Trajectory(ABC):
@@ -249,7 +250,8 @@ def build_from_table(what: str, kind, spec: dict, builders: Mapping) -> object:
         ScenarioError: Unknown kind, a missing parameter, a bad value, or parameters left over.
     """
     if kind not in builders:
-        raise ScenarioError(f"unknown {what} kind {kind!r}; choose one of: {', '.join(sorted(builders))}")
+        raise ScenarioError(f"unknown {what} kind {kind!r}; choose one of: {', '.join(sorted(builders))}"
+                            f"{did_you_mean(kind, builders)}")
     try:
         built = builders[kind](spec)
     except KeyError as exc:
