@@ -17,6 +17,7 @@ class ComputedTorque(Controller):
 
     name = "ct"
     needs_model = True  # receives the nominal CooperativeSystem as self.model
+    supports_batch = True  # the law broadcasts: model.terms and the helpers take a batch of states whole
 
     def __init__(self, kinematics, model, kp=400.0, kd=40.0):
         super().__init__(kinematics, model)
@@ -25,7 +26,7 @@ class ComputedTorque(Controller):
     def law(self, meas, ref, z):
         e, de = self.tracking_error(meas, ref)  # eq. (26)
         m = self.model.terms(meas.q, meas.pose, meas.velocity, check=False)  # M_c, C_c, G_c of (25)
-        u = m.M_c @ (ref.ddx + self.kd * de + self.kp * e) + m.C_c @ meas.velocity + m.G_c
+        u = m.inverse_dynamics(ref.ddx + self.kd * de + self.kp * e, meas.velocity)  # M_c ddx + C_c dx + G_c
         return self.object_law(meas, ref, u)
 
 

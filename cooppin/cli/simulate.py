@@ -299,6 +299,11 @@ def _simulate(args, RunOptions, simulate, scratch, viewer=None) -> int:  # noqa:
               f"max constraint violation {result.max_closure_position:.2e}")
         if args.out:
             print(f"record: {args.out}")
+        per_state = result.extra.get("per_state")
+        if per_state:  # the one line that says a controller ran once per state, and what that cost
+            print(f"cooppin: note: controller {run.controller.label()!r} ran once per state of each batch "
+                  f"({per_state['states']} calls, {per_state['seconds']:.2f} s of the {result.wall_time_s:.2f} s "
+                  "run): it does not set supports_batch (docs/custom-controller.md, Batches)", file=sys.stderr)
     if m["ISE"] is not None:
         print(f"ISE {m['ISE']:.6g}  IAE {m['IAE']:.6g}  ITAE {m['ITAE']:.6g}")
     elif not args.quiet:

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import block_diag
 
-from cooppin.errors import ScenarioError, SingularityError
+from cooppin.errors import OptionError, ScenarioError, SingularityError
 from cooppin.linalg import inv, mv, solve
 from cooppin.model.arm import Arm, ArmTerms
 from cooppin.model.arm_stack import ArmStack
@@ -68,7 +68,15 @@ class ClosedChainTerms:
 
     def u(self, tau: Sequence[np.ndarray]) -> np.ndarray:
         """The object-space wrench u = J_o^T J_e^-T tau of eq. (25), from per-arm torques [N, N m]."""
-        return np.sum([A.T @ t for A, t in zip(self.A, tau)], axis=0)
+        return np.sum([mv(A.mT, np.asarray(t, dtype=float)) for A, t in zip(self.A, tau)], axis=0)
+
+    def inverse_dynamics(self, ddx_o, velocity) -> np.ndarray:
+        """The object-space wrench u that gives the payload acceleration ``ddx_o``: eq. (25) read left to right.
+
+        ``u = M_c ddx_o + C_c dx_o + G_c`` [N, N m]; for one state or, like every field, a batch.
+        """
+        ddx, v = np.asarray(ddx_o, dtype=float), np.asarray(velocity, dtype=float)
+        return mv(self.M_c, ddx) + mv(self.C_c, v) + self.G_c
 
 
 @dataclass(frozen=True)
@@ -224,7 +232,10 @@ class CooperativeSystem:
         return np.array([self.task.difference(t, a.pose(qi)) for a, qi, t in zip(self.arms, qs, targets)])
 
     def joint_velocities(self, q, pose, velocity) -> tuple[np.ndarray, ...]:
-        """dq_i = J_ei^-1 J_oi dx_o, eqs. (21)-(22)."""
+        """dq_i = J_ei^-1 J_oi dx_o, eqs. (21)-(22) (a batch, as in :meth:`terms`: state by state)."""
+        if np.ndim(velocity) == 2:  # Pinocchio's calls are per state anyway
+            rows = [self.joint_velocities(qk, pk, vk) for qk, pk, vk in zip(*self._batch(q, pose, velocity))]
+            return tuple(np.stack(parts) for parts in zip(*rows))
         qs = self._per_arm(q)
         J_oi = self.grasps.jacobians(pose)
         return tuple(self._solve_je(arm, arm.jacobian(qi), Jo @ velocity) for arm, qi, Jo in zip(self.arms, qs, J_oi))
@@ -284,9 +295,15 @@ class CooperativeSystem:
             check: Check each J_ei's conditioning (the simulation loop's hot
                 path skips it and checks at every logged sample instead).
 
+        A batch (what a controller with ``supports_batch = True`` receives) is a stacked
+        ``q`` of B x N, poses of B x 3 and velocities of B x n (planar tasks); every field of
+        the result then has a leading batch axis, equal row by row to the one-state result.
+
         Raises:
             SingularityError: If ``check`` and some J_ei is singular.
         """
+        if np.ndim(velocity) == 2:
+            return self._terms_batch(q, pose, velocity, tau_d, check)
         qs = self._per_arm(q)
         v = np.asarray(velocity, dtype=float)
         td = np.concatenate(self._per_arm(tau_d))
@@ -327,6 +344,68 @@ class CooperativeSystem:
             G_o=G_o,
         )
 
+    def _batch(self, q, pose, velocity) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """A batch's stacked q (B x N), poses and velocities (B x n), checked against each other."""
+        if not self.task.batchable:
+            raise OptionError(f"a batch of states needs poses as arrays (planar tasks), not the {self.task.name} task")
+        v = np.asarray(velocity, dtype=float)
+        qb = np.asarray(q, dtype=float)
+        poses = np.asarray(pose, dtype=float)
+        B = v.shape[0]
+        if qb.shape != (B, self.N) or poses.shape[0] != B or v.shape != (B, self.n):
+            raise OptionError(f"a batch needs q of {(B, self.N)}, poses and velocities of {(B, self.n)}; got "
+                              f"{qb.shape}, {poses.shape} and {v.shape}")
+        return qb, poses, v
+
+    def _terms_batch(self, q, pose, velocity, tau_d, check: bool) -> ClosedChainTerms:
+        """:meth:`terms` for a batch: Pinocchio per state, the rest of eqs. (19)-(25) in one vectorised pass."""
+        qb, poses, v = self._batch(q, pose, velocity)
+        B, N, n = v.shape[0], self.N, self.n
+        td = np.zeros((B, N)) if tau_d is None else np.broadcast_to(np.asarray(tau_d, dtype=float), (B, N))
+        J_o, dJ_o, _ = self.grasps.stacked_kinematics(poses, v)
+        payload = self.payload
+        D_o = np.stack([payload.mass_matrix(p) for p in poses])
+        C_o = np.stack([payload.coriolis_matrix(p, vk) for p, vk in zip(poses, v)])
+        G_o = np.broadcast_to(payload.gravity_vector(), (B, n)).copy()
+        J_e = np.zeros((B, self.m * n, N))
+        for i, (arm, sl) in enumerate(zip(self.arms, self._slices)):
+            for k in range(B):
+                J_e[k, i * n : (i + 1) * n, sl] = arm.jacobian(qb[k, sl])
+        if check:
+            for k in range(B):
+                for i, (arm, sl) in enumerate(zip(self.arms, self._slices)):
+                    self._check_je(arm, J_e[k, i * n : (i + 1) * n, sl])
+        J_e_inv, A, dq = velocity_map(J_e, J_o, v)
+        D, C, dJ = np.zeros((B, N, N)), np.zeros((B, N, N)), np.zeros((B, self.m * n, N))
+        G = np.zeros((B, N))
+        arm_terms = []
+        for i, (arm, sl) in enumerate(zip(self.arms, self._slices)):
+            rows = [arm.terms(qb[k, sl], dq[k, sl]) for k in range(B)]
+            stacked = ArmTerms(*(np.stack([getattr(r, f) for r in rows]) for f in ArmTerms._fields))
+            arm_terms.append(stacked)
+            D[:, sl, sl], C[:, sl, sl], G[:, sl] = stacked.D, stacked.C, stacked.G
+            dJ[:, i * n : (i + 1) * n, sl] = stacked.dJ
+        dyn = object_space_dynamics(J_e_inv, A, dq, D, mv(C, dq) + G, mv(dJ, dq), dJ_o, v, td, D_o,
+                                    mv(C_o, v) + G_o)
+        dA = J_e_inv @ (dJ_o - dJ @ A)
+        AT = A.mT
+        return ClosedChainTerms(
+            q=tuple(qb[:, sl] for sl in self._slices),
+            dq=tuple(dq[:, sl] for sl in self._slices),
+            arms=tuple(arm_terms),
+            J_oi=tuple(J_o[:, i * n : (i + 1) * n] for i in range(self.m)),
+            dJ_oi=tuple(dJ_o[:, i * n : (i + 1) * n] for i in range(self.m)),
+            J_o=J_o,
+            A=tuple(A[:, sl] for sl in self._slices),
+            dA=tuple(dA[:, sl] for sl in self._slices),
+            M_c=dyn.M_c,
+            C_c=C_o + AT @ (D @ dA + C @ A),
+            G_c=G_o + mv(AT, G - td),
+            D_o=D_o,
+            C_o=C_o,
+            G_o=G_o,
+        )
+
     def _per_arm(self, values) -> tuple[np.ndarray, ...]:
         """Per-arm pieces of a stacked N-vector or of a per-arm sequence (None: zeros)."""
         if values is None:
@@ -341,17 +420,28 @@ class CooperativeSystem:
         ``terms`` must have been computed with the same ``tau_d``.
         """
         v = np.asarray(velocity, dtype=float)
-        taus = self._per_arm(tau)
-        tds = self._per_arm(tau_d)
-        rhs = terms.u(taus) - terms.C_c @ v - terms.G_c
+        if v.ndim == 2:  # a batch (see terms): stacked B x N torques, cut per arm along the last axis
+            shape = (v.shape[0], self.N)
+            tau_b = np.broadcast_to(np.asarray(tau, dtype=float), shape)
+            td_b = np.zeros(shape) if tau_d is None else np.broadcast_to(np.asarray(tau_d, dtype=float), shape)
+            taus = tuple(tau_b[:, sl] for sl in self._slices)
+            tds = tuple(td_b[:, sl] for sl in self._slices)
+        else:
+            taus = self._per_arm(tau)
+            tds = self._per_arm(tau_d)
+        rhs = terms.u(taus) - mv(terms.C_c, v) - terms.G_c
         ddx = solve(terms.M_c, rhs)
         ddqs, forces = [], []
         for t, A, dA, dqi, ti, td in zip(terms.arms, terms.A, terms.dA, terms.dq, taus, tds):
-            ddqi = A @ ddx + dA @ v
+            ddqi = mv(A, ddx) + mv(dA, v)
             ddqs.append(ddqi)
-            forces.append(solve(t.J.T, ti + td - t.D @ ddqi - t.C @ dqi - t.G))
-        F_e = np.concatenate(forces)
-        F_o, F_I, _ = self.grasps.split(terms.J_o, F_e)
+            forces.append(solve(t.J.mT, ti + td - mv(t.D, ddqi) - mv(t.C, dqi) - t.G))
+        F_e = np.concatenate(forces, axis=-1)
+        if v.ndim == 1:
+            F_o, F_I, _ = self.grasps.split(terms.J_o, F_e)
+        else:  # eqs. (11)-(13) as GraspMap.split, for each state of the batch
+            F_o = mv(terms.J_o.mT, F_e)
+            F_I = F_e - mv(terms.J_o, solve(terms.J_o.mT @ terms.J_o, F_o))
         return ClosedChainResponse(ddx_o=ddx, ddq=tuple(ddqs), F_e=F_e, F_I=F_I, F_o=F_o)
 
     # ------------------------------------------------------------- energy
