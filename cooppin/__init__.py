@@ -17,10 +17,12 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 from cooppin.errors import (
+    ControllerError,
     CoopPinError,
     InputError,
     KinematicsError,
     OptionError,
+    PluginError,
     ScenarioError,
     SimulationError,
     SingularityError,
@@ -55,6 +57,7 @@ _LAZY: dict[str, str] = {
     "ReducedPlant": "cooppin.plants",
     "Record": "cooppin.record",
     "check_record": "cooppin.record",
+    "compare_records": "cooppin.record",
     "load_record": "cooppin.record",
     "performance_indices": "cooppin.record",
     "PreparedRun": "cooppin.runner",
@@ -108,7 +111,7 @@ if TYPE_CHECKING:  # what type checkers and the API page see; at run time, __get
     )
     from cooppin.model import Arm, placement
     from cooppin.plants import PLANTS, FullOrderPlant, Plant, PlantOutput, ReducedPlant
-    from cooppin.record import Record, check_record, load_record, performance_indices
+    from cooppin.record import Record, check_record, compare_records, load_record, performance_indices
     from cooppin.runner import PreparedRun, RunOptions, prepare, run_prepared, simulate
     from cooppin.scenario import Scenario, apply_overrides, load_scenario, scenario_from_dict, scenario_to_dict
     from cooppin.signals import Measurement
@@ -126,6 +129,7 @@ __all__ = [
     "Arm",
     "ControlLaw",
     "Controller",
+    "ControllerError",
     "CoopPinError",
     "CooperativeSystem",
     "DigitalControl",
@@ -148,6 +152,7 @@ __all__ = [
     "Payload",
     "Plant",
     "PlantOutput",
+    "PluginError",
     "PreparedRun",
     "Record",
     "ReducedPlant",
@@ -167,6 +172,7 @@ __all__ = [
     "apply_overrides",
     "build_controller",
     "check_record",
+    "compare_records",
     "controller_class",
     "controller_names",
     "force_loop_design",

@@ -533,9 +533,12 @@ def summary(run: PreparedRun, result: RunResult, robots: dict[str, dict] | None 
         "stop_reason": None if result.ok else result.message,
         "stopped_at_s": None if result.ok else result.t_stop,
         "metrics": metrics,
+        # a run that stopped early has its integrals over its start only: they compare with no finished run's
+        "metrics_partial": not result.ok,
+        "metrics_over_s": float(result.t[-1] - result.t[0]) if result.t.size >= 2 else 0.0,
         "controller": run.controller.describe(),
         "plant": plant,
-        "integrator": run.integrator.to_dict(),
+        "integrator": integrator_record(run),
         "control": {**run.digital.to_dict(), "torque_limits": _listed(run.simulation.torque_limits)},
         "batching": result.extra.get("batching"),
         "duration_s": run.duration,
@@ -572,6 +575,19 @@ def summary(run: PreparedRun, result: RunResult, robots: dict[str, dict] | None 
         },
         "command": [Path(sys.argv[0]).name, *sys.argv[1:]] if sys.argv and sys.argv[0] else [],
     }
+
+
+def integrator_record(run: PreparedRun) -> dict:
+    """The integrator that ran, for the record: a sampled run's plant is stepped by RK4 between samples.
+
+    A sampled run (``[control].rate_hz > 0``) never uses the adaptive integrator: the plant is
+    integrated by classical RK4 in equal steps of at most ``[control].substep`` within each
+    control period (:mod:`cooppin.sim.sampled`).
+    """
+    if not run.digital.sampled:
+        return run.integrator.to_dict()
+    return {"method": "rk4", "rtol": None, "atol": None, "step": run.digital.substep,
+            "between_samples_of_s": run.digital.period}
 
 
 def simulate(opts: RunOptions = RunOptions(), out: str | Path | None = None,

@@ -142,7 +142,7 @@ def test_a_controller_from_a_file_by_python_cli_and_scenario(tmp_path):
     ("{dir}/mine.py:NotAController", "is not a subclass of cooppin.Controller"),
     ("{dir}/broken.py:X", "importing"),
     ("lqr", "unknown controller 'lqr'; choose one of: pid, npid, cnn"),
-    ("no_such_module:X", "cannot import no_such_module"),
+    ("no_such_module:X", "importing no_such_module failed: ModuleNotFoundError"),
 ])
 def test_a_bad_controller_spec_is_one_line_exit_2(tmp_path, spec, needle):
     (tmp_path / "mine.py").write_text(CONTROLLER_FILE)

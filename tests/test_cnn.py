@@ -84,7 +84,7 @@ def test_dimensions_are_the_papers(kin, paper_setup):
     # Table 1 with diagonal Q's (their diagonals counted), plus 4 sigmas, 2 x 6 scales and the order.
     table1 = 3 + 3 + 6 + 126 + 234 + 42 + 42
     assert ctrl.parameter_count() == table1 + 4 + 2 * N + 1 == 473
-    assert len(ctrl.parameters()["Q_C"]) == 234
+    assert len(ctrl.parameters()["q_c"]) == 234
 
 
 def test_sizes_follow_the_order(kin):

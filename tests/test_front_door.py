@@ -53,7 +53,7 @@ def test_a_record_checks_and_replays_after_its_clone_is_gone(tmp_path):
     assert str(tmp_path) not in json.dumps(summary["scenario"]) + json.dumps(summary["system"])
     moved = tmp_path / "moved"
     shutil.move(record, moved)  # and the record itself moves to another folder
-    check = run_cli("check-record", str(moved), "--every", "5")
+    check = run_cli("check-record", str(moved), "--every", "5", "--json")
     assert check.returncode == 0, check.stderr
     assert max(json.loads(check.stdout).values()) < 1e-6
     page = tmp_path / "page.html"
@@ -77,7 +77,7 @@ def test_compare_marks_what_differs(tmp_path):
     assert proc.returncode == 0, proc.stderr
     lines = {line[2:].split()[0]: line for line in proc.stdout.splitlines()[2:] if line[2:].strip()}
     assert lines["controller.name"].startswith("* ") and lines["plant.name"].startswith("  ")
-    assert lines["metrics.ISE"].startswith("* ") and "controller.parameters.k_1" in lines
+    assert lines["metrics.ISE"].startswith("* ") and "controller.parameters.k1" in lines
     data = json.loads(run_cli("compare", str(tmp_path / "pid"), str(tmp_path / "npid"), "--json").stdout)
     rows = {r["key"]: r for r in data["rows"]}
     ise = [load_record(tmp_path / c).summary["metrics"]["ISE"] for c in ("pid", "npid")]

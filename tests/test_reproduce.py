@@ -88,13 +88,15 @@ def test_table1_counts_come_from_the_controllers(short_case2):
     rows = {r["controller"]: r for r in read_csv(out / "case2" / "table1.csv")}
     sc = load_scenario("paper", case="2")
     kin = Kinematics(build_system(sc))
-    for name, paper_names in (("pid", ["kappa_p", "kappa_I", "kappa_d", "K_I"]),
-                              ("npid", ["kbar_p", "kbar_I", "kbar_d", "K_I", "k_0", "k_1"])):
+    for name, paper_names in (("pid", {"kappa_p": "kp", "kappa_I": "ki", "kappa_d": "kd", "K_I": "force_ki"}),
+                              ("npid", {"kbar_p": "kp", "kbar_I": "ki", "kbar_d": "kd", "K_I": "force_ki",
+                                        "k_0": "k0", "k_1": "k1"})):
         ctrl = build_controller(name, kin, sc.controllers.get(name))
         assert rows[name]["status"] == "ok"
         assert int(rows[name]["our_count"]) == ctrl.parameter_count()
-        for p in paper_names:
-            assert p in rows[name]["paper_parameters"] and p in rows[name]["our_parameters"]
+        for p, key in paper_names.items():  # ours by the scenario's keys, each beside the paper's name
+            assert f"{p} [diag " in rows[name]["paper_parameters"] and f"({key})" in rows[name]["paper_parameters"]
+            assert f"{key} [" in rows[name]["our_parameters"]
         assert rows[name]["missing_from_ours"] == ""
     assert int(rows["pid"]["our_count"]) == 15 and int(rows["npid"]["our_count"]) == 21
     assert "kappa_p" in (out / "case2" / "table1.md").read_text()

@@ -35,17 +35,23 @@ def add_check_record_arguments(p: ArgumentParser) -> None:
     p.add_argument("record", help="folder with timeseries.csv and summary.json")
     p.add_argument("--tol", type=positive_float, default=1e-6, help="largest accepted residual (default 1e-6)")
     p.add_argument("--every", type=int, default=1, help="check every k-th sample (default 1: all)")
+    p.add_argument("--json", action="store_true", help="print only the residuals as JSON (the machine form)")
 
 
 def check_record_command(args) -> int:
     """Re-derive eqs. (1), (9), the closure, the split (12)-(13) and the metrics; exit 1 above --tol."""
-    from cooppin.record.check import check_record
+    from cooppin.record.check import check_record, verdict
 
     worst = check_record(args.record, every=max(1, args.every))
-    print(json.dumps(worst, indent=2))
-    bad = {k: v for k, v in worst.items() if not v <= args.tol}
-    if bad:
-        print(f"cooppin: error: residuals above {args.tol:g}: {', '.join(sorted(bad))}", file=sys.stderr)
+    passed, line = verdict(worst, args.tol)
+    if args.json:
+        print(json.dumps(worst, indent=2))
+    else:
+        print(line)
+        print(json.dumps(worst, indent=2))
+    if not passed:
+        bad = sorted(k for k, v in worst.items() if not v <= args.tol)
+        print(f"cooppin: error: residuals above {args.tol:g}: {', '.join(bad)}", file=sys.stderr)
         return 1
     return 0
 

@@ -523,8 +523,8 @@ class CNNController(Controller):
         order = 473 (:meth:`parameter_count`).
         """
         p = self.params
-        return {"Lambda": p.lam.tolist(), "K_D": p.kd.tolist(), "K_I": p.force_ki.tolist(), "Q_M": p.q_m.tolist(),
-                "Q_C": p.q_c.tolist(), "Q_G": p.q_g.tolist(), "Q_tau": p.q_tau.tolist(), "sigma_M": [p.sigma_m],
-                "sigma_C": [p.sigma_c], "sigma_G": [p.sigma_g], "sigma_tau": [p.sigma_tau],
+        return {"lam": p.lam.tolist(), "kd": p.kd.tolist(), "force_ki": p.force_ki.tolist(), "q_m": p.q_m.tolist(),
+                "q_c": p.q_c.tolist(), "q_g": p.q_g.tolist(), "q_tau": p.q_tau.tolist(), "sigma_m": [p.sigma_m],
+                "sigma_c": [p.sigma_c], "sigma_g": [p.sigma_g], "sigma_tau": [p.sigma_tau],
                 "angle_scale": p.angle_scale.tolist(), "velocity_scale": p.velocity_scale.tolist(),
                 "order": [p.order]}

@@ -104,8 +104,11 @@ class NPIDController(PIDController):
         return scaled_error(e, de, self.gains.k0, self.gains.k1)
 
     def parameters(self) -> dict[str, list]:
-        """The gains kbar_p, kbar_I, kbar_d, k_0, k_1 by the paper's names (no Gammas), and K_I when it is set."""
+        """The gains by the keys of a ``[controllers.npid]`` table (no Gammas), ``force_ki`` when it is set.
+
+        kp, ki, kd, k0, k1 are the paper's kbar_p, kbar_I, kbar_d, k_0, k_1 of (63), (65); force_ki its K_I (35).
+        """
         g = self.gains
-        out = {"kbar_p": g.kp.tolist(), "kbar_I": g.ki.tolist(), "kbar_d": g.kd.tolist(), "k_0": g.k0.tolist(),
-               "k_1": g.k1.tolist()}
-        return out if g.force_ki is None else {**out, "K_I": g.force_ki.tolist()}
+        out = {"kp": g.kp.tolist(), "ki": g.ki.tolist(), "kd": g.kd.tolist(), "k0": g.k0.tolist(),
+               "k1": g.k1.tolist()}
+        return out if g.force_ki is None else {**out, "force_ki": g.force_ki.tolist()}

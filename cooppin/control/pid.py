@@ -125,6 +125,10 @@ class PIDController(Controller):
         return self.scaled(*tracking_error(self.kin, ref, meas))[0]
 
     def parameters(self) -> dict[str, list]:
-        """The gains by the paper's names (:meth:`PIDGains.to_dict`), and K_I when force feedback is on."""
+        """The gains by the keys of a ``[controllers.pid]`` table, ``force_ki`` when force feedback is on.
+
+        kp, ki, kd are the paper's kappa_p, kappa_I, kappa_d of (28); force_ki its K_I (35).
+        """
         g = self.gains
-        return {**g.to_dict(), **({} if g.force_ki is None else {"K_I": g.force_ki.tolist()})}
+        out = {"kp": g.kp.tolist(), "ki": g.ki.tolist(), "kd": g.kd.tolist()}
+        return out if g.force_ki is None else {**out, "force_ki": g.force_ki.tolist()}

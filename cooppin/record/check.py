@@ -184,6 +184,25 @@ def check_record(record: Record | str | Path, every: int = 1) -> dict:
     return worst
 
 
+#: What each residual of :func:`check_record` is measured in.
+RESIDUAL_UNITS = {
+    "eq1": "relative to the arm's torques", "eq9": "relative to the payload's wrench",
+    "closure": "m or rad", "split": "relative to |F_e|", "null_space": "relative to |F_e|",
+    "error": "m or rad", "metrics": "relative",
+}
+
+
+def verdict(worst: dict, tol: float) -> tuple[bool, str]:
+    """(passed, one line): whether every residual of :func:`check_record` is within ``tol``, and which are not."""
+    bad = {k: v for k, v in worst.items() if not v <= tol}
+    if not bad:
+        key = max(worst, key=lambda k: worst[k])
+        return True, (f"check-record: pass: all {len(worst)} residuals <= --tol {tol:g} (largest: {key} "
+                      f"{worst[key]:.3g}, {RESIDUAL_UNITS.get(key, '')})")
+    shown = ", ".join(f"{k} {v:.3g} ({RESIDUAL_UNITS.get(k, '')})" for k, v in sorted(bad.items()))
+    return False, f"check-record: FAIL: {len(bad)} of {len(worst)} residuals above --tol {tol:g}: {shown}"
+
+
 def _worse(worst: dict, key: str, value, rec: Record, k: int) -> None:
     """Keep the larger residual.
 

@@ -31,6 +31,14 @@ PAPER_TABLE1: dict[str, tuple[tuple[str, str | None], ...]] = {
     "cnn": (("Lambda", None), ("K_D", None), ("K_I", None), ("Q_M", "126x126"), ("Q_C", "234x234"),
             ("Q_G", "42x42"), ("Q_tau", "42x42")),
 }
+#: The key of a scenario's ``[controllers.NAME]`` table (and of ``Controller.parameters()``) that holds
+#: each of the paper's Table 1 parameters.
+SCENARIO_KEYS: dict[str, dict[str, str]] = {
+    "pid": {"kappa_p": "kp", "kappa_I": "ki", "kappa_d": "kd", "K_I": "force_ki"},
+    "npid": {"kbar_p": "kp", "kbar_I": "ki", "kbar_d": "kd", "K_I": "force_ki", "k_0": "k0", "k_1": "k1"},
+    "cnn": {"Lambda": "lam", "K_D": "kd", "K_I": "force_ki", "Q_M": "q_m", "Q_C": "q_c", "Q_G": "q_g",
+            "Q_tau": "q_tau"},
+}
 #: Scalars the paper's values fix: Section 5 gives every PID/NPID gain as a diagonal; for the
 #: CNN it gives the Q shapes only (full or diagonal is not said) and no size for Lambda, K_D, K_I.
 PAPER_COUNT = {

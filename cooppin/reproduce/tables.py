@@ -9,7 +9,15 @@ from pathlib import Path
 
 import numpy as np
 
-from cooppin.reproduce.paper import LABELS, METRICS, PAPER_COUNT, PAPER_TABLE1, PAPER_TABLE2, PAPER_TABLE2_CASE
+from cooppin.reproduce.paper import (
+    LABELS,
+    METRICS,
+    PAPER_COUNT,
+    PAPER_TABLE1,
+    PAPER_TABLE2,
+    PAPER_TABLE2_CASE,
+    SCENARIO_KEYS,
+)
 from cooppin.reproduce.run import CaseResult
 
 
@@ -38,13 +46,15 @@ def table1_rows(result: CaseResult) -> list[dict]:
     rows = []
     for pc in result.parameters:
         paper = PAPER_TABLE1.get(pc.controller, ())
-        paper_names = [name for name, _ in paper]
+        keys = SCENARIO_KEYS.get(pc.controller, {})
+        paper_names = [keys.get(name, name) for name, _ in paper]  # ours are named by the scenario's keys
         ours = list(pc.shapes)
         rows.append({
             "case": result.case,
             "controller": pc.controller,
             "status": pc.status,
-            "paper_parameters": "; ".join(name if s is None else f"{name} [{s}]" for name, s in paper),
+            "paper_parameters": "; ".join((name if s is None else f"{name} [{s}]")
+                                          + (f" ({keys[name]})" if name in keys else "") for name, s in paper),
             "paper_count": PAPER_COUNT.get(pc.controller, ""),
             "our_parameters": "; ".join(f"{name} [{_shape(s)}]" for name, s in pc.shapes.items()),
             "our_count": "" if pc.count is None else pc.count,

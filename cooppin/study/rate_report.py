@@ -110,8 +110,11 @@ def markdown_summary(spec: StudySpec, rows: list[dict], stab: list[dict], cases:
               "| peak F_I error [N] |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         rate = "continuous" if r["rate_hz"] == 0 else _hz(r["rate_hz"])
+        partial = r["status"] == "stopped"  # its integrals cover its start only
         lines.append(f"| {r['case']} | {r['controller']} | {r['noise']} | {rate} | {_status(r)} | "
-                     + " | ".join(_fmt(r[m]) for m in METRICS) + " |")
+                     + " | ".join(_fmt(r[m]) + (" (partial)" if partial and m in ("ISE", "IAE", "ITAE")
+                                                and isinstance(r[m], float) and math.isfinite(r[m]) else "")
+                                  for m in METRICS) + " |")
     if figure is not None:
         lines += ["", f"![metrics against the control rate]({figure.name})"]
     return "\n".join(lines) + "\n"
