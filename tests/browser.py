@@ -26,6 +26,9 @@ import numpy as np
 
 #: Debian's chromium.
 CHROMIUM = "/usr/bin/chromium"
+#: Seconds any browser test waits for the browser, a page or a viewer process: generous, so that a
+#: busy machine (other builds, two test workers) slows a test down but never fails it.
+BROWSER_TIMEOUT = 180.0
 #: Flags of every run: headless, no sandbox (containers), no GPU, and nothing
 #: that talks to the network on its own.
 FLAGS = (
@@ -91,7 +94,7 @@ class Chromium:
         timeout: Default seconds to wait for an answer.
     """
 
-    def __init__(self, width: int = 900, height: int = 700, timeout: float = 30.0):
+    def __init__(self, width: int = 900, height: int = 700, timeout: float = BROWSER_TIMEOUT):
         self.width, self.height, self.timeout = width, height, timeout
         self.profile = tempfile.mkdtemp(prefix="cooppin-chromium-")
         args = [chromium_binary(), *FLAGS, f"--user-data-dir={self.profile}", "--remote-debugging-pipe",
@@ -316,7 +319,7 @@ class LineReader:
             self._lines.put(line)
         self._lines.put(None)
 
-    def wait_for(self, needle: str, timeout: float = 60.0) -> str:
+    def wait_for(self, needle: str, timeout: float = BROWSER_TIMEOUT) -> str:
         """The first line (from now on) that contains ``needle``."""
         deadline = time.monotonic() + timeout
         while True:
@@ -342,7 +345,7 @@ def colour_mask(image: np.ndarray, rgb, min_cosine: float = 0.995, min_level: fl
 
 
 @contextlib.contextmanager
-def chromium_session(width: int, height: int, timeout: float = 60.0):
+def chromium_session(width: int, height: int, timeout: float = BROWSER_TIMEOUT):
     """One headless Chromium for a test module; none of its processes may outlive it."""
     chromium = Chromium(width, height, timeout=timeout)
     profile = chromium.profile

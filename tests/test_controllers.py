@@ -99,8 +99,8 @@ def test_npid_law_by_hand(setup):
 def test_table1_parameter_counts(setup):
     _, _, _, kin = setup
     pid, npid = PIDController(kin), NPIDController(kin)
-    assert set(pid.parameters()) == {"kappa_p", "kappa_I", "kappa_d", "K_I"}
-    assert set(npid.parameters()) == {"kbar_p", "kbar_I", "kbar_d", "K_I", "k_0", "k_1"}
+    assert set(pid.parameters()) == {"kp", "ki", "kd", "force_ki"}  # the keys of [controllers.pid]
+    assert set(npid.parameters()) == {"kp", "ki", "kd", "force_ki", "k0", "k1"}
     assert pid.parameter_count() == 3 + 3 + 3 + 6
     assert npid.parameter_count() == 3 * 5 + 6
 

@@ -93,7 +93,7 @@ def dask_cluster(tmp_path_factory):
     try:
         start("distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
               "--scheduler-file", str(sched_file))
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 300  # a guard against a hang, generous for a busy machine
         while not sched_file.is_file():
             assert procs[0].poll() is None, "the dask scheduler exited"
             assert time.monotonic() < deadline, "the dask scheduler did not start"
@@ -344,7 +344,7 @@ def test_ctrl_c_keeps_finished_rows_and_a_rerun_completes(tmp_path):
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO, env=_env(),
                             start_new_session=True)
     try:
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 300  # a guard against a hang, generous for a busy machine
         while not ResultsTable(out).parts():  # the first rows are on disk
             assert proc.poll() is None, proc.communicate()
             assert time.monotonic() < deadline

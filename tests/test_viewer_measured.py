@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from browser import chromium_session
+from browser import BROWSER_TIMEOUT, chromium_session
 
 #: The sampled run: ``cooppin simulate --controller pid --control-rate 500 --delay 2 --noise
 #: --force-law integral --force-integral-rate 1 --torque-limit 200``.
@@ -196,7 +196,7 @@ def test_live_stream_of_a_sampled_run_sends_the_command(monkeypatch, tmp_path):
     view = LiveView(prepare(_options(duration=0.3, overrides=CONTROL)), realtime=False, out=open(os.devnull, "w"))
     try:
         view.simulate(out=tmp_path / "rec", progress=False)
-        view._thread.join(timeout=60)
+        view._thread.join(timeout=BROWSER_TIMEOUT)
         assert not view._thread.is_alive() and view.error is None
     finally:
         view.close()
@@ -251,7 +251,7 @@ def test_the_page_draws_the_commanded_torques_dashed(page, browser, measured, sy
     assert browser.evaluate("cooppin.series.plots.em") == want["em"]
     # the torque plots draw every joint's command, dashed, in the joint's colour
     browser.evaluate(_DASHED_STROKES)
-    browser.wait_for("!cooppin.plotsDirty && window.dashedStrokes.length > 0", timeout=10)
+    browser.wait_for("!cooppin.plotsDirty && window.dashedStrokes.length > 0", timeout=BROWSER_TIMEOUT)
     strokes = browser.evaluate("window.dashedStrokes")
     for canvas in (1, 2):  # the error plot is canvas 0, the torque plots of arm 1 and arm 2 follow
         assert sorted(c for k, c in strokes if k == canvas) == sorted(JOINT_COLOURS[:3]), strokes

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from browser import chromium_session, colour_mask
+from browser import BROWSER_TIMEOUT, chromium_session, colour_mask
 
 WIDTH, HEIGHT = 1100, 700
 
@@ -18,7 +18,7 @@ def browser():
 
 def wait_for_page(browser, meshes: int = 20) -> None:
     browser.wait_for("(function () { var n = 0; viewer.scene.traverse(function (o) { if (o.isMesh) n++; });"
-                     f" return n >= {meshes} && window.cooppin && cooppin.attached; }})()", timeout=60)
+                     f" return n >= {meshes} && window.cooppin && cooppin.attached; }})()", timeout=BROWSER_TIMEOUT)
     browser.next_frames(3)
 
 
