@@ -121,6 +121,7 @@ def build_system(scenario: Scenario, arms: tuple[Arm, ...] | None = None) -> Coo
     """The closed chain of the scenario's arms, payload and grasps."""
     arms = build_arms(scenario) if arms is None else arms
     p = scenario.payload
+    check_mass_ratio(scenario, arms)
     try:
         payload = Payload(mass=p.mass, inertia=p.inertia, gravity=scenario.gravity, size=p.size,
                           task=task_space(scenario.task))
@@ -141,6 +142,30 @@ def build_system(scenario: Scenario, arms: tuple[Arm, ...] | None = None) -> Coo
         return CooperativeSystem(arms, payload, GraspMap(grasps, payload.task))
     except CoopPinError as exc:
         raise _named(exc, f"{_file(scenario)}[[arms]] grasps: ") from None
+
+
+#: Largest ratio of the payload's mass to the arms' (or of the arms' to the payload's): beyond it the
+#: numbers are almost surely in the wrong unit (grams for kilograms) or a scale factor is absurd.
+MAX_MASS_RATIO = 1e4
+
+
+def check_mass_ratio(scenario: Scenario, arms: tuple[Arm, ...]) -> None:
+    """Refuse a payload mass [kg] against the arms' links (their ``link_mass_scale`` applied) beyond 1e4 either way.
+
+    Raises:
+        ScenarioError: One line with both masses, the ratio, and the keys that set them.
+    """
+    arm_mass = float(sum(inertia.mass for arm in arms for inertia in arm.model.inertias))
+    payload = float(scenario.payload.mass)
+    if not (arm_mass > 0 and payload > 0):
+        return  # a massless body is refused where it is read
+    ratio = max(payload / arm_mass, arm_mass / payload)
+    if ratio > MAX_MASS_RATIO:
+        heavier = "payload" if payload > arm_mass else "arms"
+        raise ScenarioError(
+            f"{_file(scenario)}[payload].mass = {payload:g} kg against {arm_mass:.4g} kg of arm links "
+            f"(link_mass_scale applied): the {heavier} {ratio:.3g} times heavier, beyond {MAX_MASS_RATIO:g}; "
+            "kilograms expected (check payload.mass and link_mass_scale)")
 
 
 def _trajectory_key(scenario: Scenario) -> str:

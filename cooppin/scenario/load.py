@@ -52,6 +52,9 @@ MAX_SCENARIO_BYTES = 4 * 1024 * 1024
 MAX_LENGTH = 1e3
 #: Angles [rad] (base_rpy, grasp_rpy) and joint positions (q0, q_seed) [rad or m].
 MAX_ANGLE = 1e3
+#: Largest |angle| of an orientation (base_rpy, grasp_rpy) [rad]: beyond a full turn, the number is
+#: almost surely in degrees (180.0 for pi).
+MAX_TURN = 2 * math.pi
 #: Masses [kg] and inertias [kg m^2] of the payload.
 MAX_MASS = 1e6
 #: |g_k| [m/s^2].
@@ -94,6 +97,15 @@ def _check_values(where: str, value, limit: float, allow_strings: bool = True) -
         raise ScenarioError(f"{where} must be finite, got {value!r}")
     if abs(value) > limit:
         raise ScenarioError(f"{where} = {value!r} is out of range (|value| <= {limit:g})")
+
+
+def _radians(where: str, angles: Any) -> Any:
+    """``angles`` [rad], refused beyond a full turn (:data:`MAX_TURN`): such a number is in degrees."""
+    for a in angles:
+        if abs(a) > MAX_TURN + 1e-9:
+            raise ScenarioError(f"{where} holds {a:g}, more than a full turn (2 pi): radians expected "
+                                f"({a:g} degrees is {math.radians(a):.6g} rad)")
+    return angles
 
 
 def resolve_scenario_path(spec: str | Path) -> Path:
@@ -317,9 +329,11 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
                 robot=_relative_to(path, robot) if _looks_like_path(robot) else robot,
                 ee_frame=at.string("ee_frame", required=False),
                 base_xyz=at.vector("base_xyz", 3, required=False, default=[0.0, 0.0, 0.0], limit=MAX_LENGTH),
-                base_rpy=at.vector("base_rpy", 3, required=False, default=[0.0, 0.0, 0.0], limit=MAX_ANGLE),
+                base_rpy=_radians(f"[[arms]] #{k}.base_rpy", at.vector("base_rpy", 3, required=False,
+                                                                        default=[0.0, 0.0, 0.0], limit=MAX_ANGLE)),
                 grasp_xyz=at.vector("grasp_xyz", 3, limit=MAX_LENGTH),
-                grasp_rpy=at.vector("grasp_rpy", 3, required=False, default=[0.0, 0.0, 0.0], limit=MAX_ANGLE),
+                grasp_rpy=_radians(f"[[arms]] #{k}.grasp_rpy", at.vector("grasp_rpy", 3, required=False,
+                                                                          default=[0.0, 0.0, 0.0], limit=MAX_ANGLE)),
                 elbow=at.string("elbow", required=False, default="outward", choices=ELBOW_CHOICES),
                 q_seed=q_seed,
                 link_mass_scale=at.number("link_mass_scale", **scale),
