@@ -5,10 +5,12 @@ simulated and controlled as in Izadbakhsh, Nasiri and Menhaj, "Linear/Nonlinear
 PID Control of Cooperative Multiple Robot Manipulators: A Robust Approach",
 AUT J. Model. Simul. 55(1), 2023. Equation numbers in docstrings are the paper's.
 
-The names below are the public API; a script needs ``from cooppin import ...`` only::
+The names below are the public API; a script needs ``from cooppin import ...`` only:
 
-    from cooppin import RunOptions, simulate
-    run, result, summary = simulate(RunOptions(case="2", controller="pid"), out="runs/pid")
+```python
+from cooppin import RunOptions, simulate
+run, result, summary = simulate(RunOptions(case="2", controller="pid"), out="runs/pid")
+```
 """
 
 from __future__ import annotations

@@ -128,7 +128,10 @@ class _Collected(logging.Handler):
 
 
 class _Quiet:
-    """What the libraries print while a command runs, held back (see the module docstring)."""
+    """What the libraries print while a command runs, held back.
+
+    Explained at the top of ``cooppin/cli/__init__.py``.
+    """
 
     def __init__(self) -> None:
         self.warnings: list[warnings.WarningMessage] = []

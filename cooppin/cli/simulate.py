@@ -190,6 +190,11 @@ class _Viewing:
             raise OptionError("--live streams a run while it is simulated; --replay shows a saved one")
         if args.live and args.html:
             raise OptionError("--live shows the run in a browser tab; export the record with --replay DIR --html")
+        serves = args.meshcat or args.live or (args.replay and not args.html)
+        if serves and args.port is not None:  # a taken port is refused now, not after the simulation
+            from cooppin.viz.server import check_port_free
+
+            check_port_free(args.port)
 
     def check(self, system, duration: float) -> None:
         """--at within the run, and every mesh the page would embed allowed and readable (one line if not)."""
@@ -305,7 +310,8 @@ def _simulate(args, RunOptions, simulate, scratch, viewer=None) -> int:  # noqa:
                   f"({per_state['states']} calls, {per_state['seconds']:.2f} s of the {result.wall_time_s:.2f} s "
                   "run): it does not set supports_batch (docs/custom-controller.md, Batches)", file=sys.stderr)
     if m["ISE"] is not None:
-        print(f"ISE {m['ISE']:.6g}  IAE {m['IAE']:.6g}  ITAE {m['ITAE']:.6g}")
+        partial = f"  (partial: over the first {info['metrics_over_s']:.6g} s only)" if info["metrics_partial"] else ""
+        print(f"ISE {m['ISE']:.6g}  IAE {m['IAE']:.6g}  ITAE {m['ITAE']:.6g}{partial}")
     elif not args.quiet:
         print(f"ISE, IAE, ITAE: none ({result.t.size} logged sample{'' if result.t.size == 1 else 's'}; "
               "the integrals need two)")

@@ -90,7 +90,7 @@ def tracking_error(kin: Kinematics, ref: Reference, meas: Measurement) -> tuple[
 
 
 class Controller(ABC):
-    """Base class of every controller (see the module docstring).
+    """Base class of every controller (explained at the top of ``cooppin/control/base.py``).
 
     Args:
         kinematics: The arms' kinematics and the grasps (always given).

@@ -135,7 +135,7 @@ class ChebyshevBasis:
 
 
 class FunctionalLinkFeatures:
-    """The CNN's basis functions Z_M, Z_C, Z_G, Z_tau of (94) (see the module docstring).
+    """The CNN's basis functions Z_M, Z_C, Z_G, Z_tau of (94) (explained at the top of ``cooppin/control/cnn.py``).
 
     Args:
         n: Task dimension (blocks of Z_M and Z_C).
@@ -391,7 +391,7 @@ class CNNSignals:
 
 
 class CNNController(Controller):
-    """The Chebyshev neural-network controller (94)-(97) (see the module docstring).
+    """The Chebyshev neural-network controller (94)-(97) (explained at the top of ``cooppin/control/cnn.py``).
 
     With a planar task it also takes a batch of states (``supports_batch``):
     every array of the measurement, the reference and z then has a leading

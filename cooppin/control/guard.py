@@ -115,7 +115,7 @@ def _time(ref) -> str:
 
 
 class LawGuard:
-    """A user's controller, called and checked (see the module docstring).
+    """A user's controller, called and checked (explained at the top of ``cooppin/control/guard.py``).
 
     Args:
         controller: The controller.

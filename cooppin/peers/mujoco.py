@@ -131,7 +131,7 @@ def _arm_xml(arm, site: str, indent: str) -> tuple[list[str], str, pin.SE3]:
 
 def mjcf(run: PreparedRun, dt: float = 1e-4, integrator: str = "Euler", solref: tuple[float, float] | None = None,
          solimp: tuple[float, ...] | None = None) -> str:
-    """The MJCF of the run's plant (its arms, payload and grasps; see the module docstring).
+    """The MJCF of the run's plant (its arms, payload and grasps; explained at the top of ``cooppin/peers/mujoco.py``).
 
     Args:
         run: A prepared planar run (the plant's system is the one written).
@@ -237,7 +237,9 @@ class PeerResult:
 
 
 class MujocoPeer:
-    """The run's plant in MuJoCo with weld constraints, driven by the run's controller (see the module docstring).
+    """The run's plant in MuJoCo with weld constraints, driven by the run's controller.
+
+    Explained at the top of ``cooppin/peers/mujoco.py``.
 
     Args:
         run: A prepared planar run; its controller, trajectory, disturbance and start are used.

@@ -111,7 +111,7 @@ class Plant(ABC):
 
     @abstractmethod
     def prepare(self, t: float, state: np.ndarray, tau_d=None) -> Prepared:
-        """The state-dependent part of an evaluation (see the module docstring)."""
+        """The state-dependent part of an evaluation (explained at the top of ``cooppin/plants/base.py``)."""
 
     @abstractmethod
     def measure(self, state: np.ndarray) -> Measurement:

@@ -39,7 +39,7 @@ BAUMGARTE_KD = 100.0
 
 
 class FullOrderPlant(Plant):
-    """All joints and the payload, grasps as constraints (see the module docstring).
+    """All joints and the payload, grasps as constraints (explained at the top of ``cooppin/plants/full_order.py``).
 
     Args:
         system: The cooperative system.

@@ -38,7 +38,7 @@ from cooppin.system.cooperative import CooperativeSystem, object_space_dynamics,
 
 
 class ReducedPlant(Plant):
-    """Object-space plant of eq. (25) (see the module docstring)."""
+    """Object-space plant of eq. (25) (explained at the top of ``cooppin/plants/reduced.py``)."""
 
     name = "reduced"
 

@@ -101,7 +101,7 @@ def _grasp(task, xo, spec):
 
 
 def check_record(record: Record | str | Path, every: int = 1) -> dict:
-    """Largest relative residuals of a record (see the module docstring).
+    """Largest relative residuals of a record (explained at the top of ``cooppin/record/check.py``).
 
     Args:
         record: A :class:`Record` or its folder.

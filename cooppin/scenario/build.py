@@ -223,7 +223,7 @@ def _seeds(scenario: Scenario, system: CooperativeSystem):
 
 
 def initial_condition(scenario: Scenario, system: CooperativeSystem, trajectory: Trajectory) -> InitialCondition:
-    """A consistent initial state (see the module docstring).
+    """A consistent initial state (explained at the top of ``cooppin/scenario/build.py``).
 
     Raises:
         ScenarioError: If the start is unreachable, or a given q(0) does not

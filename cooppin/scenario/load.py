@@ -151,7 +151,9 @@ def load_scenario(spec: str | Path, case: str | int | None = None, initial: str 
 
 def scenario_from_dict(raw: Mapping, source: str | Path | None = None, case: str | int | None = None,
                        initial: str | None = None) -> Scenario:
-    """A validated :class:`Scenario` from the layout of a scenario file (see the module docstring).
+    """A validated :class:`Scenario` from the layout of a scenario file.
+
+    Explained at the top of ``cooppin/scenario/load.py``.
 
     Args:
         raw: The parsed file, or :func:`scenario_to_dict`'s output.

@@ -88,7 +88,9 @@ def _count(name: str, value: Any, hi: int) -> int:
 
 @dataclass(frozen=True)
 class DigitalControl:
-    """How the controller is implemented: rate, delay, sensors, saturation (see the module docstring).
+    """How the controller is implemented: rate, delay, sensors, saturation.
+
+    Explained at the top of ``cooppin/sim/digital.py``.
 
     Attributes:
         rate_hz: Control rate [Hz]; 0 is the continuous loop.

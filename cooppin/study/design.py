@@ -54,7 +54,7 @@ class Point:
         values: Factor name -> drawn value.
         overrides: Dotted keys set for the controllers and the plant (``RunOptions.overrides``).
         truth: Dotted keys set for the plant only (``RunOptions.truth``).
-        point_id: Hash of the resolved run (see the module docstring).
+        point_id: Hash of the resolved run (explained at the top of ``cooppin/study/design.py``).
     """
 
     index: int
@@ -138,7 +138,7 @@ def canonical_json(obj: Any) -> str:
 
 
 def run_id(scenario_dict: dict, controller: str, settings: dict) -> str:
-    """The id of a resolved run (see the module docstring)."""
+    """The id of a resolved run (explained at the top of ``cooppin/study/design.py``)."""
     text = canonical_json({"scenario": scenario_dict, "controller": controller, "settings": settings})
     return hashlib.sha256(text.encode()).hexdigest()[:ID_LENGTH]
 

@@ -127,7 +127,7 @@ def breaking_points(bins: list[dict], nominal: float | None, threshold: float, f
     out = {"nominal_bin": bins[start]}
     criteria = {"rms": lambda b: b["median_rms"] > threshold, "fail": lambda b: b["failed"] >= fail_share}
     for side, order in (("below", list(range(start, -1, -1))), ("above", list(range(start, len(bins))))):
-        out[side] = {}
+        out[side] = {"tried": len(order) > 1}  # a bin beyond the nominal one on this side
         for what, meets in criteria.items():
             flags = [meets(bins[k]) for k in order]
             j = len(flags)
@@ -138,11 +138,13 @@ def breaking_points(bins: list[dict], nominal: float | None, threshold: float, f
     return out
 
 
-def _where(hit: dict | None, side: str, nominal_bin: dict) -> str:
+def _where(hit: dict | None, side: str, nominal_bin: dict, tried: bool = True) -> str:
+    if not tried:
+        return f"none tried {side}"  # the nominal bin is the last on this side: nothing to say
     if hit is None:
         return "-"
-    if hit is nominal_bin:
-        return f"at nominal ({_label(hit['low'], hit['high'])})"
+    if hit is nominal_bin:  # it breaks in the nominal bin already, through the factors varied within it
+        return f"already at nominal ({_label(hit['low'], hit['high'])}, others varied)"
     return f"{'<=' if side == 'below' else '>='} {_fmt(hit['high'] if side == 'below' else hit['low'])}"
 
 
@@ -200,9 +202,8 @@ def _markdown(data: _Data, threshold: float, fail_share: float, figures: list[Pa
                 nb = br["nominal_bin"]
                 lines.append(f"| {c} | {f['name']} | {_label(nb['low'], nb['high'])}: {_fmt(nb['median_rms'])}, "
                              f"{100 * nb['failed']:.0f} % | "
-                             f"{_where(br['below']['rms'], 'below', nb)} | {_where(br['above']['rms'], 'above', nb)} "
-                             f"| {_where(br['below']['fail'], 'below', nb)} | "
-                             f"{_where(br['above']['fail'], 'above', nb)} |")
+                             + " | ".join(_where(br[side][what], side, nb, br[side]["tried"])
+                                          for what in ("rms", "fail") for side in ("below", "above")) + " |")
         lines += ["", "### Median RMS error and failure share per bin", ""]
         for f in numeric:
             lines += [f"**{f['name']}**", "", "| bin | " + " | ".join(data.controllers) + " |",

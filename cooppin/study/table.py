@@ -49,7 +49,7 @@ TABLE_NAME = "results.parquet"
 #: Identity columns of a row.
 BASE_COLUMNS: tuple[tuple[str, pa.DataType], ...] = (
     ("point", pa.int64()), ("sample", pa.int64()), ("point_id", pa.string()), ("controller", pa.string()))
-#: Outcome columns of a row (see the module docstring).
+#: Outcome columns of a row (explained at the top of ``cooppin/study/table.py``).
 RESULT_COLUMNS: tuple[tuple[str, pa.DataType], ...] = (
     ("status", pa.string()), ("reason", pa.string()), ("t_stop", pa.float64()),
     ("ISE", pa.float64()), ("IAE", pa.float64()), ("ITAE", pa.float64()), ("rms_error", pa.float64()),

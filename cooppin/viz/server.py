@@ -44,6 +44,26 @@ def check_port(port, what: str = "--port") -> int | None:
     return value
 
 
+def check_port_free(port: int, host: str = "127.0.0.1", what: str = "--port") -> None:
+    """Refuse ``port`` when another program listens on it (before anything is simulated).
+
+    The probe binds as the server would (``SO_REUSEADDR``, so a closed connection's TIME_WAIT is no
+    obstacle) and lets go at once.
+
+    Raises:
+        OptionError: The port is taken (one line).
+    """
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind((host, port))
+        except OSError as exc:
+            raise OptionError(f"{what} {port}: port {port} on {host} is in use by another program ({exc.strerror}); "
+                              "choose another --port, or leave it out for the first free one") from None
+
+
 class MeshcatServer:
     """A meshcat server process that listens on 127.0.0.1 only.
 
