@@ -283,13 +283,15 @@ def test_a_run_that_raises_is_an_error_row(tmp_path):
     from cooppin.study import run_study, study_table
 
     (tmp_path / "boom.py").write_text(textwrap.dedent("""
+        import numpy as np
+
         from cooppin import PIDController
 
         class Boom(PIDController):
             name = "boom"
 
             def law(self, meas, ref, z):
-                if ref.t > 0.1:
+                if np.any(np.asarray(ref.t) > 0.1):  # ref.t is an array for a batch (PIDController batches)
                     raise RuntimeError("boom at t > 0.1 s")
                 return super().law(meas, ref, z)
     """))
@@ -305,8 +307,10 @@ def test_a_run_that_raises_is_an_error_row(tmp_path):
     result = run_study(path, tmp_path / "out", workers=1, progress=False, report=False)
     assert (result.ran, result.failed) == (2, 1)
     boom, pid = study_table(tmp_path / "out").to_pylist()
-    assert boom["status"] == "error" and "RuntimeError: boom at t > 0.1 s" in boom["reason"]
-    assert math.isnan(boom["ISE"]) and pid["status"] == "ok"
+    # the user's law raised: the run stopped there (ControllerError), its samples measured, the class named
+    assert boom["status"] == "stopped" and "controller Boom ('boom'), law at " in boom["reason"]
+    assert "raised RuntimeError" in boom["reason"] and "boom at t > 0.1 s" in boom["reason"]
+    assert 0.09 <= boom["t_stop"] < 0.3 and pid["status"] == "ok"  # the last sample kept before it
 
 
 def test_resume_runs_only_the_missing_points(smoke_local1, tmp_path):

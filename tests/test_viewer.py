@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from browser import Chromium, chromium_session, colour_mask
+from browser import BROWSER_TIMEOUT, Chromium, chromium_session, colour_mask
 
 REPO = Path(__file__).resolve().parents[1]
 WIDTH, HEIGHT = 1100, 700
@@ -38,7 +38,7 @@ def wait_for_page(browser: Chromium, meshes: int = 20) -> None:
     """Wait until the page has its panel, its scene and its animation, then let it render."""
     browser.wait_for("(function () { var n = 0; viewer.scene.traverse(function (o) { if (o.isMesh) n++; });"
                      f" return n >= {meshes} && window.cooppin && cooppin.meta && cooppin.attached; }})()",
-                     timeout=60)
+                     timeout=BROWSER_TIMEOUT)
     browser.next_frames(3)
 
 

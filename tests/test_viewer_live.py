@@ -97,7 +97,10 @@ def test_replay_is_served_on_loopback_and_plays(record_dir, browser):
 
 def test_live_streams_while_the_run_is_simulated(browser):
     """--meshcat --live: the tab shows the run as it goes (no recording yet), then gets the recording."""
-    proc = cooppin("simulate", "--meshcat", "--live", "--duration", "3", "--quiet")
+    # Shown at real time: the run's 6 s are the window in which the tab must attach and see it move,
+    # wide enough for a busy machine.
+    duration = 6.0
+    proc = cooppin("simulate", "--meshcat", "--live", "--duration", f"{duration:g}", "--quiet")
     printed = LineReader(proc.stdout)
     servers: list[int] = []
     try:
@@ -105,7 +108,7 @@ def test_live_streams_while_the_run_is_simulated(browser):
         servers = children_of(proc.pid)
         browser.goto(url)
         browser.wait_for("window.cooppin && cooppin.meta && cooppin.meta.live && cooppin.liveTime !== null",
-                         timeout=30)
+                         timeout=BROWSER_TIMEOUT)
         seen = []
         for _ in range(3):
             seen.append(browser.evaluate("({attached: cooppin.attached, t: cooppin.liveTime,"
@@ -116,12 +119,12 @@ def test_live_streams_while_the_run_is_simulated(browser):
         assert len(streaming) >= 2, seen
         assert streaming[-1]["t"] > streaming[0]["t"], seen  # the scene moves while the run goes on
         assert streaming[-1]["hud"] != streaming[0]["hud"], seen
-        assert streaming[-1]["t"] < 3.0 or streaming[0]["t"] < 3.0
+        assert streaming[-1]["t"] < duration or streaming[0]["t"] < duration
         # Then the recording: scrubbable, the whole run plotted.
         browser.wait_for("cooppin.attached", timeout=BROWSER_TIMEOUT)
         printed.wait_for("is recorded", timeout=BROWSER_TIMEOUT)
-        assert browser.evaluate("cooppin.duration") == pytest.approx(3.0)
-        assert browser.evaluate("cooppin.series.plots.t[cooppin.series.plots.t.length - 1]") == pytest.approx(3.0)
+        assert browser.evaluate("cooppin.duration") == pytest.approx(duration)
+        assert browser.evaluate("cooppin.series.plots.t[cooppin.series.plots.t.length - 1]") == pytest.approx(duration)
         browser.evaluate("cooppin.seek(1.0)")
         assert "t = 1.000 s" in browser.evaluate("document.getElementById('cooppin-hud').innerText")
         stop(proc, printed, servers, port)

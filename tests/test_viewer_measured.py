@@ -243,7 +243,7 @@ def test_the_page_draws_the_commanded_torques_dashed(page, browser, measured, sy
 
     browser.goto(page.resolve().as_uri())
     browser.wait_for("window.cooppin && cooppin.meta && cooppin.attached && cooppin.series && cooppin.plotBoxes",
-                     timeout=60)
+                     timeout=BROWSER_TIMEOUT)
     assert browser.evaluate("cooppin.meta.measured") is True
     # the series the page holds is the record's command
     want = record_plot_series(measured, system)

@@ -107,7 +107,7 @@ def test_a_taken_port_is_named(tmp_path):
         port = taken.getsockname()[1]
         proc = run_cli("simulate", "--replay", str(record), "--port", str(port))
     line = assert_one_line_refusal(proc, f"port {port}", "in use")
-    assert "did not start" in line
+    assert "choose another --port" in line  # refused before any viewer is started
 
 
 def test_live_and_at_options_are_checked(tmp_path):

@@ -209,7 +209,7 @@ class Simulation:
         self._np = plant.state_dim
         self._eye = np.eye(s.N)
         self._instant: tuple = (None, None, None)  # (t, reference, tau_d) of the latest evaluation
-        self._guard: LawGuard | None = None
+        self._calls: tuple = (None, None)  # (controller, what the loop calls for it)
         #: What evaluating the controller once per state of a batch cost in the latest run.
         self.per_state = PerState()
 
@@ -241,10 +241,11 @@ class Simulation:
     @property
     def calls(self) -> Controller | LawGuard:
         """What the loop calls for the law: the controller, or a user's controller through a :class:`LawGuard`."""
-        if self._guard is None or self._guard.controller is not self.controller:
-            guarded = is_user_class(type(self.controller))
-            self._guard = LawGuard(self.controller, self.system.N, self.system.m * self.system.n) if guarded else None
-        return self.controller if self._guard is None else self._guard
+        ctrl = self.controller
+        if self._calls[0] is not ctrl:  # decided once per controller
+            s = self.system
+            self._calls = (ctrl, LawGuard(ctrl, s.N, s.m * s.n) if is_user_class(type(ctrl)) else ctrl)
+        return self._calls[1]
 
     def _law(self, meas: Measurement, ref: Reference, z: np.ndarray, shared_ref: bool) -> ControlLaw:
         """The controller's law; for a batch and a controller without batch support, row by row."""
