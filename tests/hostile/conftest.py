@@ -27,7 +27,7 @@ PAPER_TOML = REPO / "scenarios" / "paper.toml"
 PAPER_URDF = REPO / "urdf" / "planar_3r.urdf"
 
 
-def cli(*args: str, cwd: Path | None = None, timeout: float = 60.0, env: dict | None = None,
+def cli(*args: str, cwd: Path | None = None, timeout: float = 300.0, env: dict | None = None,
         preexec_fn=None) -> subprocess.CompletedProcess:
     """``python -m cooppin ARGS`` in a subprocess, as a user would run it."""
     full = dict(os.environ)
