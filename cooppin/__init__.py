@@ -5,10 +5,12 @@ simulated and controlled as in Izadbakhsh, Nasiri and Menhaj, "Linear/Nonlinear
 PID Control of Cooperative Multiple Robot Manipulators: A Robust Approach",
 AUT J. Model. Simul. 55(1), 2023. Equation numbers in docstrings are the paper's.
 
-The names below are the public API; a script needs ``from cooppin import ...`` only::
+The names below are the public API; a script needs ``from cooppin import ...`` only:
 
-    from cooppin import RunOptions, simulate
-    run, result, summary = simulate(RunOptions(case="2", controller="pid"), out="runs/pid")
+```python
+from cooppin import RunOptions, simulate
+run, result, summary = simulate(RunOptions(case="2", controller="pid"), out="runs/pid")
+```
 """
 
 from __future__ import annotations
@@ -17,10 +19,12 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 from cooppin.errors import (
+    ControllerError,
     CoopPinError,
     InputError,
     KinematicsError,
     OptionError,
+    PluginError,
     ScenarioError,
     SimulationError,
     SingularityError,
@@ -59,6 +63,7 @@ _LAZY: dict[str, str] = {
     "ReducedPlant": "cooppin.plants",
     "Record": "cooppin.record",
     "check_record": "cooppin.record",
+    "compare_records": "cooppin.record",
     "load_record": "cooppin.record",
     "performance_indices": "cooppin.record",
     "PreparedRun": "cooppin.runner",
@@ -115,7 +120,7 @@ if TYPE_CHECKING:  # what type checkers and the API page see; at run time, __get
     from cooppin.model import Arm, placement
     from cooppin.plant_check import PlantAgreement, check_plants
     from cooppin.plants import PLANTS, FullOrderPlant, PinocchioPlant, Plant, PlantOutput, ReducedPlant
-    from cooppin.record import Record, check_record, load_record, performance_indices
+    from cooppin.record import Record, check_record, compare_records, load_record, performance_indices
     from cooppin.runner import PreparedRun, RunOptions, prepare, run_prepared, simulate
     from cooppin.scenario import Scenario, apply_overrides, load_scenario, scenario_from_dict, scenario_to_dict
     from cooppin.signals import Measurement
@@ -135,6 +140,7 @@ __all__ = [
     "ClosedChainModel",
     "ControlLaw",
     "Controller",
+    "ControllerError",
     "CoopPinError",
     "CooperativeSystem",
     "DigitalControl",
@@ -160,6 +166,7 @@ __all__ = [
     "Plant",
     "PlantAgreement",
     "PlantOutput",
+    "PluginError",
     "PreparedRun",
     "Record",
     "ReducedPlant",
@@ -180,6 +187,7 @@ __all__ = [
     "build_controller",
     "check_plants",
     "check_record",
+    "compare_records",
     "controller_class",
     "controller_names",
     "force_loop_design",

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from cooppin.control.base import Controller
+from cooppin.control.guard import is_user_class, plugin_error, source_site
 from cooppin.control.kinematics import Kinematics
 from cooppin.control.null_space import NullSpacePosture
 from cooppin.control.registry import controller_class
@@ -50,6 +51,7 @@ from cooppin.sim.disturbances import Disturbance, disturbance_from_dict
 from cooppin.sim.integrators import DEFAULT, IntegratorSpec
 from cooppin.sim.loop import RunResult, Simulation
 from cooppin.sim.trajectories import Trajectory
+from cooppin.suggest import did_you_mean
 from cooppin.system.cooperative import CooperativeSystem
 
 #: Folder of a run record that holds copies of the URDFs the run used.
@@ -189,7 +191,7 @@ def make_plant(spec: str | type[Plant], system: CooperativeSystem, proximal_mu: 
     elif spec in PLANTS:
         cls = PLANTS[spec]
     else:
-        raise OptionError(f"unknown plant {spec!r}; choose one of: {', '.join(PLANTS)}")
+        raise OptionError(f"unknown plant {spec!r}; choose one of: {', '.join(PLANTS)}{did_you_mean(spec, PLANTS)}")
     if proximal_mu is not None and issubclass(cls, PinocchioPlant):
         return cls(system, mu=proximal_mu)
     return cls(system)
@@ -236,8 +238,14 @@ _GAIN_ERRORS = (OptionError, ScenarioError)
 _USER_GAIN_ERRORS = (OptionError, ScenarioError, TypeError, ValueError, ArithmeticError)
 
 
-def _build_controller(spec, scenario: Scenario, nominal: CooperativeSystem) -> Controller:
-    cls = controller_class(spec)
+def _build_controller(spec, scenario: Scenario, nominal: CooperativeSystem, from_scenario: bool = False,
+                      overridden: tuple[str, ...] = ()) -> Controller:
+    try:
+        cls = controller_class(spec)
+    except OptionError as exc:
+        if from_scenario and scenario.source is not None:  # the scenario named it: say where
+            exc.args = (f"{scenario.source}: [simulation].controller: {exc}",)
+        raise exc from None
     name = spec if isinstance(spec, str) and spec in scenario.controllers else cls.label()
     table = scenario.controllers.get(name)
     kin = Kinematics(nominal)
@@ -245,17 +253,22 @@ def _build_controller(spec, scenario: Scenario, nominal: CooperativeSystem) -> C
     try:
         return cls.from_parameters(kin, table, model=nominal)
     except refused as exc:
-        raise _gain_error(cls, kin, nominal, table, name, scenario, exc) from None
+        raise _gain_error(cls, kin, nominal, table, name, scenario, exc, overridden) from None
     except MemoryError:
         raise OptionError(f"{_where(scenario)}[controllers.{name}]: the controller's parameters ask for more "
                           "memory than this machine has") from None
+    except Exception as exc:
+        if not is_user_class(cls) or isinstance(exc, CoopPinError):
+            raise  # a bug in cooppin's own controller (its whole traceback), or an error already one line
+        raise plugin_error(f"controller {cls.__name__}: its __init__ ({source_site(cls.__init__)})", exc, cls) from None
 
 
 def _where(scenario: Scenario) -> str:
     return "" if scenario.source is None else f"{scenario.source}: "
 
 
-def _gain_error(cls, kin, nominal, table, name: str, scenario: Scenario, exc: Exception) -> CoopPinError:
+def _gain_error(cls, kin, nominal, table, name: str, scenario: Scenario, exc: Exception,
+                overridden: tuple[str, ...] = ()) -> CoopPinError:
     """``exc`` (a refused gain table) as one line naming the scenario file and ``[controllers.NAME].key``.
 
     The key is found by building the controller with each key of the table alone.
@@ -263,8 +276,9 @@ def _gain_error(cls, kin, nominal, table, name: str, scenario: Scenario, exc: Ex
     where = _where(scenario)
     message = str(exc) if isinstance(exc, CoopPinError) else f"{type(exc).__name__}: {exc}"
     kind = OptionError if type(exc) is OptionError else ScenarioError
+    blamed = [k for k in overridden if k.startswith(f"controllers.{name}.")]
     if message.startswith("[controllers."):  # unknown keys: the table is already named
-        return kind(f"{where}{message}")
+        return kind(f"{'override: ' if blamed else where}{message}")
     culprit = None
     if table:
         try:
@@ -280,6 +294,8 @@ def _gain_error(cls, kin, nominal, table, name: str, scenario: Scenario, exc: Ex
                     culprit = key
                     break
     at = f"[controllers.{name}].{culprit}" if culprit is not None else f"[controllers.{name}]"
+    if f"controllers.{name}.{culprit}" in overridden:
+        where = "override: "  # the override set the refused value, not the scenario file
     return kind(f"{where}{at}: {message}")
 
 
@@ -401,7 +417,8 @@ def prepare(opts: RunOptions = RunOptions(), **options) -> PreparedRun:
     trajectory = build_trajectory(scenario)
     initial = initial_condition(truth, system, trajectory)
     plant = make_plant(opts.plant or sim_spec.plant, system, sim_spec.proximal_mu)
-    controller = _build_controller(opts.controller or sim_spec.controller, scenario, nominal)
+    controller = _build_controller(opts.controller or sim_spec.controller, scenario, nominal,
+                                   from_scenario=opts.controller is None, overridden=tuple(map(str, opts.overrides)))
     controller.null_space = null_space_term(scenario, nominal, initial)
     disturbance = disturbance_from_dict(scenario.disturbance, system.dofs)
     integrator = _integrator(scenario, opts, controller)
@@ -549,9 +566,12 @@ def summary(run: PreparedRun, result: RunResult, robots: dict[str, dict] | None 
         "stop_reason": None if result.ok else result.message,
         "stopped_at_s": None if result.ok else result.t_stop,
         "metrics": metrics,
+        # a run that stopped early has its integrals over its start only: they compare with no finished run's
+        "metrics_partial": not result.ok,
+        "metrics_over_s": float(result.t[-1] - result.t[0]) if result.t.size >= 2 else 0.0,
         "controller": run.controller.describe(),
         "plant": plant,
-        "integrator": run.integrator.to_dict(),
+        "integrator": integrator_record(run),
         "control": {**run.digital.to_dict(), "torque_limits": _listed(run.simulation.torque_limits)},
         "batching": result.extra.get("batching"),
         "duration_s": run.duration,
@@ -588,6 +608,19 @@ def summary(run: PreparedRun, result: RunResult, robots: dict[str, dict] | None 
         },
         "command": [Path(sys.argv[0]).name, *sys.argv[1:]] if sys.argv and sys.argv[0] else [],
     }
+
+
+def integrator_record(run: PreparedRun) -> dict:
+    """The integrator that ran, for the record: a sampled run's plant is stepped by RK4 between samples.
+
+    A sampled run (``[control].rate_hz > 0``) never uses the adaptive integrator: the plant is
+    integrated by classical RK4 in equal steps of at most ``[control].substep`` within each
+    control period (:mod:`cooppin.sim.sampled`).
+    """
+    if not run.digital.sampled:
+        return run.integrator.to_dict()
+    return {"method": "rk4", "rtol": None, "atol": None, "step": run.digital.substep,
+            "between_samples_of_s": run.digital.period}
 
 
 def simulate(opts: RunOptions = RunOptions(), out: str | Path | None = None,

@@ -93,7 +93,7 @@ def dask_cluster(tmp_path_factory):
     try:
         start("distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
               "--scheduler-file", str(sched_file))
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 300  # a guard against a hang, generous for a busy machine
         while not sched_file.is_file():
             assert procs[0].poll() is None, "the dask scheduler exited"
             assert time.monotonic() < deadline, "the dask scheduler did not start"
@@ -283,13 +283,15 @@ def test_a_run_that_raises_is_an_error_row(tmp_path):
     from cooppin.study import run_study, study_table
 
     (tmp_path / "boom.py").write_text(textwrap.dedent("""
+        import numpy as np
+
         from cooppin import PIDController
 
         class Boom(PIDController):
             name = "boom"
 
             def law(self, meas, ref, z):
-                if ref.t > 0.1:
+                if np.any(np.asarray(ref.t) > 0.1):  # ref.t is an array for a batch (PIDController batches)
                     raise RuntimeError("boom at t > 0.1 s")
                 return super().law(meas, ref, z)
     """))
@@ -305,8 +307,10 @@ def test_a_run_that_raises_is_an_error_row(tmp_path):
     result = run_study(path, tmp_path / "out", workers=1, progress=False, report=False)
     assert (result.ran, result.failed) == (2, 1)
     boom, pid = study_table(tmp_path / "out").to_pylist()
-    assert boom["status"] == "error" and "RuntimeError: boom at t > 0.1 s" in boom["reason"]
-    assert math.isnan(boom["ISE"]) and pid["status"] == "ok"
+    # the user's law raised: the run stopped there (ControllerError), its samples measured, the class named
+    assert boom["status"] == "stopped" and "controller Boom ('boom'), law at " in boom["reason"]
+    assert "raised RuntimeError" in boom["reason"] and "boom at t > 0.1 s" in boom["reason"]
+    assert 0.09 <= boom["t_stop"] < 0.3 and pid["status"] == "ok"  # the last sample kept before it
 
 
 def test_resume_runs_only_the_missing_points(smoke_local1, tmp_path):
@@ -344,7 +348,7 @@ def test_ctrl_c_keeps_finished_rows_and_a_rerun_completes(tmp_path):
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO, env=_env(),
                             start_new_session=True)
     try:
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 300  # a guard against a hang, generous for a busy machine
         while not ResultsTable(out).parts():  # the first rows are on disk
             assert proc.poll() is None, proc.communicate()
             assert time.monotonic() < deadline

@@ -43,7 +43,21 @@ class ArgumentParser(argparse.ArgumentParser):
     """argparse with a one-line error message (no usage dump) and exit code 2."""
 
     def error(self, message: str):  # noqa: D102 - argparse API
-        self.exit(2, f"{self.prog}: error: {one_line(message)}\n")
+        self.exit(2, f"{self.prog}: error: {one_line(message)}{_choice_hint(message)}\n")
+
+
+_INVALID_CHOICE = re.compile(r"invalid choice: '([^']*)' \(choose from (.*)\)")
+
+
+def _choice_hint(message: str) -> str:
+    """Argparse's "invalid choice" answered with the closest choice ("; did you mean 'cvode'?"), else ""."""
+    from cooppin.suggest import did_you_mean
+
+    match = _INVALID_CHOICE.search(message)
+    if match is None:
+        return ""
+    choices = [c.strip().strip("'") for c in match.group(2).split(",")]
+    return did_you_mean(match.group(1), choices)
 
 
 def finite_float(text: str) -> float:
@@ -114,7 +128,10 @@ class _Collected(logging.Handler):
 
 
 class _Quiet:
-    """What the libraries print while a command runs, held back (see the module docstring)."""
+    """What the libraries print while a command runs, held back.
+
+    Explained at the top of ``cooppin/cli/__init__.py``.
+    """
 
     def __init__(self) -> None:
         self.warnings: list[warnings.WarningMessage] = []
@@ -206,6 +223,9 @@ def run(main: Callable[[Sequence[str] | None], int | None], argv: Sequence[str] 
         try:
             code = main(argv)
         except CoopPinError as exc:
+            user_frames = getattr(exc, "user_traceback", "")
+            if user_frames:  # an exception in the user's own code: their frames, then the one line
+                print(user_frames, file=sys.stderr)
             print(f"{PROG}: error: {one_line(exc)}", file=sys.stderr)
             return exc.exit_code
         except KeyboardInterrupt as exc:

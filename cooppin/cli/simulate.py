@@ -11,10 +11,15 @@ from cooppin.errors import OptionError
 
 def describe_command(args) -> int:
     """Print what cooppin reads from a URDF (and D, C, G, J_e at a state)."""
+    from cooppin.errors import RobotNotFound
     from cooppin.model.arm import Arm
     from cooppin.model.describe import describe_arm, format_description
+    from cooppin.scenario.build import robot_hint
 
-    arm = Arm(args.urdf, ee_frame=args.frame, task=args.task, name="arm", root=args.root)
+    try:
+        arm = Arm(args.urdf, ee_frame=args.frame, task=args.task, name="arm", root=args.root)
+    except RobotNotFound as exc:
+        raise RobotNotFound(f"{exc}{robot_hint(args.urdf)}") from None
     q = float_list(args.q) if args.q else None
     dq = float_list(args.dq) if args.dq else None
     desc = describe_arm(arm, q, dq)
@@ -186,6 +191,11 @@ class _Viewing:
             raise OptionError("--live streams a run while it is simulated; --replay shows a saved one")
         if args.live and args.html:
             raise OptionError("--live shows the run in a browser tab; export the record with --replay DIR --html")
+        serves = args.meshcat or args.live or (args.replay and not args.html)
+        if serves and args.port is not None:  # a taken port is refused now, not after the simulation
+            from cooppin.viz.server import check_port_free
+
+            check_port_free(args.port)
 
     def check(self, system, duration: float) -> None:
         """--at within the run, and every mesh the page would embed allowed and readable (one line if not)."""
@@ -295,8 +305,14 @@ def _simulate(args, RunOptions, simulate, scratch, viewer=None) -> int:  # noqa:
               f"max constraint violation {result.max_closure_position:.2e}")
         if args.out:
             print(f"record: {args.out}")
+        per_state = result.extra.get("per_state")
+        if per_state:  # the one line that says a controller ran once per state, and what that cost
+            print(f"cooppin: note: controller {run.controller.label()!r} ran once per state of each batch "
+                  f"({per_state['states']} calls, {per_state['seconds']:.2f} s of the {result.wall_time_s:.2f} s "
+                  "run): it does not set supports_batch (docs/custom-controller.md, Batches)", file=sys.stderr)
     if m["ISE"] is not None:
-        print(f"ISE {m['ISE']:.6g}  IAE {m['IAE']:.6g}  ITAE {m['ITAE']:.6g}")
+        partial = f"  (partial: over the first {info['metrics_over_s']:.6g} s only)" if info["metrics_partial"] else ""
+        print(f"ISE {m['ISE']:.6g}  IAE {m['IAE']:.6g}  ITAE {m['ITAE']:.6g}{partial}")
     elif not args.quiet:
         print(f"ISE, IAE, ITAE: none ({result.t.size} logged sample{'' if result.t.size == 1 else 's'}; "
               "the integrals need two)")
@@ -310,6 +326,8 @@ def _simulate(args, RunOptions, simulate, scratch, viewer=None) -> int:  # noqa:
         print(f"cooppin: {one_line(result.message)}{kept}", file=sys.stderr)
         return int(result.extra.get("exit_code", 130))
     if not result.ok:
+        if result.extra.get("user_traceback"):  # the user's controller raised: their own frames first
+            print(result.extra["user_traceback"], file=sys.stderr)
         print(f"cooppin: error: run {one_line(info['status'])}", file=sys.stderr)
         return 3
     return 0

@@ -36,6 +36,7 @@ from cooppin.control.internal_force import InternalForceLaw
 from cooppin.control.kinematics import Kinematics
 from cooppin.errors import OptionError, ScenarioError
 from cooppin.signals import ControlLaw, Measurement, Reference
+from cooppin.suggest import suggestions
 from cooppin.system.cooperative import CooperativeSystem
 
 if TYPE_CHECKING:
@@ -93,7 +94,7 @@ def tracking_error(kin: Kinematics, ref: Reference, meas: Measurement) -> tuple[
 
 
 class Controller(ABC):
-    """Base class of every controller (see the module docstring).
+    """Base class of every controller (explained at the top of ``cooppin/control/base.py``).
 
     Args:
         kinematics: The arms' kinematics and the grasps (always given).
@@ -149,8 +150,8 @@ class Controller(ABC):
         keys = cls.accepted_parameters()
         unknown = [] if keys is None else sorted(set(table) - set(keys))
         if unknown:
-            raise ScenarioError(f"[controllers.{cls.label()}]: unknown key(s) {', '.join(unknown)}; "
-                                f"known keys: {', '.join(keys or ()) or 'none'}")
+            raise ScenarioError(f"[controllers.{cls.label()}]: unknown key(s) {', '.join(unknown)}"
+                                f"{suggestions(unknown, keys or ())}; known keys: {', '.join(keys or ()) or 'none'}")
         return table
 
     @classmethod
@@ -203,7 +204,10 @@ class Controller(ABC):
         The term does not depend on F_e, so it only adds to ``tau_free``; every controller gets it
         without code of its own.
         """
-        law = self.law(meas, ref, z)
+        return self.with_null_space(self.law(meas, ref, z), meas)
+
+    def with_null_space(self, law: ControlLaw, meas: Measurement) -> ControlLaw:
+        """``law`` with the null-space posture term of redundant arms added to ``tau_free`` (none: ``law``)."""
         if self.null_space is None or not self.null_space.active:
             return law
         return law._replace(tau_free=law.tau_free + self.null_space.torque(meas.q, meas.dq))

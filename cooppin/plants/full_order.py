@@ -33,7 +33,7 @@ __all__ = ["BAUMGARTE_KD", "BAUMGARTE_KP", "FullOrderPlant"]
 
 
 class FullOrderPlant(JointSpacePlant):
-    """All joints and the payload, grasps as constraints, the KKT system in numpy (see the module docstring).
+    """All joints and the payload, grasps as constraints: the KKT system of eqs. (1), (9) in numpy.
 
     Args:
         system: The cooperative system.

@@ -23,11 +23,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cooppin.errors import CoopPinError, KinematicsError, ScenarioError
+from cooppin.errors import CoopPinError, KinematicsError, RobotNotFound, ScenarioError
 from cooppin.model.arm import Arm, placement
+from cooppin.model.robots import ERD_ROBOTS
 from cooppin.model.task_space import task_space
+from cooppin.resources import shipped_urdfs
 from cooppin.scenario.spec import Scenario
 from cooppin.sim.trajectories import Trajectory, trajectory_from_dict
+from cooppin.suggest import did_you_mean
 from cooppin.system.cooperative import CooperativeSystem
 from cooppin.system.grasp import Grasp, GraspMap
 from cooppin.system.payload import Payload
@@ -105,14 +108,22 @@ def build_arms(scenario: Scenario) -> tuple[Arm, ...]:
                 locked=dict(spec.locked),
             ))
         except CoopPinError as exc:
+            if isinstance(exc, RobotNotFound):
+                exc.args = (f"{exc}{robot_hint(spec.robot)}",)
             raise _named(exc, f"{_file(scenario)}{_arm_key(scenario, k)}: ") from None
     return tuple(arms)
+
+
+def robot_hint(name: str) -> str:
+    """``"; did you mean 'ur5'?"`` for a robot name close to a shipped or example-robot-data robot, or ``""``."""
+    return did_you_mean(name, set(shipped_urdfs()) | set(ERD_ROBOTS))
 
 
 def build_system(scenario: Scenario, arms: tuple[Arm, ...] | None = None) -> CooperativeSystem:
     """The closed chain of the scenario's arms, payload and grasps."""
     arms = build_arms(scenario) if arms is None else arms
     p = scenario.payload
+    check_mass_ratio(scenario, arms)
     try:
         payload = Payload(mass=p.mass, inertia=p.inertia, gravity=scenario.gravity, size=p.size,
                           task=task_space(scenario.task))
@@ -133,6 +144,30 @@ def build_system(scenario: Scenario, arms: tuple[Arm, ...] | None = None) -> Coo
         return CooperativeSystem(arms, payload, GraspMap(grasps, payload.task))
     except CoopPinError as exc:
         raise _named(exc, f"{_file(scenario)}[[arms]] grasps: ") from None
+
+
+#: Largest ratio of the payload's mass to the arms' (or of the arms' to the payload's): beyond it the
+#: numbers are almost surely in the wrong unit (grams for kilograms) or a scale factor is absurd.
+MAX_MASS_RATIO = 1e4
+
+
+def check_mass_ratio(scenario: Scenario, arms: tuple[Arm, ...]) -> None:
+    """Refuse a payload mass [kg] against the arms' links (their ``link_mass_scale`` applied) beyond 1e4 either way.
+
+    Raises:
+        ScenarioError: One line with both masses, the ratio, and the keys that set them.
+    """
+    arm_mass = float(sum(inertia.mass for arm in arms for inertia in arm.model.inertias))
+    payload = float(scenario.payload.mass)
+    if not (arm_mass > 0 and payload > 0):
+        return  # a massless body is refused where it is read
+    ratio = max(payload / arm_mass, arm_mass / payload)
+    if ratio > MAX_MASS_RATIO:
+        heavier = "payload" if payload > arm_mass else "arms"
+        raise ScenarioError(
+            f"{_file(scenario)}[payload].mass = {payload:g} kg against {arm_mass:.4g} kg of arm links "
+            f"(link_mass_scale applied): the {heavier} {ratio:.3g} times heavier, beyond {MAX_MASS_RATIO:g}; "
+            "kilograms expected (check payload.mass and link_mass_scale)")
 
 
 def _trajectory_key(scenario: Scenario) -> str:
@@ -201,7 +236,7 @@ def _rests(scenario: Scenario, system: CooperativeSystem):
 
 
 def initial_condition(scenario: Scenario, system: CooperativeSystem, trajectory: Trajectory) -> InitialCondition:
-    """A consistent initial state (see the module docstring).
+    """A consistent initial state (explained at the top of ``cooppin/scenario/build.py``).
 
     Raises:
         ScenarioError: If the start is unreachable, or a given q(0) does not

@@ -45,6 +45,7 @@ from cooppin.scenario.table import is_number as _is_number
 from cooppin.scenario.table import shown as _shown
 from cooppin.sim.disturbances import disturbance_from_dict
 from cooppin.sim.trajectories import trajectory_from_dict
+from cooppin.suggest import did_you_mean
 from cooppin.system.closed_chain import PROXIMAL_MU_MAX
 
 #: Largest scenario file read [bytes] (a scenario is a few kilobytes of text).
@@ -54,6 +55,9 @@ MAX_SCENARIO_BYTES = 4 * 1024 * 1024
 MAX_LENGTH = 1e3
 #: Angles [rad] (base_rpy, grasp_rpy) and joint positions (q0, q_seed) [rad or m].
 MAX_ANGLE = 1e3
+#: Largest |angle| of an orientation (base_rpy, grasp_rpy) [rad]: beyond a full turn, the number is
+#: almost surely in degrees (180.0 for pi).
+MAX_TURN = 2 * math.pi
 #: Masses [kg] and inertias [kg m^2] of the payload.
 MAX_MASS = 1e6
 #: Largest null-space gain of a redundant arm (null_kp [N m/rad], null_kd [N m s/rad]).
@@ -100,12 +104,22 @@ def _check_values(where: str, value, limit: float, allow_strings: bool = True) -
         raise ScenarioError(f"{where} = {value!r} is out of range (|value| <= {limit:g})")
 
 
+def _radians(where: str, angles: Any) -> Any:
+    """``angles`` [rad], refused beyond a full turn (:data:`MAX_TURN`): such a number is in degrees."""
+    for a in angles:
+        if abs(a) > MAX_TURN + 1e-9:
+            raise ScenarioError(f"{where} holds {a:g}, more than a full turn (2 pi): radians expected "
+                                f"({a:g} degrees is {math.radians(a):.6g} rad)")
+    return angles
+
+
 def resolve_scenario_path(spec: str | Path) -> Path:
     """A scenario path, or the name of a shipped scenario (``"paper"``)."""
     path, shipped = shipped_toml(spec, "scenarios")
     if path is not None:
         return path
-    raise ScenarioError(f"{spec!r} is not a file nor a shipped scenario; shipped: {', '.join(shipped)}")
+    raise ScenarioError(f"{spec!r} is not a file nor a shipped scenario; shipped: {', '.join(shipped)}"
+                        f"{did_you_mean(spec, shipped)}")
 
 
 def load_scenario(spec: str | Path, case: str | int | None = None, initial: str | None = None) -> Scenario:
@@ -142,7 +156,9 @@ def load_scenario(spec: str | Path, case: str | int | None = None, initial: str 
 
 def scenario_from_dict(raw: Mapping, source: str | Path | None = None, case: str | int | None = None,
                        initial: str | None = None) -> Scenario:
-    """A validated :class:`Scenario` from the layout of a scenario file (see the module docstring).
+    """A validated :class:`Scenario` from the layout of a scenario file.
+
+    Explained at the top of ``cooppin/scenario/load.py``.
 
     Args:
         raw: The parsed file, or :func:`scenario_to_dict`'s output.
@@ -356,9 +372,11 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
                 robot=_relative_to(path, robot) if _looks_like_path(robot) else robot,
                 ee_frame=ee_frame if ee_frame is not None else tip,
                 base_xyz=at.vector("base_xyz", 3, required=False, default=[0.0, 0.0, 0.0], limit=MAX_LENGTH),
-                base_rpy=at.vector("base_rpy", 3, required=False, default=[0.0, 0.0, 0.0], limit=MAX_ANGLE),
+                base_rpy=_radians(f"[[arms]] #{k}.base_rpy", at.vector("base_rpy", 3, required=False,
+                                                                        default=[0.0, 0.0, 0.0], limit=MAX_ANGLE)),
                 grasp_xyz=at.vector("grasp_xyz", 3, limit=MAX_LENGTH),
-                grasp_rpy=at.vector("grasp_rpy", 3, required=False, default=[0.0, 0.0, 0.0], limit=MAX_ANGLE),
+                grasp_rpy=_radians(f"[[arms]] #{k}.grasp_rpy", at.vector("grasp_rpy", 3, required=False,
+                                                                          default=[0.0, 0.0, 0.0], limit=MAX_ANGLE)),
                 elbow=at.string("elbow", required=False, default="outward", choices=ELBOW_CHOICES),
                 q_seed=q_seed,
                 link_mass_scale=at.number("link_mass_scale", **scale),
@@ -395,7 +413,7 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
             raise ScenarioError("[cases] must hold at least one [cases.NAME] table")
         chosen = str(case if case is not None else default_case if default_case is not None else next(iter(cases)))
         if chosen not in cases:
-            raise ScenarioError(f"no case {chosen!r}; cases: {', '.join(map(str, cases))}")
+            raise ScenarioError(f"no case {chosen!r}; cases: {', '.join(map(str, cases))}{did_you_mean(chosen, cases)}")
         ct = TableReader(f"[cases.{chosen}]", cases[chosen])
         case_traj = ct.table("trajectory", required=trajectory is None)
         paper_q0 = _joint_vector(ct, f"[cases.{chosen}]", "paper_q0", n, len(arms))
@@ -454,7 +472,8 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
 
     if initial_override is not None:
         if initial_override not in INITIAL_MODES:
-            raise ScenarioError(f"initial mode {initial_override!r}; choose one of: {', '.join(INITIAL_MODES)}")
+            raise ScenarioError(f"initial mode {initial_override!r}; choose one of: {', '.join(INITIAL_MODES)}"
+                                f"{did_you_mean(initial_override, INITIAL_MODES)}")
         mode = initial_override
     if mode == "paper":
         if paper_q0 is None:
