@@ -224,7 +224,7 @@ def compare_runs(run: PreparedRun, controllers: Sequence[str], plants: Sequence[
 def check_plants(scenario: str | Path = "paper", case: str | None = None, states: int = 50,
                  controllers: Sequence[str] | None = None, duration: float | None = None,
                  seed: int = 0) -> PlantAgreement:
-    """The three plants compared on a scenario, at an instant and over whole runs (see the module docstring).
+    """The three plants compared on a scenario, at an instant and over whole runs (``cooppin/plant_check.py`` says how).
 
     Args:
         scenario: A scenario file or shipped name.

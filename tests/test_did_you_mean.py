@@ -42,7 +42,7 @@ def test_a_misspelt_key_near_a_missing_one_is_named(tmp_path):
 @pytest.mark.parametrize("old, new, words", [
     ("base_rpy = [0.0, 0.0, 0.0]    # [rad]", "base_rpi = [0.0, 0.0, 0.0]",
      "[[arms]] #1: unknown key(s) base_rpi (did you mean 'base_rpy'?)"),
-    ('plant = "full" ', 'plant = "ful" ', "; did you mean 'full'?"),
+    ('plant = "pinocchio" ', 'plant = "pinochio" ', "; did you mean 'pinocchio'?"),
     ('trajectory = { kind = "paper_case2" }', 'trajectory = { kind = "paper_cas2" }', "did you mean 'paper_case2'?"),
     ('robot = "planar_3r"           #', 'robot = "planar3r"           #', "did you mean 'planar_3r'?"),
 ])

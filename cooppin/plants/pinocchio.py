@@ -40,7 +40,7 @@ from cooppin.system.cooperative import CooperativeSystem
 
 
 class PinocchioPlant(JointSpacePlant):
-    """All joints and the payload, solved by ``pin.constraintDynamics`` (see the module docstring).
+    """All joints and the payload, solved by ``pin.constraintDynamics`` (``cooppin/plants/pinocchio.py`` says how).
 
     Args:
         system: The cooperative system.

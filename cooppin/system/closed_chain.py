@@ -105,7 +105,7 @@ class ChainSolution(NamedTuple):
 
 
 class ClosedChainModel:
-    """One Pinocchio model of the arms, the payload and the welds (see the module docstring).
+    """One Pinocchio model of the arms, the payload and the welds (``cooppin/system/closed_chain.py`` says how).
 
     Args:
         system: The cooperative system (its arms, payload and grasps).
