@@ -8,6 +8,27 @@ print ``cooppin: error: <message>`` and exit with :attr:`CoopPinError.exit_code`
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
+#: How many names a message shows before it gives only their count.
+SHOWN_NAMES = 8
+#: The longest a name is shown in a message [characters].
+SHOWN_NAME_LENGTH = 60
+
+
+def name_list(names: Iterable[object], shown: int = SHOWN_NAMES) -> str:
+    """Names for a one-line message: every one when they are few, else the first few and the count.
+
+    ``["a", "b"]`` gives ``"a, b"``; 140,000 tips give ``"tip0, ..., tip7, ... (140000 in all)"``.
+    A name longer than :data:`SHOWN_NAME_LENGTH` characters is cut, so a message stays bounded
+    whatever the input held.
+    """
+    items = list(names)
+    cut = [s if len(s) <= SHOWN_NAME_LENGTH else s[: SHOWN_NAME_LENGTH - 3] + "..."
+           for s in map(str, items[:shown])]
+    more = "" if len(items) <= shown else f", ... ({len(items)} in all)"
+    return ", ".join(cut) + more
+
 
 class CoopPinError(Exception):
     """Base class of every cooppin error."""
@@ -37,9 +58,7 @@ class FrameNotFound(URDFError):
     def __init__(self, path: object, frame: str, available: list[str]):
         self.frame = frame
         self.available = list(available)
-        shown = ", ".join(self.available[:40])
-        more = "" if len(self.available) <= 40 else f", ... ({len(self.available)} in all)"
-        super().__init__(path, f"no frame named {frame!r}; frames that exist: {shown}{more}")
+        super().__init__(path, f"no frame named {frame!r}; frames that exist: {name_list(self.available)}")
 
 
 class DOFMismatch(URDFError):

@@ -65,6 +65,17 @@ def positive_float(text: str) -> float:
     return value
 
 
+def positive_int(text: str) -> int:
+    """Argparse type: ``text`` as an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
+    return value
+
+
 def float_list(values: Sequence[str]) -> list[float]:
     """Flatten ``["0.1,0.2", "0.3"]`` into finite floats (commas or spaces)."""
     out = []

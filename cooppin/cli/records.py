@@ -6,7 +6,7 @@ import json
 import sys
 from pathlib import Path
 
-from cooppin.cli import ArgumentParser, positive_float
+from cooppin.cli import ArgumentParser, positive_float, positive_int
 
 
 def add_plot_arguments(p: ArgumentParser) -> None:
@@ -34,14 +34,14 @@ def add_check_record_arguments(p: ArgumentParser) -> None:
     """Options of ``check-record``."""
     p.add_argument("record", help="folder with timeseries.csv and summary.json")
     p.add_argument("--tol", type=positive_float, default=1e-6, help="largest accepted residual (default 1e-6)")
-    p.add_argument("--every", type=int, default=1, help="check every k-th sample (default 1: all)")
+    p.add_argument("--every", type=positive_int, default=1, help="check every k-th sample (default 1: all)")
 
 
 def check_record_command(args) -> int:
     """Re-derive eqs. (1), (9), the closure, the split (12)-(13) and the metrics; exit 1 above --tol."""
     from cooppin.record.check import check_record
 
-    worst = check_record(args.record, every=max(1, args.every))
+    worst = check_record(args.record, every=args.every)
     print(json.dumps(worst, indent=2))
     bad = {k: v for k, v in worst.items() if not v <= args.tol}
     if bad:

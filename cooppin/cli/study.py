@@ -2,19 +2,7 @@
 
 from __future__ import annotations
 
-from cooppin.cli import ArgumentParser, positive_float
-
-
-def _positive_int(text: str) -> int:
-    import argparse
-
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
-    return value
+from cooppin.cli import ArgumentParser, positive_float, positive_int
 
 
 def _share(text: str) -> float:
@@ -29,7 +17,7 @@ def _share(text: str) -> float:
 def _add_executor_arguments(p: ArgumentParser) -> None:
     """``--workers N`` or ``--scheduler ADDRESS``: where a study's points run."""
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+    where.add_argument("--workers", type=positive_int, default=None, metavar="N",
                        help="local worker processes (default: every core)")
     where.add_argument("--scheduler", default=None, metavar="ADDRESS",
                        help="run on the workers of a running dask.distributed scheduler (e.g. tcp://127.0.0.1:8786)")
@@ -41,7 +29,7 @@ def add_sweep_arguments(p: ArgumentParser) -> None:
     p.add_argument("--out", required=True, metavar="DIR",
                    help="study folder: results.parquet, study.json, report.md, figures/ (a rerun resumes)")
     _add_executor_arguments(p)
-    p.add_argument("--limit", type=_positive_int, default=None, metavar="K", help="only the first K points")
+    p.add_argument("--limit", type=positive_int, default=None, metavar="K", help="only the first K points")
     p.add_argument("--keep-records", action="store_true", help="keep each point's run record under DIR/runs/<id>/")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-report", action="store_true", help="do not write the report at the end")
@@ -141,7 +129,7 @@ def add_study_arguments(p: ArgumentParser) -> None:
                    help="off, on or off,on: without and/or with the lab sensor preset (default: the spec's, both)")
     p.add_argument("--duration", type=positive_float, default=None, metavar="S",
                    help="simulated time per run [s] (default: the spec's, 6)")
-    p.add_argument("--limit", type=_positive_int, default=None, metavar="K",
+    p.add_argument("--limit", type=positive_int, default=None, metavar="K",
                    help="only the first K points of each sub-study (the fastest rates come first)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.add_argument("--no-figure", action="store_true", help="do not draw rate.png")

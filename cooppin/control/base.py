@@ -33,7 +33,7 @@ import numpy as np
 
 from cooppin.control.internal_force import InternalForceLaw
 from cooppin.control.kinematics import Kinematics
-from cooppin.errors import OptionError, ScenarioError
+from cooppin.errors import OptionError, ScenarioError, name_list
 from cooppin.signals import ControlLaw, Measurement, Reference
 from cooppin.system.cooperative import CooperativeSystem
 
@@ -142,7 +142,7 @@ class Controller(ABC):
         keys = cls.accepted_parameters()
         unknown = [] if keys is None else sorted(set(table) - set(keys))
         if unknown:
-            raise ScenarioError(f"[controllers.{cls.label()}]: unknown key(s) {', '.join(unknown)}; "
+            raise ScenarioError(f"[controllers.{cls.label()}]: unknown key(s) {name_list(unknown)}; "
                                 f"known keys: {', '.join(keys or ()) or 'none'}")
         return table
 

@@ -40,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cooppin.errors import DOFMismatch, FrameNotFound, URDFError
+from cooppin.errors import DOFMismatch, FrameNotFound, URDFError, name_list
 
 #: Joint types an arm's chain may contain.
 CHAIN_JOINT_TYPES = ("revolute", "prismatic", "fixed")
@@ -344,7 +344,7 @@ def read_urdf(path: str | Path, ee_frame: str | None, task_dim: int | None = Non
             raise URDFError(
                 path,
                 f"no end-effector frame given and the tree has {len(leaves)} tips "
-                f"({', '.join(leaves)}); name one (--frame NAME)",
+                f"({name_list(leaves)}); name one (--frame NAME)",
             )
         ee_frame = leaves[0]
     if ee_frame in links:
@@ -422,7 +422,7 @@ def read_urdf(path: str | Path, ee_frame: str | None, task_dim: int | None = Non
             if g.geometry is not None and g.geometry.mesh is not None and g.geometry.mesh.filename)),
     )
     if task_dim is not None and info.dof != task_dim:
-        names = ", ".join(j.name for j in info.actuated_joints)
+        names = name_list(j.name for j in info.actuated_joints)
         raise DOFMismatch(
             path,
             f"the chain to {ee_frame!r} has {info.dof} joints ({names}) but the task space has "

@@ -377,14 +377,7 @@ class Record:
         """
         if self.path is None:
             raise InputError(f"the record has no folder to find {relative} in")
-        parts = Path(str(relative)).parts
-        if not isinstance(relative, str) or Path(relative).is_absolute() or not parts or ".." in parts:
-            raise InputError(f"{self.path}: the record names the file {relative!r}, which is not a plain relative "
-                             "name inside the record")
-        target = self.path / relative
-        if not target.is_file():
-            raise InputError(f"{self.path}: the record's {relative} is missing (copy the whole record folder)")
-        return target
+        return _inside(self.path, relative)
 
     def to_frame(self):
         """The time series as a pandas DataFrame indexed by ``t`` (pandas is an optional extra)."""
@@ -429,6 +422,48 @@ class Record:
         """A grasp wrench (``Fe``, ``FI``, ``FId``) as T x n for arm i, or T x mn for all."""
         arms = range(1, self.m + 1) if arm is None else [arm]
         return np.column_stack([self.columns[f"{name}{i}_{k}"] for i in arms for k in range(1, self.n + 1)])
+
+
+def _inside(folder: Path, relative: object) -> Path:
+    """The file ``relative`` names inside the record ``folder``: a plain relative name, no symbolic link on the way.
+
+    Raises:
+        InputError: The name is absolute, climbs out (``..``), passes a symbolic link, or the file is missing.
+    """
+    parts = Path(str(relative)).parts
+    if not isinstance(relative, str) or Path(relative).is_absolute() or not parts or ".." in parts:
+        shown = repr(relative)
+        shown = shown if len(shown) <= 80 else shown[:77] + "..."
+        raise InputError(f"{folder}: the record names the file {shown}, which is not a plain relative name inside "
+                         "the record")
+    target = folder
+    for part in parts:
+        target = target / part
+        if target.is_symlink():
+            raise InputError(f"{folder}: the record's {relative} is a symbolic link; a record holds its own copies "
+                             "(copy the whole record folder)")
+    if not target.is_file():
+        raise InputError(f"{folder}: the record's {relative} is missing (copy the whole record folder)")
+    return target
+
+
+def _check_copies(folder: Path, data: dict) -> None:
+    """Every URDF the record names is its own copy, inside it, with the content the run used (sha256)."""
+    for k, arm in enumerate(data["system"]["arms"]):
+        target = _inside(folder, arm["urdf"])
+        try:
+            digest = _sha256_file(target)
+        except OSError as exc:
+            raise InputError(f"cannot read {target}: {exc.strerror or exc}") from None
+        if digest != arm["urdf_sha256"]:
+            raise InputError(f"{target}: its content differs from the URDF the run used (sha256 mismatch in "
+                             f"system.arms[{k}].urdf_sha256)")
+    arms = data.get("scenario", {}).get("arms") if isinstance(data.get("scenario"), dict) else None
+    for arm in arms if isinstance(arms, list) else ():
+        robot = arm.get("robot") if isinstance(arm, dict) else None
+        if isinstance(robot, str) and (Path(robot).suffix.lower() in (".urdf", ".xml") or "/" in robot
+                                       or "\\" in robot):
+            _inside(folder, robot)  # a file the replay would read: the record's own copy, or refused
 
 
 def _read_text(path: Path, limit: int | None = None) -> str:
@@ -605,13 +640,18 @@ def load_record(directory: str | Path) -> Record:
     Raises:
         InputError: A file is missing, is not UTF-8, is malformed or incomplete; a value in the
             CSV is not a finite number; the CSV's columns, row count or content differ from what
-            ``summary.json`` says (a CSV and a summary of different runs). One line each.
+            ``summary.json`` says (a CSV and a summary of different runs); a URDF the record names
+            is not its own copy (a name outside the record, a symbolic link, another content than
+            its sha256). One line each. Every reader of a record (``check-record``, ``compare``,
+            ``plot``, ``--replay``) reads it here.
     """
     folder = Path(directory)
     if not folder.is_dir():
         raise InputError(f"{folder}: not a run record folder ({'missing' if not folder.exists() else 'not a folder'})")
     csv_path, json_path = folder / TIMESERIES, folder / SUMMARY
     for p in (csv_path, json_path):
+        if p.is_symlink():
+            raise InputError(f"{folder}: the record's {p.name} is a symbolic link; a record holds its own files")
         if not p.is_file():
             raise InputError(f"{folder}: not a run record ({p.name} is missing)")
     try:  # both open before either is read: a record replaced meanwhile is read whole, old or new
@@ -641,6 +681,7 @@ def load_record(directory: str | Path) -> Record:
             raise InputError(f"{csv_path}: {exc}") from None
         except OSError as exc:
             raise InputError(f"cannot read {csv_path}: {exc.strerror or exc}") from None
+    _check_copies(folder, raw)
     if len(rows) != samples:
         raise InputError(f"{csv_path}: {len(rows)} samples, but {SUMMARY} says {samples}: the two files are not "
                          "of one run (or one was cut short)")

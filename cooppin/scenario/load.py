@@ -24,7 +24,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from cooppin.errors import OptionError, ScenarioError
+from cooppin.errors import OptionError, ScenarioError, name_list
 from cooppin.model.task_space import TASK_SPACES, task_space
 from cooppin.plants import PLANTS
 from cooppin.resources import shipped_toml
@@ -349,7 +349,7 @@ def _build(path: Path | None, raw: dict, case, initial_override) -> Scenario:
             raise ScenarioError("[cases] must hold at least one [cases.NAME] table")
         chosen = str(case if case is not None else default_case if default_case is not None else next(iter(cases)))
         if chosen not in cases:
-            raise ScenarioError(f"no case {chosen!r}; cases: {', '.join(map(str, cases))}")
+            raise ScenarioError(f"no case {chosen!r}; cases: {name_list(cases)}")
         ct = TableReader(f"[cases.{chosen}]", cases[chosen])
         case_traj = ct.table("trajectory", required=trajectory is None)
         paper_q0 = ct.vector("paper_q0", joints, required=False, limit=MAX_ANGLE)

@@ -14,7 +14,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from cooppin.errors import ScenarioError
+from cooppin.errors import ScenarioError, name_list
 
 
 def flatten(table: Mapping, prefix: str = "") -> dict[str, Any]:
@@ -45,7 +45,7 @@ def _children(node: Any, part: str, key: str, create: bool) -> list[tuple[Any, A
         if part == "*":
             return [(node, k) for k in node]
         if part not in node and not create:
-            known = ", ".join(map(str, node)) or "none"
+            known = name_list(node) or "none"
             raise ScenarioError(f"{key}: no key {part!r} here; known: {known}")
         return [(node, part)]
     raise ScenarioError(f"{key}: {part!r} goes below a value, not a table")
@@ -108,5 +108,5 @@ def apply_overrides(scenario, overrides: Mapping[str, Any], where: str = "overri
     try:
         return scenario_from_dict(raw, source=scenario.source)
     except ScenarioError as exc:
-        keys = ", ".join(map(str, overrides))
+        keys = name_list(overrides)
         raise ScenarioError(f"{where} ({keys}): {exc}") from None

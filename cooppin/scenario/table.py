@@ -16,7 +16,7 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from cooppin.errors import ScenarioError
+from cooppin.errors import ScenarioError, name_list
 
 
 def is_number(value: Any) -> bool:
@@ -57,7 +57,7 @@ class TableReader:
         if known is not None:
             unknown = sorted(set(map(str, self.data)) - set(self.known))
             if unknown:
-                raise ScenarioError(f"{where}: unknown key(s) {', '.join(unknown)}; "
+                raise ScenarioError(f"{where}: unknown key(s) {name_list(unknown)}; "
                                     f"known keys: {', '.join(self.known)}")
 
     def __contains__(self, key: object) -> bool:
@@ -151,5 +151,5 @@ class TableReader:
         """
         unknown = [k for k in self.data if k not in self.known]
         if unknown:
-            raise ScenarioError(f"{self.where}: unknown key(s) {', '.join(sorted(map(str, unknown)))}; "
+            raise ScenarioError(f"{self.where}: unknown key(s) {name_list(sorted(map(str, unknown)))}; "
                                 f"known keys: {', '.join(self.known)}")

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cooppin.errors import ScenarioError
+from cooppin.errors import ScenarioError, name_list
 
 
 class Trajectory(ABC):
@@ -257,7 +257,7 @@ def build_from_table(what: str, kind, spec: dict, builders: Mapping) -> object:
     except (TypeError, ValueError) as exc:
         raise ScenarioError(f"{what} {kind!r}: {exc}") from None
     if spec:
-        raise ScenarioError(f"{what} {kind!r} has unknown parameters: {', '.join(sorted(spec))}")
+        raise ScenarioError(f"{what} {kind!r} has unknown parameters: {name_list(sorted(spec))}")
     return built
 
 

@@ -171,3 +171,71 @@ def test_replay_refuses_a_damaged_record_in_one_line(record_copy, tmp_path, name
     page = tmp_path / "page.html"
     refused(cli("simulate", "--replay", record_copy, "--html", page, cwd=tmp_path), needle)
     assert not page.exists()
+
+
+# ------------------------------------------------------------------ one strict reader for every command
+def _urdf_outside(rec):
+    _edit_summary(["system", "arms", 0, "urdf"], "../../../etc/hostname")(rec)
+
+
+def _urdf_edited(rec):
+    copy = rec / _summary(rec)["system"]["arms"][0]["urdf"]
+    copy.write_text(copy.read_text() + "<!-- edited -->\n")
+
+
+def _urdf_symlinked(rec):
+    """The copy replaced by a symbolic link to a file of the same content outside the record."""
+    copy = rec / _summary(rec)["system"]["arms"][0]["urdf"]
+    outside = rec.parent / "elsewhere.urdf"
+    outside.write_bytes(copy.read_bytes())
+    copy.unlink()
+    copy.symlink_to(outside)
+
+
+def _robot_outside(rec):
+    _edit_summary(["scenario", "arms", 1, "robot"], "/etc/hostname.urdf")(rec)
+
+
+COPIES = [
+    ("urdf-outside", _urdf_outside, "not a plain relative name inside the record"),
+    ("urdf-edited", _urdf_edited, "differs from the URDF the run used (sha256 mismatch"),
+    ("urdf-symlink", _urdf_symlinked, "is a symbolic link"),
+    ("robot-outside", _robot_outside, "not a plain relative name inside the record"),
+]
+READERS = [
+    ("compare", lambda rec, tmp: ("compare", rec)),
+    ("replay-html", lambda rec, tmp: ("simulate", "--replay", rec, "--html", tmp / "page.html")),
+    ("check-record", lambda rec, tmp: ("check-record", rec)),
+    ("plot", lambda rec, tmp: ("plot", rec, "--out", tmp / "figures")),
+]
+
+
+#: check-record refused an outside name and an edited copy before (CHECK_RECORD, the test above it)
+CASES = [pytest.param(c, r, id=f"{c[0]}-{r[0]}") for c in COPIES for r in READERS
+         if not (r[0] == "check-record" and c[0] in ("urdf-outside", "urdf-edited"))]
+
+
+@pytest.mark.parametrize("copy, reader", CASES)
+def test_every_reader_refuses_a_urdf_that_is_not_the_records_own(record_copy, tmp_path, copy, reader):
+    """One reader (load_record) for every command: the copy is checked the same way by each."""
+    from .conftest import snapshot
+
+    _, damage, needle = copy
+    damage(record_copy)
+    before = snapshot(record_copy)
+    out = tmp_path / "out"
+    out.mkdir()
+    refused(cli(*reader[1](record_copy, out), cwd=tmp_path), needle)
+    assert snapshot(record_copy) == before and list(out.iterdir()) == []
+
+
+def test_a_symlinked_summary_is_refused(record_copy, tmp_path):
+    real = tmp_path / "summary-elsewhere.json"
+    (record_copy / "summary.json").rename(real)
+    (record_copy / "summary.json").symlink_to(real)
+    refused(cli("compare", record_copy, cwd=tmp_path), "summary.json is a symbolic link")
+
+
+@pytest.mark.parametrize("every", ["0", "-3"])
+def test_check_record_every_must_be_a_positive_count(record_copy, every):
+    refused(cli("check-record", record_copy, "--every", every, cwd=record_copy.parent), "--every", repr(every))

@@ -112,3 +112,23 @@ def test_every_shipped_urdf_passes_the_new_checks():
 ], ids=["folder", "device", "empty"])
 def test_what_is_not_a_urdf_file(tmp_path, make, needle):
     refused(cli("describe", make(tmp_path), cwd=tmp_path), needle)
+
+
+def test_a_urdf_with_thousands_of_tips_gives_a_bounded_line(tmp_path):
+    """No end effector named and 3,000 tips: the count and the first few names, not 3,000 names."""
+    links = "".join(f'<link name="tip_{i}"/><joint name="j{i}" type="fixed"><parent link="root"/>'
+                    f'<child link="tip_{i}"/></joint>' for i in range(3_000))
+    path = tmp_path / "many.urdf"
+    path.write_text(f'<robot name="many"><link name="root"/>{links}</robot>')
+    line = refused(cli("describe", path, cwd=tmp_path), "has 3000 tips (tip_0, tip_1,", "(3000 in all)",
+                   "name one (--frame NAME)")
+    assert len(line) < 400, len(line)
+
+
+def test_thousands_of_unknown_keys_give_a_bounded_line(tmp_path):
+    from .conftest import write_scenario
+
+    path = write_scenario(tmp_path, {f"payload.{'x' * 200}{i}": 1.0 for i in range(5_000)})
+    line = refused(cli("simulate", "--scenario", path, "--quiet", cwd=tmp_path), "unknown key(s)",
+                   "(5000 in all)")
+    assert len(line) < 1500, len(line)
