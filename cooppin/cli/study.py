@@ -33,26 +33,35 @@ def add_sweep_arguments(p: ArgumentParser) -> None:
     p.add_argument("--keep-records", action="store_true", help="keep each point's run record under DIR/runs/<id>/")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-report", action="store_true", help="do not write the report at the end")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the study.json of another study in DIR (its rows stay in the table; those of "
+                        "the same runs are reused)")
+
+
+def _stopped(result) -> int:
+    """After Ctrl-C (exit 130) or SIGTERM (exit 143): one line saying the finished rows are kept."""
+    import sys
+
+    from cooppin.errors import Terminated
+
+    how, code = ("terminated", Terminated.exit_code) if result.terminated else ("interrupted", 130)
+    print(f"cooppin: {how}; finished rows are kept, rerun the same command to resume", file=sys.stderr)
+    return code
 
 
 def sweep_command(args) -> int:
-    """Run or resume a study; print what was run and where the results are. Exit 130 after Ctrl-C."""
-    import sys
-
+    """Run or resume a study; print what was run and where the results are. Exit 130 after Ctrl-C, 143 after SIGTERM."""
     from cooppin.study.execute import run_study
 
     result = run_study(args.spec, args.out, workers=args.workers, scheduler=args.scheduler, limit=args.limit,
                        keep_records=args.keep_records, progress=False if args.no_progress else None,
-                       report=not args.no_report)
+                       report=not args.no_report, overwrite=args.overwrite)
     print(f"{result.points} points: {result.ran} run now, {result.skipped} already done, "
           f"{result.failed} failed; {result.wall_s:.1f} s")
     print(f"results: {result.folder / 'results.parquet'}")
     if result.report is not None:
         print(f"report: {result.report}")
-    if result.interrupted:
-        print("cooppin: interrupted; finished rows are kept, rerun the same command to resume", file=sys.stderr)
-        return 130
-    return 0
+    return _stopped(result) if result.interrupted else 0
 
 
 def add_sweep_report_arguments(p: ArgumentParser) -> None:
@@ -66,11 +75,13 @@ def add_sweep_report_arguments(p: ArgumentParser) -> None:
 
 
 def sweep_report_command(args) -> int:
-    """Write DIR/report.md and DIR/figures/*.png; print the report's path."""
+    """Write DIR/report.md and DIR/figures/*.png, under the folder's lock; print the report's path."""
+    from cooppin.study.folder import study_lock
     from cooppin.study.report import write_report
 
-    print(write_report(args.folder, threshold=args.rms_threshold, fail_share=args.fail_share,
-                       figures=not args.no_figures))
+    with study_lock(args.folder):
+        print(write_report(args.folder, threshold=args.rms_threshold, fail_share=args.fail_share,
+                           figures=not args.no_figures))
     return 0
 
 
@@ -133,24 +144,22 @@ def add_study_arguments(p: ArgumentParser) -> None:
                    help="only the first K points of each sub-study (the fastest rates come first)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.add_argument("--no-figure", action="store_true", help="do not draw rate.png")
+    p.add_argument("--overwrite", action="store_true", help="replace the study.json of other sub-studies in DIR")
 
 
 def study_command(args) -> int:
     """Run or resume a study; print where each controller goes unstable and where the outputs are."""
-    import sys
-
     from cooppin.study.rate import rate_study
 
     result = rate_study(args.out, spec=args.spec, cases=args.cases, controllers=args.controllers, rates=args.rates,
                         noise=args.noise, duration=args.duration, limit=args.limit, workers=args.workers,
                         scheduler=args.scheduler, progress=False if args.no_progress else None,
-                        figure=not args.no_figure)
+                        figure=not args.no_figure, overwrite=args.overwrite)
     ran = sum(r.ran for r in result.studies.values())
     skipped = sum(r.skipped for r in result.studies.values())
     print(f"{ran + skipped} points: {ran} run now, {skipped} already done; {result.wall_s:.1f} s")
     if result.interrupted:
-        print("cooppin: interrupted; finished rows are kept, rerun the same command to resume", file=sys.stderr)
-        return 130
+        return _stopped(result)
 
     def hz(v: float | None) -> str:
         return "-" if v is None else f"{v:.4g}"

@@ -88,11 +88,22 @@ def _load_file(path: Path, spec: str):
     sys.modules[name] = module
     try:
         module_spec.loader.exec_module(module)
-    except Exception as exc:  # the user's file: any failure is reported in one line
+    except Exception as exc:  # the user's file: any failure is reported in one line, at its line
         sys.modules.pop(name, None)
-        raise OptionError(f"controller {spec}: importing {path} failed: {type(exc).__name__}: {exc}") from None
+        raise OptionError(f"controller {spec}: importing {path} failed{_line_in(exc, resolved)}: "
+                          f"{type(exc).__name__}: {exc}") from None
     _from_files[key] = module
     return module
+
+
+def _line_in(exc: BaseException, file: Path) -> str:
+    """`` at line N`` of the innermost frame of ``exc`` in ``file`` (the user's own line), or ``""``."""
+    import traceback
+
+    lines = [f.lineno for f in traceback.extract_tb(exc.__traceback__) if Path(f.filename) == file]
+    if isinstance(exc, SyntaxError) and exc.filename and Path(exc.filename) == file:
+        lines.append(exc.lineno)
+    return f" at line {lines[-1]}" if lines and lines[-1] else ""
 
 
 def _from_target(target: str, spec: str) -> type[Controller]:

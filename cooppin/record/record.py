@@ -129,12 +129,12 @@ def _write_error(out: Path, exc: OSError) -> InputError:
 
 
 @contextlib.contextmanager
-def record_lock(directory: str | Path) -> Iterator[Path]:
+def record_lock(directory: str | Path, busy: str | None = None) -> Iterator[Path]:
     """Hold the lock of the record folder ``directory`` (a lock file beside it), or refuse at once.
 
     Two runs writing one record folder would mix their files; the second is refused with one
-    line while the first holds the lock. The lock is released when the process ends, however
-    it ends. Re-entrant within a process.
+    line (``busy``, or one naming a run record) while the first holds the lock. The lock is
+    released when the process ends, however it ends. Re-entrant within a process.
     """
     out = Path(directory)
     if not out.name or out.name in (".", ".."):
@@ -162,8 +162,8 @@ def record_lock(directory: str | Path) -> Iterator[Path]:
                 except OSError:
                     os.close(fd)
                     fd = -1
-                    raise InputError(f"{out}: another cooppin run is writing this record folder now; wait for "
-                                     "it to finish, or choose another --out") from None
+                    raise InputError(busy or f"{out}: another cooppin run is writing this record folder now; "
+                                     "wait for it to finish, or choose another --out") from None
             try:  # the lock file may have been removed by its last holder after we opened it: retry
                 same = os.path.samestat(os.fstat(fd), os.stat(lock))
             except FileNotFoundError:

@@ -16,8 +16,9 @@
 """
 
 from cooppin.study.design import Point, build_points, draw_samples
-from cooppin.study.execute import StudyResult, read_study, run_study
+from cooppin.study.execute import StudyResult, run_study
 from cooppin.study.factors import Factor
+from cooppin.study.folder import read_study, study_lock
 from cooppin.study.rate import RateStudyResult, rate_study
 from cooppin.study.report import write_report
 from cooppin.study.spec import StudySpec, load_spec
@@ -39,6 +40,7 @@ __all__ = [
     "read_study",
     "run_point",
     "run_study",
+    "study_lock",
     "study_table",
     "write_report",
 ]

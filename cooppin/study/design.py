@@ -41,6 +41,8 @@ from cooppin.study.spec import StudySpec
 
 #: Hex digits of a point id.
 ID_LENGTH = 16
+#: The most points a study may have (its ``study.json`` lists every one; about 300 bytes each).
+MAX_POINTS = 100_000
 
 
 @dataclass(frozen=True)
@@ -119,8 +121,34 @@ def factor_values(factor: Factor, u: np.ndarray) -> list:
     return [float(v) for v in x]
 
 
+def point_count(spec: StudySpec) -> int:
+    """How many points the study has (samples times controllers), counted without drawing them."""
+    samples = math.prod(len(f.values or ()) for f in spec.factors) if spec.design == "grid" else spec.samples or 0
+    return samples * len(spec.controllers)
+
+
+def check_size(spec: StudySpec) -> None:
+    """Refuse a study of more than :data:`MAX_POINTS` points, before any is drawn (one line).
+
+    Raises:
+        ScenarioError: Naming the spec file, the count and how it arises.
+    """
+    count = point_count(spec)
+    if count > MAX_POINTS:
+        how = (" x ".join(str(len(f.values or ())) for f in spec.factors) if spec.design == "grid"
+               else f"{spec.samples} samples")
+        raise ScenarioError(f"{spec.source}: the study has {count:,} points ({how}, times {len(spec.controllers)} "
+                            f"controller(s)); at most {MAX_POINTS:,} are allowed: split it, or draw samples "
+                            "(lhs, sobol) instead of a full grid")
+
+
 def draw_samples(spec: StudySpec) -> list[tuple]:
-    """Every sample of the study: one tuple of values (in factor order) per draw."""
+    """Every sample of the study: one tuple of values (in factor order) per draw.
+
+    Raises:
+        ScenarioError: The study has more than :data:`MAX_POINTS` points (:func:`check_size`).
+    """
+    check_size(spec)
     factors = spec.factors
     if spec.design == "grid":
         import itertools

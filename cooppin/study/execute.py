@@ -11,29 +11,34 @@ finished one is appended to the results table.
 
 A point that diverges, stops or raises is a row with its status; only a broken
 executor (a dead worker process) ends a study early. Ctrl-C stops new
-submissions, keeps every finished row (the points already running finish and
-are kept too; a second Ctrl-C leaves at once) and returns. A rerun skips the
-points whose ids are in the table.
+submissions, stops the local workers (the points they run are not finished:
+no rows, a rerun runs them; a dask cluster's running points finish and are
+kept, and a second Ctrl-C leaves at once), keeps every finished row and
+returns. SIGTERM (which :func:`cooppin.cli.run` turns into
+:class:`~cooppin.errors.Terminated`) leaves at once the same way. A rerun
+skips the points whose ids are in the table. The study folder is read and
+written through :mod:`cooppin.study.folder`, under its lock.
 """
 
 from __future__ import annotations
 
-import json
 import os
+import signal
 import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import FIRST_COMPLETED, CancelledError, Executor, Future, wait
 from concurrent.futures.process import BrokenProcessPool
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 
-from cooppin.errors import MissingOptionalDependency, OptionError, SimulationError
+from cooppin.errors import InputError, MissingOptionalDependency, OptionError, SimulationError, Terminated
+from cooppin.study.folder import STUDY_FILE, read_study, study_lock, write_study
 from cooppin.study.worker import RUNS_DIR, failed_row, one_line, run_point, worker_init
 
-#: The study description written beside the results.
-STUDY_FILE = "study.json"
+__all__ = ["STUDY_FILE", "StudyResult", "default_workers", "dask_executor", "execute", "local_executor",
+           "read_study", "run_study"]
 
 
 # ---------------------------------------------------------------- executors
@@ -57,10 +62,25 @@ def local_executor(workers: int, scenario: str | None = None, case: str | None =
                                initargs=(scenario, case))
     try:
         yield pool
-    except BaseException:
+    except BaseException as exc:
         pool.shutdown(wait=False, cancel_futures=True)  # leaving on an error or a second Ctrl-C
+        if isinstance(exc, Terminated):
+            stop_workers(pool)
         raise
     pool.shutdown(wait=True, cancel_futures=True)
+
+
+def stop_workers(pool) -> bool:
+    """Kill the worker processes of a local pool; False when ``pool`` has none (a dask executor).
+
+    After Ctrl-C or SIGTERM the points they run are not waited for: they are not finished,
+    so they are not rows, and a rerun runs them. A point whose controller blocks stops too.
+    """
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    for process in processes:
+        with suppress(OSError, ValueError):
+            process.kill()
+    return bool(processes)
 
 
 @contextmanager
@@ -74,6 +94,9 @@ def dask_executor(address: str):
         client = distributed.Client(address, timeout=30)
     except (OSError, TimeoutError, ValueError) as exc:
         raise OptionError(f"--scheduler {address}: cannot connect: {exc}") from None
+    except (Exception, MemoryError) as exc:  # noqa: BLE001 - something answers there, not a dask scheduler
+        raise OptionError(f"--scheduler {address}: what listens there is not a dask scheduler "
+                          f"({type(exc).__name__}{': ' + str(exc) if str(exc) else ''})") from None
     try:
         slots = sum(client.nthreads().values())
         executor = client.get_executor()
@@ -100,6 +123,7 @@ class Progress:
     finished: int = 0
     failed: int = 0
     interrupted: bool = False
+    terminated: bool = False
 
 
 def execute(tasks: Iterable[dict], executor: Executor, on_row: Callable[[dict, dict], None], slots: int,
@@ -118,7 +142,8 @@ def execute(tasks: Iterable[dict], executor: Executor, on_row: Callable[[dict, d
         progress: Show a tqdm bar (None: when stderr is a terminal).
 
     Returns:
-        The counts; ``interrupted`` is True after Ctrl-C.
+        The counts; ``interrupted`` is True after Ctrl-C or SIGTERM, ``terminated`` after SIGTERM
+        (the points still running are then cancelled, not waited for).
 
     Raises:
         SimulationError: The executor broke (a worker process died); the rows so far are kept.
@@ -165,11 +190,14 @@ def execute(tasks: Iterable[dict], executor: Executor, on_row: Callable[[dict, d
                 done, _ = wait(list(running), return_when=FIRST_COMPLETED)
                 for fut in done:
                     collect(fut)
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as exc:
             state.interrupted = True
             for fut in list(running):
                 if fut.cancel():
                     running.pop(fut)
+            state.terminated = isinstance(exc, Terminated)
+            if stop_workers(executor) or state.terminated:  # leave now, even from a controller that blocks
+                return state
             bar.write("interrupted: no new points; waiting for the running ones (Ctrl-C again to leave now)")
             while running:  # a second Ctrl-C propagates: the rows so far are kept by the caller
                 done, _ = wait(list(running), return_when=FIRST_COMPLETED)
@@ -191,7 +219,7 @@ class StudyResult:
         skipped: Already in the table before this call.
         ran: Run by this call.
         failed: Points of the study whose row is not ``ok`` (old and new).
-        interrupted: True after Ctrl-C.
+        interrupted: True after Ctrl-C or SIGTERM.
         wall_s: Wall time of this call [s].
         report: The report written, or None.
     """
@@ -204,29 +232,28 @@ class StudyResult:
     interrupted: bool
     wall_s: float
     report: Path | None = None
+    terminated: bool = False
 
 
-def read_study(folder: str | Path) -> dict:
-    """The ``study.json`` of a study folder."""
-    path = Path(folder) / STUDY_FILE
-    if not path.is_file():
-        raise OptionError(f"{folder}: no {STUDY_FILE} here (not a study folder)")
-    return json.loads(path.read_text())
-
-
-def _write_study(folder: Path, spec, points) -> None:
-    from cooppin import __version__
-
-    data = {"cooppin": __version__, "spec": spec.to_dict(), "spec_text": spec.text,
-            "points": [p.to_dict() for p in points]}
-    tmp = folder / f".{STUDY_FILE}.tmp"
-    tmp.write_text(json.dumps(data, indent=1, default=str))
-    os.replace(tmp, folder / STUDY_FILE)
+@contextmanager
+def _signals_held():
+    """SIGINT and SIGTERM wait while the results are written (they are delivered after)."""
+    held = {signal.SIGINT, signal.SIGTERM}
+    try:
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    except (AttributeError, OSError, ValueError):  # not POSIX
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def run_study(spec, out: str | Path, workers: int | None = None, scheduler: str | None = None,
               executor: Executor | None = None, slots: int | None = None, limit: int | None = None,
-              keep_records: bool = False, progress: bool | None = None, report: bool = True) -> StudyResult:
+              keep_records: bool = False, progress: bool | None = None, report: bool = True,
+              overwrite: bool = False) -> StudyResult:
     """Run (or resume) a study into ``out``: ``out/results.parquet``, ``out/study.json``, ``out/report.md``.
 
     Args:
@@ -241,29 +268,51 @@ def run_study(spec, out: str | Path, workers: int | None = None, scheduler: str 
         keep_records: Keep each point's run record under ``out/runs/<id>/``.
         progress: Show a progress bar (None: when stderr is a terminal).
         report: Write the report when the study is complete up to ``limit``.
+        overwrite: Replace the ``study.json`` of another study in ``out`` (else refused).
 
     The local pool spawns fresh processes, so a script that calls this needs
-    the usual ``if __name__ == "__main__":`` guard around it.
+    the usual ``if __name__ == "__main__":`` guard around it. The folder is
+    locked while the study runs: a second study into it is refused at once.
 
     Raises:
         ScenarioError, OptionError: A bad spec, before anything runs.
+        InputError: The folder holds what cooppin did not write (a ``study.json``
+            that is not one, a results table that is not a folder of parquet parts),
+            or another study (without ``overwrite``), or another sweep holds its lock;
+            before anything runs.
     """
     from cooppin.study.design import build_points, check_points
     from cooppin.study.spec import StudySpec, load_spec
-    from cooppin.study.table import ResultsTable, factor_cell
+    from cooppin.study.table import ResultsTable
 
     start = time.perf_counter()
     spec = spec if isinstance(spec, StudySpec) else load_spec(spec)
     if limit is not None and limit < 0:
         raise OptionError(f"--limit must be >= 0, got {limit}")
-    points = build_points(spec)
-    check_points(spec, points)
-    todo_points = points if limit is None else points[:limit]
     folder = Path(out)
-    folder.mkdir(parents=True, exist_ok=True)
-    _write_study(folder, spec, points)
+    if folder.is_symlink() or (folder.exists() and not folder.is_dir()):
+        raise InputError(f"{folder}: exists and is not a study folder")
+    with study_lock(folder):
+        factors = [(f.name, f.numeric) for f in spec.factors]
+        table = ResultsTable(folder, factors)
+        table.rows()  # every part readable, before anything is built or written
+        if (folder / STUDY_FILE).exists() or (folder / STUDY_FILE).is_symlink():
+            read_study(folder)
+        points = build_points(spec)
+        check_points(spec, points)
+        folder.mkdir(parents=True, exist_ok=True)
+        write_study(folder, spec, points, overwrite=overwrite)
+        return _run(spec, points, folder, table, start, workers, scheduler, executor, slots, limit, keep_records,
+                    progress, report)
+
+
+def _run(spec, points, folder: Path, table, start: float, workers, scheduler, executor, slots, limit,
+         keep_records, progress, report) -> StudyResult:
+    """:func:`run_study` once its folder is locked, checked and its ``study.json`` written."""
+    from cooppin.study.table import factor_cell
+
     factors = [(f.name, f.numeric) for f in spec.factors]
-    table = ResultsTable(folder, factors)
+    todo_points = points if limit is None else points[:limit]
     table.compact()
     stored = table.rows()
     done = [p for p in todo_points if p.point_id in stored]
@@ -310,12 +359,14 @@ def run_study(spec, out: str | Path, workers: int | None = None, scheduler: str 
             with local_executor(min(n, len(pending)), spec.scenario, spec.case) as ex:
                 state = run(tasks, ex, on_row, slots or n + 2)
     finally:
-        table.flush()
-    table.compact()
+        with _signals_held():
+            table.flush()
+    with _signals_held():
+        table.compact()
     stored = table.rows()
     failed = sum(stored[p.point_id]["status"] != "ok" for p in todo_points if p.point_id in stored)
     result = StudyResult(folder, len(todo_points), len(todo_points) - len(pending), state.finished, failed,
-                         state.interrupted, time.perf_counter() - start)
+                         state.interrupted, time.perf_counter() - start, terminated=state.terminated)
     if report and not state.interrupted:
         from cooppin.study.report import write_report
 

@@ -67,7 +67,8 @@ class RateStudyResult:
         rows: One dict per (case, controller, noise, rate), the columns of ``rate.csv``.
         stability: One dict per (case, controller, noise), the columns of ``rate_stability.csv``.
         studies: The sub-studies run, by folder relative to ``OUT``.
-        interrupted: True after Ctrl-C (nothing written but the finished points).
+        interrupted: True after Ctrl-C or SIGTERM (nothing written but the finished points).
+        terminated: True after SIGTERM.
         wall_s: Wall time of this call [s].
         table, markdown, figure: The files written (None when interrupted; no figure without rows).
     """
@@ -77,6 +78,7 @@ class RateStudyResult:
     stability: list[dict] = field(default_factory=list)
     studies: dict[str, StudyResult] = field(default_factory=dict)
     interrupted: bool = False
+    terminated: bool = False
     wall_s: float = 0.0
     table: Path | None = None
     markdown: Path | None = None
@@ -334,7 +336,7 @@ def rate_study(out: str | Path = "studies/rate", spec: str | Path | StudySpec = 
                rates: Sequence[float] | None = None, noise: Sequence[bool] | None = None,
                duration: float | None = None, limit: int | None = None, workers: int | None = None,
                scheduler: str | None = None, executor: Executor | None = None, progress: bool | None = None,
-               figure: bool = True) -> RateStudyResult:
+               figure: bool = True, overwrite: bool = False) -> RateStudyResult:
     """Run (or resume) the control-rate study into ``out`` and write its table, summary and figure.
 
     Args:
@@ -352,6 +354,7 @@ def rate_study(out: str | Path = "studies/rate", spec: str | Path | StudySpec = 
         executor: Any executor to run on instead.
         progress: Show progress bars (None: when stderr is a terminal).
         figure: Draw ``rate.png``.
+        overwrite: Replace the ``study.json`` of a sub-study run with other options (else refused).
 
     The local pool spawns fresh processes: a script that calls this needs the
     ``if __name__ == "__main__":`` guard.
@@ -384,10 +387,10 @@ def rate_study(out: str | Path = "studies/rate", spec: str | Path | StudySpec = 
         for plan in plans:
             for sub, sub_spec, _ in plan.studies:
                 res = run_study(sub_spec, folder / sub, executor=ex, slots=slots, limit=limit, progress=progress,
-                                report=False)
+                                report=False, overwrite=overwrite)
                 result.studies[sub] = res
                 if res.interrupted:
-                    result.interrupted = True
+                    result.interrupted, result.terminated = True, res.terminated
                     result.wall_s = time.perf_counter() - start
                     return result
     controllers_run = list(spec.controllers)

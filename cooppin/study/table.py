@@ -35,7 +35,8 @@ import uuid
 from pathlib import Path
 from typing import Any
 
-from cooppin.errors import MissingOptionalDependency
+from cooppin.errors import InputError, MissingOptionalDependency, name_list
+from cooppin.study.worker import one_line
 
 try:
     import pyarrow as pa
@@ -123,10 +124,36 @@ class ResultsTable:
         return self.path / name
 
     def parts(self) -> list[Path]:
-        """The part files, oldest first."""
+        """The part files, oldest first.
+
+        Raises:
+            InputError: ``results.parquet`` is not a folder (a plain file, a symbolic link), or a part is
+                not a plain file.
+        """
+        if self.path.is_symlink() or (self.path.exists() and not self.path.is_dir()):
+            raise InputError(f"{self.path}: not the folder of parquet parts a study's results are (move it away "
+                             "to start the table afresh)")
         if not self.path.is_dir():
             return []
-        return sorted(p for p in self.path.glob("*.parquet") if p.is_file())
+        parts = sorted(self.path.glob("*.parquet"))
+        bad = [p.name for p in parts if p.is_symlink() or not p.is_file()]
+        if bad:
+            raise InputError(f"{self.path}: {name_list(bad)} not plain files (a study's parts are written by cooppin)")
+        return parts
+
+    def _read(self, part: Path, columns: list[str] | None = None) -> pa.Table:
+        """One part file, once it is parquet with the identity columns (one line naming it, else)."""
+        try:
+            table = pq.read_table(part, columns=columns)
+        except (pa.ArrowException, OSError) as exc:
+            raise InputError(f"{part}: not a parquet part written by cooppin ({type(exc).__name__}: "
+                             f"{one_line(str(exc))}); move it away to resume without its rows") from None
+        missing = [name for name, _ in BASE_COLUMNS if name not in table.column_names and
+                   (columns is None or name in columns)]
+        if missing:
+            raise InputError(f"{part}: a parquet file without the column(s) {name_list(missing)}: not a part of "
+                             "a study's results")
+        return table
 
     def compact(self) -> None:
         """Merge every part into one file (rows deduplicated by point id, sorted by point)."""
@@ -142,10 +169,14 @@ class ResultsTable:
     # ------------------------------------------------------------ reading
     def read_all(self) -> pa.Table:
         """Every stored row, the last one per point id, sorted by ``point``."""
-        tables = [pq.read_table(p) for p in self.parts()]
+        parts = self.parts()
+        tables = [self._read(p) for p in parts]
         if not tables:
             return self.schema.empty_table()
-        table = pa.concat_tables(tables, promote_options="permissive")
+        try:
+            table = pa.concat_tables(tables, promote_options="permissive")
+        except pa.ArrowException as exc:
+            raise InputError(f"{self.path}: its parts do not make one table ({one_line(str(exc))})") from None
         ids = table.column("point_id").to_pylist()
         last = {pid: i for i, pid in enumerate(ids)}
         if len(last) < len(ids):
@@ -160,7 +191,7 @@ class ResultsTable:
         """Ids of the points that have a row."""
         if not self.parts():
             return set()
-        tables = [pq.read_table(p, columns=["point_id"]) for p in self.parts()]
+        tables = [self._read(p, columns=["point_id"]) for p in self.parts()]
         return {pid for t in tables for pid in t.column("point_id").to_pylist()}
 
 
@@ -172,7 +203,7 @@ def study_table(folder: str | Path) -> pa.Table:
     rows. Points without a row yet are left out; rows of other studies run in
     the same folder are ignored.
     """
-    from cooppin.study.execute import read_study
+    from cooppin.study.folder import read_study
 
     study = read_study(folder)
     factors = [(f["name"], f["numeric"]) for f in study["spec"]["factors"]]

@@ -24,8 +24,13 @@ RUNS_DIR = "runs"
 
 
 def worker_init(scenario: str | None = None, case: str | None = None) -> None:
-    """Process-pool initializer: Ctrl-C is the parent's to handle; import a run's modules, load the base once."""
+    """Process-pool initializer: signals are the parent's to handle; import a run's modules, load the base once.
+
+    A worker ignores SIGINT and SIGTERM (the terminal's Ctrl-C reaches the whole process group):
+    the study decides, and stops its workers itself (:func:`~cooppin.study.execute.stop_workers`).
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     import cooppin.runner  # noqa: F401 - the import is the point (``import cooppin`` alone is lazy)
     from cooppin.sim.integrators import DEFAULT, solver_class
 
