@@ -1,0 +1,20 @@
+"""Class 8, plug-ins: a controller file that fails at import is named with the line that failed."""
+
+from __future__ import annotations
+
+import pytest
+
+from .conftest import cli, refused
+
+HELPER_RAISES = "import numpy\n\n\ndef helper():\n    return 1 / 0\n\n\nVALUE = helper()\n"
+TOP_RAISES = "from cooppin import PIDController\n\nraise RuntimeError('not configured')\n"
+
+
+@pytest.mark.parametrize("text, line, what", [(HELPER_RAISES, 5, "ZeroDivisionError: division by zero"),
+                                              (TOP_RAISES, 3, "RuntimeError: not configured")],
+                         ids=["in-a-function", "at-top-level"])
+def test_a_controller_file_that_raises_at_import_is_named_with_its_line(tmp_path, text, line, what):
+    path = tmp_path / "mine.py"
+    path.write_text(text)
+    proc = cli("simulate", "--controller", f"{path}:Mine", "--duration", "0.05", "--quiet", cwd=tmp_path)
+    refused(proc, f"importing {path} failed at line {line}: {what}")
