@@ -25,6 +25,11 @@ nav:
   - Stability conditions: stability.md
   - Digital control: digital.md
   - Speed: speed.md
+  - Notebooks:
+      - Reproduce the paper: notebooks/reproduce-the-paper.ipynb
+      - Write a controller: notebooks/write-a-controller.ipynb
+      - Bring your own arm: notebooks/bring-an-arm.ipynb
+      - Run a study: notebooks/run-a-study.ipynb
   - API reference: api.md
 
 theme:
@@ -73,6 +78,9 @@ extra_javascript:
 
 plugins:
   - search
+  - mkdocs-jupyter:      # docs/notebooks/*.ipynb, stored without outputs; tests/test_notebooks.py runs them
+      execute: false
+      include_source: true
   - mkdocstrings:
       default_handler: python
       handlers:

@@ -24,7 +24,8 @@ import importlib
 _EXPORTS = {
     "DEFAULT_FPS": "scene", "PAYLOAD_RGB": "scene", "RunScene": "scene", "build_scene": "scene",
     "ArrowScale": "overlays", "Overlays": "overlays",
-    "export_html": "export", "offline_visualizer": "export", "remote_references": "export", "static_html": "export",
+    "export_html": "export", "notebook_html": "export", "offline_visualizer": "export",
+    "remote_references": "export", "static_html": "export",
     "LOOPBACK": "server", "MeshcatServer": "server", "check_port": "server",
     "LiveView": "live", "show_live": "live",
     "check_meshes": "meshes",

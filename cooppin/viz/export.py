@@ -201,6 +201,27 @@ def export_html(source: Record | str | Path, path: str | Path, system: Cooperati
     return out
 
 
+def notebook_html(source: Record | str | Path, height: int = 480, system: CooperativeSystem | None = None,
+                  overlays: Overlays = ALL_OVERLAYS, at_time: float | None = None) -> str:
+    """The animated scene of a run for a notebook cell: :func:`static_html` in an ``<iframe srcdoc>``.
+
+    ``IPython.display.HTML(notebook_html(record))`` shows the meshcat viewer inline in Jupyter,
+    with no server: the page carries the scene and meshcat's viewer.
+
+    Args:
+        source: A run record or its folder.
+        height: Height of the frame [px].
+        system: The run's cooperative system (as for :func:`static_html`).
+        overlays: Which overlays show at first (as for :func:`static_html`).
+        at_time: Open paused at this run time [s] (as for :func:`static_html`).
+    """
+    import html
+
+    page = static_html(source, system, overlays, at_time=at_time)
+    return (f'<iframe srcdoc="{html.escape(page, quote=True)}" style="width: 100%; height: {int(height)}px; '
+            'border: 0" sandbox="allow-scripts"></iframe>')
+
+
 def _urls(text: str) -> list[str]:
     """Every ``scheme://...`` address in a text whose scheme is one of :data:`_FETCH_SCHEMES`."""
     found = []
