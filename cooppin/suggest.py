@@ -10,6 +10,8 @@ from __future__ import annotations
 import difflib
 from collections.abc import Iterable
 
+from cooppin.errors import name_list
+
 #: How close a known name must be to be suggested (difflib's ratio, 0 to 1).
 CUTOFF = 0.6
 
@@ -39,4 +41,4 @@ def suggestions(words: Iterable[object], choices: Iterable[object]) -> str:
     names = list(choices)
     pairs = [(str(w), closest(w, names)) for w in words]
     found = [f"{w!r} -> {m!r}" if len(pairs) > 1 else repr(m) for w, m in pairs if m is not None]
-    return f" (did you mean {', '.join(found)}?)" if found else ""
+    return f" (did you mean {name_list(found)}?)" if found else ""  # bounded: thousands of typos stay one line
