@@ -13,7 +13,19 @@ Designs (:data:`~cooppin.study.spec.DESIGNS`):
   (``scipy.stats.qmc.LatinHypercube``, scrambled ``Sobol``, or uniform
   numbers from ``numpy.random.default_rng(seed)``), each coordinate mapped
   through its factor's distribution (inverse CDF), or onto its ``values``
-  list (equal shares) when the factor is discrete.
+  list (equal shares) when the factor is discrete;
+- ``saltelli``: Saltelli's scheme for Sobol' indices (``SALib.sample.sobol``
+  without second-order terms): ``samples`` base rows give ``samples * (d + 2)``
+  unit points, mapped the same way, in the order SALib's estimator reads them;
+- one-at-a-time curves (``oat = K``, or ``design = "oat"`` alone), after the
+  design's samples: the nominal run (no factor set), then each factor alone at
+  its :func:`oat_levels` (a level equal to the nominal value is the nominal run).
+  Their points have ``part = "oat"`` and name the factor they vary. One more
+  point per controller, ``part = "reference"``, runs the nominal point with the
+  integrator's tolerances at :data:`REFERENCE_TOLERANCES`: the difference is
+  the integration error of a run, the noise below which no one-at-a-time effect
+  is measurable (left out when the spec sets ``rtol``, ``atol`` or ``step``,
+  which would override it).
 
 A point's id is the first 16 hex digits of the sha256 of the canonical JSON
 of its fully resolved run: the base scenario with every override applied and
@@ -41,6 +53,9 @@ from cooppin.study.spec import StudySpec
 
 #: Hex digits of a point id.
 ID_LENGTH = 16
+#: Integrator tolerances of the reference run of one-at-a-time curves: 100 and 1000 times tighter
+#: than the default CVODE's (3e-8, 1e-9), 100 times tighter than the CNN's (1e-8, 1e-10).
+REFERENCE_TOLERANCES = {"integrator.rtol": 1e-10, "integrator.atol": 1e-12}
 
 
 @dataclass(frozen=True)
@@ -55,6 +70,9 @@ class Point:
         overrides: Dotted keys set for the controllers and the plant (``RunOptions.overrides``).
         truth: Dotted keys set for the plant only (``RunOptions.truth``).
         point_id: Hash of the resolved run (see the module docstring).
+        part: ``"design"`` (a draw of the design), ``"oat"`` (a one-at-a-time point) or
+            ``"reference"`` (the nominal run at tight tolerances).
+        oat_factor: The factor a one-at-a-time point varies (None: the nominal run, or a design point).
     """
 
     index: int
@@ -64,6 +82,8 @@ class Point:
     overrides: dict
     truth: dict
     point_id: str
+    part: str = "design"
+    oat_factor: str | None = None
 
     def to_dict(self) -> dict:
         """JSON-ready."""
@@ -85,6 +105,31 @@ def unit_samples(design: str, n: int, d: int, seed: int) -> np.ndarray:
             warnings.simplefilter("ignore", UserWarning)
             return qmc.Sobol(d, scramble=True, rng=np.random.default_rng(seed)).random(n)
     raise OptionError(f"design {design!r} draws no unit samples")
+
+
+def saltelli_unit_samples(n: int, d: int, seed: int) -> np.ndarray:
+    """Saltelli's scheme on [0, 1)^d for first-order and total Sobol' indices: ``n * (d + 2)`` rows.
+
+    Rows come in blocks of ``d + 2``: A, then A with column j from B (j = 1..d), then B
+    (``SALib.sample.sobol.sample`` with ``calc_second_order=False``, scrambled with ``seed``).
+    """
+    from SALib.sample import sobol as salib_sobol
+
+    problem = {"num_vars": d, "names": [f"x{j}" for j in range(d)], "bounds": [[0.0, 1.0]] * d}
+    return salib_sobol.sample(problem, n, calc_second_order=False, scramble=True, seed=seed)
+
+
+def oat_levels(factor: Factor, k: int) -> list:
+    """The levels of ``factor`` on its one-at-a-time curve: its grid ``values``, else ``k`` steps of its range.
+
+    Uniform and log-uniform factors get ``k`` equal steps from ``low`` to ``high`` (equal
+    ratios for log-uniform); a normal one the midpoints of ``k`` equal shares of its
+    (truncated) distribution.
+    """
+    if factor.values is not None:
+        return list(factor.values)
+    u = np.linspace(0.0, 1.0, k) if factor.distribution != "normal" else (np.arange(k) + 0.5) / k
+    return factor_values(factor, u)
 
 
 def _ndtri(u: np.ndarray) -> np.ndarray:
@@ -120,16 +165,44 @@ def factor_values(factor: Factor, u: np.ndarray) -> list:
 
 
 def draw_samples(spec: StudySpec) -> list[tuple]:
-    """Every sample of the study: one tuple of values (in factor order) per draw."""
+    """Every sample of the study's design: one tuple of values (in factor order) per draw.
+
+    The one-at-a-time samples are :func:`oat_samples`'.
+    """
     factors = spec.factors
+    if spec.design == "oat":
+        return []
     if spec.design == "grid":
         import itertools
 
         return [tuple(combo) for combo in itertools.product(*(f.values or () for f in factors))]
     assert spec.samples is not None  # drawn designs require samples
+    if spec.design == "saltelli":
+        u = saltelli_unit_samples(spec.samples, len(factors), spec.seed)
+        columns = [factor_values(f, u[:, j]) for j, f in enumerate(factors)]
+        return [tuple(col[i] for col in columns) for i in range(u.shape[0])]
     u = unit_samples(spec.design, spec.samples, len(factors), spec.seed)
     columns = [factor_values(f, u[:, j]) for j, f in enumerate(factors)]
     return [tuple(col[i] for col in columns) for i in range(spec.samples)]
+
+
+def oat_samples(spec: StudySpec) -> list[tuple[int | None, Any]]:
+    """The one-at-a-time samples: (None, None) for the nominal run, then (factor index, level) per level.
+
+    A level equal to the factor's nominal value (to 1e-12 relative) is the nominal run, so it is
+    left out. Empty when the spec asks for no curves (``oat`` unset).
+    """
+    if spec.oat is None:
+        return []
+    out: list[tuple[int | None, Any]] = [(None, None)]
+    for j, f in enumerate(spec.factors):
+        nominal = f.nominal_value()
+        for level in oat_levels(f, spec.oat):
+            if nominal is not None and isinstance(level, (int, float)) and math.isclose(level, nominal,
+                                                                                       rel_tol=1e-12):
+                continue
+            out.append((j, level))
+    return out
 
 
 def canonical_json(obj: Any) -> str:
@@ -180,19 +253,41 @@ def build_points(spec: StudySpec) -> list[Point]:
     base = base_scenario(spec.scenario, spec.case)
     settings = spec.run_settings()
     points: list[Point] = []
-    for sample, values in enumerate(draw_samples(spec)):
-        overrides, truth = sample_options(spec, values)
+
+    def add(sample: int, values: tuple, sets: StudySpec, set_values: tuple, oat_factor: str | None = None,
+            part: str = "oat") -> None:
+        """Points of one sample; ``sets`` and ``set_values``: the factors it sets (all, one, or none)."""
+        overrides, truth = sample_options(sets, set_values)
         try:
             scenario = resolve(base, overrides, truth, where=str(spec.source))
             if scenario.truth:
                 scenario.plant_scenario()
         except ScenarioError:
-            raise _culprit(spec, base, values, sample) from None
+            raise _culprit(sets, base, set_values, sample) from None
         raw = scenario_to_dict(scenario)
         named = {f.name: v for f, v in zip(spec.factors, values)}
         for controller in spec.controllers:
             points.append(Point(len(points), sample, controller, named, overrides, truth,
-                                run_id(raw, controller, settings)))
+                                run_id(raw, controller, settings), "design" if sets is spec else part,
+                                oat_factor))
+
+    design = draw_samples(spec)
+    for sample, values in enumerate(design):
+        add(sample, values, spec, values)
+    nominal = tuple(f.nominal_value() for f in spec.factors)
+    sample = len(design)
+    for j, level in oat_samples(spec):
+        if j is None:
+            add(sample, nominal, dataclasses.replace(spec, factors=()), ())
+            if spec.rtol is None and spec.atol is None and spec.step is None:
+                sample += 1
+                tight = dataclasses.replace(spec, factors=(), overrides={**spec.overrides, **REFERENCE_TOLERANCES})
+                add(sample, nominal, tight, (), part="reference")
+        else:
+            values = tuple(level if i == j else v for i, v in enumerate(nominal))
+            add(sample, values, dataclasses.replace(spec, factors=(spec.factors[j],)), (level,),
+                spec.factors[j].name)
+        sample += 1
     return points
 
 

@@ -26,7 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from cooppin.study.table import METRICS, study_table
+from cooppin.study.rows import StudyRows
+from cooppin.study.table import METRICS
 
 #: Units of the metrics (ISE & co. are in the task error's units: m and rad mixed for a planar pose).
 UNITS = {"ISE": "m^2 s", "IAE": "m s", "ITAE": "m s^2", "rms_error": "m", "peak_tau": "N m",
@@ -45,33 +46,6 @@ def _fmt(x: float | None) -> str:
     if math.isinf(x):
         return "failed"
     return f"{x:.4g}"
-
-
-class _Data:
-    """The study's rows as numpy columns."""
-
-    def __init__(self, folder: Path):
-        from cooppin.study.execute import read_study
-
-        self.study = read_study(folder)
-        self.spec = self.study["spec"]
-        table = study_table(folder)
-        self.columns = {name: table.column(name).to_numpy(zero_copy_only=False) for name in table.column_names}
-        self.n = table.num_rows
-        self.factors = self.spec["factors"]
-        self.controllers = [c for c in self.spec["controllers"] if np.any(self.columns["controller"] == c)]
-        self.ok = self.columns["status"] == "ok" if self.n else np.zeros(0, bool)
-
-    def rows(self, controller: str) -> np.ndarray:
-        return self.columns["controller"] == controller
-
-    def metric(self, name: str, failed_as_inf: bool = False) -> np.ndarray:
-        x = np.asarray(self.columns[name], dtype=float)
-        return np.where(self.ok, x, np.inf) if failed_as_inf else x
-
-    def factor(self, f: dict) -> np.ndarray | None:
-        """The factor's values as floats (None for a non-numeric factor)."""
-        return np.asarray(self.columns[f["name"]], dtype=float) if f["numeric"] else None
 
 
 def _bins(x: np.ndarray, f: dict) -> list[tuple[float, float]]:
@@ -94,7 +68,7 @@ def _label(lo: float, hi: float) -> str:
     return _fmt(lo) if lo == hi else f"{_fmt(lo)}-{_fmt(hi)}"
 
 
-def bin_table(data: _Data, f: dict, controller: str) -> list[dict]:
+def bin_table(data: StudyRows, f: dict, controller: str) -> list[dict]:
     """Per bin of factor ``f``: the range, runs, median RMS error (failures infinite) and failure share."""
     x = data.factor(f)
     assert x is not None  # only numeric factors are binned
@@ -147,7 +121,7 @@ def _where(hit: dict | None, side: str, nominal_bin: dict) -> str:
 
 
 # ---------------------------------------------------------------- markdown
-def _markdown(data: _Data, threshold: float, fail_share: float, figures: list[Path], folder: Path) -> str:
+def _markdown(data: StudyRows, threshold: float, fail_share: float, figures: list[Path], folder: Path) -> str:
     spec = data.spec
     points = len(data.study["points"])
     lines = [f"# Study `{spec['name']}`", ""]
@@ -241,7 +215,7 @@ def _colour(controller: str, k: int) -> str:
     return COLOURS.get(controller, f"C{k + 3}")
 
 
-def factor_figure(data: _Data, f: dict, path: Path) -> Path:
+def factor_figure(data: StudyRows, f: dict, path: Path) -> Path:
     """Each metric against factor ``f``: points, failures as crosses along the top, and the binned median."""
     from cooppin.viz.figures import save_figure
 
@@ -288,7 +262,7 @@ def factor_figure(data: _Data, f: dict, path: Path) -> Path:
     return save_figure(fig, path)
 
 
-def cdf_figure(data: _Data, path: Path) -> Path:
+def cdf_figure(data: StudyRows, path: Path) -> Path:
     """The CDF of each metric per controller (failed runs infinite)."""
     from cooppin.viz.figures import save_figure
 
@@ -310,7 +284,7 @@ def cdf_figure(data: _Data, path: Path) -> Path:
     return save_figure(fig, path)
 
 
-def heatmap_figure(data: _Data, name: str, path: Path) -> Path:
+def heatmap_figure(data: StudyRows, name: str, path: Path) -> Path:
     """Median ``name`` over a two-factor grid, one panel per controller (failed cells marked)."""
     from cooppin.viz.figures import save_figure
 
@@ -361,7 +335,7 @@ def write_report(folder: str | Path, threshold: float = 0.01, fail_share: float 
         figures: Draw the PNG figures.
     """
     folder = Path(folder)
-    data = _Data(folder)
+    data = StudyRows(folder)
     paths: list[Path] = []
     if figures and data.n:
         from cooppin.viz.figures import require_matplotlib

@@ -9,8 +9,9 @@ points are drawn, and any number of ``[[vary]]`` tables, the factors::
     controllers = ["pid", "npid"]
     plant = "full"
     duration = 6.0                # [s] simulated per point
-    design = "lhs"                # grid | lhs | sobol | random
-    samples = 100                 # draws of the factors (not with design = "grid")
+    design = "lhs"                # grid | lhs | sobol | random | saltelli | oat
+    samples = 100                 # draws of the factors (not with design = "grid" or "oat")
+    oat = 9                       # also run one-at-a-time curves: each factor at 9 levels, the others nominal
     seed = 1
     diverge_error = 1.0           # [m, rad] max ||e_o|| above which a finished run is "diverged"
 
@@ -22,6 +23,14 @@ points are drawn, and any number of ``[[vary]]`` tables, the factors::
     low = 0.5
     high = 250.0
     target = "plant"              # plant: the plant only (RunOptions.truth); both: controllers' model too
+
+``design = "saltelli"`` draws Saltelli's scheme for Sobol' indices
+(``SALib.sample.sobol``, no second-order terms): ``samples`` (a power of 2)
+base draws become ``samples * (factors + 2)`` points, in the order its
+estimator needs. ``oat = K`` adds one-at-a-time points after the design's:
+each factor at ``K`` levels across its range (its grid ``values``, or equal
+steps of its distribution's CDF) with every other factor nominal, plus the
+nominal run itself; ``design = "oat"`` runs those alone (``oat`` default 9).
 
 A grid factor gives ``values = [...]`` instead of a distribution. Optional in
 ``[study]``: ``name``, ``description``, ``log_rate`` [Hz], ``integrator``,
@@ -49,10 +58,12 @@ from cooppin.scenario.table import TableReader
 from cooppin.study.factors import Factor, read_factor
 
 #: Ways to draw the points (:mod:`cooppin.study.design`).
-DESIGNS = ("grid", "lhs", "sobol", "random")
+DESIGNS = ("grid", "lhs", "sobol", "random", "saltelli", "oat")
+#: Levels per factor of one-at-a-time curves when ``design = "oat"`` does not say.
+OAT_LEVELS = 9
 
 _STUDY_KEYS = ("name", "description", "scenario", "case", "controllers", "plant", "duration", "design", "samples",
-               "seed", "diverge_error", "log_rate", "integrator", "rtol", "atol", "step", "overrides", "truth")
+               "seed", "oat", "diverge_error", "log_rate", "integrator", "rtol", "atol", "step", "overrides", "truth")
 
 
 @dataclass(frozen=True)
@@ -68,8 +79,9 @@ class StudySpec:
         controllers: Controller names, each run at every sample.
         plant: ``"full"`` or ``"reduced"``.
         duration: Simulated time per point [s].
-        design: ``grid``, ``lhs``, ``sobol`` or ``random``.
-        samples: Draws of the factors (None for a grid: every combination).
+        design: ``grid``, ``lhs``, ``sobol``, ``random``, ``saltelli`` or ``oat``.
+        samples: Draws of the factors (None for a grid, every combination, and for ``oat``);
+            for ``saltelli`` the base draws (each gives ``factors + 2`` points).
         seed: Seed of the draws.
         diverge_error: A finished run whose max ||e_o|| exceeds this [m, rad] is ``"diverged"``.
         log_rate: Samples per second [Hz] (None: the scenario's).
@@ -77,6 +89,7 @@ class StudySpec:
         overrides, truth: Dotted keys applied to every point (both / plant only).
         factors: The ``[[vary]]`` tables.
         text: The spec file's text.
+        oat: Levels per factor of the one-at-a-time curves (None: none).
     """
 
     source: Path
@@ -100,6 +113,7 @@ class StudySpec:
     truth: dict
     factors: tuple[Factor, ...]
     text: str = ""
+    oat: int | None = None
 
     def run_settings(self) -> dict:
         """The run options every point shares (JSON-ready; part of each point's id)."""
@@ -111,7 +125,8 @@ class StudySpec:
         """A JSON-ready description (for ``study.json``)."""
         return {"source": str(self.source), "name": self.name, "description": self.description,
                 "scenario": self.scenario, "case": self.case, "controllers": list(self.controllers),
-                "design": self.design, "samples": self.samples, "seed": self.seed, **self.run_settings(),
+                "design": self.design, "samples": self.samples, "seed": self.seed, "oat": self.oat,
+                **self.run_settings(),
                 "overrides": self.overrides, "truth": self.truth, "factors": [f.to_dict() for f in self.factors]}
 
 
@@ -192,8 +207,15 @@ def _read(path: Path, raw: dict, text: str) -> StudySpec:
     samples = st.get("samples", int, None)
     if design == "grid" and samples is not None:
         raise ScenarioError("[study].samples: design 'grid' runs every combination of the values; drop samples")
-    if design != "grid" and (samples is None or samples < 1):
+    if design == "oat" and samples is not None:
+        raise ScenarioError("[study].samples: design 'oat' runs oat levels of each factor; drop samples")
+    if design not in ("grid", "oat") and (samples is None or samples < 1):
         raise ScenarioError(f"[study].samples: design {design!r} needs samples >= 1")
+    if design == "saltelli" and samples is not None and samples & (samples - 1):
+        raise ScenarioError(f"[study].samples: design 'saltelli' needs a power of 2 (Sobol' balance), got {samples}")
+    oat = st.get("oat", int, OAT_LEVELS if design == "oat" else None)
+    if oat is not None and oat < 2:
+        raise ScenarioError(f"[study].oat: one-at-a-time curves need at least 2 levels per factor, got {oat}")
     integrator = st.get("integrator", str, None)
     overrides = flatten(st.get("overrides", dict, {}))
     truth = flatten(st.get("truth", dict, {}))
@@ -224,7 +246,7 @@ def _read(path: Path, raw: dict, text: str) -> StudySpec:
         log_rate=st.number("log_rate", None, positive=True), integrator=integrator,
         rtol=st.number("rtol", None, positive=True), atol=st.number("atol", None, positive=True),
         step=st.number("step", None, positive=True), overrides=overrides, truth=truth, factors=tuple(factors),
-        text=text)
+        text=text, oat=oat)
 
 
 def _reserved_columns() -> tuple[str, ...]:

@@ -29,6 +29,7 @@ Columns (units SI):
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 import uuid
@@ -63,9 +64,9 @@ STATUSES = ("ok", "diverged", "stopped", "error")
 
 
 def factor_cell(value: Any, numeric: bool) -> Any:
-    """A factor value as stored: a float for a numeric factor, else JSON text."""
+    """A factor value as stored: a float for a numeric factor, else JSON text (None: NaN, or null)."""
     if numeric:
-        return float(value)
+        return math.nan if value is None else float(value)
     return json.dumps(value, separators=(",", ":"))
 
 
