@@ -12,10 +12,17 @@ failure rate stays at or above the given share (default 25 %). In a Latin
 hypercube every other factor varies too, so these are marginal effects,
 averaged over the others.
 
+These statistics read the design's rows. The global sensitivity indices
+(:mod:`~cooppin.study.sensitivity`, also written to ``DIR/sensitivity.parquet``)
+and the one-at-a-time curves (:mod:`~cooppin.study.oat`) are each factor's
+own effect; their sections are :mod:`~cooppin.study.sensitivity_report`'s.
+
 Figures: each metric against each factor (points, failures as crosses along
-the top, the binned median as a line), a heatmap per metric for a two-factor
-grid, and the CDF of each metric per controller (failed runs count as
-infinite, so a curve tops out at 1 - failure rate).
+the top, the binned median as a line, the one-at-a-time curve as a dashed line
+with diamonds), a heatmap per metric for a two-factor grid, the CDF of each
+metric per controller (failed runs count as infinite, so a curve tops out at
+1 - failure rate), the indices with their intervals and the one-at-a-time
+curves relative to the nominal run.
 """
 
 from __future__ import annotations
@@ -121,7 +128,8 @@ def _where(hit: dict | None, side: str, nominal_bin: dict) -> str:
 
 
 # ---------------------------------------------------------------- markdown
-def _markdown(data: StudyRows, threshold: float, fail_share: float, figures: list[Path], folder: Path) -> str:
+def _markdown(data: StudyRows, threshold: float, fail_share: float, figures: list[Path], folder: Path,
+              sections: list[str]) -> str:
     spec = data.spec
     points = len(data.study["points"])
     lines = [f"# Study `{spec['name']}`", ""]
@@ -130,7 +138,9 @@ def _markdown(data: StudyRows, threshold: float, fail_share: float, figures: lis
     lines += [f"Base: scenario `{Path(spec['scenario']).name}`, case {spec['case']}, plant `{spec['plant']}`, "
               f"{spec['duration']:g} s per run. Design `{spec['design']}`"
               + (f", {spec['samples']} samples, seed {spec['seed']}" if spec["samples"] else "")
-              + f"; controllers {', '.join(spec['controllers'])}. Rows: {data.n} of {points} points. "
+              + (f", one-at-a-time curves at {spec['oat']} levels per factor" if spec.get("oat") else "")
+              + f"; controllers {', '.join(spec['controllers'])}. Rows: {data.n} of {points} points "
+              f"({int(data.design.sum())} of the design). "
               f"A finished run whose max ||e_o|| exceeds {spec['diverge_error']:g} counts as diverged.", ""]
     lines += ["## Factors", "", "| factor | keys | target | mode | drawn |", "| --- | --- | --- | --- | --- |"]
     for f in data.factors:
@@ -188,6 +198,7 @@ def _markdown(data: StudyRows, threshold: float, fail_share: float, figures: lis
                          for t in tables.values()]
                 lines.append(f"| {_label(*key)} | " + " | ".join(cells) + " |")
             lines.append("")
+    lines += sections
     if figures:
         lines += ["## Figures", ""] + [f"![{p.stem}]({p.relative_to(folder).as_posix()})" for p in figures] + [""]
     return "\n".join(lines)
@@ -215,8 +226,12 @@ def _colour(controller: str, k: int) -> str:
     return COLOURS.get(controller, f"C{k + 3}")
 
 
-def factor_figure(data: StudyRows, f: dict, path: Path) -> Path:
-    """Each metric against factor ``f``: points, failures as crosses along the top, and the binned median."""
+def factor_figure(data: StudyRows, f: dict, path: Path, curves: list | None = None) -> Path:
+    """Each metric against factor ``f``: points, failed runs, the binned median and one-at-a-time curves.
+
+    Failed runs are crosses along the top; ``curves`` (:class:`~cooppin.study.oat.OATCurve`) that vary ``f``
+    are dashed lines with diamonds (every other factor nominal).
+    """
     from cooppin.viz.figures import save_figure
 
     x = data.factor(f)
@@ -228,9 +243,12 @@ def factor_figure(data: StudyRows, f: dict, path: Path) -> Path:
             sel = data.rows(c)
             bins = _bins(x[sel], f)
             mids = [math.sqrt(lo * hi) if f["logarithmic"] and lo > 0 else 0.5 * (lo + hi) for lo, hi in bins]
+            curve = next((cv for cv in curves or () if cv.controller == c and cv.factor == f["name"]), None)
             if name == "failure rate":
                 share = [np.mean(~data.ok[sel & _in_bin(x, bins, j)]) for j in range(len(bins))]
                 ax.plot(mids, share, "o-", color=_colour(c, k), lw=1.2, ms=3, label=c)
+                if curve is not None:
+                    ax.plot(curve.levels, (~curve.ok).astype(float), "D--", color=_colour(c, k), lw=1.0, ms=3)
                 continue
             y = data.metric(name)
             ok = sel & data.ok & np.isfinite(y)
@@ -238,6 +256,10 @@ def factor_figure(data: StudyRows, f: dict, path: Path) -> Path:
             ys = data.metric(name, failed_as_inf=True)
             med = [np.median(ys[sel & _in_bin(x, bins, j)]) for j in range(len(bins))]
             ax.plot(mids, np.where(np.isfinite(med), med, np.nan), "-", color=_colour(c, k), lw=1.6)
+            if curve is not None and name in curve.metrics:
+                good = curve.ok
+                ax.plot(curve.levels[good], curve.metrics[name][good], "D--", color=_colour(c, k), lw=1.0, ms=3,
+                        mec="k", mew=0.4)
             bad = sel & ~data.ok
             if np.any(bad):
                 ax.plot(x[bad], np.zeros(int(bad.sum())), "x", color=_colour(c, k), ms=4, alpha=0.7,
@@ -258,7 +280,8 @@ def factor_figure(data: StudyRows, f: dict, path: Path) -> Path:
         ax.grid(True, alpha=0.3)
         ax.set_xlabel(f["name"], fontsize=8)
     axes[0, 0].legend(fontsize=8)
-    fig.suptitle(f"{data.spec['name']}: metrics against {f['name']} (crosses on the axis: failed runs)", fontsize=11)
+    fig.suptitle(f"{data.spec['name']}: metrics against {f['name']} (solid: binned median of the design; dashed "
+                 "diamonds: one at a time, the others nominal; crosses on the axis: failed runs)", fontsize=10)
     return save_figure(fig, path)
 
 
@@ -334,8 +357,15 @@ def write_report(folder: str | Path, threshold: float = 0.01, fail_share: float 
         fail_share: Failure rate of a bin that counts as failing (0-1).
         figures: Draw the PNG figures.
     """
+    from cooppin.study.oat import oat_curves
+    from cooppin.study.sensitivity import sensitivity_indices, write_indices
+    from cooppin.study.sensitivity_report import oat_figure, oat_markdown, sensitivity_figure, sensitivity_markdown
+
     folder = Path(folder)
     data = StudyRows(folder)
+    indices = sensitivity_indices(data) if data.n else []
+    write_indices(folder, indices)
+    curves = oat_curves(data) if data.n else []
     paths: list[Path] = []
     if figures and data.n:
         from cooppin.viz.figures import require_matplotlib
@@ -343,12 +373,16 @@ def write_report(folder: str | Path, threshold: float = 0.01, fail_share: float 
         require_matplotlib()
         out = folder / "figures"
         for f in data.factors:
-            if f["numeric"]:
-                paths.append(factor_figure(data, f, out / f"metrics-vs-{_slug(f['name'])}.png"))
+            if f["numeric"] and np.any(data.design):
+                paths.append(factor_figure(data, f, out / f"metrics-vs-{_slug(f['name'])}.png", curves))
         if data.spec["design"] == "grid" and len(data.factors) == 2:
             for name in METRICS:
                 paths.append(heatmap_figure(data, name, out / f"heatmap-{name}.png"))
-        paths.append(cdf_figure(data, out / "cdf.png"))
+        if np.any(data.design):
+            paths.append(cdf_figure(data, out / "cdf.png"))
+        paths += [p for p in (sensitivity_figure(data, indices, out / "sensitivity.png"),
+                              oat_figure(data, curves, out / "one-at-a-time.png")) if p is not None]
     report = folder / "report.md"
-    report.write_text(_markdown(data, threshold, fail_share, paths, folder))
+    sections = sensitivity_markdown(data, indices, curves) + oat_markdown(data, curves)
+    report.write_text(_markdown(data, threshold, fail_share, paths, folder, sections))
     return report

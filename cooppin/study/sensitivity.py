@@ -19,7 +19,8 @@ The intervals are SALib's: ``value -+ z * std`` of the estimate over
 Where an index cannot be estimated the result is a note (one line), never a
 number without its interval.
 
-Responses (:data:`RESPONSES`): log10 ISE (101), log10 peak ||F_I - F_Id||, and
+Responses (:data:`RESPONSES`): log10 ISE (101), log10 of the peak internal-force
+error max ||F_I - F_Id|| ("peak force error"), and
 failure (1 for any status but ``ok``). A run that stopped or raised has no
 full-length metric: it takes the largest value of its controller's finished
 runs (a failure is at least as bad as the worst finished run). A response that
@@ -43,7 +44,7 @@ from cooppin.study.rows import StudyRows
 
 #: The responses: (label, metric column, or None for failure as 0/1).
 RESPONSES: tuple[tuple[str, str | None], ...] = (
-    ("log10 ISE", "ISE"), ("log10 peak |F_I - F_Id|", "peak_force_error"), ("failed", None))
+    ("log10 ISE", "ISE"), ("log10 peak force error", "peak_force_error"), ("failed", None))
 #: Confidence level of the intervals.
 CONF_LEVEL = 0.95
 #: Bootstrap resamples of each estimate.
