@@ -81,6 +81,10 @@ _LAZY: dict[str, str] = {
     "rate_study": "cooppin.study",
     "run_study": "cooppin.study",
     "study_table": "cooppin.study",
+    "OATCurve": "cooppin.study",
+    "SensitivityIndex": "cooppin.study",
+    "oat_curves": "cooppin.study",
+    "sensitivity_indices": "cooppin.study",
     "CooperativeSystem": "cooppin.system",
     "Grasp": "cooppin.system",
     "GraspMap": "cooppin.system",
@@ -117,7 +121,18 @@ if TYPE_CHECKING:  # what type checkers and the API page see; at run time, __get
     from cooppin.sim.integrators import IntegratorSpec
     from cooppin.sim.loop import Evaluation, RunResult, Simulation
     from cooppin.sim.trajectories import Trajectory
-    from cooppin.study import StudyResult, StudySpec, load_spec, rate_study, run_study, study_table
+    from cooppin.study import (
+        OATCurve,
+        SensitivityIndex,
+        StudyResult,
+        StudySpec,
+        load_spec,
+        oat_curves,
+        rate_study,
+        run_study,
+        sensitivity_indices,
+        study_table,
+    )
     from cooppin.system import CooperativeSystem, Grasp, GraspMap, Payload
     from cooppin.theory.sampled import force_loop_design, lowest_stable_rate, motion_loop_radius
 
@@ -142,6 +157,7 @@ __all__ = [
     "Measurement",
     "NPIDController",
     "NPIDGains",
+    "OATCurve",
     "OptionError",
     "PIDController",
     "PIDGains",
@@ -156,6 +172,7 @@ __all__ = [
     "RunResult",
     "Scenario",
     "ScenarioError",
+    "SensitivityIndex",
     "Simulation",
     "StudyResult",
     "StudySpec",
@@ -175,6 +192,7 @@ __all__ = [
     "load_spec",
     "lowest_stable_rate",
     "motion_loop_radius",
+    "oat_curves",
     "performance_indices",
     "placement",
     "prepare",
@@ -184,6 +202,7 @@ __all__ = [
     "run_study",
     "scenario_from_dict",
     "scenario_to_dict",
+    "sensitivity_indices",
     "simulate",
     "study_table",
 ]

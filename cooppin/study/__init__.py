@@ -1,11 +1,14 @@
 """Studies: many runs over varied parameters (``cooppin sweep``), their results table and report.
 
 - :mod:`.spec`: a study spec TOML file read and validated; :mod:`.factors`: its ``[[vary]]`` tables;
-- :mod:`.design`: drawing the points (grid, Latin hypercube, Sobol, random) and their ids;
+- :mod:`.design`: drawing the points (grid, Latin hypercube, Sobol, random, Saltelli, one at a time)
+  and their ids;
 - :mod:`.execute`: running them on any ``concurrent.futures.Executor``, with resume and Ctrl-C;
   :mod:`.worker`: one point, run in a worker;
-- :mod:`.table`: the parquet results table;
-- :mod:`.report`: the markdown and PNG report;
+- :mod:`.table`: the parquet results table; :mod:`.rows`: its rows read back by part;
+- :mod:`.sensitivity`: global sensitivity indices with intervals (SALib), ``sensitivity.parquet``;
+  :mod:`.oat`: the one-at-a-time curves;
+- :mod:`.report`: the markdown and PNG report (:mod:`.sensitivity_report`: its sections on both);
 - :mod:`.rate`: the control-rate study (``cooppin study rate``) on the machinery above.
 
 ::
@@ -18,27 +21,35 @@
 from cooppin.study.design import Point, build_points, draw_samples
 from cooppin.study.execute import StudyResult, read_study, run_study
 from cooppin.study.factors import Factor
+from cooppin.study.oat import OATCurve, oat_curves
 from cooppin.study.rate import RateStudyResult, rate_study
 from cooppin.study.report import write_report
+from cooppin.study.sensitivity import SensitivityIndex, read_indices, sensitivity_indices, write_indices
 from cooppin.study.spec import StudySpec, load_spec
 from cooppin.study.table import ResultsTable, load_results, study_table
 from cooppin.study.worker import run_point
 
 __all__ = [
     "Factor",
+    "OATCurve",
     "Point",
     "RateStudyResult",
     "ResultsTable",
+    "SensitivityIndex",
     "StudyResult",
     "StudySpec",
     "build_points",
     "draw_samples",
     "load_results",
     "load_spec",
+    "oat_curves",
     "rate_study",
+    "read_indices",
     "read_study",
     "run_point",
     "run_study",
+    "sensitivity_indices",
     "study_table",
+    "write_indices",
     "write_report",
 ]

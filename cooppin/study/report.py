@@ -149,8 +149,9 @@ def _markdown(data: StudyRows, threshold: float, fail_share: float, figures: lis
                                                    if f[k] is not None))
         lines.append(f"| {f['name']} | {', '.join(f['expanded'])} | {f['target']} | {f['mode']} | {drawn} |")
     lines += ["", "## Per controller", "",
-              "Statistics over the runs that finished `ok`; the failure rate counts every other status.", ""]
-    for c in data.controllers:
+              "Statistics over the design's runs that finished `ok`; the failure rate counts every other status.",
+              ""]
+    for c in (data.controllers if np.any(data.design) else []):
         sel = data.rows(c)
         status = data.columns["status"][sel]
         counts = {s: int(np.sum(status == s)) for s in dict.fromkeys(status) if s != "ok"}
@@ -167,7 +168,7 @@ def _markdown(data: StudyRows, threshold: float, fail_share: float, figures: lis
             lines.append(f"| {name} | {UNITS[name]} | " + " | ".join(_fmt(v) for v in stats) + " |")
         lines.append("")
     numeric = [f for f in data.factors if f["numeric"]]
-    if numeric and data.n:
+    if numeric and np.any(data.design):
         lines += ["## Where it breaks", "",
                   f"From the nominal value outward, on each side: where the median RMS tracking error "
                   f"(sqrt(ISE / T), failed runs infinite) passes {threshold:g} m, and where the failure rate "
