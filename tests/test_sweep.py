@@ -126,7 +126,7 @@ def test_shipped_studies_load_and_draw_distinct_points():
     from cooppin.study import build_points, load_spec
 
     spec = load_spec("robustness")
-    assert spec.controllers == ("pid", "npid", "cnn") and spec.design == "lhs" and spec.samples == 500
+    assert spec.controllers == ("pid", "npid", "cnn") and spec.design == "saltelli" and spec.samples == 32
     assert spec.duration == 6.0 and spec.case == "2" and spec.plant == "full"
     factors = {f.name: f for f in spec.factors}
     gains = factors["gain_scale"]
@@ -137,9 +137,15 @@ def test_shipped_studies_load_and_draw_distinct_points():
     assert payload.target == "plant" and payload.nominal == {"payload.mass": 0.2, "payload.inertia": 0.1}
     assert {f.target for n, f in factors.items() if n.startswith("arm")} == {"plant"}
     points = build_points(spec)
-    assert len(points) == 1500 and len({p.point_id for p in points}) == 1500
+    # 32 x (7 + 2) Saltelli samples, then the nominal run, its tight-tolerance twin and 30 one-at-a-time levels
+    assert len(points) == 3 * (32 * 9 + 2 + 30) == 960 and len({p.point_id for p in points}) == 960
+    assert [p.part for p in points[3 * 288 - 1:3 * 288 + 4]] == ["design", "oat", "oat", "oat", "reference"]
+    oat = [p for p in points if p.oat_factor == "arm1_link_mass" and p.controller == "pid"]
+    assert [p.values["arm1_link_mass"] for p in oat] == [0.5, 0.75, 1.25, 1.5]
+    assert all(p.truth == {"arms.1.link_mass_scale": p.values["arm1_link_mass"]} for p in oat)  # the others nominal
+    points = [p for p in points if p.part == "design"]
     masses = np.array([p.truth["payload.mass"] for p in points])
-    assert 0.1 <= masses.min() < 0.15 and 40 < masses.max() <= 50.0
+    assert 0.1 <= masses.min() < 0.2 and 30 < masses.max() <= 50.0
     inertia_ratio = np.array([p.truth["payload.inertia"] for p in points]) / masses
     np.testing.assert_allclose(inertia_ratio, 0.5)  # scaled alike: 0.1 / 0.2
     assert all("payload.mass" not in p.overrides for p in points)  # the controllers keep the nominal payload
@@ -401,6 +407,10 @@ def test_report(smoke_local1):
     for needle in ("### pid", "### npid", "failure rate 50.0 % (diverged 2)", "failure rate 0.0 %", "| rms_error |",
                    "90th percentile", "## Where it breaks", "| npid | disturbance.scale |"):
         assert needle in report, needle
+    # 8 points are too few for global indices, and the report says so in one line per controller
+    too_few = ("- 4 design rows: too few for RBD-FAST first-order indices (needs >= 64); total indices need "
+               "design = 'saltelli'")
+    assert report.count(too_few) == 2 and too_few in proc.stdout
     figures = {p.name for p in (smoke_local1 / "figures").glob("*.png")}
     assert {"cdf.png", "heatmap-rms_error.png", "metrics-vs-payload_scale.png",
             "metrics-vs-disturbance.scale.png"} <= figures

@@ -78,11 +78,17 @@ def add_sweep_report_arguments(p: ArgumentParser) -> None:
 
 
 def sweep_report_command(args) -> int:
-    """Write DIR/report.md and DIR/figures/*.png; print the report's path."""
+    """Write DIR/report.md, DIR/sensitivity.parquet and DIR/figures/*.png; print the indices and the report's path."""
     from cooppin.study.report import write_report
 
-    print(write_report(args.folder, threshold=args.rms_threshold, fail_share=args.fail_share,
-                       figures=not args.no_figures))
+    report = write_report(args.folder, threshold=args.rms_threshold, fail_share=args.fail_share,
+                          figures=not args.no_figures)
+    text = report.read_text()
+    start = text.find("## Global sensitivity")
+    if start >= 0:
+        end = text.find("\n## ", start + 1)
+        print(text[start:] if end < 0 else text[start:end + 1])
+    print(report)
     return 0
 
 
