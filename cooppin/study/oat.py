@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -65,8 +66,9 @@ class OATCurve:
         return int(np.sum(~self.ok))
 
 
-def oat_curves(data: StudyRows) -> list[OATCurve]:
-    """Every controller's curve of every numeric factor that has one-at-a-time rows."""
+def oat_curves(folder: str | Path | StudyRows) -> list[OATCurve]:
+    """Every controller's curve of every numeric factor that has one-at-a-time rows (``folder``: a study's)."""
+    data = folder if isinstance(folder, StudyRows) else StudyRows(folder)
     out = []
     for c in data.controllers:
         nominal = data.nominal_row(c)
