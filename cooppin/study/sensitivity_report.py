@@ -86,7 +86,8 @@ def sensitivity_markdown(data: StudyRows, indices: list[SensitivityIndex], curve
         noise = {m: reference_noise(data, c, m) for m in OAT_METRICS}
         text = ", ".join(f"{_SHORT[m]} {_g(v) if v is not None else 'not run'}" for m, v in noise.items())
         lines += [f"### {c}", "", f"Noise floor (relative change of the nominal run at tight integrator "
-                  f"tolerances): {text}.", ""]
+                  f"tolerances): {text}." if data.spec.get("oat") else "No one-at-a-time curves (`oat = K` in "
+                  "`[study]` adds them), so no noise floor.", ""]
         own = [ix for ix in numbers if ix.controller == c]
         if own:
             lines += ["| response | factor | S1 | ST | one at a time | reading |",
