@@ -174,7 +174,7 @@ def oat_figure(data: StudyRows, curves: list[OATCurve], path: Path) -> Path | No
     if not curves:
         return None
     factors = [f for f in data.factors if any(cv.factor == f["name"] for cv in curves)]
-    fig, axes = _axes(len(OAT_METRICS), len(factors), width=2.6 * len(factors) + 1, height=5.5)
+    fig, axes = _axes(len(OAT_METRICS), len(factors), width=max(2.6 * len(factors) + 1, 7.0), height=5.5)
     for j, f in enumerate(factors):
         for i, m in enumerate(OAT_METRICS):
             ax = axes[i, j]
@@ -194,6 +194,5 @@ def oat_figure(data: StudyRows, curves: list[OATCurve], path: Path) -> Path | No
             ax.set_title(f"{_SHORT[m]} / nominal", fontsize=8)
             ax.set_xlabel(f["name"], fontsize=8)
     axes[0, 0].legend(fontsize=7)
-    fig.suptitle(f"{data.spec['name']}: one at a time, every other factor nominal (crosses on top: failed)",
-                 fontsize=11)
+    fig.suptitle(f"{data.spec['name']}: one at a time, the others nominal (x on top: failed)", fontsize=11)
     return save_figure(fig, path)
