@@ -137,7 +137,8 @@ def _markdown(data: StudyRows, threshold: float, fail_share: float, figures: lis
         lines += [spec["description"], ""]
     lines += [f"Base: scenario `{Path(spec['scenario']).name}`, case {spec['case']}, plant `{spec['plant']}`, "
               f"{spec['duration']:g} s per run. Design `{spec['design']}`"
-              + (f", {spec['samples']} samples, seed {spec['seed']}" if spec["samples"] else "")
+              + (f", {spec['samples']} {'base draws' if spec['design'] == 'saltelli' else 'samples'}, "
+                 f"seed {spec['seed']}" if spec["samples"] else "")
               + (f", one-at-a-time curves at {spec['oat']} levels per factor" if spec.get("oat") else "")
               + f"; controllers {', '.join(spec['controllers'])}. Rows: {data.n} of {points} points "
               f"({int(data.design.sum())} of the design). "
