@@ -91,6 +91,10 @@ _LAZY: dict[str, str] = {
     "run_study": "cooppin.study",
     "study_table": "cooppin.study",
     "ClosedChainModel": "cooppin.system.closed_chain",
+    "OATCurve": "cooppin.study",
+    "SensitivityIndex": "cooppin.study",
+    "oat_curves": "cooppin.study",
+    "sensitivity_indices": "cooppin.study",
     "CooperativeSystem": "cooppin.system",
     "Grasp": "cooppin.system",
     "GraspMap": "cooppin.system",
@@ -129,7 +133,18 @@ if TYPE_CHECKING:  # what type checkers and the API page see; at run time, __get
     from cooppin.sim.integrators import IntegratorSpec
     from cooppin.sim.loop import Evaluation, RunResult, Simulation
     from cooppin.sim.trajectories import Trajectory
-    from cooppin.study import StudyResult, StudySpec, load_spec, rate_study, run_study, study_table
+    from cooppin.study import (
+        OATCurve,
+        SensitivityIndex,
+        StudyResult,
+        StudySpec,
+        load_spec,
+        oat_curves,
+        rate_study,
+        run_study,
+        sensitivity_indices,
+        study_table,
+    )
     from cooppin.system import CooperativeSystem, Grasp, GraspMap, Payload
     from cooppin.system.closed_chain import ClosedChainModel
     from cooppin.theory.sampled import force_loop_design, lowest_stable_rate, motion_loop_radius
@@ -158,6 +173,7 @@ __all__ = [
     "NPIDController",
     "NPIDGains",
     "NullSpacePosture",
+    "OATCurve",
     "OptionError",
     "PIDController",
     "PIDGains",
@@ -175,6 +191,7 @@ __all__ = [
     "RunResult",
     "Scenario",
     "ScenarioError",
+    "SensitivityIndex",
     "Simulation",
     "SimulationError",
     "SingularityError",
@@ -196,6 +213,7 @@ __all__ = [
     "load_spec",
     "lowest_stable_rate",
     "motion_loop_radius",
+    "oat_curves",
     "performance_indices",
     "placement",
     "prepare",
@@ -205,6 +223,7 @@ __all__ = [
     "run_study",
     "scenario_from_dict",
     "scenario_to_dict",
+    "sensitivity_indices",
     "simulate",
     "study_table",
 ]

@@ -12,10 +12,17 @@ failure rate stays at or above the given share (default 25 %). In a Latin
 hypercube every other factor varies too, so these are marginal effects,
 averaged over the others.
 
+These statistics read the design's rows. The global sensitivity indices
+(:mod:`~cooppin.study.sensitivity`, also written to ``DIR/sensitivity.parquet``)
+and the one-at-a-time curves (:mod:`~cooppin.study.oat`) are each factor's
+own effect; their sections are :mod:`~cooppin.study.sensitivity_report`'s.
+
 Figures: each metric against each factor (points, failures as crosses along
-the top, the binned median as a line), a heatmap per metric for a two-factor
-grid, and the CDF of each metric per controller (failed runs count as
-infinite, so a curve tops out at 1 - failure rate).
+the top, the binned median as a line, the one-at-a-time curve as a dashed line
+with diamonds), a heatmap per metric for a two-factor grid, the CDF of each
+metric per controller (failed runs count as infinite, so a curve tops out at
+1 - failure rate), the indices with their intervals and the one-at-a-time
+curves relative to the nominal run.
 """
 
 from __future__ import annotations
@@ -26,7 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
-from cooppin.study.table import METRICS, study_table
+from cooppin.study.rows import StudyRows
+from cooppin.study.table import METRICS
 
 #: Units of the metrics (ISE & co. are in the task error's units: m and rad mixed for a planar pose).
 UNITS = {"ISE": "m^2 s", "IAE": "m s", "ITAE": "m s^2", "rms_error": "m", "peak_tau": "N m",
@@ -45,33 +53,6 @@ def _fmt(x: float | None) -> str:
     if math.isinf(x):
         return "failed"
     return f"{x:.4g}"
-
-
-class _Data:
-    """The study's rows as numpy columns."""
-
-    def __init__(self, folder: Path):
-        from cooppin.study.execute import read_study
-
-        self.study = read_study(folder)
-        self.spec = self.study["spec"]
-        table = study_table(folder)
-        self.columns = {name: table.column(name).to_numpy(zero_copy_only=False) for name in table.column_names}
-        self.n = table.num_rows
-        self.factors = self.spec["factors"]
-        self.controllers = [c for c in self.spec["controllers"] if np.any(self.columns["controller"] == c)]
-        self.ok = self.columns["status"] == "ok" if self.n else np.zeros(0, bool)
-
-    def rows(self, controller: str) -> np.ndarray:
-        return self.columns["controller"] == controller
-
-    def metric(self, name: str, failed_as_inf: bool = False) -> np.ndarray:
-        x = np.asarray(self.columns[name], dtype=float)
-        return np.where(self.ok, x, np.inf) if failed_as_inf else x
-
-    def factor(self, f: dict) -> np.ndarray | None:
-        """The factor's values as floats (None for a non-numeric factor)."""
-        return np.asarray(self.columns[f["name"]], dtype=float) if f["numeric"] else None
 
 
 def _bins(x: np.ndarray, f: dict) -> list[tuple[float, float]]:
@@ -94,7 +75,7 @@ def _label(lo: float, hi: float) -> str:
     return _fmt(lo) if lo == hi else f"{_fmt(lo)}-{_fmt(hi)}"
 
 
-def bin_table(data: _Data, f: dict, controller: str) -> list[dict]:
+def bin_table(data: StudyRows, f: dict, controller: str) -> list[dict]:
     """Per bin of factor ``f``: the range, runs, median RMS error (failures infinite) and failure share."""
     x = data.factor(f)
     assert x is not None  # only numeric factors are binned
@@ -149,7 +130,8 @@ def _where(hit: dict | None, side: str, nominal_bin: dict, tried: bool = True) -
 
 
 # ---------------------------------------------------------------- markdown
-def _markdown(data: _Data, threshold: float, fail_share: float, figures: list[Path], folder: Path) -> str:
+def _markdown(data: StudyRows, threshold: float, fail_share: float, figures: list[Path], folder: Path,
+              sections: list[str]) -> str:
     spec = data.spec
     points = len(data.study["points"])
     lines = [f"# Study `{spec['name']}`", ""]
@@ -157,8 +139,11 @@ def _markdown(data: _Data, threshold: float, fail_share: float, figures: list[Pa
         lines += [spec["description"], ""]
     lines += [f"Base: scenario `{Path(spec['scenario']).name}`, case {spec['case']}, plant `{spec['plant']}`, "
               f"{spec['duration']:g} s per run. Design `{spec['design']}`"
-              + (f", {spec['samples']} samples, seed {spec['seed']}" if spec["samples"] else "")
-              + f"; controllers {', '.join(spec['controllers'])}. Rows: {data.n} of {points} points. "
+              + (f", {spec['samples']} {'base draws' if spec['design'] == 'saltelli' else 'samples'}, "
+                 f"seed {spec['seed']}" if spec["samples"] else "")
+              + (f", one-at-a-time curves at {spec['oat']} levels per factor" if spec.get("oat") else "")
+              + f"; controllers {', '.join(spec['controllers'])}. Rows: {data.n} of {points} points "
+              f"({int(data.design.sum())} of the design). "
               f"A finished run whose max ||e_o|| exceeds {spec['diverge_error']:g} counts as diverged.", ""]
     lines += ["## Factors", "", "| factor | keys | target | mode | drawn |", "| --- | --- | --- | --- | --- |"]
     for f in data.factors:
@@ -167,8 +152,9 @@ def _markdown(data: _Data, threshold: float, fail_share: float, figures: list[Pa
                                                    if f[k] is not None))
         lines.append(f"| {f['name']} | {', '.join(f['expanded'])} | {f['target']} | {f['mode']} | {drawn} |")
     lines += ["", "## Per controller", "",
-              "Statistics over the runs that finished `ok`; the failure rate counts every other status.", ""]
-    for c in data.controllers:
+              "Statistics over the design's runs that finished `ok`; the failure rate counts every other status.",
+              ""]
+    for c in (data.controllers if np.any(data.design) else []):
         sel = data.rows(c)
         status = data.columns["status"][sel]
         counts = {s: int(np.sum(status == s)) for s in dict.fromkeys(status) if s != "ok"}
@@ -185,7 +171,7 @@ def _markdown(data: _Data, threshold: float, fail_share: float, figures: list[Pa
             lines.append(f"| {name} | {UNITS[name]} | " + " | ".join(_fmt(v) for v in stats) + " |")
         lines.append("")
     numeric = [f for f in data.factors if f["numeric"]]
-    if numeric and data.n:
+    if numeric and np.any(data.design):
         lines += ["## Where it breaks", "",
                   f"From the nominal value outward, on each side: where the median RMS tracking error "
                   f"(sqrt(ISE / T), failed runs infinite) passes {threshold:g} m, and where the failure rate "
@@ -215,6 +201,7 @@ def _markdown(data: _Data, threshold: float, fail_share: float, figures: list[Pa
                          for t in tables.values()]
                 lines.append(f"| {_label(*key)} | " + " | ".join(cells) + " |")
             lines.append("")
+    lines += sections
     if figures:
         lines += ["## Figures", ""] + [f"![{p.stem}]({p.relative_to(folder).as_posix()})" for p in figures] + [""]
     return "\n".join(lines)
@@ -242,8 +229,12 @@ def _colour(controller: str, k: int) -> str:
     return COLOURS.get(controller, f"C{k + 3}")
 
 
-def factor_figure(data: _Data, f: dict, path: Path) -> Path:
-    """Each metric against factor ``f``: points, failures as crosses along the top, and the binned median."""
+def factor_figure(data: StudyRows, f: dict, path: Path, curves: list | None = None) -> Path:
+    """Each metric against factor ``f``: points, failed runs, the binned median and one-at-a-time curves.
+
+    Failed runs are crosses along the top; ``curves`` (:class:`~cooppin.study.oat.OATCurve`) that vary ``f``
+    are dashed lines with diamonds (every other factor nominal).
+    """
     from cooppin.viz.figures import save_figure
 
     x = data.factor(f)
@@ -255,9 +246,12 @@ def factor_figure(data: _Data, f: dict, path: Path) -> Path:
             sel = data.rows(c)
             bins = _bins(x[sel], f)
             mids = [math.sqrt(lo * hi) if f["logarithmic"] and lo > 0 else 0.5 * (lo + hi) for lo, hi in bins]
+            curve = next((cv for cv in curves or () if cv.controller == c and cv.factor == f["name"]), None)
             if name == "failure rate":
                 share = [np.mean(~data.ok[sel & _in_bin(x, bins, j)]) for j in range(len(bins))]
                 ax.plot(mids, share, "o-", color=_colour(c, k), lw=1.2, ms=3, label=c)
+                if curve is not None:
+                    ax.plot(curve.levels, (~curve.ok).astype(float), "D--", color=_colour(c, k), lw=1.0, ms=3)
                 continue
             y = data.metric(name)
             ok = sel & data.ok & np.isfinite(y)
@@ -265,6 +259,10 @@ def factor_figure(data: _Data, f: dict, path: Path) -> Path:
             ys = data.metric(name, failed_as_inf=True)
             med = [np.median(ys[sel & _in_bin(x, bins, j)]) for j in range(len(bins))]
             ax.plot(mids, np.where(np.isfinite(med), med, np.nan), "-", color=_colour(c, k), lw=1.6)
+            if curve is not None and name in curve.metrics:
+                good = curve.ok
+                ax.plot(curve.levels[good], curve.metrics[name][good], "D--", color=_colour(c, k), lw=1.0, ms=3,
+                        mec="k", mew=0.4)
             bad = sel & ~data.ok
             if np.any(bad):
                 ax.plot(x[bad], np.zeros(int(bad.sum())), "x", color=_colour(c, k), ms=4, alpha=0.7,
@@ -285,11 +283,12 @@ def factor_figure(data: _Data, f: dict, path: Path) -> Path:
         ax.grid(True, alpha=0.3)
         ax.set_xlabel(f["name"], fontsize=8)
     axes[0, 0].legend(fontsize=8)
-    fig.suptitle(f"{data.spec['name']}: metrics against {f['name']} (crosses on the axis: failed runs)", fontsize=11)
+    fig.suptitle(f"{data.spec['name']}: metrics against {f['name']} (solid: binned median of the design; dashed "
+                 "diamonds: one at a time, the others nominal; crosses on the axis: failed runs)", fontsize=10)
     return save_figure(fig, path)
 
 
-def cdf_figure(data: _Data, path: Path) -> Path:
+def cdf_figure(data: StudyRows, path: Path) -> Path:
     """The CDF of each metric per controller (failed runs infinite)."""
     from cooppin.viz.figures import save_figure
 
@@ -311,7 +310,7 @@ def cdf_figure(data: _Data, path: Path) -> Path:
     return save_figure(fig, path)
 
 
-def heatmap_figure(data: _Data, name: str, path: Path) -> Path:
+def heatmap_figure(data: StudyRows, name: str, path: Path) -> Path:
     """Median ``name`` over a two-factor grid, one panel per controller (failed cells marked)."""
     from cooppin.viz.figures import save_figure
 
@@ -361,8 +360,15 @@ def write_report(folder: str | Path, threshold: float = 0.01, fail_share: float 
         fail_share: Failure rate of a bin that counts as failing (0-1).
         figures: Draw the PNG figures.
     """
+    from cooppin.study.oat import oat_curves
+    from cooppin.study.sensitivity import sensitivity_indices, write_indices
+    from cooppin.study.sensitivity_report import oat_figure, oat_markdown, sensitivity_figure, sensitivity_markdown
+
     folder = Path(folder)
-    data = _Data(folder)
+    data = StudyRows(folder)
+    indices = sensitivity_indices(data) if data.n else []
+    write_indices(folder, indices)
+    curves = oat_curves(data) if data.n else []
     paths: list[Path] = []
     if figures and data.n:
         from cooppin.viz.figures import require_matplotlib
@@ -370,12 +376,16 @@ def write_report(folder: str | Path, threshold: float = 0.01, fail_share: float 
         require_matplotlib()
         out = folder / "figures"
         for f in data.factors:
-            if f["numeric"]:
-                paths.append(factor_figure(data, f, out / f"metrics-vs-{_slug(f['name'])}.png"))
+            if f["numeric"] and np.any(data.design):
+                paths.append(factor_figure(data, f, out / f"metrics-vs-{_slug(f['name'])}.png", curves))
         if data.spec["design"] == "grid" and len(data.factors) == 2:
             for name in METRICS:
                 paths.append(heatmap_figure(data, name, out / f"heatmap-{name}.png"))
-        paths.append(cdf_figure(data, out / "cdf.png"))
+        if np.any(data.design):
+            paths.append(cdf_figure(data, out / "cdf.png"))
+        paths += [p for p in (sensitivity_figure(data, indices, out / "sensitivity.png"),
+                              oat_figure(data, curves, out / "one-at-a-time.png")) if p is not None]
     report = folder / "report.md"
-    report.write_text(_markdown(data, threshold, fail_share, paths, folder))
+    sections = sensitivity_markdown(data, indices, curves) + oat_markdown(data, curves)
+    report.write_text(_markdown(data, threshold, fail_share, paths, folder, sections))
     return report
