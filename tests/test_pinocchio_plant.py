@@ -186,3 +186,18 @@ def test_a_singular_configuration_mid_run_stops_with_samples_kept(tmp_path):
 def test_an_unknown_plant_is_one_line():
     with pytest.raises(CoopPinError, match="unknown plant 'pinochio'"):
         prepare(RunOptions(plant="pinochio", duration=0.1))
+
+
+def test_bench_compares_scenarios_interleaved():
+    """``cooppin bench --scenario A,B``: each scenario's table and B's wall time over A's, in one run."""
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "cooppin", "bench", "--scenario", "paper,two_ur5", "--duration",
+                           "0.05", "--repeats", "1", "--controllers", "pid", "--plants", "pinocchio"],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert lines[0] == "paper:" and "two_ur5:" in lines
+    ratio = [x for x in lines if x.startswith("pid on pinocchio: two_ur5 / paper wall time = ")]
+    assert len(ratio) == 1 and float(ratio[0].rsplit("= ", 1)[1]) > 0

@@ -97,9 +97,10 @@ def test_replay_is_served_on_loopback_and_plays(record_dir, browser):
 
 def test_live_streams_while_the_run_is_simulated(browser):
     """--meshcat --live: the tab shows the run as it goes (no recording yet), then gets the recording."""
-    # Shown at real time: the run's 6 s are the window in which the tab must attach and see it move,
-    # wide enough for a busy machine.
-    duration = 6.0
+    # Shown at real time: the run's 15 s are the window in which the tab must attach and see it move,
+    # wide enough for a busy machine (6 s were not, at a load average of 10: the stream's clock starts
+    # before a tab connects).
+    duration = 15.0
     proc = cooppin("simulate", "--meshcat", "--live", "--duration", f"{duration:g}", "--quiet")
     printed = LineReader(proc.stdout)
     servers: list[int] = []

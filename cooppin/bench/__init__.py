@@ -12,7 +12,16 @@ One module per measurement, each saying what it times:
 """
 
 from cooppin.bench.peer import PeerRow, bench_peer, format_peer, peer_ratios
-from cooppin.bench.runs import BenchRow, bench, format_rows, interleaved, pinocchio_floor, plant_ratios
+from cooppin.bench.runs import (
+    BenchRow,
+    bench,
+    bench_scenarios,
+    format_rows,
+    interleaved,
+    pinocchio_floor,
+    plant_ratios,
+    scenario_ratios,
+)
 from cooppin.bench.scaling import (
     DEFAULT_CONFIGS,
     SCALING_ARMS,
@@ -26,6 +35,6 @@ from cooppin.bench.sweep import SweepTiming, bench_sweep, format_sweep
 
 __all__ = [
     "DEFAULT_CONFIGS", "SCALING_ARMS", "BenchRow", "PeerRow", "ScalingRow", "SweepTiming", "bench", "bench_peer",
-    "bench_scaling", "bench_sweep", "format_peer", "format_rows", "format_scaling", "format_sweep", "interleaved",
-    "peer_ratios", "pinocchio_floor", "plant_ratios", "ring_scenario", "scaling_rows",
+    "bench_scaling", "bench_scenarios", "bench_sweep", "format_peer", "format_rows", "format_scaling", "format_sweep",
+    "interleaved", "peer_ratios", "pinocchio_floor", "plant_ratios", "ring_scenario", "scaling_rows", "scenario_ratios",
 ]

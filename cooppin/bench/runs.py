@@ -158,6 +158,29 @@ def bench(configs: list[tuple[str, str]], duration: float, repeats: int, scenari
     return [median_row(config, duration, runs[config]) for config in configs]
 
 
+def bench_scenarios(scenarios: list[str], configs: list[tuple[str, str]], duration: float, repeats: int,
+                    case: str | None = None, on_round=None) -> dict[str, list[BenchRow]]:
+    """:func:`bench` on several scenarios, every (scenario, configuration) interleaved in each round.
+
+    So that the scenarios' costs are compared under the same load: ``{scenario: rows}``.
+    """
+    jobs = {(sc, config): partial(run_once, *config, duration, sc, case, None)
+            for sc in scenarios for config in configs}
+    runs = interleaved(jobs, repeats, on_round)
+    return {sc: [median_row(config, duration, runs[(sc, config)]) for config in configs] for sc in scenarios}
+
+
+def scenario_ratios(rows: dict[str, list[BenchRow]]) -> list[str]:
+    """Each later scenario's wall time over the first's, per configuration."""
+    names = list(rows)
+    out = []
+    for sc in names[1:]:
+        for first, other in zip(rows[names[0]], rows[sc]):
+            out.append(f"{other.controller} on {other.plant}: {sc} / {names[0]} wall time = "
+                       f"{other.wall_s / first.wall_s:.2f}")
+    return out
+
+
 def plant_ratios(rows: list[BenchRow], reference: str = "full") -> list[str]:
     """For each controller: the ``reference`` plant's wall time over each other plant's (its speed-up)."""
     by = {(r.controller, r.plant): r for r in rows}

@@ -23,8 +23,9 @@ def add_bench_arguments(p: ArgumentParser) -> None:
     p.add_argument("--plants", default=None,
                    help="comma-separated (default pinocchio,full,reduced; with --arms or --peer: pinocchio); "
                         "each plant's speed-up over the numpy full-order plant is printed")
-    p.add_argument("--scenario", default="paper", metavar="FILE",
-                   help="scenario TOML file or shipped name (default: paper, Case 2)")
+    p.add_argument("--scenario", default="paper", metavar="LIST",
+                   help="scenario TOML file or shipped name (default: paper, Case 2); several, comma-separated, "
+                        "are interleaved and each one's wall time printed over the first's")
     p.add_argument("--case", default=None, help="case of the scenario (paper: 1 or 2; default 2)")
     p.add_argument("--profile", action="store_true",
                    help="profile one run of the first controller and plant instead: where the Python time goes "
@@ -79,7 +80,10 @@ def bench_command(args) -> int:
         return _bench_peer(args, controllers, plants[0])
     if args.arms is not None:
         return _bench_scaling(args, configs)
-    rows = bench(configs, args.duration, args.repeats, scenario=args.scenario, case=args.case,
+    scenarios = [s for s in args.scenario.split(",") if s]
+    if len(scenarios) > 1:
+        return _bench_scenarios(args, scenarios, configs)
+    rows = bench(configs, args.duration, args.repeats, scenario=scenarios[0], case=args.case,
                  on_round=_round_printer(args.repeats))
     print(format_rows(rows))
     for line in plant_ratios(rows):
@@ -106,6 +110,20 @@ def _bench_profile(args, config: tuple[str, str]) -> int:
           f"({result.nfev} one-state, {counts[1]} Jacobians, {counts[2]} samples); status {result.status}")
     print("The profiler's own overhead inflates every time below; the proportions are what counts.")
     print(text.getvalue().rstrip())
+    return 0
+
+
+def _bench_scenarios(args, scenarios: list[str], configs: list[tuple[str, str]]) -> int:
+    """``bench --scenario A,B``: the configurations on each scenario, interleaved, and B's cost over A's."""
+    from cooppin.bench import bench_scenarios, format_rows, scenario_ratios
+
+    rows = bench_scenarios(scenarios, configs, args.duration, args.repeats, case=args.case,
+                           on_round=_round_printer(args.repeats))
+    for sc, table in rows.items():
+        print(f"{sc}:")
+        print(format_rows(table))
+    for line in scenario_ratios(rows):
+        print(line)
     return 0
 
 
