@@ -2,21 +2,9 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 
-from cooppin.cli import ArgumentParser, positive_float
-
-
-def _count(text: str) -> int:
-    """Argparse type: a whole number >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
-    return value
+from cooppin.cli import ArgumentParser, positive_float, positive_int
 
 
 def add_check_plants_arguments(p: ArgumentParser) -> None:
@@ -24,7 +12,7 @@ def add_check_plants_arguments(p: ArgumentParser) -> None:
     p.add_argument("scenario", nargs="?", default="paper",
                    help="scenario TOML file or shipped name (default: paper), your own arms included")
     p.add_argument("--case", default=None, help="case of the scenario (paper: 1 or 2; default 2)")
-    p.add_argument("--states", type=_count, default=50, metavar="K",
+    p.add_argument("--states", type=positive_int, default=50, metavar="K",
                    help="consistent states compared at an instant (default 50)")
     p.add_argument("--controllers", default=None, metavar="LIST",
                    help="comma-separated controllers of the whole runs (default: the scenario's); "
