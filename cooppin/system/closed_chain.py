@@ -138,7 +138,6 @@ class ClosedChainModel:
         self.payload_joint = jid
         self.N = system.N
         self.ee_frames = list(stack.frame_ids)
-        self._rows = np.array(task.rows)
         self._in_plane = task.in_plane
         self.constraint_models = pin.StdVec_RigidConstraintModel()
         for i, placement in enumerate(self._grasp_placements()):

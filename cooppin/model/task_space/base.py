@@ -164,18 +164,6 @@ class TaskSpace(ABC):
         """
         return None
 
-    @abstractmethod
-    def free_flyer(self, pose) -> tuple[np.ndarray, np.ndarray]:
-        """The pose as Pinocchio's free-flyer configuration ``[p, quaternion x, y, z, w]`` and its rotation.
-
-        A planar pose lies in the plane z = 0, turned about z. Returns (7-vector, 3 x 3 rotation).
-        """
-
-    def placement(self, pose) -> pin.SE3:
-        """The pose as a placement in the world (see :meth:`free_flyer`)."""
-        coords, rotation = self.free_flyer(pose)
-        return pin.SE3(rotation, coords[:3])
-
     # --------------------------------------------------------------- grasps, closure
     @abstractmethod
     def grasp_set(self, offsets: Sequence[np.ndarray], rotations: Sequence[np.ndarray]) -> GraspSet:

@@ -153,14 +153,6 @@ class PlanarTaskSpace(TaskSpace):
         joint.addJoint(pin.JointModelRZ())
         return joint
 
-    def free_flyer(self, pose) -> tuple[np.ndarray, np.ndarray]:
-        """``[x, y, 0, 0, 0, sin(theta/2), cos(theta/2)]`` and Rz(theta), of one pose."""
-        x, y, theta = pose.tolist()
-        c, s = math.cos(theta), math.sin(theta)
-        half = 0.5 * theta
-        return (np.array([x, y, 0.0, 0.0, 0.0, math.sin(half), math.cos(half)]),
-                np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]))
-
     def grasp_set(self, offsets: Sequence[np.ndarray], rotations: Sequence[np.ndarray]) -> PlanarGrasps:
         """The :class:`PlanarGrasps` of the grasps (each rotation may turn about z only)."""
         return PlanarGrasps(offsets, rotations)

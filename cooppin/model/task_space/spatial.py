@@ -180,10 +180,6 @@ class SpatialTaskSpace(TaskSpace):
         """The payload's rotation: :meth:`payload_joint`'s angular velocity is in its own axes."""
         return pose.rotation
 
-    def free_flyer(self, pose) -> tuple[np.ndarray, np.ndarray]:
-        """``[p, quaternion x, y, z, w]`` and the rotation of the ``pin.SE3`` pose."""
-        return pin.SE3ToXYZQUAT(pose), pose.rotation
-
     def grasp_set(self, offsets: Sequence[np.ndarray], rotations: Sequence[np.ndarray]) -> SpatialGrasps:
         """The :class:`SpatialGrasps` of the offsets and roll-pitch-yaw rotations."""
         return SpatialGrasps(offsets, rotations)
