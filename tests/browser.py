@@ -275,6 +275,19 @@ def children_of(pid: int) -> list[int]:
     return out
 
 
+def listening_pids(port: int) -> list[int]:
+    """Pids of the processes that listen on TCP ``port`` (any address), from /proc."""
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if any(a.endswith(f":{port}") for a in listening_addresses(int(entry.name))):
+                    out.append(int(entry.name))
+            except OSError:  # gone, or not ours to read
+                continue
+    return out
+
+
 def listening_addresses(pid: int) -> list[str]:
     """The ``address:port`` of every TCP socket process ``pid`` listens on (from /proc)."""
     inodes = set()

@@ -16,7 +16,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from browser import BROWSER_TIMEOUT, LineReader, children_of, chromium_session, listening_addresses, pid_alive
+from browser import (
+    BROWSER_TIMEOUT,
+    LineReader,
+    children_of,
+    chromium_session,
+    listening_addresses,
+    listening_pids,
+    pid_alive,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -52,8 +60,14 @@ def stop(proc: subprocess.Popen, printed: LineReader, servers: list[int], port: 
     while any(pid_alive(p) for p in servers) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not any(pid_alive(p) for p in servers), "the meshcat server outlived the viewer"
-    with pytest.raises(ConnectionRefusedError):
+    try:
         socket.create_connection(("127.0.0.1", port), timeout=2).close()
+    except ConnectionRefusedError:
+        return
+    # The port is listened on again: only by a server another test started since (the suite runs in
+    # parallel and meshcat takes the first free port from 7000), never by this viewer's.
+    owners = listening_pids(port)
+    assert owners and not set(owners) & {proc.pid, *servers}, (port, owners)
 
 
 def kill(proc: subprocess.Popen, servers: list[int]) -> None:
