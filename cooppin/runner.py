@@ -246,7 +246,7 @@ def _build_controller(spec, scenario: Scenario, nominal: CooperativeSystem, from
         if from_scenario and scenario.source is not None:  # the scenario named it: say where
             exc.args = (f"{scenario.source}: [simulation].controller: {exc}",)
         raise exc from None
-    name = spec if isinstance(spec, str) and spec in scenario.controllers else cls.label()
+    name = scenario.gain_table(spec, cls.label())
     table = scenario.controllers.get(name)
     kin = Kinematics(nominal)
     refused = _GAIN_ERRORS if cls.__module__.startswith("cooppin.") else _USER_GAIN_ERRORS

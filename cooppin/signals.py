@@ -16,6 +16,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from cooppin.model.task_space import Pose
+
 
 class Measurement(NamedTuple):
     """What sensors give a controller: joint and payload positions and velocities.
@@ -29,7 +31,7 @@ class Measurement(NamedTuple):
 
     q: np.ndarray
     dq: np.ndarray
-    pose: Any
+    pose: Pose
     velocity: np.ndarray
 
 

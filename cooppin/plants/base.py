@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cooppin.linalg import mv
+from cooppin.model.task_space import Pose
 from cooppin.signals import Measurement
 from cooppin.system.closed_chain import BAUMGARTE_KD, BAUMGARTE_KP, check_baumgarte
 from cooppin.system.cooperative import CooperativeSystem
@@ -48,7 +49,7 @@ class PlantOutput:
     q: np.ndarray
     dq: np.ndarray
     ddq: np.ndarray
-    pose: object
+    pose: Pose
     velocity: np.ndarray
     acceleration: np.ndarray
     F_e: np.ndarray

@@ -167,3 +167,15 @@ class Scenario:
                 raise ScenarioError(f"[truth].{key}: the plant's truth may differ in "
                                     f"{', '.join(TRUTH_PREFIXES)}* only")
         return apply_overrides(dataclasses.replace(self, truth={}), self.truth, where="[truth]")
+
+    def gain_table(self, controller: object, label: str) -> str:
+        """The ``[controllers.NAME]`` table a controller reads its gains from.
+
+        Args:
+            controller: What the controller was asked by (a name, ``FILE.py:CLASS`` or a class).
+            label: The controller class's label (:meth:`Controller.label`).
+
+        Returns:
+            ``controller`` when it is a name the scenario has a table for, else ``label``.
+        """
+        return controller if isinstance(controller, str) and controller in self.controllers else label

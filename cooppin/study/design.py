@@ -367,7 +367,7 @@ def check_points(spec: StudySpec, points: list[Point]) -> None:
             run = prepare(opts)
         except CoopPinError as exc:
             raise type(exc)(f"{spec.source}: [study] base run ({controller}): {exc}") from None
-        name = _table_name(base, controller, run)
+        name = base.gain_table(controller, type(run.controller).label())
         prefix = f"controllers.{name}."
         gain_factors = [f for f in spec.factors if any(k.startswith(prefix) for k in f.expanded)]
         if not gain_factors:
@@ -389,7 +389,3 @@ def check_points(spec: StudySpec, points: list[Point]) -> None:
                                  f"({', '.join(k for k in f.expanded if k.startswith(prefix))})" for f in gain_factors)
                 raise OptionError(f"{spec.source}: [[vary]] {what} at point {p.index} ({controller}): {exc}") from None
 
-
-def _table_name(base, controller: str, run) -> str:
-    """The ``[controllers.NAME]`` table a controller reads its gains from (as :func:`cooppin.prepare` picks it)."""
-    return controller if controller in base.controllers else type(run.controller).label()

@@ -9,7 +9,7 @@ from cooppin.system.cooperative import (
     ClosedChainTerms,
     CooperativeSystem,
 )
-from cooppin.system.grasp import Grasp, GraspMap
+from cooppin.system.grasp import ForceMatrices, Grasp, GraspMap
 from cooppin.system.payload import Payload, skew
 
 __all__ = [
@@ -17,6 +17,7 @@ __all__ = [
     "ClosedChainTerms",
     "CooperativeSystem",
     "Grasp",
+    "ForceMatrices",
     "GraspMap",
     "JE_COND_MAX",
     "JOJ_COND_MAX",

@@ -22,13 +22,28 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from cooppin.errors import ScenarioError
 from cooppin.linalg import solve
-from cooppin.model.task_space import TaskSpace
+from cooppin.model.task_space import Pose, TaskSpace
 from cooppin.system.conditioning import JOJ_COND_MAX, condition_numbers, singular
+
+
+class ForceMatrices(NamedTuple):
+    """The grasp layer's force matrices at one pose (each with a leading batch axis for a batch).
+
+    Attributes:
+        J_o: The stacked grasp Jacobian of eq. (10), mn x n.
+        pinv_T: (J_o^T)^+ = J_o (J_o^T J_o)^-1 of eq. (12), mn x n.
+        N: The projector onto the null space of J_o^T, eq. (13), mn x mn.
+    """
+
+    J_o: np.ndarray
+    pinv_T: np.ndarray
+    N: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -73,7 +88,7 @@ class GraspMap:
         self._kin_key: tuple | None = None  # pose of the latest stacked_kinematics, and its J_o
         self._kin_J_o: np.ndarray | None = None
         self._eye_mn = np.eye(self.m * self.n)
-        self._force: tuple = ()
+        self._force: ForceMatrices | None = None
         offsets, rotations = [], []
         for g in grasps:
             r = np.zeros(3)
@@ -126,21 +141,21 @@ class GraspMap:
         self._kin_key, self._kin_J_o = self.task.pose_key(pose), J_o
         return J_o, dJ_o, targets
 
-    def force_matrices(self, pose) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(J_o, (J_o^T)^+, N) at ``pose``: eqs. (10), (12), (13), without the conditioning check.
+    def force_matrices(self, pose: Pose) -> ForceMatrices:
+        """:class:`ForceMatrices` (J_o, (J_o^T)^+, N) at ``pose``: eqs. (10), (12), (13), unchecked.
 
         A batch of planar poses (B x 3) gives each with a leading batch axis.
         The last result is reused when the pose is the same (the controller and
         the plant's outputs ask for it at the same instant). Do not modify them.
         """
         key = self.task.pose_key(pose)
-        if key == self._force_key:
+        if key == self._force_key and self._force is not None:
             return self._force
         J_o = self._kin_J_o if key == self._kin_key and self._kin_J_o is not None else self.stacked(pose)
         JoT = J_o.mT
         P = solve(JoT @ J_o, JoT).mT  # J_o (J_o^T J_o)^-1: (J_o^T J_o) is symmetric
         N = self._eye_mn - P @ JoT
-        self._force_key, self._force = key, (J_o, P, N)
+        self._force_key, self._force = key, ForceMatrices(J_o, P, N)
         return self._force
 
     def stacked(self, pose) -> np.ndarray:

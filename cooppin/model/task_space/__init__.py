@@ -11,7 +11,7 @@ Both are stateless; one instance of each is enough (:data:`PLANAR`, :data:`SPATI
 from __future__ import annotations
 
 from cooppin.errors import OptionError
-from cooppin.model.task_space.base import GraspSet, TaskSpace
+from cooppin.model.task_space.base import GraspSet, Pose, TaskSpace
 from cooppin.model.task_space.planar import PlanarGrasps, PlanarTaskSpace
 from cooppin.model.task_space.spatial import SpatialGrasps, SpatialTaskSpace, skew
 
@@ -33,5 +33,5 @@ def task_space(spec: str | TaskSpace) -> TaskSpace:
         ) from None
 
 
-__all__ = ["PLANAR", "SPATIAL", "TASK_SPACES", "GraspSet", "PlanarGrasps", "PlanarTaskSpace", "SpatialGrasps",
+__all__ = ["PLANAR", "SPATIAL", "TASK_SPACES", "GraspSet", "PlanarGrasps", "PlanarTaskSpace", "Pose", "SpatialGrasps",
            "SpatialTaskSpace", "TaskSpace", "skew", "task_space"]

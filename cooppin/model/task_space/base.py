@@ -21,13 +21,17 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeAlias
 
 import numpy as np
 import pinocchio as pin
 
 if TYPE_CHECKING:
     from cooppin.model.arm import Arm
+
+#: A payload pose x_o in some task space: planar, the 3-vector (x, y, theta) (a
+#: batch: B x 3); spatial, a ``pin.SE3`` (a batch: a list of them).
+Pose: TypeAlias = "np.ndarray | pin.SE3 | list[pin.SE3]"
 
 
 class TaskSpace(ABC):
