@@ -30,8 +30,7 @@ from cooppin.errors import (
     SingularityError,
     URDFError,
 )
-
-__version__ = "0.2.0"
+from cooppin.version import __version__
 
 #: Where each public name is defined. The modules are imported on first access
 #: (PEP 562 ``__getattr__``), so ``import cooppin`` stays cheap: a run imports the

@@ -21,7 +21,7 @@ PACKAGE = REPO / "cooppin"
 #: sub-package or top-level module it belongs to) and any unit of a lower layer; units that share a layer do
 #: not import each other.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("errors",),
+    ("errors", "version"),
     ("linalg", "suggest", "resources"),
     ("model",),
     ("record",),
