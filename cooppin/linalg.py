@@ -32,9 +32,11 @@ def solve(A: np.ndarray, B: np.ndarray) -> np.ndarray:
         _, _, x, info = _dgesv(A, B)
         if info != 0:
             raise np.linalg.LinAlgError(f"singular matrix (LAPACK dgesv info {info})")
-        return x
+        solved: np.ndarray = x
+        return solved
     if B.ndim == A.ndim - 1:
-        return np.linalg.solve(A, B[..., None])[..., 0]
+        stacked: np.ndarray = np.linalg.solve(A, B[..., None])[..., 0]
+        return stacked
     return np.linalg.solve(A, B)
 
 
@@ -48,8 +50,10 @@ def inv(A: np.ndarray) -> np.ndarray:
 def mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
     """A x for a matrix or stack of matrices A (..., r, c) and a vector or stack of vectors x (..., c)."""
     if A.ndim == 2 and x.ndim == 1:
-        return A @ x
-    return (A @ x[..., None])[..., 0]
+        product: np.ndarray = A @ x
+        return product
+    stacked: np.ndarray = (A @ x[..., None])[..., 0]
+    return stacked
 
 
 def transpose(A: np.ndarray) -> np.ndarray:
@@ -57,7 +61,7 @@ def transpose(A: np.ndarray) -> np.ndarray:
     return A.mT
 
 
-def array_key(a: np.ndarray) -> tuple:
+def array_key(a: np.ndarray) -> tuple[tuple[int, ...], bytes]:
     """A cache key for an array's value: its shape with its bytes.
 
     One state and a batch of one state have the same bytes, not the same shape.
@@ -65,7 +69,7 @@ def array_key(a: np.ndarray) -> tuple:
     return a.shape, a.tobytes()
 
 
-def fresh(a: np.ndarray, batch: tuple = ()) -> np.ndarray:
+def fresh(a: np.ndarray, batch: tuple[int, ...] = ()) -> np.ndarray:
     """A writable copy of ``a``, or, for a batch shape, one copy per state (``batch + a.shape``)."""
     if not batch:
         return a.copy()

@@ -17,7 +17,12 @@ CUTOFF = 0.6
 
 
 def closest(word: object, choices: Iterable[object]) -> str | None:
-    """The known name closest to ``word``, or None when none is close enough (or ``word`` is one of them)."""
+    """The known name closest to ``word``, or None when none is close enough (or ``word`` is one of them).
+
+    Args:
+        word: The name as given (compared as text).
+        choices: The names that exist.
+    """
     names = [str(c) for c in choices]
     text = str(word)
     if text in names:
@@ -31,13 +36,23 @@ def closest(word: object, choices: Iterable[object]) -> str | None:
 
 
 def did_you_mean(word: object, choices: Iterable[object]) -> str:
-    """``"; did you mean 'mass'?"`` for the closest known name, or ``""``."""
+    """``"; did you mean 'mass'?"`` for the closest known name, or ``""``.
+
+    Args:
+        word: The name as given.
+        choices: The names that exist (see :func:`closest`).
+    """
     match = closest(word, choices)
     return "" if match is None else f"; did you mean {match!r}?"
 
 
 def suggestions(words: Iterable[object], choices: Iterable[object]) -> str:
-    """``" (did you mean 'mass'?)"`` for unknown ``words`` (each with its closest known name), or ``""``."""
+    """``" (did you mean 'mass'?)"`` for unknown ``words`` (each with its closest known name), or ``""``.
+
+    Args:
+        words: The unknown names as given.
+        choices: The names that exist.
+    """
     names = list(choices)
     pairs = [(str(w), closest(w, names)) for w in words]
     found = [f"{w!r} -> {m!r}" if len(pairs) > 1 else repr(m) for w, m in pairs if m is not None]

@@ -37,7 +37,11 @@ def shipped_urdfs() -> dict[str, Path]:
 
 
 def shipped_urdf(name: str) -> Path | None:
-    """Path of a shipped URDF by stem (``"planar_3r"``), or None."""
+    """Path of a shipped URDF by stem, or None.
+
+    Args:
+        name: The file's stem (``"planar_3r"``).
+    """
     return shipped_urdfs().get(name)
 
 
