@@ -22,18 +22,18 @@ For a joint state it gives the terms of the paper's eq. (1),
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import NamedTuple
+from typing import NamedTuple, overload
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from cooppin.errors import OptionError, URDFError
-from cooppin.model import ik
+from cooppin.model import chain_model, ik
 from cooppin.model.robots import RobotSource, resolve_robot
-from cooppin.model.task_space import PLANAR, TaskSpace, task_space
+from cooppin.model.task_space import PLANAR, Pose, TaskSpace, task_space
 from cooppin.model.urdf_intake import ChainInfo, read_urdf
 
 #: Standard gravity [m/s^2] (the paper's g).
@@ -45,7 +45,15 @@ DEFAULT_GRAVITY = {"planar": (0.0, -STANDARD_GRAVITY, 0.0), "spatial": (0.0, 0.0
 
 
 def placement(xyz: Sequence[float] = (0.0, 0.0, 0.0), rpy: Sequence[float] = (0.0, 0.0, 0.0)) -> pin.SE3:
-    """A ``pin.SE3`` from a position [m] and roll-pitch-yaw angles [rad] (URDF convention)."""
+    """A ``pin.SE3`` from a position and roll-pitch-yaw angles (URDF convention).
+
+    Args:
+        xyz: The position [m].
+        rpy: Roll, pitch and yaw [rad].
+
+    Raises:
+        OptionError: If a value is not finite.
+    """
     position = np.asarray(xyz, dtype=float).reshape(3)
     angles = np.asarray(rpy, dtype=float).reshape(3)
     if not (np.all(np.isfinite(position)) and np.all(np.isfinite(angles))):
@@ -70,7 +78,20 @@ class ArmTerms(NamedTuple):
     G: np.ndarray
     J: np.ndarray
     dJ: np.ndarray
-    pose: object
+    pose: Pose
+
+
+class PlanarChain(NamedTuple):
+    """An in-plane arm's end-effector angle, linear in its joints: ``theta(q) = theta0 + a . q``.
+
+    Attributes:
+        theta0: The end-effector angle at q = 0 [rad].
+        a: Each joint's rate of turn of the end effector about the world z axis (+1 or -1 for a
+            revolute joint about +z or -z, 0 for a prismatic one), the constant angular row of J_ei.
+    """
+
+    theta0: float
+    a: np.ndarray
 
 
 class Arm:
@@ -99,6 +120,12 @@ class Arm:
         locked: URDF joint name -> position [rad or m] of locked joints (the
             others stay at their neutral value).
 
+    Attributes:
+        planar_chain: For an arm in an in-plane task space, its :class:`PlanarChain` (the
+            end-effector angle as a linear function of q); None otherwise.
+        planar_3r: For a planar 3R chain, its geometry for the closed-form IK
+            (:class:`~cooppin.model.ik.Planar3R`); None otherwise.
+
     Raises:
         URDFError: If the URDF is missing, malformed, unsafe, or does not
             describe an arm with enough joints for the task space.
@@ -118,7 +145,7 @@ class Arm:
         com_scale: float = 1.0,
         root: str | None = None,
         locked: Mapping[str, float] | None = None,
-    ):
+    ) -> None:
         self.task: TaskSpace = task_space(task)
         self.source: RobotSource = resolve_robot(robot, robots_dir)
         frame = ee_frame if ee_frame is not None else self.source.default_ee_frame
@@ -129,9 +156,10 @@ class Arm:
         self.name = str(name)
         self.prefix = f"{self.name}:"
         self.base = pin.SE3.Identity() if base is None else pin.SE3(base)
-        self._full_model, self._locked = self._build_full()
-        self.model = self._place(self._reduce(self._full_model))
-        self._scale_inertias(mass_scale, inertia_scale, com_scale)
+        self._full_model, self._locked = chain_model.build_full(self.source, self.info, self.locked, self.name)
+        self.model = chain_model.place(chain_model.reduce(self._full_model, self._locked, self.locked), self.prefix,
+                                       self.base)
+        chain_model.scale_inertias(self.model, mass_scale, inertia_scale, com_scale)
         g = DEFAULT_GRAVITY[self.task.name] if gravity is None else gravity
         self.gravity_vector = np.asarray(g, dtype=float).reshape(3)
         if not np.all(np.isfinite(self.gravity_vector)):
@@ -153,71 +181,20 @@ class Arm:
         self._rows = np.array(self.task.rows)
         self._jac_key: bytes | None = None
         self._jac = np.zeros((self.task.dim, self.dof))
-        self._planar_a: np.ndarray | None = None
-        self._planar_theta0 = 0.0
-        self._p3r: ik.Planar3R | None = None
-        self._p3r_floats: tuple[float, ...] | None = None  # the same, as Python floats, for one-pose IK
+        self.planar_chain: PlanarChain | None = None
+        self.planar_3r: ik.Planar3R | None = None
         self.task.check_arm(self)
         if self.task.in_plane:
             self._planar_kinematics()
         self._check_mass_matrix()
 
     # ------------------------------------------------------------------ build
-    def _build_full(self) -> tuple[pin.Model, list[int]]:
-        try:
-            full = pin.buildModelFromUrdf(str(self.source.urdf))
-        except Exception as exc:  # Pinocchio raises RuntimeError/ValueError variants
-            raise URDFError(self.source.urdf, f"Pinocchio could not build the model: {exc}") from None
-        chain = {j.name for j in self.info.actuated_joints}
-        locked = [i for i in range(1, full.njoints) if full.names[i] not in chain]
-        names = list(full.names)
-        for name in self.locked:
-            if name in chain:
-                raise OptionError(f"{self.name}: joint {name!r} is on the arm's chain and cannot be locked")
-            if name not in names:
-                others = ", ".join(full.names[i] for i in locked) or "none"
-                raise OptionError(f"{self.name}: no joint {name!r} to lock in {self.source.urdf}; "
-                                  f"locked joints: {others}")
-            if full.joints[names.index(name)].nq != 1:
-                raise OptionError(f"{self.name}: joint {name!r} is not a one-DOF joint; it cannot be set")
-        return full, locked
-
     def locked_configuration(self, full: pin.Model) -> np.ndarray:
-        """The full model's configuration the locked joints are held at: neutral, then :attr:`locked`."""
-        q = pin.neutral(full)
-        names = list(full.names)
-        for name, value in self.locked.items():
-            q[full.joints[names.index(name)].idx_q] = value
-        return q
+        """The configuration of ``full`` (the whole robot's model) the locked joints are held at.
 
-    def _reduce(self, full: pin.Model) -> pin.Model:
-        if not self._locked:
-            return full
-        return pin.buildReducedModel(full, self._locked, self.locked_configuration(full))
-
-    def _scale_inertias(self, mass: float, inertia: float, com: float) -> None:
-        for name, value in (("mass", mass), ("inertia", inertia), ("centre-of-mass", com)):
-            if not (math.isfinite(value) and value > 0):
-                raise OptionError(f"link {name} scale must be a finite number > 0, got {value!r}")
-        if mass == inertia == com == 1.0:
-            return
-        for i in range(1, self.model.njoints):
-            I = self.model.inertias[i]  # noqa: E741 - the paper's symbol
-            self.model.inertias[i] = pin.Inertia(I.mass * mass, I.lever * com, I.inertia * inertia)
-
-    def _prefix_names(self, model: pin.Model) -> None:
-        """Prefix every joint and frame name (in place) so copies of one URDF coexist."""
-        for i in range(1, model.njoints):
-            model.names[i] = self.prefix + model.names[i]
-        for i in range(len(model.frames)):
-            frame = model.frames[i]
-            if frame.name != "universe":
-                frame.name = self.prefix + frame.name
-                model.frames[i] = frame
-
-    def _place(self, model: pin.Model) -> pin.Model:
-        self._prefix_names(model)
-        return pin.appendModel(pin.Model(), model, 0, self.base)
+        Neutral, then :attr:`locked`.
+        """
+        return chain_model.locked_configuration(full, self.locked)
 
     def visual_model(self, static: bool = True, hide_joints: Sequence[str] = ()) -> pin.GeometryModel:
         """The URDF's visual geometry, reduced and placed like :attr:`model`.
@@ -230,26 +207,8 @@ class Arm:
             hide_joints: URDF joint names whose bodies are left out (those of another
                 arm of the same robot, which draws them itself).
         """
-        dirs = [str(p) for p in self.source.package_dirs]
-        full = pin.buildModelFromUrdf(str(self.source.urdf))
-        geom = pin.buildGeomFromUrdf(full, str(self.source.urdf), pin.VISUAL, package_dirs=dirs)
-        if not static or hide_joints:
-            chain = {full.getJointId(j.name) for j in self.info.actuated_joints}
-            hidden = {full.getJointId(name) for name in hide_joints if full.existJointName(name)}
-            kept = pin.GeometryModel()
-            for obj in geom.geometryObjects:
-                support = set(full.supports[obj.parentJoint])
-                if (support & hidden) or (not static and not support & chain):
-                    continue
-                kept.addGeometryObject(obj)
-            geom = kept
-        if self._locked:
-            full, geom = pin.buildReducedModel(full, geom, self._locked, self.locked_configuration(full))
-        self._prefix_names(full)
-        for obj in geom.geometryObjects:
-            obj.name = self.prefix + obj.name
-        _, placed = pin.appendModel(pin.Model(), full, pin.GeometryModel(), geom, 0, self.base)
-        return placed
+        return chain_model.visual_model(self.source, self.info, self._locked, self.locked, self.prefix, self.base,
+                                        static, hide_joints)
 
     def _planar_kinematics(self) -> None:
         """The in-plane shortcuts: the end-effector angle theta(q) = theta0 + a q, and a 3R chain's closed-form IK."""
@@ -260,8 +219,9 @@ class Arm:
         pin.computeJointJacobians(self.model, self.data, q0)
         J6 = pin.getFrameJacobian(self.model, self.data, self.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
         # For a planar chain the angular z row is constant: theta(q) = theta0 + a q.
-        self._planar_a = np.array(J6[5], dtype=float)
-        self._planar_theta0 = float(np.arctan2(rot[1, 0], rot[0, 0]))
+        a = np.array(J6[5], dtype=float)
+        theta0 = float(np.arctan2(rot[1, 0], rot[0, 0]))
+        self.planar_chain = PlanarChain(theta0=theta0, a=a)
         types = [j.type for j in self.info.actuated_joints]
         if self.dof == 3 and types == ["revolute"] * 3:
             o = [self.data.oMi[k].translation[:2].copy() for k in range(1, 4)]
@@ -269,13 +229,13 @@ class Arm:
             vec = [o[k + 1] - o[k] for k in range(3)]
             lengths = np.array([np.hypot(*v) for v in vec])
             if np.all(lengths > 1e-9):
-                self._p3r = ik.Planar3R(
+                self.planar_3r = ik.Planar3R(
                     origin=o[0],
                     lengths=lengths,
                     phi=np.array([np.arctan2(v[1], v[0]) for v in vec]),
-                    signs=np.sign(self._planar_a),
+                    signs=np.sign(a),
+                    theta0=theta0,
                 )
-                self._p3r_floats = self._p3r.floats()
 
     def _check_mass_matrix(self) -> None:
         q = 0.5 * (np.clip(self.lower, -np.pi, np.pi) + np.clip(self.upper, -np.pi, np.pi))
@@ -289,7 +249,26 @@ class Arm:
             )
 
     # -------------------------------------------------------------- dynamics
-    def _check_state(self, q, dq=None) -> tuple[np.ndarray, np.ndarray | None]:
+    @overload
+    def check_state(self, q: ArrayLike) -> tuple[np.ndarray, None]: ...
+    @overload
+    def check_state(self, q: ArrayLike, dq: ArrayLike) -> tuple[np.ndarray, np.ndarray]: ...
+    @overload
+    def check_state(self, q: ArrayLike, dq: ArrayLike | None) -> tuple[np.ndarray, np.ndarray | None]: ...
+
+    def check_state(self, q: ArrayLike, dq: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+        """A joint state as float64 arrays of this arm's size (arrays that already are pass through).
+
+        Args:
+            q: Joint positions, ``dof`` values [rad or m].
+            dq: Joint velocities, ``dof`` values [rad/s or m/s], or None.
+
+        Returns:
+            (q, dq), dq None when not given.
+
+        Raises:
+            OptionError: Naming the arm, if either has the wrong shape.
+        """
         if type(q) is not np.ndarray or q.dtype != np.float64:
             q = np.asarray(q, dtype=float)
         if q.shape != (self.dof,):
@@ -301,75 +280,79 @@ class Arm:
                 raise OptionError(f"{self.name}: dq has shape {dq.shape}, expected ({self.dof},)")
         return q, dq
 
-    def mass_matrix(self, q) -> np.ndarray:
-        """D_i(q) of eq. (1) [kg m^2, kg], from ``pin.crba`` (full symmetric)."""
-        q, _ = self._check_state(q)
-        return pin.crba(self.model, self.data, q).copy()
+    def mass_matrix(self, q: ArrayLike) -> np.ndarray:
+        """D_i(q) of eq. (1) [kg m^2, kg], from ``pin.crba`` (full symmetric), at joint positions ``q``."""
+        qa, _ = self.check_state(q)
+        D: np.ndarray = pin.crba(self.model, self.data, qa).copy()
+        return D
 
-    def coriolis_matrix(self, q, dq) -> np.ndarray:
-        """C_i(q, dq) of eq. (1), Pinocchio's Coriolis matrix (dD/dt - 2C skew)."""
-        q, dq = self._check_state(q, dq)
-        return pin.computeCoriolisMatrix(self.model, self.data, q, dq).copy()
+    def coriolis_matrix(self, q: ArrayLike, dq: ArrayLike) -> np.ndarray:
+        """C_i(q, dq) of eq. (1), Pinocchio's Coriolis matrix (dD/dt - 2C skew), at the state ``q``, ``dq``."""
+        qa, dqa = self.check_state(q, dq)
+        C: np.ndarray = pin.computeCoriolisMatrix(self.model, self.data, qa, dqa).copy()
+        return C
 
-    def gravity(self, q) -> np.ndarray:
-        """G_i(q) of eq. (1) [N m, N], the gradient of the potential energy."""
-        q, _ = self._check_state(q)
-        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+    def gravity(self, q: ArrayLike) -> np.ndarray:
+        """G_i(q) of eq. (1) [N m, N], the gradient of the potential energy, at joint positions ``q``."""
+        qa, _ = self.check_state(q)
+        G: np.ndarray = pin.computeGeneralizedGravity(self.model, self.data, qa).copy()
+        return G
 
-    def jacobian(self, q) -> np.ndarray:
-        """J_ei(q) of eq. (19): task rows of the world-aligned frame Jacobian.
+    def jacobian(self, q: ArrayLike) -> np.ndarray:
+        """J_ei(q) of eq. (19) at joint positions ``q``: task rows of the world-aligned frame Jacobian.
 
         The Jacobian of the latest :meth:`terms` or :meth:`jacobian` call is
         reused when q is the same.
         """
-        q, _ = self._check_state(q)
-        key = q.tobytes()
+        qa, _ = self.check_state(q)
+        key = qa.tobytes()
         if key == self._jac_key:
             return self._jac.copy()
-        pin.computeJointJacobians(self.model, self.data, q)
+        pin.computeJointJacobians(self.model, self.data, qa)
         pin.updateFramePlacements(self.model, self.data)
         J6 = pin.getFrameJacobian(self.model, self.data, self.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
-        J = J6.take(self._rows, axis=0)
+        J: np.ndarray = J6.take(self._rows, axis=0)
         self._jac_key, self._jac = key, J
         return J.copy()
 
-    def jacobian_dot(self, q, dq) -> np.ndarray:
-        """dJ_ei/dt at (q, dq), so that ddx_e = J ddq + dJ dq."""
+    def jacobian_dot(self, q: ArrayLike, dq: ArrayLike) -> np.ndarray:
+        """dJ_ei/dt at the state ``q``, ``dq``, so that ddx_e = J ddq + dJ dq."""
         return self.terms(q, dq).dJ
 
-    def pose(self, q):
-        """End-effector pose in task coordinates.
+    def pose(self, q: ArrayLike) -> Pose:
+        """End-effector pose in task coordinates at joint positions ``q``.
 
         Planar: ``[x, y, theta]`` [m, m, rad] with theta continuous in q.
         Spatial: a ``pin.SE3`` (world placement of the end-effector frame).
         """
-        q, _ = self._check_state(q)
-        pin.framesForwardKinematics(self.model, self.data, q)
-        return self._pose_from_data(q)
+        qa, _ = self.check_state(q)
+        pin.framesForwardKinematics(self.model, self.data, qa)
+        return self._pose_from_data(qa)
 
-    def _pose_from_data(self, q: np.ndarray):
+    def _pose_from_data(self, q: np.ndarray) -> Pose:
         oMf = self.data.oMf[self.ee_frame_id]
-        if self._planar_a is not None:
+        chain = self.planar_chain
+        if chain is not None:
             p = oMf.translation
-            return np.array([p[0], p[1], self._planar_theta0 + self._planar_a @ q])
+            return np.array([p[0], p[1], chain.theta0 + chain.a @ q])
         return pin.SE3(oMf)
 
-    def joint_origins(self, q) -> np.ndarray:
-        """World positions of the joints' origins, root first (dof x 3) [m]."""
-        q, _ = self._check_state(q)
-        pin.forwardKinematics(self.model, self.data, q)
+    def joint_origins(self, q: ArrayLike) -> np.ndarray:
+        """World positions of the joints' origins at joint positions ``q``, root first (dof x 3) [m]."""
+        qa, _ = self.check_state(q)
+        pin.forwardKinematics(self.model, self.data, qa)
         return np.array([self.data.oMi[k].translation for k in range(1, self.model.njoints)])
 
-    def placement_of_ee(self, q) -> pin.SE3:
-        """World placement of the end-effector frame."""
-        q, _ = self._check_state(q)
-        pin.framesForwardKinematics(self.model, self.data, q)
+    def placement_of_ee(self, q: ArrayLike) -> pin.SE3:
+        """World placement of the end-effector frame at joint positions ``q``."""
+        qa, _ = self.check_state(q)
+        pin.framesForwardKinematics(self.model, self.data, qa)
         return pin.SE3(self.data.oMf[self.ee_frame_id])
 
-    def terms(self, q, dq) -> ArmTerms:
-        """D, C, G, J, dJ/dt and the pose at one state, in one pass."""
-        q, dq = self._check_state(q, dq)
-        return self._terms(q, dq)
+    def terms(self, q: ArrayLike, dq: ArrayLike) -> ArmTerms:
+        """D, C, G, J, dJ/dt and the pose at the state ``q``, ``dq``, in one pass."""
+        qa, dqa = self.check_state(q, dq)
+        return self._terms(qa, dqa)
 
     def _terms(self, q: np.ndarray, dq: np.ndarray) -> ArmTerms:
         """:meth:`terms` without argument checks (float64 arrays of the right size)."""
@@ -385,56 +368,59 @@ class Arm:
         self._jac_key, self._jac = q.tobytes(), J
         return ArmTerms(D=D, C=C, G=G, J=J.copy(), dJ=dJ, pose=self._pose_from_data(q))
 
-    def kinetic_energy(self, q, dq) -> float:
-        """Kinetic energy 1/2 dq^T D dq [J]."""
-        q, dq = self._check_state(q, dq)
-        return float(pin.computeKineticEnergy(self.model, self.data, q, dq))
+    def kinetic_energy(self, q: ArrayLike, dq: ArrayLike) -> float:
+        """Kinetic energy 1/2 dq^T D dq [J] at the state ``q``, ``dq``."""
+        qa, dqa = self.check_state(q, dq)
+        return float(pin.computeKineticEnergy(self.model, self.data, qa, dqa))
 
-    def potential_energy(self, q) -> float:
-        """Gravitational potential energy [J] (zero at the world origin's height)."""
-        q, _ = self._check_state(q)
-        return float(pin.computePotentialEnergy(self.model, self.data, q))
+    def potential_energy(self, q: ArrayLike) -> float:
+        """Gravitational potential energy [J] (zero at the world origin's height) at joint positions ``q``."""
+        qa, _ = self.check_state(q)
+        return float(pin.computePotentialEnergy(self.model, self.data, qa))
 
     # ------------------------------------------------------------------- IK
     @property
     def has_closed_form_ik(self) -> bool:
         """True for a planar 3R chain (solved in closed form)."""
-        return self._p3r is not None
+        return self.planar_3r is not None
 
-    def elbow_branch(self, q) -> int:
-        """Elbow branch of a planar 3R state: +1 if link 2 turns counter-clockwise from link 1."""
-        if self._p3r is None:
+    def elbow_branch(self, q: ArrayLike) -> int:
+        """Elbow branch of a planar 3R state ``q``: +1 if link 2 turns counter-clockwise from link 1, else -1."""
+        p3r = self.planar_3r
+        if p3r is None:
             raise OptionError(f"{self.name}: elbow branches exist only for planar 3R arms")
-        q, _ = self._check_state(q)
-        beta = self._p3r.signs[1] * q[1] + self._p3r.phi[1] - self._p3r.phi[0]
+        qa, _ = self.check_state(q)
+        beta = p3r.signs[1] * qa[1] + p3r.phi[1] - p3r.phi[0]
         return 1 if np.sin(beta) >= 0.0 else -1
 
-    def ik(self, pose, seed=None, branch: int | str | None = None, tol: float = 1e-10,
-           max_iter: int = 200, rest=None) -> np.ndarray:
-        """Joint angles that put the end effector at ``pose`` (see :func:`cooppin.model.ik.solve`).
+    def ik(self, pose: Pose, seed: ArrayLike | None = None, branch: int | str | None = None, tol: float = 1e-10,
+           max_iter: int = 200, rest: ArrayLike | None = None) -> np.ndarray:
+        """Joint angles that put the end effector at ``pose``: :func:`cooppin.model.ik.solve`.
 
-        ``rest``: the posture a redundant arm's IK settles toward (default: ``seed``, else the
-        joint-limit centres).
+        ``seed``, ``branch``, ``tol`` and ``max_iter`` are that function's; ``rest``: the posture a
+        redundant arm's IK settles toward (default: ``seed``, else the joint-limit centres).
 
         Raises:
             KinematicsError: If the pose is out of reach or the iteration does not converge.
         """
         return ik.solve(self, pose, seed, branch, tol, max_iter, rest)
 
-    def closed_form_ik(self, pose: np.ndarray, seed: np.ndarray | None = None, branch: int | str | None = None):
+    def closed_form_ik(self, pose: np.ndarray, seed: np.ndarray | None = None,
+                       branch: int | str | None = None) -> np.ndarray:
         """The closed-form planar 3R solution for one pose (3) or a batch (B x 3).
 
-        Without the residual check (see :func:`cooppin.model.ik.closed_form`).
+        Without the residual check: :func:`cooppin.model.ik.closed_form`, whose ``seed`` and
+        ``branch`` these are.
         """
         return ik.closed_form(self, pose, seed, branch)
 
     def closed_form_ik_floats(self, pose: Sequence[float], seed: Sequence[float] | None,
                               sign: int | None) -> tuple[float, float, float]:
-        """:meth:`closed_form_ik` for one pose, in Python floats (see :func:`cooppin.model.ik.closed_form_floats`)."""
-        return ik.closed_form_floats(self, pose, seed, sign)
+        """:meth:`closed_form_ik` for one pose, in Python floats.
 
-    def _fmt(self, pose) -> str:
-        return np.array2string(self.task.to_vector(pose), precision=4)
+        See :func:`cooppin.model.ik.closed_form_floats`, whose ``seed`` and ``sign`` these are.
+        """
+        return ik.closed_form_floats(self, pose, seed, sign)
 
     def __repr__(self) -> str:
         return (

@@ -78,14 +78,16 @@ class ArmStack:
         self.N = model.nv
         self.frame_ids = [model.getFrameId(arm.model.frames[arm.ee_frame_id].name) for arm in self.arms]
         self._rows = np.array(self.task.rows)
-        self._planar = all(arm._planar_a is not None for arm in self.arms)
+        chains = [arm.planar_chain for arm in self.arms]
+        self._planar = all(chain is not None for chain in chains)
         if self._planar:
             # theta_i = theta0_i + a_i . q: each arm's end-effector angle is linear in its own joints
-            self._theta0 = np.array([arm._planar_theta0 for arm in self.arms])
+            planar = [chain for chain in chains if chain is not None]
+            self._theta0 = np.array([chain.theta0 for chain in planar])
             self._angle = np.zeros((self.m, self.N))
             start = 0
-            for i, arm in enumerate(self.arms):
-                self._angle[i, start : start + arm.dof] = arm._planar_a
+            for i, (arm, chain) in enumerate(zip(self.arms, planar)):
+                self._angle[i, start : start + arm.dof] = chain.a
                 start += arm.dof
         self._jac_key: tuple | None = None
         self._jac = np.zeros((self.m * self.n, self.N))

@@ -16,12 +16,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from cooppin.errors import KinematicsError, OptionError
+from cooppin.model.task_space import Pose
 
 if TYPE_CHECKING:
     from cooppin.model.arm import Arm
@@ -43,20 +45,36 @@ class Planar3R:
         lengths: l1, l2, l3 [m].
         phi: Link angles at q = 0 [rad].
         signs: +1 if a joint turns about +z in the world, -1 about -z.
+        theta0: The end-effector angle at q = 0 [rad] (``theta = theta0 + sum_j s_j q_j``).
+        values: :meth:`floats`, computed once (the one-pose IK reads them at every call).
     """
 
     origin: np.ndarray
     lengths: np.ndarray
     phi: np.ndarray
     signs: np.ndarray
+    theta0: float = 0.0
+    values: tuple[float, ...] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "values", self.floats())
 
     def floats(self) -> tuple[float, ...]:
         """(s0, s1, s2, l1, l2, l3, phi1, phi2, phi3, ox, oy) as Python floats."""
         return tuple(float(v) for v in (*self.signs, *self.lengths, *self.phi, *self.origin[:2]))
 
 
+def _pose_text(arm: Arm, pose: Pose) -> str:
+    """``pose`` as ``arm``'s task vector, 4 decimals, for messages."""
+    return np.array2string(arm.task.to_vector(pose), precision=4)
+
+
 def branch_sign(branch: int | str) -> int:
-    """+1 or -1 from a branch given as a number or a name of :data:`BRANCHES`."""
+    """+1 or -1 from a ``branch`` given as a number or a name of :data:`BRANCHES`.
+
+    Raises:
+        OptionError: If it is neither.
+    """
     if isinstance(branch, str):
         sign = BRANCHES.get(branch.strip().lower())
     else:
@@ -66,8 +84,8 @@ def branch_sign(branch: int | str) -> int:
     return sign
 
 
-def solve(arm: Arm, pose, seed=None, branch: int | str | None = None, tol: float = 1e-10,
-          max_iter: int = 200, rest=None) -> np.ndarray:
+def solve(arm: Arm, pose: Pose, seed: ArrayLike | None = None, branch: int | str | None = None,
+          tol: float = 1e-10, max_iter: int = 200, rest: ArrayLike | None = None) -> np.ndarray:
     """Joint angles that put ``arm``'s end effector at ``pose``.
 
     A planar 3R is solved in closed form, on the elbow ``branch`` (+1 /
@@ -87,29 +105,31 @@ def solve(arm: Arm, pose, seed=None, branch: int | str | None = None, tol: float
         KinematicsError: If the pose is out of reach or DLS does not converge
             to ``tol`` (norm of the task-space error) in ``max_iter`` steps.
     """
-    seed_arr = None if seed is None else arm._check_state(seed)[0]
+    seed_arr = None if seed is None else arm.check_state(seed)[0]
     if arm.has_closed_form_ik:
         q = closed_form(arm, np.asarray(pose, dtype=float).reshape(3), seed_arr, branch)
     else:
         if branch is not None:
             raise OptionError(f"{arm.name}: an IK branch is only defined for planar 3R arms; give a seed")
         if arm.dof > arm.task.dim:
-            rest_arr = seed_arr if rest is None else arm._check_state(rest)[0]
+            rest_arr = seed_arr if rest is None else arm.check_state(rest)[0]
             q = redundant(arm, pose, seed_arr, rest_arr, tol, max(max_iter, REDUNDANT_MAX_ITER))
         else:
             q = damped_least_squares(arm, pose, seed_arr, tol, max_iter)
     residual = np.linalg.norm(arm.task.difference(pose, arm.pose(q)))
     if not residual <= max(tol, 1e-9) * 10:
-        raise KinematicsError(f"{arm.name}: IK residual {residual:.3g} after solving for {arm._fmt(pose)}")
+        raise KinematicsError(f"{arm.name}: IK residual {residual:.3g} after solving for {_pose_text(arm, pose)}")
     return q
 
 
-def closed_form(arm: Arm, pose: np.ndarray, seed: np.ndarray | None = None, branch: int | str | None = None):
+def closed_form(arm: Arm, pose: np.ndarray, seed: np.ndarray | None = None,
+                branch: int | str | None = None) -> np.ndarray:
     """The closed-form planar 3R solution of :func:`solve`, for one pose (3) or a batch (B x 3).
 
     Without the forward-kinematics residual check (for callers that check the closure
-    themselves). ``seed``: one q (3) or one per pose. Each distinct pose is solved once by
-    :func:`closed_form_floats` (a finite-difference Jacobian's batch repeats poses).
+    themselves). ``seed``: one q (3) or one per pose; ``branch``: the elbow branch
+    (:func:`branch_sign`), or None for the solution nearest ``seed``. Each distinct pose is
+    solved once by :func:`closed_form_floats` (a finite-difference Jacobian's batch repeats poses).
 
     Raises:
         KinematicsError: If some pose is out of reach (or the arm is not a planar 3R).
@@ -120,7 +140,7 @@ def closed_form(arm: Arm, pose: np.ndarray, seed: np.ndarray | None = None, bran
     if pose.ndim == 1:
         return np.array(closed_form_floats(arm, pose.tolist(), None if seed is None else seed.tolist(), sign))
     seeds = [None] * len(pose) if seed is None else np.broadcast_to(seed, pose.shape).tolist()
-    solved: dict[tuple, tuple] = {}
+    solved: dict[tuple[float, ...], tuple[float, float, float]] = {}
     out = []
     for p, sd in zip(pose.tolist(), seeds):
         key = (*p, *(sd or ()))
@@ -134,6 +154,7 @@ def closed_form_floats(arm: Arm, pose: Sequence[float], seed: Sequence[float] | 
                        sign: int | None) -> tuple[float, float, float]:
     """:func:`closed_form` for one pose [x, y, theta], in Python floats.
 
+    ``arm``: a planar 3R (:attr:`Arm.planar_3r <cooppin.model.arm.Arm.planar_3r>` set).
     ``sign``: the elbow branch (+1 or -1), or None for the solution nearest ``seed``
     (the positive branch without a seed). Joints 1 and 2 are shifted by whole turns
     to lie nearest ``seed`` (or in [-pi, pi) without one); joint 3 then makes the
@@ -142,18 +163,18 @@ def closed_form_floats(arm: Arm, pose: Sequence[float], seed: Sequence[float] | 
     Raises:
         KinematicsError: If the pose is out of reach.
     """
-    floats = arm._p3r_floats
-    assert floats is not None  # callers check has_closed_form_ik
-    s0, s1, s2, l1, l2, l3, phi1, phi2, phi3, ox, oy = floats
+    geometry = arm.planar_3r
+    assert geometry is not None  # callers check has_closed_form_ik
+    s0, s1, s2, l1, l2, l3, phi1, phi2, phi3, ox, oy = geometry.values
     x, y, theta = pose
-    total = theta - arm._planar_theta0  # sum_j s_j q_j
+    total = theta - geometry.theta0  # sum_j s_j q_j
     alpha3 = phi3 + total
     dx = x - l3 * math.cos(alpha3) - ox
     dy = y - l3 * math.sin(alpha3) - oy
     c = (dx * dx + dy * dy - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
     if c > 1.0 + 1e-12 or c < -1.0 - 1e-12:
         raise KinematicsError(
-            f"{arm.name}: pose {arm._fmt(np.array(pose, dtype=float))} is out of reach: the wrist would be "
+            f"{arm.name}: pose {_pose_text(arm, np.array(pose, dtype=float))} is out of reach: the wrist would be "
             f"{math.sqrt(dx * dx + dy * dy):.4f} m from the shoulder, the reach is [{abs(l1 - l2):.4f}, "
             f"{l1 + l2:.4f}] m"
         )
@@ -188,13 +209,14 @@ MAX_STEP = 0.5
 
 
 def limit_centres(arm: Arm) -> np.ndarray:
-    """The centre of each joint's range (within [-pi, pi] for unlimited joints) [rad or m]."""
+    """The centre of each of ``arm``'s joint ranges (within [-pi, pi] for unlimited joints) [rad or m]."""
     lo = np.where(np.isfinite(arm.lower), arm.lower, -np.pi)
     hi = np.where(np.isfinite(arm.upper), arm.upper, np.pi)
     return 0.5 * (np.clip(lo, -np.pi, np.pi) + np.clip(hi, -np.pi, np.pi))
 
 
-def redundant(arm: Arm, pose, seed, rest, tol: float, max_iter: int) -> np.ndarray:
+def redundant(arm: Arm, pose: Pose, seed: np.ndarray | None, rest: np.ndarray | None, tol: float,
+              max_iter: int) -> np.ndarray:
     """Posture-regularised IK of a redundant arm: deterministic, within the joint limits.
 
     Each iteration takes the damped least-squares task step ``J^T (J J^T + mu^2 I)^-1 e`` plus
@@ -249,15 +271,22 @@ def redundant(arm: Arm, pose, seed, rest, tol: float, max_iter: int) -> np.ndarr
     if norm < max(tol, 1e-9) * 10:
         return q
     raise KinematicsError(
-        f"{arm.name}: IK of the redundant arm did not reach {arm._fmt(pose)} within its joint limits: "
+        f"{arm.name}: IK of the redundant arm did not reach {_pose_text(arm, pose)} within its joint limits: "
         f"residual task error {norm:.3g} (unreachable, or a bad q_seed)"
     )
 
 
-def damped_least_squares(arm: Arm, pose, seed, tol: float, max_iter: int) -> np.ndarray:
+def damped_least_squares(arm: Arm, pose: Pose, seed: np.ndarray | None, tol: float, max_iter: int) -> np.ndarray:
     """Levenberg-Marquardt on the task-space error.
 
     The damping shrinks after a step that lowers the error and grows after one that does not.
+
+    Args:
+        arm: The arm (as many joints as task coordinates).
+        pose: The end-effector pose to reach.
+        seed: Where to start (default: the joint-limit centres).
+        tol: Largest task error at convergence.
+        max_iter: Most iterations.
 
     Raises:
         KinematicsError: If it does not converge (unreachable, or a bad seed).
@@ -290,6 +319,6 @@ def damped_least_squares(arm: Arm, pose, seed, tol: float, max_iter: int) -> np.
     if norm < tol:
         return q
     raise KinematicsError(
-        f"{arm.name}: IK did not converge to {arm._fmt(pose)}: task error {norm:.3g} "
+        f"{arm.name}: IK did not converge to {_pose_text(arm, pose)}: task error {norm:.3g} "
         f"after {max_iter} iterations (unreachable, or a bad seed)"
     )
