@@ -34,6 +34,7 @@ import pinocchio as pin
 from cooppin.errors import OptionError
 from cooppin.linalg import array_key
 from cooppin.model.arm import Arm
+from cooppin.model.task_space import Pose
 
 
 class StackedTerms(NamedTuple):
@@ -52,7 +53,7 @@ class StackedTerms(NamedTuple):
     h: np.ndarray
     J: np.ndarray
     dJdq: np.ndarray
-    poses: object
+    poses: Pose
 
 
 class ArmStack:
@@ -62,7 +63,7 @@ class ArmStack:
         arms: The arms, in order; one task space and one gravity vector for all.
     """
 
-    def __init__(self, arms: Sequence[Arm]):
+    def __init__(self, arms: Sequence[Arm]) -> None:
         self.arms = tuple(arms)
         if not self.arms:
             raise OptionError("an arm stack needs at least one arm")
@@ -89,12 +90,12 @@ class ArmStack:
             for i, (arm, chain) in enumerate(zip(self.arms, planar)):
                 self._angle[i, start : start + arm.dof] = chain.a
                 start += arm.dof
-        self._jac_key: tuple | None = None
+        self._jac_key: tuple[tuple[int, ...], bytes] | None = None
         self._jac = np.zeros((self.m * self.n, self.N))
         self._zero = np.zeros(self.N)
 
     def terms(self, q: np.ndarray, dq: np.ndarray) -> StackedTerms:
-        """:class:`StackedTerms` at (q, dq), stacked N-vectors (float64, not checked).
+        """:class:`StackedTerms` at the joint state ``q``, ``dq``, stacked N-vectors (float64, not checked).
 
         Or at each row of batches B x N (planar arms only: results get a leading batch axis).
         """
@@ -102,8 +103,8 @@ class ArmStack:
         h, dJdq = self.rates(q, dq)
         return StackedTerms(D, h, J, dJdq, poses)
 
-    def positions(self, q: np.ndarray, with_poses: bool = True):
-        """(D, J_e, end-effector poses) at q, the terms that need no velocity (see :meth:`terms`).
+    def positions(self, q: np.ndarray, with_poses: bool = True) -> tuple[np.ndarray, np.ndarray, Pose | None]:
+        """(D, J_e, end-effector poses) at ``q``, the terms that need no velocity (see :meth:`terms`).
 
         The poses are None unless ``with_poses``.
         """
@@ -118,8 +119,8 @@ class ArmStack:
         self._jac_key, self._jac = array_key(q), J
         return D, J, self._poses(q) if with_poses else None
 
-    def poses(self, q: np.ndarray):
-        """End-effector poses at q (one state, or a batch of planar ones), as in :class:`StackedTerms`."""
+    def poses(self, q: np.ndarray) -> Pose:
+        """End-effector poses at ``q`` (one state, or a batch of planar ones), as in :class:`StackedTerms`."""
         model, data = self.model, self.data
         if q.ndim == 2:
             if not self._planar:
@@ -132,8 +133,8 @@ class ArmStack:
         pin.framesForwardKinematics(model, data, q)
         return self._poses(q)
 
-    def rates(self, q: np.ndarray, dq: np.ndarray):
-        """(h = C dq + G, dJ_e dq) at (q, dq) (see :meth:`terms`).
+    def rates(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(h = C dq + G, dJ_e dq) at the joint state ``q``, ``dq`` (see :meth:`terms`).
 
         dJ_e dq is the end effectors' classical acceleration at zero joint
         acceleration (world-aligned: the derivative of the origin's velocity, and of
@@ -150,7 +151,7 @@ class ArmStack:
                                for f in self.frame_ids])
         return h, dJdq
 
-    def _poses(self, q: np.ndarray):
+    def _poses(self, q: np.ndarray) -> Pose:
         oMf = self.data.oMf
         if not self._planar:
             return [oMf[f].copy() for f in self.frame_ids]  # copies: data.oMf is overwritten by the next call
@@ -158,7 +159,7 @@ class ArmStack:
         out[:, 2] = self._theta0 + self._angle @ q
         return out
 
-    def _positions_batch(self, q: np.ndarray, with_poses: bool):
+    def _positions_batch(self, q: np.ndarray, with_poses: bool) -> tuple[np.ndarray, np.ndarray, Pose | None]:
         # Each distinct q once: the columns of a finite-difference Jacobian that perturb a
         # velocity, the payload or a controller state share the base state's q.
         if not self._planar:
@@ -188,7 +189,7 @@ class ArmStack:
         poses[:, :, 2] = self._theta0 + q @ self._angle.T
         return D, J, poses
 
-    def _rates_batch(self, q: np.ndarray, dq: np.ndarray):
+    def _rates_batch(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         model, data = self.model, self.data
         firsts, inverse = _distinct_rows(q, dq)
         n = self.n

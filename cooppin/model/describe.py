@@ -3,18 +3,20 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 from cooppin.errors import OptionError
-from cooppin.model.arm import Arm
+from cooppin.model.arm import Arm, ArmTerms
 
 
-def _matrix(a: np.ndarray) -> list:
-    return np.asarray(a, dtype=float).tolist()
+def _matrix(a: np.ndarray) -> list[Any]:
+    rows: list[Any] = np.asarray(a, dtype=float).tolist()
+    return rows
 
 
-def describe_arm(arm: Arm, q: Sequence[float] | None = None, dq: Sequence[float] | None = None) -> dict:
+def describe_arm(arm: Arm, q: Sequence[float] | None = None, dq: Sequence[float] | None = None) -> dict[str, Any]:
     """A JSON-ready description of ``arm`` and, at (q, dq), its eq. (1) terms.
 
     Keys: ``dof``, ``urdf``, ``robot``, ``frame``, ``task``, ``gravity``,
@@ -41,11 +43,11 @@ def describe_arm(arm: Arm, q: Sequence[float] | None = None, dq: Sequence[float]
     return desc
 
 
-def _finite(value) -> bool:
+def _finite(value: object) -> bool:
     return bool(np.all(np.isfinite(np.asarray(value, dtype=float))))
 
 
-def _description(arm: Arm, qv: np.ndarray, dqv: np.ndarray, terms) -> dict:
+def _description(arm: Arm, qv: np.ndarray, dqv: np.ndarray, terms: ArmTerms) -> dict[str, Any]:
     info = arm.info
     return {
         "dof": arm.dof,
@@ -87,8 +89,8 @@ def _redundancy(dof: int, n: int) -> str:
             "with a null-space posture term)")
 
 
-def format_description(desc: dict, with_state: bool) -> str:
-    """Human-readable text of :func:`describe_arm`'s dict."""
+def format_description(desc: dict[str, Any], with_state: bool) -> str:
+    """Human-readable text of :func:`describe_arm`'s dict ``desc``; the state's terms too when ``with_state``."""
     lines = [
         f"URDF:        {desc['urdf']}  (robot {desc['robot']!r})",
         f"task space:  {desc['task']} (n = {len(desc['pose'])})",

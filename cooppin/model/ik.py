@@ -212,7 +212,8 @@ def limit_centres(arm: Arm) -> np.ndarray:
     """The centre of each of ``arm``'s joint ranges (within [-pi, pi] for unlimited joints) [rad or m]."""
     lo = np.where(np.isfinite(arm.lower), arm.lower, -np.pi)
     hi = np.where(np.isfinite(arm.upper), arm.upper, np.pi)
-    return 0.5 * (np.clip(lo, -np.pi, np.pi) + np.clip(hi, -np.pi, np.pi))
+    centres: np.ndarray = 0.5 * (np.clip(lo, -np.pi, np.pi) + np.clip(hi, -np.pi, np.pi))
+    return centres
 
 
 def redundant(arm: Arm, pose: Pose, seed: np.ndarray | None, rest: np.ndarray | None, tol: float,
@@ -239,7 +240,7 @@ def redundant(arm: Arm, pose: Pose, seed: np.ndarray | None, rest: np.ndarray | 
     lo = np.where(np.isfinite(arm.lower), arm.lower, -np.inf)
     hi = np.where(np.isfinite(arm.upper), arm.upper, np.inf)
     rest = limit_centres(arm) if rest is None else np.clip(rest, lo, hi)
-    q = np.clip(rest if seed is None else seed, lo, hi)
+    q: np.ndarray = np.clip(rest if seed is None else seed, lo, hi)
     err = arm.task.difference(pose, arm.pose(q))
     norm = float(np.linalg.norm(err))
     damping, eye_n, eye_N = 1e-2, np.eye(arm.task.dim), np.eye(arm.dof)

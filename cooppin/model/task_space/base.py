@@ -21,17 +21,27 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, TypeAlias
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 if TYPE_CHECKING:
     from cooppin.model.arm import Arm
 
 #: A payload pose x_o in some task space: planar, the 3-vector (x, y, theta) (a
-#: batch: B x 3); spatial, a ``pin.SE3`` (a batch: a list of them).
-Pose: TypeAlias = "np.ndarray | pin.SE3 | list[pin.SE3]"
+#: batch: B x 3); spatial, a ``pin.SE3`` (a batch: a list of them). Pinocchio has no type
+#: information, so ``pin.SE3`` is ``Any`` to a type checker and already admits such a list;
+#: naming ``list[pin.SE3]`` besides would only make every array operation on a planar pose
+#: a type error.
+Pose: TypeAlias = "np.ndarray | pin.SE3"
+#: A grasp's rotation in the form :class:`~cooppin.system.grasp.Grasp` takes (see
+#: :meth:`TaskSpace.grasp_rotation`): planar, the angle about z; spatial, roll-pitch-yaw.
+GraspRotation: TypeAlias = "float | Sequence[float]"
+#: A payload's rotational inertia as a scenario gives it (:meth:`TaskSpace.payload_inertia`): one number,
+#: principal moments, or a matrix.
+InertiaValues: TypeAlias = "float | Sequence[float] | Sequence[Sequence[float]] | np.ndarray"
 
 
 class TaskSpace(ABC):
@@ -49,36 +59,36 @@ class TaskSpace(ABC):
     rows: tuple[int, ...]
 
     @abstractmethod
-    def difference(self, target, current) -> np.ndarray:
+    def difference(self, target: Pose, current: Pose) -> np.ndarray:
         """``target - current`` as an n-vector in world-aligned axes [m, rad]."""
 
     @abstractmethod
-    def integrate(self, pose, delta: np.ndarray):
+    def integrate(self, pose: Pose, delta: np.ndarray) -> Pose:
         """The pose reached from ``pose`` by the world-aligned displacement ``delta``."""
 
     @abstractmethod
-    def to_vector(self, pose) -> np.ndarray:
-        """Task coordinates as an n-vector, for records and JSON."""
+    def to_vector(self, pose: Pose) -> np.ndarray:
+        """The task coordinates of ``pose`` as an n-vector, for records and JSON."""
 
     @abstractmethod
-    def from_vector(self, vector) -> object:
-        """Inverse of :meth:`to_vector`."""
+    def from_vector(self, vector: ArrayLike) -> Pose:
+        """The pose whose task coordinates are ``vector``: the inverse of :meth:`to_vector`."""
 
     #: Number of coordinates used to integrate a pose (3 planar; 7 spatial:
     #: position and a unit quaternion x, y, z, w).
     coord_dim: int
 
     @abstractmethod
-    def to_coords(self, pose) -> np.ndarray:
-        """Integration coordinates of a pose."""
+    def to_coords(self, pose: Pose) -> np.ndarray:
+        """Integration coordinates of ``pose``."""
 
     @abstractmethod
-    def from_coords(self, coords) -> object:
-        """The pose of integration coordinates (a quaternion is normalised)."""
+    def from_coords(self, coords: ArrayLike) -> Pose:
+        """The pose of integration coordinates ``coords`` (a quaternion is normalised)."""
 
     @abstractmethod
-    def coords_rate(self, coords, velocity: np.ndarray) -> np.ndarray:
-        """Time derivative of the coordinates for a world-aligned task velocity."""
+    def coords_rate(self, coords: ArrayLike, velocity: np.ndarray) -> np.ndarray:
+        """Time derivative of the integration coordinates ``coords`` for a world-aligned task ``velocity``."""
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
@@ -108,15 +118,15 @@ class TaskSpace(ABC):
         """
 
     @abstractmethod
-    def grasp_rotation(self, rpy: Sequence[float]) -> object:
-        """A grasp's rotation in the form :class:`~cooppin.system.grasp.Grasp` takes, from roll-pitch-yaw [rad].
+    def grasp_rotation(self, rpy: Sequence[float]) -> GraspRotation:
+        """A grasp's rotation in the form :class:`~cooppin.system.grasp.Grasp` takes, from roll-pitch-yaw ``rpy`` [rad].
 
         Raises:
             ValueError: If this task space cannot hold such a grasp (the message says why).
         """
 
-    def inertia_from_values(self, values: Sequence[float]) -> object:
-        """The payload's inertia from the numbers a scenario file lists (see :attr:`inertia_sizes`).
+    def inertia_from_values(self, values: Sequence[float]) -> float | tuple[Any, ...]:
+        """The payload's inertia from the numbers ``values`` a scenario file lists (see :attr:`inertia_sizes`).
 
         Raises:
             ValueError: If they cannot be an inertia (the message follows the key's name).
@@ -125,32 +135,49 @@ class TaskSpace(ABC):
 
     # ------------------------------------------------------------ payload (9), (92)
     @abstractmethod
-    def payload_inertia(self, inertia) -> object:
-        """The payload's rotational inertia in this task space's form, validated.
+    def payload_inertia(self, inertia: InertiaValues) -> float | np.ndarray:
+        """The payload's rotational inertia ``inertia`` in this task space's form, validated.
 
         Raises:
             ValueError: If it is not a valid inertia (the caller names the source).
         """
 
     @abstractmethod
-    def payload_mass_matrix(self, mass: float, inertia, pose) -> np.ndarray:
-        """D_o(x_o) of eqs. (9), (92) (``pose`` may be None when :attr:`payload_dynamics_constant`)."""
+    def payload_mass_matrix(self, mass: float, inertia: Any, pose: Pose | None) -> np.ndarray:
+        """D_o(x_o) of eqs. (9), (92).
+
+        Args:
+            mass: The payload's mass m_o [kg].
+            inertia: Its rotational inertia, as :meth:`payload_inertia` gives it.
+            pose: The payload's pose x_o (may be None when :attr:`payload_dynamics_constant`).
+        """
 
     @abstractmethod
-    def payload_coriolis(self, inertia, pose, velocity: np.ndarray) -> np.ndarray:
-        """C_o(x_o, dx_o) of eq. (9)."""
+    def payload_coriolis(self, inertia: Any, pose: Pose, velocity: np.ndarray) -> np.ndarray:
+        """C_o(x_o, dx_o) of eq. (9).
+
+        Args:
+            inertia: The payload's rotational inertia, as :meth:`payload_inertia` gives it.
+            pose: Its pose x_o.
+            velocity: Its task velocity dx_o (world-aligned).
+        """
 
     @abstractmethod
     def payload_weight(self, mass: float, gravity: np.ndarray) -> np.ndarray:
-        """G_o of eqs. (9), (92): the weight's generalized force, on the left side."""
+        """G_o of eqs. (9), (92): the weight's generalized force, on the left side.
+
+        Args:
+            mass: The payload's mass [kg].
+            gravity: The gravity vector in the world [m/s^2].
+        """
 
     @abstractmethod
     def force_vector(self, wrench: np.ndarray) -> np.ndarray:
-        """The force part of task-space wrenches (... x n) as world 3-vectors [N]."""
+        """The force part of task-space wrenches ``wrench`` (... x n) as world 3-vectors [N]."""
 
     @abstractmethod
-    def position(self, pose) -> np.ndarray:
-        """The pose's position in the world (2 planar coordinates, or 3) [m]."""
+    def position(self, pose: Pose) -> np.ndarray:
+        """The position of ``pose`` in the world (2 planar coordinates, or 3) [m]."""
 
     @abstractmethod
     def payload_joint(self) -> pin.JointModel:
@@ -161,8 +188,8 @@ class TaskSpace(ABC):
         :meth:`body_rotation` says so.
         """
 
-    def body_rotation(self, pose) -> np.ndarray | None:
-        """The rotation that takes :meth:`payload_joint`'s angular velocity to world axes.
+    def body_rotation(self, pose: Pose) -> np.ndarray | None:
+        """The rotation that takes :meth:`payload_joint`'s angular velocity to world axes, at ``pose``.
 
         None when it is in world axes already: the joint's velocity is then the task velocity itself.
         """
@@ -182,7 +209,7 @@ class TaskSpace(ABC):
         """
 
     @abstractmethod
-    def closure_gaps(self, current, targets) -> np.ndarray:
+    def closure_gaps(self, current: Pose, targets: Pose) -> np.ndarray:
         """``current - target`` for each gripper, stacked (mn; B x mn for a batch).
 
         ``current`` are the end-effector poses, ``targets`` their grasp poses (as
@@ -190,8 +217,8 @@ class TaskSpace(ABC):
         """
 
     @abstractmethod
-    def pose_key(self, pose) -> tuple:
-        """A hashable key of a pose (or of a batch of poses), for caches keyed on value."""
+    def pose_key(self, pose: Pose) -> tuple[Any, ...]:
+        """A hashable key of ``pose`` (or of a batch of poses), for caches keyed on value."""
 
 
 class GraspSet(ABC):
@@ -203,32 +230,32 @@ class GraspSet(ABC):
     m: int
 
     @abstractmethod
-    def lever_arms(self, pose) -> list[np.ndarray]:
-        """p_i = R(x_o) r_i, each grasp point relative to the payload centre, world axes [m]."""
+    def lever_arms(self, pose: Pose) -> list[np.ndarray]:
+        """p_i = R(x_o) r_i at the payload ``pose``, each grasp point relative to the payload centre, world axes [m]."""
 
     @abstractmethod
-    def gripper_poses(self, pose) -> list:
+    def gripper_poses(self, pose: Pose) -> list[Pose]:
         """Pose of every gripper's end-effector frame when the payload is at ``pose``."""
 
     @abstractmethod
-    def payload_pose_from_gripper(self, i: int, gripper_pose):
-        """The payload pose implied by gripper i's pose (inverse of :meth:`gripper_poses`)."""
+    def payload_pose_from_gripper(self, i: int, gripper_pose: Pose) -> Pose:
+        """The payload pose implied by gripper ``i``'s pose ``gripper_pose`` (inverse of :meth:`gripper_poses`)."""
 
     @abstractmethod
-    def jacobians(self, pose) -> list[np.ndarray]:
-        """J_oi(x_o) of eqs. (20), (93), one n x n matrix per grasp."""
+    def jacobians(self, pose: Pose) -> list[np.ndarray]:
+        """J_oi(x_o) of eqs. (20), (93) at the payload ``pose``, one n x n matrix per grasp."""
 
     @abstractmethod
-    def jacobian_derivatives(self, pose, velocity: np.ndarray) -> list[np.ndarray]:
-        """dJ_oi/dt at (x_o, dx_o)."""
+    def jacobian_derivatives(self, pose: Pose, velocity: np.ndarray) -> list[np.ndarray]:
+        """dJ_oi/dt at the payload ``pose`` x_o and ``velocity`` dx_o."""
 
-    def stacked_jacobian(self, pose) -> np.ndarray:
-        """J_o of eq. (10), mn x n: the :meth:`jacobians` stacked."""
+    def stacked_jacobian(self, pose: Pose) -> np.ndarray:
+        """J_o of eq. (10) at the payload ``pose``, mn x n: the :meth:`jacobians` stacked."""
         return np.concatenate(self.jacobians(pose))
 
     @abstractmethod
-    def kinematics(self, pose, velocity: np.ndarray):
-        """(J_o, dJ_o/dt, gripper poses) in one pass (the hot path).
+    def kinematics(self, pose: Pose, velocity: np.ndarray) -> tuple[np.ndarray, np.ndarray, Pose | list[Pose]]:
+        """(J_o, dJ_o/dt, gripper poses) at the payload ``pose`` and ``velocity``, in one pass (the hot path).
 
         J_o of eq. (10) and its time derivative, mn x n each, and the gripper poses (for
         :meth:`TaskSpace.closure_gaps`).

@@ -12,14 +12,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from cooppin.errors import URDFError
 from cooppin.linalg import array_key, fresh
-from cooppin.model.task_space.base import GraspSet, TaskSpace
+from cooppin.model.task_space.base import GraspSet, InertiaValues, Pose, TaskSpace
 
 if TYPE_CHECKING:
     from cooppin.model.arm import Arm
@@ -36,34 +37,36 @@ class PlanarTaskSpace(TaskSpace):
     batchable = True
     rows = (0, 1, 5)
 
-    def difference(self, target, current) -> np.ndarray:
+    def difference(self, target: Pose, current: Pose) -> np.ndarray:
         """``target - current``, componentwise [m, m, rad] (the angle is not wrapped); broadcasts over batches."""
-        return np.asarray(target, dtype=float) - np.asarray(current, dtype=float)
+        out: np.ndarray = np.asarray(target, dtype=float) - np.asarray(current, dtype=float)
+        return out
 
-    def integrate(self, pose, delta: np.ndarray) -> np.ndarray:
+    def integrate(self, pose: Pose, delta: np.ndarray) -> np.ndarray:
         """``pose + delta``, componentwise [m, m, rad]: in the plane a displacement simply adds."""
-        return np.asarray(pose, dtype=float) + np.asarray(delta, dtype=float)
+        out: np.ndarray = np.asarray(pose, dtype=float) + np.asarray(delta, dtype=float)
+        return out
 
-    def to_vector(self, pose) -> np.ndarray:
+    def to_vector(self, pose: Pose) -> np.ndarray:
         """The pose as a new float 3-vector (x, y, theta) [m, m, rad]; a batch (B x 3) stays one array."""
         v = np.array(pose, dtype=float)
         return v.reshape(3) if v.ndim < 2 else v  # a batch of poses (B x 3) stays one
 
-    def from_vector(self, vector) -> np.ndarray:
+    def from_vector(self, vector: ArrayLike) -> np.ndarray:
         """The same as :meth:`to_vector`: a planar pose is its own task vector."""
         return self.to_vector(vector)
 
     coord_dim = 3
 
-    def to_coords(self, pose) -> np.ndarray:
+    def to_coords(self, pose: Pose) -> np.ndarray:
         """The pose vector itself: the planar integration coordinates are the task coordinates (x, y, theta)."""
         return self.to_vector(pose)
 
-    def from_coords(self, coords) -> np.ndarray:
-        """The coordinates as a float array, unchanged (nothing to normalise in the plane)."""
+    def from_coords(self, coords: ArrayLike) -> np.ndarray:
+        """The coordinates ``coords`` as a float array, unchanged (nothing to normalise in the plane)."""
         return np.asarray(coords, dtype=float)
 
-    def coords_rate(self, coords, velocity: np.ndarray) -> np.ndarray:
+    def coords_rate(self, coords: ArrayLike, velocity: np.ndarray) -> np.ndarray:
         """The task velocity (vx, vy, wz) itself [m/s, m/s, rad/s]: d(x, y, theta)/dt."""
         return np.asarray(velocity, dtype=float)
 
@@ -115,18 +118,18 @@ class PlanarTaskSpace(TaskSpace):
             raise ValueError("a planar grasp turns about z only")
         return rpy[2]
 
-    def payload_inertia(self, inertia) -> float:
+    def payload_inertia(self, inertia: InertiaValues) -> float:
         """The moment of inertia about z as a float [kg m^2]; ValueError unless finite and > 0."""
         value = float(np.asarray(inertia, dtype=float).reshape(()))
         if not (np.isfinite(value) and value > 0.0):
             raise ValueError(f"planar payload inertia must be > 0 kg m^2, got {inertia}")
         return value
 
-    def payload_mass_matrix(self, mass: float, inertia, pose) -> np.ndarray:
+    def payload_mass_matrix(self, mass: float, inertia: Any, pose: Pose | None) -> np.ndarray:
         """D_o = diag(m, m, I_z) of eq. (92) [kg, kg, kg m^2], constant (``pose`` is not used)."""
         return np.diag([mass, mass, inertia])
 
-    def payload_coriolis(self, inertia, pose, velocity: np.ndarray) -> np.ndarray:
+    def payload_coriolis(self, inertia: Any, pose: Pose, velocity: np.ndarray) -> np.ndarray:
         """C_o = 0 (3 x 3): a body turning about an axis of fixed direction (z) has no velocity-product terms."""
         return np.zeros((3, 3))
 
@@ -139,9 +142,10 @@ class PlanarTaskSpace(TaskSpace):
         w = np.asarray(wrench, dtype=float)
         return np.concatenate([w[..., :2], np.zeros(w.shape[:-1] + (1,))], axis=-1)
 
-    def position(self, pose) -> np.ndarray:
+    def position(self, pose: Pose) -> np.ndarray:
         """(x, y) of a pose, or of each pose of a batch [m]."""
-        return np.asarray(pose, dtype=float)[..., :2]
+        xy: np.ndarray = np.asarray(pose, dtype=float)[..., :2]
+        return xy
 
     def payload_joint(self) -> pin.JointModel:
         """Slides along the world's x and y, then turns about z.
@@ -157,21 +161,31 @@ class PlanarTaskSpace(TaskSpace):
         """The :class:`PlanarGrasps` of the grasps (each rotation may turn about z only)."""
         return PlanarGrasps(offsets, rotations)
 
-    def closure_gaps(self, current, targets) -> np.ndarray:
+    def closure_gaps(self, current: Pose, targets: Pose) -> np.ndarray:
         """``current - targets`` componentwise (angles not wrapped), flattened to mn (B x mn for a batch)."""
-        return (current - targets).reshape(np.shape(targets)[:-2] + (-1,))
+        gaps: np.ndarray = (current - targets).reshape(np.shape(targets)[:-2] + (-1,))
+        return gaps
 
-    def pose_key(self, pose) -> tuple:
+    def pose_key(self, pose: Pose) -> tuple[Any, ...]:
         """The pose array's shape and bytes (:func:`cooppin.linalg.array_key`)."""
         return array_key(pose)
 
 
 class PlanarGrasps(GraspSet):
-    """Planar grasps: an offset r_i in the payload's x-y plane and an angle phi_i about z."""
+    """Planar grasps: an offset r_i in the payload's x-y plane and an angle phi_i about z.
 
-    def __init__(self, offsets: Sequence[np.ndarray], rotations: Sequence[np.ndarray]):
+    Args:
+        offsets: Where each gripper holds the payload, 3-vectors in the payload frame [m] (z is not used).
+        rotations: Each gripper's roll-pitch-yaw in the payload frame [rad]; roll and pitch must be 0.
+
+    Raises:
+        ValueError: If a rotation turns about another axis than z.
+    """
+
+    def __init__(self, offsets: Sequence[np.ndarray], rotations: Sequence[np.ndarray]) -> None:
         self.m = len(offsets)
-        self._r, self._rot = [], []
+        self._r: list[np.ndarray] = []
+        self._rot: list[float] = []
         for r, rot in zip(offsets, rotations):
             if not np.allclose(rot[:2], 0.0):
                 raise ValueError(f"a planar grasp turns about z only; got roll-pitch-yaw {rot.tolist()}")
@@ -184,24 +198,24 @@ class PlanarGrasps(GraspSet):
         self._eyes = np.tile(np.eye(3), (self.m, 1))
         self._floats = [(float(r[0]), float(r[1]), float(phi)) for r, phi in zip(self._r, self._rot)]
 
-    def lever_arms(self, pose) -> list[np.ndarray]:
+    def lever_arms(self, pose: Pose) -> list[np.ndarray]:
         """p_i = R(theta) r_i as 2-vectors (x, y) in world axes [m], for one pose."""
         c, s = np.cos(pose[2]), np.sin(pose[2])
         return [np.array([c * r[0] - s * r[1], s * r[0] + c * r[1]]) for r in self._r]
 
-    def gripper_poses(self, pose) -> list:
+    def gripper_poses(self, pose: Pose) -> list[Pose]:
         """(x + p_ix, y + p_iy, theta + phi_i) for each grasp [m, m, rad], for one pose."""
         return [np.array([pose[0] + p[0], pose[1] + p[1], pose[2] + phi])
                 for p, phi in zip(self.lever_arms(pose), self._rot)]
 
-    def payload_pose_from_gripper(self, i: int, gripper_pose):
+    def payload_pose_from_gripper(self, i: int, gripper_pose: Pose) -> np.ndarray:
         """The angle theta_ei - phi_i and the gripper position minus the lever arm R(theta) r_i [m, m, rad]."""
         theta = gripper_pose[2] - self._rot[i]
         c, s = np.cos(theta), np.sin(theta)
         r = self._r[i]
         return np.array([gripper_pose[0] - (c * r[0] - s * r[1]), gripper_pose[1] - (s * r[0] + c * r[1]), theta])
 
-    def jacobians(self, pose) -> list[np.ndarray]:
+    def jacobians(self, pose: Pose) -> list[np.ndarray]:
         """J_oi = [[1, 0, -p_iy], [0, 1, p_ix], [0, 0, 1]] of eq. (93) for each grasp, for one pose."""
         out = []
         for p in self.lever_arms(pose):
@@ -211,7 +225,7 @@ class PlanarGrasps(GraspSet):
             out.append(J)
         return out
 
-    def jacobian_derivatives(self, pose, velocity: np.ndarray) -> list[np.ndarray]:
+    def jacobian_derivatives(self, pose: Pose, velocity: np.ndarray) -> list[np.ndarray]:
         """dJ_oi/dt: zero but the last column (-wz p_ix, -wz p_iy, 0), from dp_i/dt = wz x p_i."""
         v = np.asarray(velocity, dtype=float)
         out = []
@@ -222,10 +236,11 @@ class PlanarGrasps(GraspSet):
             out.append(dJ)
         return out
 
-    def stacked_jacobian(self, pose) -> np.ndarray:
+    def stacked_jacobian(self, pose: Pose) -> np.ndarray:
         """J_o of eq. (10), 3m x 3, of one pose (in floats) or of each of a batch (B x 3m x 3)."""
         if np.ndim(pose) > 1:
-            return self.kinematics(pose, np.zeros_like(pose))[0]
+            J_o: np.ndarray = self.kinematics(pose, np.zeros_like(pose))[0]
+            return J_o
         theta = float(pose[2])
         c, s = math.cos(theta), math.sin(theta)
         J: list[float] = []
@@ -233,7 +248,7 @@ class PlanarGrasps(GraspSet):
             J += (1.0, 0.0, -(s * rx + c * ry), 0.0, 1.0, c * rx - s * ry, 0.0, 0.0, 1.0)
         return np.array(J).reshape(3 * self.m, 3)
 
-    def kinematics(self, pose, velocity: np.ndarray):
+    def kinematics(self, pose: Pose, velocity: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """See :meth:`GraspSet.kinematics`; the gripper poses as an m x 3 array.
 
         Poses and velocities may be batches (B x 3): every result then has a leading batch axis.
@@ -256,7 +271,7 @@ class PlanarGrasps(GraspSet):
         targets[..., 2] = theta + self._phi
         return J_o, dJ_o, targets
 
-    def _kinematics_one(self, pose: np.ndarray, velocity: np.ndarray):
+    def _kinematics_one(self, pose: np.ndarray, velocity: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         # One pose: the same as the batch above in scalar arithmetic, all three results written
         # into one array (numpy's per-call cost, not the arithmetic, is what counts here).
         x, y, theta = pose.tolist()

@@ -10,20 +10,21 @@ and the payload's rotational dynamics come from Euler's equation.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from cooppin.linalg import array_key
-from cooppin.model.task_space.base import GraspSet, TaskSpace
+from cooppin.model.task_space.base import GraspSet, InertiaValues, Pose, TaskSpace
 
 if TYPE_CHECKING:
     from cooppin.model.arm import Arm
 
 
-def skew(v: np.ndarray) -> np.ndarray:
-    """S(v), the matrix with S(v) x = v x x."""
+def skew(v: ArrayLike) -> np.ndarray:
+    """S(v), the matrix with S(v) x = v x x, of a 3-vector ``v``."""
     x, y, z = np.asarray(v, dtype=float).tolist()
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
@@ -65,7 +66,7 @@ class SpatialTaskSpace(TaskSpace):
         """(position [m], rotation vector log3(R) [rad]), 6 numbers in world axes."""
         return np.concatenate([pose.translation, pin.log3(pose.rotation)])
 
-    def from_vector(self, vector) -> pin.SE3:
+    def from_vector(self, vector: ArrayLike) -> pin.SE3:
         """The ``pin.SE3`` of a (position [m], rotation vector [rad]) 6-vector, through exp3."""
         v = np.asarray(vector, dtype=float).reshape(6)
         return pin.SE3(pin.exp3(v[3:]), v[:3].copy())
@@ -77,14 +78,14 @@ class SpatialTaskSpace(TaskSpace):
         quat = pin.Quaternion(pose.rotation).coeffs()  # x, y, z, w
         return np.concatenate([pose.translation, quat])
 
-    def from_coords(self, coords) -> pin.SE3:
+    def from_coords(self, coords: ArrayLike) -> pin.SE3:
         """The ``pin.SE3`` of (position [m], quaternion x, y, z, w), the quaternion normalised first."""
         c = np.asarray(coords, dtype=float)
         quat = pin.Quaternion(c[3:7])  # a 4-vector is read x, y, z, w
         quat.normalize()
         return pin.SE3(quat, c[:3])  # copies the translation
 
-    def coords_rate(self, coords, velocity: np.ndarray) -> np.ndarray:
+    def coords_rate(self, coords: ArrayLike, velocity: np.ndarray) -> np.ndarray:
         """(v, dq/dt) with ``dq/dt = 1/2 [w; 0] (x) q`` for the world-axes angular velocity w [rad/s]."""
         c = np.asarray(coords, dtype=float)
         v = np.asarray(velocity, dtype=float)
@@ -116,7 +117,7 @@ class SpatialTaskSpace(TaskSpace):
         """The roll-pitch-yaw angles themselves [rad]: every grasp rotation exists in 3-D."""
         return rpy
 
-    def inertia_from_values(self, values: Sequence[float]) -> tuple:
+    def inertia_from_values(self, values: Sequence[float]) -> tuple[Any, ...]:
         """Three principal moments (each > 0, else ValueError) as given, or nine values as a 3 x 3 matrix [kg m^2]."""
         if len(values) == 3 and min(values) <= 0:
             raise ValueError(f"must hold principal moments > 0, got {list(values)}")
@@ -124,7 +125,7 @@ class SpatialTaskSpace(TaskSpace):
             return tuple(tuple(values[3 * r : 3 * r + 3]) for r in range(3))
         return tuple(values)
 
-    def payload_inertia(self, inertia) -> np.ndarray:
+    def payload_inertia(self, inertia: InertiaValues) -> np.ndarray:
         """The 3 x 3 body-frame inertia [kg m^2] (3 values: its diagonal); ValueError unless it is SPD."""
         arr = np.asarray(inertia, dtype=float)
         if arr.shape == (3,):
@@ -133,7 +134,7 @@ class SpatialTaskSpace(TaskSpace):
             raise ValueError(f"payload inertia must be a 3x3 SPD matrix or 3 positive values, got {inertia}")
         return arr
 
-    def payload_mass_matrix(self, mass: float, inertia, pose) -> np.ndarray:
+    def payload_mass_matrix(self, mass: float, inertia: Any, pose: pin.SE3) -> np.ndarray:
         """D_o(x_o) = blockdiag(m I_3, R I R^T) of eq. (9), the inertia turned into world axes [kg, kg m^2]."""
         R = pose.rotation
         D = np.zeros((6, 6))
@@ -141,7 +142,7 @@ class SpatialTaskSpace(TaskSpace):
         D[3:, 3:] = R @ inertia @ R.T
         return D
 
-    def payload_coriolis(self, inertia, pose, velocity: np.ndarray) -> np.ndarray:
+    def payload_coriolis(self, inertia: Any, pose: pin.SE3, velocity: np.ndarray) -> np.ndarray:
         """C_o(x_o, dx_o) of eq. (9), from Euler's equation.
 
         ``C_o = blockdiag(0, (S(w) I_w - I_w S(w) - S(I_w w)) / 2)`` with ``I_w = R I R^T``, so that
@@ -163,9 +164,10 @@ class SpatialTaskSpace(TaskSpace):
         """The first three components of the wrench (f_x, f_y, f_z) [N]."""
         return np.asarray(wrench, dtype=float)[..., :3].copy()
 
-    def position(self, pose) -> np.ndarray:
+    def position(self, pose: pin.SE3) -> np.ndarray:
         """The pose's translation, 3 world coordinates [m]."""
-        return pose.translation
+        translation: np.ndarray = pose.translation
+        return translation
 
     def payload_joint(self) -> pin.JointModel:
         """Translates along the world's axes, then turns about its centre.
@@ -176,30 +178,36 @@ class SpatialTaskSpace(TaskSpace):
         joint.addJoint(pin.JointModelSpherical())
         return joint
 
-    def body_rotation(self, pose) -> np.ndarray | None:
+    def body_rotation(self, pose: pin.SE3) -> np.ndarray | None:
         """The payload's rotation: :meth:`payload_joint`'s angular velocity is in its own axes."""
-        return pose.rotation
+        rotation: np.ndarray = pose.rotation
+        return rotation
 
     def grasp_set(self, offsets: Sequence[np.ndarray], rotations: Sequence[np.ndarray]) -> SpatialGrasps:
         """The :class:`SpatialGrasps` of the offsets and roll-pitch-yaw rotations."""
         return SpatialGrasps(offsets, rotations)
 
-    def closure_gaps(self, current, targets) -> np.ndarray:
+    def closure_gaps(self, current: Pose, targets: Pose) -> np.ndarray:
         """``current - target`` per gripper by :meth:`difference` (position, rotation vector): 6m values, no batch."""
         out = np.empty(6 * len(current))
         for i, (p, t) in enumerate(zip(current, targets)):
             _difference_into(out[6 * i : 6 * i + 6], p, t)
         return out
 
-    def pose_key(self, pose) -> tuple:
+    def pose_key(self, pose: pin.SE3) -> tuple[Any, ...]:
         """The shape and bytes of the pose's 4 x 4 homogeneous matrix."""
         return array_key(pose.homogeneous)
 
 
 class SpatialGrasps(GraspSet):
-    """Spatial grasps: an offset r_i and a rotation R_gi of the gripper frame in the payload frame."""
+    """Spatial grasps: an offset r_i and a rotation R_gi of the gripper frame in the payload frame.
 
-    def __init__(self, offsets: Sequence[np.ndarray], rotations: Sequence[np.ndarray]):
+    Args:
+        offsets: Where each gripper holds the payload, 3-vectors r_i in the payload frame [m].
+        rotations: Each gripper frame's roll-pitch-yaw in the payload frame [rad].
+    """
+
+    def __init__(self, offsets: Sequence[np.ndarray], rotations: Sequence[np.ndarray]) -> None:
         self.m = len(offsets)
         self._r = [np.asarray(r, dtype=float) for r in offsets]
         self._rot = [pin.rpy.rpyToMatrix(np.asarray(rpy, dtype=float)) for rpy in rotations]
@@ -209,33 +217,33 @@ class SpatialGrasps(GraspSet):
         self._upper_right = np.array([(6 * i + a) * 6 + 3 + b
                                       for i in range(self.m) for a in range(3) for b in range(3)])
 
-    def lever_arms(self, pose) -> list[np.ndarray]:
+    def lever_arms(self, pose: pin.SE3) -> list[np.ndarray]:
         """p_i = R(x_o) r_i, 3-vectors in world axes [m]."""
         R = pose.rotation
         return [R @ r for r in self._r]
 
-    def gripper_poses(self, pose) -> list:
+    def gripper_poses(self, pose: pin.SE3) -> list[Pose]:
         """``SE3(R R_gi, p_o + R r_i)`` for each grasp."""
         return self._gripper_poses(pose, self.lever_arms(pose))
 
-    def payload_pose_from_gripper(self, i: int, gripper_pose):
+    def payload_pose_from_gripper(self, i: int, gripper_pose: pin.SE3) -> pin.SE3:
         """R_o = R_ei R_gi^T and p_o = p_ei - R_o r_i."""
         R = gripper_pose.rotation @ self._rot[i].T
         return pin.SE3(R, gripper_pose.translation - R @ self._r[i])
 
-    def jacobians(self, pose) -> list[np.ndarray]:
+    def jacobians(self, pose: pin.SE3) -> list[np.ndarray]:
         """J_oi = [[I, -S(p_i)], [0, I]] of eq. (20), 6 x 6, for each grasp (views of one stacked J_o)."""
         return list(self._stacked_jacobian(self.lever_arms(pose)).reshape(self.m, 6, 6))
 
-    def stacked_jacobian(self, pose) -> np.ndarray:
+    def stacked_jacobian(self, pose: pin.SE3) -> np.ndarray:
         """J_o of eq. (10), 6m x 6."""
         return self._stacked_jacobian(self.lever_arms(pose))
 
-    def jacobian_derivatives(self, pose, velocity: np.ndarray) -> list[np.ndarray]:
+    def jacobian_derivatives(self, pose: pin.SE3, velocity: np.ndarray) -> list[np.ndarray]:
         """dJ_oi/dt = [[0, -S(w x p_i)], [0, 0]] for each grasp, since dp_i/dt = w x p_i (views of one stack)."""
         return list(self._stacked_derivative(self.lever_arms(pose), velocity).reshape(self.m, 6, 6))
 
-    def kinematics(self, pose, velocity: np.ndarray):
+    def kinematics(self, pose: pin.SE3, velocity: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[Pose]]:
         """See :meth:`GraspSet.kinematics`; the gripper poses as a list of ``pin.SE3``.
 
         The lever arms are computed once for J_o, dJ_o/dt and the gripper poses.
@@ -244,7 +252,7 @@ class SpatialGrasps(GraspSet):
         return self._stacked_jacobian(arms), self._stacked_derivative(arms, velocity), \
             self._gripper_poses(pose, arms)
 
-    def _gripper_poses(self, pose, arms: list[np.ndarray]) -> list:
+    def _gripper_poses(self, pose: pin.SE3, arms: list[np.ndarray]) -> list[Pose]:
         """``SE3(R R_gi, p_o + p_i)`` for each grasp, from the lever arms p_i of :meth:`lever_arms`."""
         R, p_o = pose.rotation, pose.translation
         return [pin.SE3(R @ Rg, p_o + p) for p, Rg in zip(arms, self._rot)]
