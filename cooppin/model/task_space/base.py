@@ -39,9 +39,6 @@ Pose: TypeAlias = "np.ndarray | pin.SE3"
 #: A grasp's rotation in the form :class:`~cooppin.system.grasp.Grasp` takes (see
 #: :meth:`TaskSpace.grasp_rotation`): planar, the angle about z; spatial, roll-pitch-yaw.
 GraspRotation: TypeAlias = "float | Sequence[float]"
-#: A payload's rotational inertia as a scenario gives it (:meth:`TaskSpace.payload_inertia`): one number,
-#: principal moments, or a matrix.
-InertiaValues: TypeAlias = "float | Sequence[float] | Sequence[Sequence[float]] | np.ndarray"
 
 
 class TaskSpace(ABC):
@@ -135,8 +132,11 @@ class TaskSpace(ABC):
 
     # ------------------------------------------------------------ payload (9), (92)
     @abstractmethod
-    def payload_inertia(self, inertia: InertiaValues) -> float | np.ndarray:
+    def payload_inertia(self, inertia: object) -> float | np.ndarray:
         """The payload's rotational inertia ``inertia`` in this task space's form, validated.
+
+        ``inertia`` is what a scenario or a caller gives (one number, principal moments, a matrix):
+        anything, since telling whether it is an inertia is this method's job.
 
         Raises:
             ValueError: If it is not a valid inertia (the caller names the source).

@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike
 
 from cooppin.errors import URDFError
 from cooppin.linalg import array_key, fresh
-from cooppin.model.task_space.base import GraspSet, InertiaValues, Pose, TaskSpace
+from cooppin.model.task_space.base import GraspSet, Pose, TaskSpace
 
 if TYPE_CHECKING:
     from cooppin.model.arm import Arm
@@ -118,7 +118,7 @@ class PlanarTaskSpace(TaskSpace):
             raise ValueError("a planar grasp turns about z only")
         return rpy[2]
 
-    def payload_inertia(self, inertia: InertiaValues) -> float:
+    def payload_inertia(self, inertia: object) -> float:
         """The moment of inertia about z as a float [kg m^2]; ValueError unless finite and > 0."""
         value = float(np.asarray(inertia, dtype=float).reshape(()))
         if not (np.isfinite(value) and value > 0.0):

@@ -17,7 +17,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from cooppin.linalg import array_key
-from cooppin.model.task_space.base import GraspSet, InertiaValues, Pose, TaskSpace
+from cooppin.model.task_space.base import GraspSet, Pose, TaskSpace
 
 if TYPE_CHECKING:
     from cooppin.model.arm import Arm
@@ -125,7 +125,7 @@ class SpatialTaskSpace(TaskSpace):
             return tuple(tuple(values[3 * r : 3 * r + 3]) for r in range(3))
         return tuple(values)
 
-    def payload_inertia(self, inertia: InertiaValues) -> np.ndarray:
+    def payload_inertia(self, inertia: object) -> np.ndarray:
         """The 3 x 3 body-frame inertia [kg m^2] (3 values: its diagonal); ValueError unless it is SPD."""
         arr = np.asarray(inertia, dtype=float)
         if arr.shape == (3,):
