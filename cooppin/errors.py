@@ -22,6 +22,10 @@ def name_list(names: Iterable[object], shown: int = SHOWN_NAMES) -> str:
     ``["a", "b"]`` gives ``"a, b"``; 140,000 tips give ``"tip0, ..., tip7, ... (140000 in all)"``.
     A name longer than :data:`SHOWN_NAME_LENGTH` characters is cut, so a message stays bounded
     whatever the input held.
+
+    Args:
+        names: The names (anything with a ``str``).
+        shown: How many are shown before only their count.
     """
     items = list(names)
     cut = [s if len(s) <= SHOWN_NAME_LENGTH else s[: SHOWN_NAME_LENGTH - 3] + "..."
@@ -31,10 +35,16 @@ def name_list(names: Iterable[object], shown: int = SHOWN_NAMES) -> str:
 
 
 class CoopPinError(Exception):
-    """Base class of every cooppin error."""
+    """Base class of every cooppin error.
+
+    Attributes:
+        sample_time: When a run found this error at one of its logged samples, that sample's
+            time [s] (the run stops there); None otherwise.
+    """
 
     #: Process exit code used by the command-line entry points.
     exit_code = 1
+    sample_time: float | None = None
 
 
 class InputError(CoopPinError):
@@ -44,7 +54,12 @@ class InputError(CoopPinError):
 
 
 class URDFError(InputError):
-    """A URDF file is missing, malformed, unsafe or does not describe a usable arm."""
+    """A URDF file is missing, malformed, unsafe or does not describe a usable arm.
+
+    Args:
+        path: The URDF file.
+        cause: What is wrong with it.
+    """
 
     def __init__(self, path: object, cause: str):
         self.path = str(path)
@@ -53,7 +68,13 @@ class URDFError(InputError):
 
 
 class FrameNotFound(URDFError):
-    """The requested end-effector frame is not reachable from the root link."""
+    """The requested end-effector frame is not reachable from the root link.
+
+    Args:
+        path: The URDF file.
+        frame: The frame asked for.
+        available: The frames that exist.
+    """
 
     def __init__(self, path: object, frame: str, available: list[str]):
         self.frame = frame
@@ -88,13 +109,20 @@ class SingularityError(KinematicsError):
 
 
 class SimulationError(CoopPinError):
-    """A run had to stop (non-finite state, singular configuration, IK failure)."""
+    """A run had to stop (non-finite state, singular configuration, IK failure).
+
+    Its :attr:`~CoopPinError.sample_time` says at which logged sample, when a sample's check found it.
+    """
 
     exit_code = 3
 
 
 class UserCodeError(CoopPinError):
     """Code of the user's (a controller's ``__init__`` or ``law``, a plug-in file) failed or returned a bad value.
+
+    Args:
+        message: The one-line message.
+        user_traceback: See the attribute.
 
     Attributes:
         user_traceback: The traceback of a real exception, cut to the user's own frames
@@ -133,6 +161,9 @@ class Terminated(KeyboardInterrupt):
     A run that receives it stops like one interrupted by Ctrl-C: every sample logged
     before it is kept, the record says ``interrupted``, and the process exits 143
     (128 + SIGTERM), the code a shell reports for a terminated process.
+
+    Args:
+        message: The message.
     """
 
     exit_code = 143

@@ -102,7 +102,7 @@ class IntegratorSpec:
     atol: float = 1e-9
     step: float = 0.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.method not in METHODS:
             raise OptionError(f"unknown integrator {self.method!r}; choose one of: {', '.join(METHODS)}"
                               f"{did_you_mean(self.method, METHODS)}")
@@ -115,7 +115,7 @@ class IntegratorSpec:
         if self.method == "rk4" and self.step <= 0:
             raise OptionError("integrator rk4 needs a step > 0 s (e.g. --step 2e-4)")
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """The method, tolerances and step as a plain dict (for run records)."""
         return asdict(self)
 
@@ -134,11 +134,14 @@ class IntegrationStats:
     jacobian_states: int = 0  # states evaluated for those Jacobians
 
 
-def solver_class(method: str) -> type:
+def solver_class(method: str) -> Any:
     """The solver class of the adaptive ``method``: sksundae's ``CVODE`` or a scipy.integrate ``OdeSolver``.
 
     Imports its package (scikit-sundae, or the whole of scipy.integrate, whose
     submodules cannot be imported without it).
+
+    Args:
+        method: One of :data:`ADAPTIVE`.
     """
     import importlib
 
@@ -147,14 +150,19 @@ def solver_class(method: str) -> type:
 
 
 class Counted:
-    """Wrap a right-hand side to count its evaluations, and stop a runaway integration."""
+    """Wrap a right-hand side to count its evaluations, and stop a runaway integration.
+
+    Args:
+        fun: The right-hand side ``fun(t, y)``.
+        limit: Evaluations after which the integration stops (None: no limit).
+    """
 
     def __init__(self, fun: Callable[[float, np.ndarray], np.ndarray], limit: int | None = None):
         self.fun = fun
         self.count = 0
         self.limit = limit
 
-    def __call__(self, t, y):
+    def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         """``fun(t, y)``, counted; SimulationError once the count passes ``limit``."""
         self.count += 1
         if self.limit is not None and self.count > self.limit:
@@ -165,82 +173,171 @@ class Counted:
         return self.fun(t, y)
 
 
+#: A right-hand side ``f(t, y)`` (or its Jacobian) as the integrators call it.
+RHS = Callable[[float, np.ndarray], np.ndarray]
+
+
+def rk4_step(fun: Callable[[float, np.ndarray], np.ndarray], t: float, y: np.ndarray, h: float) -> np.ndarray:
+    """One classical Runge-Kutta step of ``dy/dt = fun(t, y)`` from (t, y) to t + h (a fresh array).
+
+    The one RK4 of cooppin: the ``rk4`` integrator and the sampled loop's plant steps both take it.
+
+    Args:
+        fun: The right-hand side.
+        t: Time at the start of the step [s].
+        y: State at t.
+        h: Step [s].
+    """
+    k1 = fun(t, y)
+    k2 = fun(t + 0.5 * h, y + 0.5 * h * k1)
+    k3 = fun(t + 0.5 * h, y + 0.5 * h * k2)
+    k4 = fun(t + h, y + h * k3)
+    out: np.ndarray = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return out
+
+
 def integrate(
-    fun: Callable[[float, np.ndarray], np.ndarray],
+    fun: RHS,
     y0: np.ndarray,
     duration: float,
     spec: IntegratorSpec,
     sample_times: Sequence[float] | np.ndarray,
     on_sample: Callable[[float, np.ndarray], None],
     on_progress: Callable[[float], None] | None = None,
-    jac: Callable[[float, np.ndarray], np.ndarray] | None = None,
+    jac: RHS | None = None,
+    stats: IntegrationStats | None = None,
 ) -> IntegrationStats:
     """Integrate ``dy/dt = fun(t, y)`` from 0 to ``duration`` [s].
 
-    ``on_sample(t, y)`` is called at each of ``sample_times`` (ascending, in [0, duration]).
-    ``jac(t, y)``, d fun / dy, is given to the implicit methods (lsoda, radau,
-    bdf), which otherwise make their own finite differences with ``fun``.
+    Exceptions from ``fun`` or ``on_sample`` propagate, interrupts included; ``stats`` (when given)
+    then says how far the integration got.
 
-    Exceptions from ``fun`` or ``on_sample`` propagate, interrupts included; each carries
-    a ``stats`` attribute that says how far the integration got.
+    Args:
+        fun: The right-hand side.
+        y0: The state at t = 0.
+        duration: End time [s].
+        spec: Method and tolerances.
+        sample_times: Where ``on_sample(t, y)`` is called (ascending, in [0, duration]).
+        on_sample: Called with each sample's time and state.
+        on_progress: Called with the time reached after each step, or None.
+        jac: d fun / dy, given to the implicit methods (cvode, lsoda, radau, bdf), which otherwise
+            make their own finite differences with ``fun``.
+        stats: Filled in as the integration goes (a fresh one by default); returned.
     """
     counted = Counted(fun, limit=int(MAX_EVALUATIONS_PER_SECOND * max(duration, 0.05)))
-    stats = IntegrationStats()
+    stats = IntegrationStats() if stats is None else stats
     samples = list(sample_times)
-    k = 0
     try:
         if spec.method == "rk4":
             _rk4(counted, y0, duration, spec.step, samples, on_sample, stats, on_progress)
             return stats
-        cls = solver_class(spec.method)
         kwargs: dict[str, Any] = {"rtol": spec.rtol, "atol": spec.atol}
         if spec.step > 0:
             kwargs["max_step"] = spec.step
-        counted_jac = None
-        if jac is not None and spec.method in IMPLICIT:
-            y_size = len(y0)
-
-            def counted_jac(t, y):
-                stats.njev += 1
-                stats.jacobian_states += y_size + 1
-                return jac(t, y)
-
+        counted_jac = _CountedJacobian(jac, len(y0), stats) if jac is not None and spec.method in IMPLICIT else None
         if spec.method == "cvode":
-            _cvode(cls, kwargs, counted, counted_jac, y0, duration, samples, on_sample, stats, on_progress)
-            return stats
-        if counted_jac is not None:
-            kwargs["jac"] = counted_jac
-        solver = cls(counted, 0.0, np.asarray(y0, dtype=float), duration, **kwargs)
-        while k < len(samples) and samples[k] <= 0.0:
-            on_sample(samples[k], np.array(y0, dtype=float))
-            k += 1
-        steps = 0
-        while solver.status == "running":
-            message = solver.step()
-            steps += 1
-            stats.nsteps = steps
-            stats.nfev = counted.count
-            if solver.status == "failed":
-                raise SimulationError(f"integrator {spec.method} failed at t = {solver.t:.6g} s: {message}")
-            if not np.all(np.isfinite(solver.y)):
-                raise SimulationError(f"non-finite state at t = {solver.t:.6g} s")
-            stats.t_end = solver.t
-            if k < len(samples) and samples[k] <= solver.t:
-                dense = solver.dense_output()
-                while k < len(samples) and samples[k] <= solver.t:
-                    ts = samples[k]
-                    on_sample(ts, solver.y.copy() if ts == solver.t else dense(ts))
-                    k += 1
-            if on_progress is not None:
-                on_progress(solver.t)
+            _cvode(solver_class("cvode"), kwargs, counted, counted_jac, y0, duration, samples, on_sample, stats,
+                   on_progress)
+        else:
+            if counted_jac is not None:
+                kwargs["jac"] = counted_jac
+            _scipy(spec.method, kwargs, counted, y0, duration, samples, on_sample, stats, on_progress)
         return stats
-    except (Exception, KeyboardInterrupt) as exc:  # an interrupt also says how far the run got
+    except (Exception, KeyboardInterrupt):  # an interrupt also says how far the run got
         stats.nfev = counted.count
-        exc.stats = stats  # type: ignore[union-attr]
         raise
 
 
-def _cvode(cls, kwargs, fun, jac, y0, duration, samples, on_sample, stats, on_progress) -> None:
+class _CountedJacobian:
+    """A Jacobian function that counts its calls and the states they evaluate in ``stats``."""
+
+    def __init__(self, jac: RHS, y_size: int, stats: IntegrationStats):
+        self.jac, self.y_size, self.stats = jac, y_size, stats
+
+    def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
+        self.stats.njev += 1
+        self.stats.jacobian_states += self.y_size + 1
+        return self.jac(t, y)
+
+
+def _scipy(method: str, kwargs: dict[str, Any], fun: Counted, y0: np.ndarray, duration: float,
+           samples: list[float], on_sample: Callable[[float, np.ndarray], None], stats: IntegrationStats,
+           on_progress: Callable[[float], None] | None) -> None:
+    """A scipy.integrate solver stepped to ``duration``, its dense output giving the samples between steps."""
+    solver = solver_class(method)(fun, 0.0, np.asarray(y0, dtype=float), duration, **kwargs)
+    k = 0
+    while k < len(samples) and samples[k] <= 0.0:
+        on_sample(samples[k], np.array(y0, dtype=float))
+        k += 1
+    steps = 0
+    while solver.status == "running":
+        message = solver.step()
+        steps += 1
+        stats.nsteps = steps
+        stats.nfev = fun.count
+        if solver.status == "failed":
+            raise SimulationError(f"integrator {method} failed at t = {solver.t:.6g} s: {message}")
+        if not np.all(np.isfinite(solver.y)):
+            raise SimulationError(f"non-finite state at t = {solver.t:.6g} s")
+        stats.t_end = solver.t
+        if k < len(samples) and samples[k] <= solver.t:
+            dense = solver.dense_output()
+            while k < len(samples) and samples[k] <= solver.t:
+                ts = samples[k]
+                on_sample(ts, solver.y.copy() if ts == solver.t else dense(ts))
+                k += 1
+        if on_progress is not None:
+            on_progress(solver.t)
+
+
+class _Kept:
+    """CVODE's callbacks, with an exception kept aside (and CVODE stopped) instead of crossing its C code.
+
+    An exception inside the right-hand side or the Jacobian would cross SUNDIALS' C code, which
+    loses its traceback (or prints it as ignored): it is kept here, CVODE is stopped, and it is
+    raised again, whole, once CVODE has returned (:meth:`checked`).
+    """
+
+    def __init__(self, fun: Counted, jac: RHS | None, stats: IntegrationStats):
+        self.fun, self.jac, self.stats = fun, jac, stats
+        self.failure: list[BaseException] = []
+
+    def call(self, call: RHS, t: float, y: np.ndarray) -> np.ndarray:
+        """``call(t, y)``; an exception is kept aside, and CVODE stopped."""
+        if self.failure:
+            raise _Abort()
+        try:
+            return call(t, y)
+        except BaseException as exc:  # noqa: BLE001 - interrupts too: raised again below, unchanged
+            self.failure.append(exc)
+            raise _Abort() from None
+
+    def rhs(self, t: float, y: np.ndarray, yp: np.ndarray) -> None:  # sksundae checks these signatures: no *args
+        """CVODE's right-hand side, written into its array ``yp``."""
+        yp[:] = self.call(self.fun, t, y)
+
+    def jacfn(self, t: float, y: np.ndarray, yp: np.ndarray, JJ: np.ndarray) -> None:
+        """CVODE's dense Jacobian, written into its array ``JJ``."""
+        assert self.jac is not None
+        JJ[:, :] = self.call(self.jac, t, y)
+
+    def checked(self, call: Callable[..., Any], *args: Any, **kw: Any) -> Any:
+        """CVODE's ``call(*args, **kw)``, then the right-hand side's own exception if there was one."""
+        out = None
+        try:
+            out = call(*args, **kw)
+        except Exception:
+            if not self.failure:
+                raise
+        if self.failure:
+            self.stats.nfev = self.fun.count
+            raise self.failure[0]
+        return out
+
+
+def _cvode(cls: Any, kwargs: dict[str, Any], fun: Counted, jac: RHS | None, y0: np.ndarray, duration: float,
+           samples: list[float], on_sample: Callable[[float, np.ndarray], None], stats: IntegrationStats,
+           on_progress: Callable[[float], None] | None) -> None:
     """CVODE (BDF) from one logged sample to the next.
 
     Its Newton systems are solved densely with ``jac`` (or CVODE's own difference
@@ -251,49 +348,15 @@ def _cvode(cls, kwargs, fun, jac, y0, duration, samples, on_sample, stats, on_pr
     and the Jacobian write into them, and the states handed on are copies. scikit-sundae
     does not report CVODE's step count, so ``stats.nsteps`` stays None.
     """
-    # An exception inside the right-hand side or the Jacobian would cross SUNDIALS' C code, which
-    # loses its traceback (or prints it as ignored): it is kept here, CVODE is stopped, and it is
-    # raised again, whole, once CVODE has returned.
-    failure: list[BaseException] = []
-
-    def kept(call, t, y):
-        # call(t, y); an exception is kept aside, and CVODE stopped
-        if failure:
-            raise _Abort()
-        try:
-            return call(t, y)
-        except BaseException as exc:  # noqa: BLE001 - interrupts too: raised again below, unchanged
-            failure.append(exc)
-            raise _Abort() from None
-
-    def rhs(t, y, yp):  # sksundae checks these signatures: no *args
-        yp[:] = kept(fun, t, y)
-
+    kept = _Kept(fun, jac, stats)
     options = dict(kwargs, method="BDF", max_num_steps=CVODE_MAX_STEPS)
     if len(y0) > CVODE_DENSE_MAX:
         options["linsolver"] = "gmres"
     elif jac is not None:
-
-        def jacfn(t, y, yp, JJ):
-            JJ[:, :] = kept(jac, t, y)
-
-        options["jacfn"] = jacfn
-
-    def checked(call, *args, **kw):
-        # CVODE's call, then the right-hand side's own exception if there was one
-        try:
-            out = call(*args, **kw)
-        except Exception:
-            if not failure:
-                raise
-        if failure:
-            stats.nfev = fun.count
-            raise failure[0]
-        return out
-
-    solver = cls(rhs, **options)
+        options["jacfn"] = kept.jacfn
+    solver = cls(kept.rhs, **options)
     y = np.array(y0, dtype=float)
-    checked(solver.init_step, 0.0, y)
+    kept.checked(solver.init_step, 0.0, y)
     stats.nsteps = None
     for ts in samples:
         if ts <= 0.0:
@@ -301,7 +364,7 @@ def _cvode(cls, kwargs, fun, jac, y0, duration, samples, on_sample, stats, on_pr
     logged = [ts for ts in samples if ts > 0.0]
     stops = logged + ([duration] if not logged or logged[-1] < duration else [])
     for i, ts in enumerate(stops):
-        result = checked(solver.step, ts, tstop=duration)
+        result = kept.checked(solver.step, ts, tstop=duration)
         stats.nfev = fun.count
         if not result.success:
             raise SimulationError(f"integrator cvode failed at t = {result.t:.6g} s: {result.message}")
@@ -319,7 +382,8 @@ class _Abort(Exception):
     """Raised through CVODE to stop it once the right-hand side has failed (the failure is kept aside)."""
 
 
-def _rk4(fun, y0, duration, h, samples, on_sample, stats, on_progress) -> None:
+def _rk4_index(h: float, duration: float, samples: list[float]) -> tuple[int, dict[int, list[float]]]:
+    """The number of rk4 steps of ``h`` in ``duration``, and the samples at each step's end (by step index)."""
     steps = int(round(duration / h))
     if abs(steps * h - duration) > 1e-9 * max(1.0, duration):
         raise OptionError(f"rk4 step {h} s does not divide the duration {duration} s")
@@ -329,16 +393,19 @@ def _rk4(fun, y0, duration, h, samples, on_sample, stats, on_progress) -> None:
         if abs(k - round(k)) > 1e-6:
             raise OptionError(f"rk4 step {h} s does not divide the log period (sample at t = {ts} s)")
         index.setdefault(int(round(k)), []).append(ts)
+    return steps, index
+
+
+def _rk4(fun: Counted, y0: np.ndarray, duration: float, h: float, samples: list[float],
+         on_sample: Callable[[float, np.ndarray], None], stats: IntegrationStats,
+         on_progress: Callable[[float], None] | None) -> None:
+    """Fixed steps of :func:`rk4_step`; the samples must fall on steps."""
+    steps, index = _rk4_index(h, duration, samples)
     y = np.array(y0, dtype=float)
     for ts in index.get(0, []):
         on_sample(ts, y.copy())
     for k in range(steps):
-        t = k * h
-        k1 = fun(t, y)
-        k2 = fun(t + 0.5 * h, y + 0.5 * h * k1)
-        k3 = fun(t + 0.5 * h, y + 0.5 * h * k2)
-        k4 = fun(t + h, y + h * k3)
-        y = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        y = rk4_step(fun, k * h, y, h)
         stats.nsteps = k + 1
         stats.nfev = fun.count
         stats.t_end = (k + 1) * h
