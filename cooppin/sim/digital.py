@@ -25,7 +25,8 @@ differs, and :class:`DigitalControl` says how:
 Every option defaults to the continuous behaviour. Torque limits apply in the
 continuous loop too (the torques solved with the plant are clipped); every
 other option needs ``rate_hz > 0``. The sampled loop itself is
-:func:`cooppin.sim.sampled.run_sampled`.
+:func:`cooppin.sim.sampled.run_sampled` (:meth:`cooppin.sim.loop.Simulation.run` hands it
+a run when ``rate_hz > 0``).
 """
 
 from __future__ import annotations
@@ -177,7 +178,7 @@ class DigitalControl:
         """True when every option is the continuous loop's (nothing to record)."""
         return self == DigitalControl()
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """The options as a plain dict (``torque_limit`` a list or string; None values dropped)."""
         out = asdict(self)
         if isinstance(out["torque_limit"], tuple):
@@ -219,6 +220,9 @@ class DigitalControl:
     def torque_limits(self, system: CooperativeSystem) -> np.ndarray | None:
         """The N joint torque limits [N m or N], or None when unlimited.
 
+        Args:
+            system: The cooperative system (its joints, and their URDF effort limits).
+
         Raises:
             OptionError: Wrong number of limits, or ``"urdf"`` with a joint whose URDF gives no
                 positive, finite ``effort``.
@@ -244,8 +248,10 @@ class DigitalControl:
 
 def _limit(value: Any) -> float | tuple[float, ...] | str | None:
     """A torque limit option, checked: None, ``"urdf"``, or finite values > 0."""
-    if value is None or value == "urdf":
-        return value
+    if value is None:
+        return None
+    if value == "urdf":
+        return "urdf"
     if isinstance(value, str):
         raise OptionError(f"control.torque_limit must be 'urdf' or numbers > 0, got {value!r}")
     values = value if isinstance(value, (list, tuple, np.ndarray)) else [value]
@@ -260,6 +266,10 @@ def lowpass_coefficient(cutoff_hz: float, rate_hz: float) -> float:
 
     ``alpha = 1 - exp(-2 pi f_c / f_s)``, the exact discretisation of a first-order lag; a cutoff
     <= 0 is no filter. A very low cutoff against a very high rate keeps alpha > 0.
+
+    Args:
+        cutoff_hz: The cutoff f_c [Hz].
+        rate_hz: The sample rate f_s [Hz].
     """
     if cutoff_hz <= 0:
         return 1.0
@@ -306,6 +316,10 @@ class Sensors:
         """What the controller sees at this sample: (measurement, filtered wrist wrenches F_e).
 
         The first call starts every estimate and filter at its reading (no start-up transient).
+
+        Args:
+            true: The true measurement.
+            F_e: The true grasp wrenches.
         """
         meas = true if self.spec.exact_motion_sensing else self._motion(true)
         F = F_e + self.rng.standard_normal(F_e.shape) * self._noise_std if self._noisy else F_e
@@ -330,7 +344,13 @@ class Sensors:
 
 
 def payload_motion(system: CooperativeSystem, q: np.ndarray, dq: np.ndarray) -> tuple[Any, np.ndarray]:
-    """Payload pose and velocity from arm 1's joints: forward kinematics and eq. (21), J_o1 dx_o = J_e1 dq_1."""
+    """Payload pose and velocity from arm 1's joints: forward kinematics and eq. (21), J_o1 dx_o = J_e1 dq_1.
+
+    Args:
+        system: The cooperative system.
+        q: The stacked joint positions.
+        dq: The stacked joint velocities.
+    """
     sl = system.joint_slices[0]
     pose = system.payload_pose(q, 0)
     J_e1 = system.arms[0].jacobian(q[sl])

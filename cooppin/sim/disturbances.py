@@ -7,8 +7,9 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -23,10 +24,14 @@ class Disturbance(ABC):
 
     @abstractmethod
     def __call__(self, t: float) -> np.ndarray:
-        """tau_d(t)."""
+        """tau_d(t).
+
+        Args:
+            t: Time [s].
+        """
 
     @abstractmethod
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """The parameters that rebuild it (for run records)."""
 
 
@@ -37,11 +42,11 @@ class NoDisturbance(Disturbance):
     dofs: tuple[int, ...]
     kind = "none"
 
-    def __call__(self, t):
+    def __call__(self, t: float) -> np.ndarray:
         """Zeros, one per joint of every arm (N) [N m]."""
         return np.zeros(sum(self.dofs))
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """``{"kind": "none"}`` (the joint counts come from the arms)."""
         return {"kind": self.kind}
 
@@ -59,19 +64,20 @@ class PaperDisturbance(Disturbance):
     scale: float = 1.0
     kind = "paper"
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if any(d != 3 for d in self.dofs):
             raise ScenarioError("disturbance (98) is defined for 3-joint arms; "
                                 f"these arms have {list(self.dofs)} joints")
         if not np.isfinite(self.scale):
             raise ScenarioError(f"disturbance scale must be finite, got {self.scale}")
 
-    def __call__(self, t):
+    def __call__(self, t: float) -> np.ndarray:
         """Eq. (98) times ``scale``, the same three torques on every arm [N m]."""
         one = [2.0 + math.cos(2 * t), math.sin(t) + math.cos(t), 2.0 + 2.0 * math.sin(2 * t)]
-        return self.scale * np.array(one * len(self.dofs))
+        tau: np.ndarray = self.scale * np.array(one * len(self.dofs))
+        return tau
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """``{"kind": "paper", "scale": scale}`` (the joint counts come from the arms)."""
         return {"kind": self.kind, "scale": self.scale}
 
@@ -87,7 +93,7 @@ class SinusoidalDisturbance(Disturbance):
     phase: tuple[float, ...]
     kind = "sines"
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         n = sum(self.dofs)
         for name in ("bias", "amplitude", "omega", "phase"):
             arr = np.asarray(getattr(self, name), dtype=float).reshape(-1)
@@ -97,27 +103,32 @@ class SinusoidalDisturbance(Disturbance):
                 raise ScenarioError(f"disturbance {name} needs 1 or {n} finite values")
             object.__setattr__(self, name, tuple(arr.tolist()))
 
-    def __call__(self, t):
+    def __call__(self, t: float) -> np.ndarray:
         """``bias + amplitude sin(omega t + phase)``, joint by joint (N) [N m]."""
-        return np.asarray(self.bias) + np.asarray(self.amplitude) * np.sin(
+        tau: np.ndarray = np.asarray(self.bias) + np.asarray(self.amplitude) * np.sin(
             np.asarray(self.omega) * t + np.asarray(self.phase))
+        return tau
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """The kind and the N values of bias, amplitude, omega [rad/s] and phase [rad], as lists."""
         return {"kind": self.kind, "bias": list(self.bias), "amplitude": list(self.amplitude),
                 "omega": list(self.omega), "phase": list(self.phase)}
 
 
-def disturbance_from_dict(spec: Mapping | None, dofs: Sequence[int]) -> Disturbance:
-    """Build a disturbance from a scenario table (``kind = "paper" | "none" | "sines"``)."""
+def disturbance_from_dict(spec: Mapping[str, Any] | None, dofs: Sequence[int]) -> Disturbance:
+    """Build a disturbance from a scenario table (``kind = "paper" | "none" | "sines"``).
+
+    Args:
+        spec: The table (None: eq. (98)).
+        dofs: Joints of each arm.
+    """
     spec = dict(spec or {"kind": "paper"})
     kind = spec.pop("kind", "paper")
     dofs = tuple(int(d) for d in dofs)
-    builders = {
+    builders: dict[str, Callable[[dict[str, Any]], Disturbance]] = {
         "none": lambda p: NoDisturbance(dofs),
         "paper": lambda p: PaperDisturbance(dofs, float(p.pop("scale", 1.0))),
         "sines": lambda p: SinusoidalDisturbance(dofs, p.pop("bias", 0.0), p.pop("amplitude"), p.pop("omega"),
                                                  p.pop("phase", 0.0)),
     }
-    disturbance: Disturbance = build_from_table("disturbance", kind, spec, builders)  # type: ignore[assignment]
-    return disturbance
+    return build_from_table("disturbance", kind, spec, builders)

@@ -11,13 +11,18 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, TypeVar
 
 import numpy as np
 
 from cooppin.errors import ScenarioError, name_list
 from cooppin.suggest import did_you_mean
+
+T = TypeVar("T")
+#: What a trajectory's sample is: (x, dx, ddx), each an n-vector.
+Sample = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
 class Trajectory(ABC):
@@ -28,14 +33,18 @@ class Trajectory(ABC):
     dim: int = 3
 
     @abstractmethod
-    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """x_od(t), dx_od/dt and d2x_od/dt2."""
+    def sample(self, t: float) -> Sample:
+        """x_od(t), dx_od/dt and d2x_od/dt2.
+
+        Args:
+            t: Time [s].
+        """
 
     @abstractmethod
-    def params(self) -> dict:
+    def params(self) -> dict[str, Any]:
         """The parameters that rebuild this trajectory (for run records)."""
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """``{"kind": kind, **params()}``: the scenario table that rebuilds this trajectory."""
         return {"kind": self.kind, **self.params()}
 
@@ -46,7 +55,7 @@ class PaperCase1(Trajectory):
 
     kind = "paper_case1"
 
-    def sample(self, t):
+    def sample(self, t: float) -> Sample:
         """Eq. (99) with its derivatives by the quotient rule [m, m/s, m/s^2]; theta stays 0."""
         s, c = math.sin(t), math.cos(t)
         s4, c4 = math.sin(t + 4.0), math.cos(t + 4.0)
@@ -62,7 +71,7 @@ class PaperCase1(Trajectory):
         y, dy, ddy = _quotient(P, dP, ddP, Q, dQ, ddQ)
         return np.array([x, y + 1.65, 0.0]), np.array([dx, dy, 0.0]), np.array([ddx, ddy, 0.0])
 
-    def params(self):
+    def params(self) -> dict[str, Any]:
         """No parameters: eq. (99) is fixed."""
         return {}
 
@@ -73,7 +82,7 @@ class PaperCase2(Trajectory):
 
     kind = "paper_case2"
 
-    def sample(self, t):
+    def sample(self, t: float) -> Sample:
         """Eq. (100) with its derivatives, term by term [m, m/s, m/s^2]; theta stays 0."""
         a = 0.125
         s11, c11 = math.sin(11 * t), math.cos(11 * t)
@@ -86,12 +95,12 @@ class PaperCase2(Trajectory):
             np.array([-a * (121 * s11 + 4 * s2), -a * (121 * s11p + 4 * s2p), 0.0]),
         )
 
-    def params(self):
+    def params(self) -> dict[str, Any]:
         """No parameters: eq. (100) is fixed."""
         return {}
 
 
-def _quotient(N, dN, ddN, M, dM, ddM):
+def _quotient(N: float, dN: float, ddN: float, M: float, dM: float, ddM: float) -> tuple[float, float, float]:
     """The quotient f = N/M and its first two derivatives in t."""
     f = N / M
     df = (dN - f * dM) / M
@@ -106,16 +115,16 @@ class Constant(Trajectory):
     value: tuple[float, ...]
     kind = "constant"
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         object.__setattr__(self, "value", tuple(float(v) for v in self.value))
         object.__setattr__(self, "dim", len(self.value))
 
-    def sample(self, t):
+    def sample(self, t: float) -> Sample:
         """The constant value, with zero velocity and acceleration, at every t."""
         x = np.array(self.value)
         return x, np.zeros_like(x), np.zeros_like(x)
 
-    def params(self):
+    def params(self) -> dict[str, Any]:
         """``{"value": [...]}``, the constant pose."""
         return {"value": list(self.value)}
 
@@ -134,8 +143,10 @@ class SumOfSines(Trajectory):
     omega: tuple[tuple[float, ...], ...]
     phase: tuple[tuple[float, ...], ...]
     kind = "sum_of_sines"
+    #: (offset, amplitude, omega, phase) as float arrays, set once the fields are checked.
+    _arrays: tuple[np.ndarray, ...] = field(init=False, repr=False, compare=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         off = np.asarray(self.offset, dtype=float).reshape(-1)
         arrays = []
         for name in ("amplitude", "omega", "phase"):
@@ -152,7 +163,7 @@ class SumOfSines(Trajectory):
         object.__setattr__(self, "dim", off.size)
         object.__setattr__(self, "_arrays", (off, *arrays))
 
-    def sample(self, t):
+    def sample(self, t: float) -> Sample:
         """The sums and their derivatives, term by term (per coordinate: its unit, per s, per s^2)."""
         off, amp, om, ph = self._arrays
         arg = om * t + ph
@@ -161,19 +172,34 @@ class SumOfSines(Trajectory):
         ddx = -np.sum(amp * om * om * np.sin(arg), axis=1)
         return x, dx, ddx
 
-    def params(self):
+    def params(self) -> dict[str, Any]:
         """The offset, amplitude, omega [rad/s] and phase [rad] as lists (the last three n x J)."""
         off, amp, om, ph = self._arrays
         return {"offset": off.tolist(), "amplitude": amp.tolist(), "omega": om.tolist(), "phase": ph.tolist()}
 
 
 def circle(center: Sequence[float], radius: float, omega: float, theta: float = 0.0) -> SumOfSines:
-    """A planar circle of ``radius`` [m] about ``center`` at ``omega`` [rad/s], payload angle ``theta``."""
+    """A planar circle of ``radius`` [m] about ``center`` at ``omega`` [rad/s], payload angle ``theta``.
+
+    Args:
+        center: (x, y) of the centre [m].
+        radius: Radius [m].
+        omega: Angular rate [rad/s].
+        theta: The payload's constant angle [rad].
+    """
     return ellipse(center, radius, radius, omega, theta)
 
 
 def ellipse(center: Sequence[float], ax: float, ay: float, omega: float, theta: float = 0.0) -> SumOfSines:
-    """A planar ellipse with semi-axes ``ax``, ``ay`` [m] about ``center``, starting at angle 0."""
+    """A planar ellipse with semi-axes ``ax``, ``ay`` [m] about ``center``, starting at angle 0.
+
+    Args:
+        center: (x, y) of the centre [m].
+        ax: Semi-axis along x [m].
+        ay: Semi-axis along y [m].
+        omega: Angular rate [rad/s].
+        theta: The payload's constant angle [rad].
+    """
     c = [float(center[0]), float(center[1]), float(theta)]
     return SumOfSines(
         offset=tuple(c),
@@ -205,8 +231,11 @@ class FigureEight(Trajectory):
     rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
     kind = "figure_eight"
     dim = 6
+    #: The rotation by ``tilt`` about x, and R_0 from ``rpy``, set once the fields are checked.
+    _tilt: np.ndarray = field(init=False, repr=False, compare=False)
+    _R0: np.ndarray = field(init=False, repr=False, compare=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         vals = [*self.center, self.a, self.b, self.omega, self.tilt, self.yaw, self.omega_yaw, *self.rpy]
         if len(self.center) != 3 or len(self.rpy) != 3 or not np.all(np.isfinite(vals)):
             raise ScenarioError("figure_eight: center and rpy need 3 finite values; the rest finite numbers")
@@ -216,7 +245,7 @@ class FigureEight(Trajectory):
         object.__setattr__(self, "_tilt", np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]]))
         object.__setattr__(self, "_R0", pin.rpy.rpyToMatrix(np.asarray(self.rpy, dtype=float)))
 
-    def sample(self, t):
+    def sample(self, t: float) -> Sample:
         """(position [m], rotation vector of R(t) [rad]), then the world-aligned (v, psi' z) and (a, psi'' z)."""
         import pinocchio as pin
 
@@ -235,16 +264,23 @@ class FigureEight(Trajectory):
         x = np.concatenate([p, pin.log3(R)])
         return x, np.concatenate([v, [0.0, 0.0, dpsi]]), np.concatenate([acc, [0.0, 0.0, ddpsi]])
 
-    def params(self):
+    def params(self) -> dict[str, Any]:
         """Every field, with ``center`` and ``rpy`` as lists."""
         return {"center": list(self.center), "a": self.a, "b": self.b, "omega": self.omega, "tilt": self.tilt,
                 "yaw": self.yaw, "omega_yaw": self.omega_yaw, "rpy": list(self.rpy)}
 
 
-def build_from_table(what: str, kind, spec: dict, builders: Mapping) -> object:
+def build_from_table(what: str, kind: Any, spec: dict[str, Any],
+                     builders: Mapping[str, Callable[[dict[str, Any]], T]]) -> T:
     """``builders[kind](spec)``, where each builder pops its parameters from ``spec``.
 
     Shared by the scenario tables that name a ``kind`` (trajectories, disturbances).
+
+    Args:
+        what: What is built, for messages (``"trajectory"``, ``"disturbance"``).
+        kind: The table's ``kind``.
+        spec: The table's other entries (each builder pops its own; any left over is an error).
+        builders: Kind -> builder.
 
     Raises:
         ScenarioError: Unknown kind, a missing parameter, a bad value, or parameters left over.
@@ -263,15 +299,18 @@ def build_from_table(what: str, kind, spec: dict, builders: Mapping) -> object:
     return built
 
 
-def trajectory_from_dict(spec: Mapping) -> Trajectory:
+def trajectory_from_dict(spec: Mapping[str, Any]) -> Trajectory:
     """Build a trajectory from a scenario table (``kind = ...`` plus parameters).
+
+    Args:
+        spec: The table.
 
     Raises:
         ScenarioError: For an unknown kind, a missing or unknown parameter, or a bad value.
     """
     spec = dict(spec)
     kind = spec.pop("kind", None)
-    builders = {
+    builders: dict[str, Callable[[dict[str, Any]], Trajectory]] = {
         "paper_case1": lambda p: PaperCase1(),
         "paper_case2": lambda p: PaperCase2(),
         "constant": lambda p: Constant(tuple(p.pop("value"))),
@@ -283,5 +322,4 @@ def trajectory_from_dict(spec: Mapping) -> Trajectory:
                                               float(p.pop("yaw", 0.0)), float(p.pop("omega_yaw", 0.0)),
                                               tuple(p.pop("rpy", (0.0, 0.0, 0.0)))),
     }
-    trajectory: Trajectory = build_from_table("trajectory", kind, spec, builders)  # type: ignore[assignment]
-    return trajectory
+    return build_from_table("trajectory", kind, spec, builders)
