@@ -134,6 +134,12 @@ def _rows_of(values: Any, b: int) -> np.ndarray:
     return np.broadcast_to(v, (b, v.shape[1]))
 
 
+def _stacked(values: list[np.ndarray | None]) -> np.ndarray | None:
+    """The rows' values stacked (a leading batch axis), or None when a row has none."""
+    arrays = [v for v in values if v is not None]
+    return np.stack(arrays) if len(arrays) == len(values) else None
+
+
 class ClosedLoop:
     """A plant, a controller, a desired trajectory and a disturbance, evaluated together at an instant.
 
@@ -212,8 +218,8 @@ class ClosedLoop:
         start = time.perf_counter()
         laws = [calls.torque_law(*self._row(meas, ref, i, shared_ref), z[i]) for i in range(z.shape[0])]
         self.per_state.add(len(laws), time.perf_counter() - start)
-        return ControlLaw(*(None if any(getattr(law, f) is None for law in laws)  # type: ignore[arg-type]
-                            else np.stack([getattr(law, f) for law in laws]) for f in ControlLaw._fields))
+        return ControlLaw(np.stack([law.tau_free for law in laws]), _stacked([law.force_gain for law in laws]),
+                          _stacked([law.state_rate for law in laws]))
 
     def _state_rate(self, meas: Measurement, ref: Reference, z: np.ndarray, F_e: np.ndarray,
                     shared_ref: bool) -> np.ndarray:

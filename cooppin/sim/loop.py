@@ -35,16 +35,10 @@ __all__ = ["FD_STEP", "LOGGED", "SAMPLE_BATCH", "Evaluation", "Extremes", "PerSt
 
 
 class Simulation(ClosedLoop):
-    """A plant, a controller, a desired trajectory and a disturbance, in one loop.
+    """A plant, a controller, a desired trajectory and a disturbance, in one loop that runs.
 
-    Args:
-        plant: The plant (its state is set by ``initial_state``).
-        controller: The controller (reset at the start of each run).
-        trajectory: x_od(t).
-        disturbance: tau_d(t).
-        F_Id: Desired internal wrenches (mn), constant; zeros by default (the paper).
-        digital: How the controller is implemented (rate, delay, sensors, torque limits);
-            None is the continuous loop with exact sensors (:mod:`cooppin.sim.digital`).
+    Built as its :class:`~cooppin.sim.closed_loop.ClosedLoop` (the same arguments); its ``digital``
+    options say whether :meth:`run` is continuous or sampled.
     """
 
     def run(self, initial: Start, duration: float, integrator: IntegratorSpec = DEFAULT, log_rate: float = 200.0,
