@@ -4,8 +4,9 @@ Python, the command line (``--controller``), scenario files (``[simulation]
 controller = ...``) and ``check-gains`` all resolve a controller here. A
 controller is named by
 
-- a registered name: the built-in ``pid`` (28), ``npid`` (63) and ``cnn`` (94),
-  and any class passed to :func:`register_controller`;
+- a registered name: the built-in ``pid`` (28), ``npid`` (63) and ``cnn`` (94), the classic
+  baselines ``ct`` (object-space computed torque), ``impedance`` (Caccavale et al. 2008) and
+  ``bonitz_hsia`` (Bonitz and Hsia 1996), and any class passed to :func:`register_controller`;
 - an entry point of an installed package, in the group ``cooppin.controllers``
   (``[project.entry-points."cooppin.controllers"] mine = "pkg.module:Class"``);
 - a file: ``path/to/file.py:ClassName``;
@@ -25,6 +26,8 @@ import sys
 from collections.abc import Mapping
 from importlib import metadata
 from pathlib import Path
+from types import ModuleType
+from typing import Any
 
 from cooppin.control.base import Controller
 from cooppin.control.guard import plugin_error
@@ -40,9 +43,12 @@ BUILTIN = {
     "pid": "cooppin.control.pid:PIDController",
     "npid": "cooppin.control.npid:NPIDController",
     "cnn": "cooppin.control.cnn:CNNController",
+    "ct": "cooppin.control.ct:ComputedTorqueController",
+    "impedance": "cooppin.control.impedance:ImpedanceController",
+    "bonitz_hsia": "cooppin.control.bonitz_hsia:BonitzHsiaController",
 }
 _registered: dict[str, type[Controller]] = {}
-_from_files: dict[tuple[str, float], object] = {}
+_from_files: dict[tuple[str, float], ModuleType] = {}
 
 
 def register_controller(cls: type[Controller], name: str | None = None) -> type[Controller]:
@@ -73,7 +79,7 @@ def _check_class(obj: object, spec: str) -> type[Controller]:
     return obj
 
 
-def _load_file(path: Path, spec: str):
+def _load_file(path: Path, spec: str) -> ModuleType:
     """Import a controller file once per version of it (its own module name, kept in sys.modules)."""
     if not path.is_file():
         raise OptionError(f"controller {spec}: file {path} not found")
@@ -142,7 +148,7 @@ def controller_class(spec: str | type[Controller]) -> type[Controller]:
                       f"or give FILE.py:CLASS{did_you_mean(text, controller_names())}")
 
 
-def build_controller(spec: str | type[Controller], kinematics: Kinematics, table: Mapping | None = None,
+def build_controller(spec: str | type[Controller], kinematics: Kinematics, table: Mapping[str, Any] | None = None,
                      model: CooperativeSystem | None = None) -> Controller:
     """The controller ``spec`` names, with gains from ``table`` (defaults: its own).
 
