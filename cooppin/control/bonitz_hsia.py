@@ -28,14 +28,17 @@ which equals F_Id when the grasps' gains are the same in every direction (N J_o 
 internal wrench is brought to F_Ir by a proportional-integral law on the internal-force error,
 fed back only through the projector N (13):
 
-    F_c = (J_o^T)^+ u + F_Ir + N [K_F (F_Ir - F_I) + K_FI xi],   dxi/dt = N (F_Ir - F_I),
-    tau = J_e^T F_c,
+    F_c = (J_o^T)^+ u_o + F_Ir + N [K_F (F_Ir - F_I) + K_FI xi],   dxi/dt = N (F_Ir - F_I),
+    tau = tau_arms + J_e^T F_c,
 
-with F_I = N F_e measured. Because every force correction lies in the null space of J_o^T
-(J_o^T N = 0), it leaves the object wrench J_o^T J_e^-T tau = u unchanged for any diagonal
-K_F, K_FI (unlike (35) with a non-uniform K_I). With a constant unmodelled internal wrench the
-internal-force error decays as exp(-K_FI t / (1 + K_F)) (uniform gains): both properties are
-checked in ``tests/test_baselines.py``.
+with F_I = N F_e measured, u_o = D_o ddx_r + C_o dx_o + G_o the payload's part of u and
+tau_arms = D ddq_r + C dq + G the arms' own inverse dynamics at the joint accelerations (23) of
+ddx_r (:func:`cooppin.control.ct.arm_inverse_dynamics`, the model-based part of the scheme), which
+keeps the arms' dynamics out of the internal wrench; J_o^T J_e^-T tau is u. Every force
+correction lies in the null space of J_o^T (J_o^T N = 0), so it leaves the object wrench
+unchanged for any diagonal K_F, K_FI (unlike (35) with a non-uniform K_I). With a constant
+unmodelled internal wrench the internal-force error decays as exp(-K_FI t / (1 + K_F)) (uniform
+gains): both properties are checked in ``tests/test_baselines.py``.
 """
 
 from __future__ import annotations
@@ -46,7 +49,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from cooppin.control.base import Controller, diagonal
-from cooppin.control.ct import batches, nominal, object_dynamics
+from cooppin.control.ct import arm_inverse_dynamics, batches, nominal
 from cooppin.control.kinematics import Kinematics
 from cooppin.linalg import mv, solve
 from cooppin.signals import ControlLaw, Measurement, Reference
@@ -64,12 +67,12 @@ class Targets(NamedTuple):
     """What the law and the state's rate share at one state.
 
     Attributes:
-        u: The object wrench of the inverse dynamics (n) [N, N m].
+        ddx_r: The payload acceleration the object impedance asks for (n) [m/s^2, rad/s^2].
         F_Ir: The internal wrench the impedance asks for (mn).
         N: The projector (13) (mn x mn).
     """
 
-    u: Array
+    ddx_r: Array
     F_Ir: Array
     N: Array
 
@@ -111,7 +114,7 @@ class BonitzHsiaController(Controller):
         return self.kin.m * self.kin.n
 
     def targets(self, meas: Measurement, ref: Reference) -> Targets:
-        """The wrench u and F_Ir of (B1) split by the grasp map, and N, at this state.
+        """The acceleration ddx_r and the wrench F_Ir of (B1) split by the grasp map, and N, at this state.
 
         Args:
             meas: The measured state.
@@ -123,18 +126,18 @@ class BonitzHsiaController(Controller):
         Je, dJe = mv(J_o, e), mv(J_o, de)
         M_o = JoT @ (self.mass[:, None] * J_o)
         ddx_r = ref.ddx + solve(M_o, mv(JoT, self.damping * dJe + self.stiffness * Je))
-        u = object_dynamics(self.nominal, meas).inverse_dynamics(ddx_r)
         residual = self.mass * mv(J_o, ref.ddx - ddx_r) + self.damping * dJe + self.stiffness * Je
-        return Targets(u=u, F_Ir=ref.F_Id - mv(N, residual), N=N)
+        return Targets(ddx_r=ddx_r, F_Ir=ref.F_Id - mv(N, residual), N=N)
 
     def law(self, meas: Measurement, ref: Reference, z: Array) -> ControlLaw:
-        """The torques J_e^T [(J_o^T)^+ u + F_Ir + N (K_F (F_Ir - N F_e) + K_FI xi)], affine in F_e."""
+        """The torques of ddx_r by inverse dynamics, arms and payload apart, with F_c of (B1); affine in F_e."""
         tg = self.targets(meas, ref)
         N, kp = tg.N, self.force_kp
         F_c = tg.F_Ir + mv(N, kp * tg.F_Ir + self.force_ki * z)
-        law = self.object_law(meas, ref._replace(F_Id=F_c), tg.u)
+        split = arm_inverse_dynamics(self.nominal, meas, tg.ddx_r)
+        law = self.object_law(meas, ref._replace(F_Id=F_c), split.payload)
         JT = self.kin.joint_jacobian(meas.q).mT
-        return law._replace(force_gain=-(JT @ (N @ (kp[:, None] * N))))
+        return law._replace(tau_free=law.tau_free + split.tau_arms, force_gain=-(JT @ (N @ (kp[:, None] * N))))
 
     def state_derivative(self, meas: Measurement, ref: Reference, z: Array, F_e: Array) -> Array:
         """The rate dxi/dt = N (F_Ir - N F_e), from the measured grasp wrenches F_e."""

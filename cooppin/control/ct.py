@@ -69,6 +69,94 @@ class ObjectDynamics(NamedTuple):
         return np.asarray(mv(self.M_c, np.asarray(ddx, dtype=float)) + self.h, dtype=float)
 
 
+class ArmInverseDynamics(NamedTuple):
+    """Eq. (25)'s inverse dynamics split between the arms and the payload.
+
+    Attributes:
+        tau_arms: The torques that give the arms the joint accelerations of ddx_o with no load,
+            ``D_i ddq_i + C_i dq_i + G_i`` (N, or B x N) [N m].
+        payload: The wrench the grasps must apply to the payload, ``D_o ddx_o + C_o dx_o + G_o``
+            (n, or B x n) [N, N m].
+
+    ``J_o^T J_e^-T tau_arms + payload`` is the u of eq. (25); applying ``tau_arms + J_e^T [F_Ic +
+    (J_o^T)^+ payload]`` leaves the arms' own dynamics out of the internal wrench.
+    """
+
+    tau_arms: Array
+    payload: Array
+
+
+def arm_inverse_dynamics(model: CooperativeSystem, meas: Measurement, ddx: Array) -> ArmInverseDynamics:
+    """The arms' and the payload's parts of the inverse dynamics of the payload acceleration ``ddx``.
+
+    Square arms: ``ddq_i = A_i ddx + dA_i dx_o`` (23) in each arm's eq. (1) (one state or a batch);
+    redundant arms: ``J_ei^T (Lambda_i (J_oi ddx + dJ_oi dx_o) + mu_i)``, their operational-space
+    form (the same torques for a square J_ei).
+
+    Args:
+        model: The nominal system.
+        meas: The measured state.
+        ddx: The payload acceleration wanted [m/s^2, rad/s^2].
+    """
+    v = np.asarray(meas.velocity, dtype=float)
+    if not model.redundant:
+        t = model.terms(meas.q, meas.pose, v, check=False)
+        taus = [mv(a.D, mv(A, ddx) + mv(dA, v)) + mv(a.C, dq) + a.G
+                for a, A, dA, dq in zip(t.arms, t.A, t.dA, t.dq)]
+        return ArmInverseDynamics(np.concatenate(taus, axis=-1), mv(t.D_o, ddx) + mv(t.C_o, v) + t.G_o)
+    return operational_space_torques(model, meas, ddx)
+
+
+class ArmOperationalSpace(NamedTuple):
+    """One arm's operational-space dynamics at its grasp (Khatib), for any J_ei of full row rank.
+
+    Attributes:
+        J_oi: The grasp Jacobian (20), (93) (n x n).
+        dJ_oi: Its time derivative.
+        J: J_ei (n x n_i).
+        Lam: Lambda_i = (J_ei D_i^-1 J_ei^T)^-1 (n x n).
+        mu: Lambda_i (J_ei D_i^-1 (C_i dq_i + G_i) - dJ_ei dq_i) (n).
+    """
+
+    J_oi: Array
+    dJ_oi: Array
+    J: Array
+    Lam: Array
+    mu: Array
+
+
+def operational_space(model: CooperativeSystem, meas: Measurement) -> list[ArmOperationalSpace]:
+    """Every arm's :class:`ArmOperationalSpace` at the measured state (one state; the arms' own dq).
+
+    Args:
+        model: The nominal system.
+        meas: The measured state.
+    """
+    v = np.asarray(meas.velocity, dtype=float)
+    out = []
+    for arm, q_i, dq_i, Jo, dJo in zip(model.arms, model.split_joints(meas.q), model.split_joints(meas.dq),
+                                       model.grasps.jacobians(meas.pose),
+                                       model.grasps.jacobian_derivatives(meas.pose, v)):
+        a = arm.terms(q_i, dq_i)
+        DinvJT = solve(a.D, np.ascontiguousarray(a.J.T))  # D_i^-1 J_ei^T
+        Lam = inv(a.J @ DinvJT)
+        out.append(ArmOperationalSpace(Jo, dJo, a.J, Lam, Lam @ (DinvJT.T @ (a.C @ dq_i + a.G) - a.dJ @ dq_i)))
+    return out
+
+
+def payload_wrench(model: CooperativeSystem, meas: Measurement, ddx: Array) -> Array:
+    """D_o ddx + C_o dx_o + G_o, eq. (9): what the grasps apply for the payload acceleration ``ddx``.
+
+    Args:
+        model: The nominal system.
+        meas: The measured state (one state).
+        ddx: The payload acceleration [m/s^2, rad/s^2].
+    """
+    payload, v = model.payload, np.asarray(meas.velocity, dtype=float)
+    return np.asarray(payload.mass_matrix(meas.pose) @ ddx + payload.coriolis_matrix(meas.pose, v) @ v
+                      + payload.gravity_vector(meas.pose), dtype=float)
+
+
 def operational_space_dynamics(model: CooperativeSystem, meas: Measurement) -> ObjectDynamics:
     """M_c and C_c dx_o + G_c from the arms' operational-space dynamics (any J_ei of full row rank).
 
@@ -77,20 +165,27 @@ def operational_space_dynamics(model: CooperativeSystem, meas: Measurement) -> O
         meas: The measured state (one state, not a batch); the arms' own dq is used.
     """
     v = np.asarray(meas.velocity, dtype=float)
-    payload = model.payload
-    M_c = np.array(payload.mass_matrix(meas.pose), dtype=float)
-    h = payload.coriolis_matrix(meas.pose, v) @ v + payload.gravity_vector(meas.pose)
-    J_oi = model.grasps.jacobians(meas.pose)
-    dJ_oi = model.grasps.jacobian_derivatives(meas.pose, v)
-    for arm, q_i, dq_i, Jo, dJo in zip(model.arms, model.split_joints(meas.q), model.split_joints(meas.dq),
-                                       J_oi, dJ_oi):
-        t = arm.terms(q_i, dq_i)
-        DinvJT = solve(t.D, np.ascontiguousarray(t.J.T))  # D_i^-1 J_ei^T
-        Lam = inv(t.J @ DinvJT)  # Lambda_i = (J_ei D_i^-1 J_ei^T)^-1
-        mu = Lam @ (DinvJT.T @ (t.C @ dq_i + t.G) - t.dJ @ dq_i)
-        M_c += Jo.T @ Lam @ Jo
-        h = h + Jo.T @ (Lam @ (dJo @ v) + mu)
+    M_c = np.array(model.payload.mass_matrix(meas.pose), dtype=float)
+    h = payload_wrench(model, meas, np.zeros_like(v))
+    for arm in operational_space(model, meas):
+        M_c += arm.J_oi.T @ arm.Lam @ arm.J_oi
+        h = h + arm.J_oi.T @ (arm.Lam @ (arm.dJ_oi @ v) + arm.mu)
     return ObjectDynamics(M_c=M_c, h=h)
+
+
+def operational_space_torques(model: CooperativeSystem, meas: Measurement, ddx: Array) -> ArmInverseDynamics:
+    """:func:`arm_inverse_dynamics` in the operational-space form, for any J_ei of full row rank (one state).
+
+    ``tau_i = J_ei^T (Lambda_i (J_oi ddx + dJ_oi dx_o) + mu_i)``.
+
+    Args:
+        model: The nominal system.
+        meas: The measured state; the arms' own dq is used.
+        ddx: The payload acceleration wanted [m/s^2, rad/s^2].
+    """
+    v = np.asarray(meas.velocity, dtype=float)
+    taus = [a.J.T @ (a.Lam @ (a.J_oi @ ddx + a.dJ_oi @ v) + a.mu) for a in operational_space(model, meas)]
+    return ArmInverseDynamics(np.concatenate(taus), payload_wrench(model, meas, ddx))
 
 
 def object_dynamics(model: CooperativeSystem, meas: Measurement) -> ObjectDynamics:

@@ -32,7 +32,12 @@ error through a mass and a damper, and the grasps' stiffness turns it into the c
 internal wrench,
 
     M_I ddd + D_I dd = N (F_Id - F_e),   F_Ic = F_Id + N K_I d,
-    tau = J_e^T [F_Ic + (J_o^T)^+ u]                                        (34) with F_Ic,
+    tau = tau_arms + J_e^T [F_Ic + (J_o^T)^+ (D_o ddx_r + C_o dx_o + G_o)],
+
+with tau_arms = D ddq_r + C dq + G the arms' own inverse dynamics at the joint accelerations
+(23) of ddx_r (:func:`cooppin.control.ct.arm_inverse_dynamics`): the inverse-dynamics motion
+loops of the arms, as in the paper. Its object wrench J_o^T J_e^-T tau is the u above, and the
+arms' dynamics stay out of the internal wrench,
 
 with F_I = N F_e the measured internal wrench and N the projector (13). Eliminating d, the
 internal-force error e_F = F_I - F_Id obeys (uniform K_I)
@@ -52,7 +57,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from cooppin.control.base import Controller, diagonal
-from cooppin.control.ct import batches, nominal, object_dynamics
+from cooppin.control.ct import arm_inverse_dynamics, batches, nominal
 from cooppin.control.kinematics import Kinematics
 from cooppin.linalg import mv
 from cooppin.signals import ControlLaw, Measurement, Reference
@@ -116,12 +121,13 @@ class ImpedanceController(Controller):
         return np.asarray(ref.ddx + (self.damping * de + self.stiffness * e) / self.mass, dtype=float)
 
     def law(self, meas: Measurement, ref: Reference, z: Array) -> ControlLaw:
-        """The torques J_e^T [F_Id + N K_I d + (J_o^T)^+ u], u by inverse dynamics of ddx_r."""
+        """The torques of ddx_r by inverse dynamics, arms and payload apart, with F_Ic = F_Id + N K_I d (C2)."""
         mn = self.kin.m * self.kin.n
-        u = object_dynamics(self.nominal, meas).inverse_dynamics(self.reference_acceleration(meas, ref))
+        split = arm_inverse_dynamics(self.nominal, meas, self.reference_acceleration(meas, ref))
         N = self.kin.grasps.force_matrices(meas.pose).N
         F_Ic = ref.F_Id + mv(N, self.internal_stiffness * z[..., :mn])
-        return self.object_law(meas, ref._replace(F_Id=F_Ic), u)
+        law = self.object_law(meas, ref._replace(F_Id=F_Ic), split.payload)
+        return law._replace(tau_free=law.tau_free + split.tau_arms)
 
     def state_derivative(self, meas: Measurement, ref: Reference, z: Array, F_e: Array) -> Array:
         """(dd, ddd) with M_I ddd = N (F_Id - F_e) - D_I dd, from the measured grasp wrenches F_e."""
