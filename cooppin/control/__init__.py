@@ -2,9 +2,15 @@
 
 Linear PID (28), nonlinear PID (63), the internal-force law (34)-(35), the null-space
 posture term of redundant arms; the Chebyshev NN (94) loads from :mod:`cooppin.control.cnn`.
+The classic baselines: object-space computed torque (:mod:`cooppin.control.ct`), impedance after
+Caccavale et al. 2008 (:mod:`cooppin.control.impedance`) and internal force-based impedance after
+Bonitz and Hsia 1996 (:mod:`cooppin.control.bonitz_hsia`).
 """
 
 from cooppin.control.base import Controller, diagonal, tracking_error
+from cooppin.control.bonitz_hsia import BonitzHsiaController
+from cooppin.control.ct import ComputedTorqueController
+from cooppin.control.impedance import ImpedanceController
 from cooppin.control.internal_force import InternalForceLaw
 from cooppin.control.kinematics import Kinematics
 from cooppin.control.npid import NPIDController, NPIDGains, scaled_error
@@ -21,8 +27,11 @@ from cooppin.signals import ControlLaw, Reference
 
 __all__ = [
     "ENTRY_POINT_GROUP",
+    "BonitzHsiaController",
+    "ComputedTorqueController",
     "ControlLaw",
     "Controller",
+    "ImpedanceController",
     "InternalForceLaw",
     "Kinematics",
     "NPIDController",

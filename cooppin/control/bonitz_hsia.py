@@ -22,9 +22,10 @@ proportional gains (D_e = 2 zeta omega M_e, K_e = omega^2 M_e, the defaults) the
 dde_o + 2 zeta omega de_o + omega^2 e_o = 0 whatever the grasp geometry. Its N part (13) cannot
 become motion; it sets the internal wrench the impedance asks for,
 
-    F_Ir = F_Id - N (M_e J_o (ddx_od - ddx_r) + D_e J_o de_o + K_e J_o e_o),
+    F_Ir = N (F_Id - M_e J_o (ddx_od - ddx_r) - D_e J_o de_o - K_e J_o e_o),
 
-which equals F_Id when the grasps' gains are the same in every direction (N J_o = 0). The
+which equals F_Id for an internal F_Id (N F_Id = F_Id, as the paper's) when the grasps' gains are
+the same in every direction (N J_o = 0); a part of F_Id outside the null space is dropped. The
 internal wrench is brought to F_Ir by a proportional-integral law on the internal-force error,
 fed back only through the projector N (13):
 
@@ -127,10 +128,16 @@ class BonitzHsiaController(Controller):
         M_o = JoT @ (self.mass[:, None] * J_o)
         ddx_r = ref.ddx + solve(M_o, mv(JoT, self.damping * dJe + self.stiffness * Je))
         residual = self.mass * mv(J_o, ref.ddx - ddx_r) + self.damping * dJe + self.stiffness * Je
-        return Targets(ddx_r=ddx_r, F_Ir=ref.F_Id - mv(N, residual), N=N)
+        return Targets(ddx_r=ddx_r, F_Ir=mv(N, ref.F_Id - residual), N=N)
 
     def law(self, meas: Measurement, ref: Reference, z: Array) -> ControlLaw:
-        """The torques of ddx_r by inverse dynamics, arms and payload apart, with F_c of (B1); affine in F_e."""
+        """The torques of ddx_r by inverse dynamics, arms and payload apart, with F_c of (B1); affine in F_e.
+
+        Args:
+            meas: The measured state.
+            ref: The desired motion.
+            z: The controller's state.
+        """
         tg = self.targets(meas, ref)
         N, kp = tg.N, self.force_kp
         F_c = tg.F_Ir + mv(N, kp * tg.F_Ir + self.force_ki * z)
@@ -140,6 +147,13 @@ class BonitzHsiaController(Controller):
         return law._replace(tau_free=law.tau_free + split.tau_arms, force_gain=-(JT @ (N @ (kp[:, None] * N))))
 
     def state_derivative(self, meas: Measurement, ref: Reference, z: Array, F_e: Array) -> Array:
-        """The rate dxi/dt = N (F_Ir - N F_e), from the measured grasp wrenches F_e."""
+        """The rate dxi/dt = N (F_Ir - N F_e), from the measured grasp wrenches.
+
+        Args:
+            meas: The measured state.
+            ref: The desired motion.
+            z: The controller's state.
+            F_e: The measured grasp wrenches (mn).
+        """
         tg = self.targets(meas, ref)
         return mv(tg.N, tg.F_Ir - mv(tg.N, np.asarray(F_e, dtype=float)))

@@ -255,7 +255,13 @@ class ComputedTorqueController(Controller):
         self.supports_batch = batches(kinematics, self.nominal)
 
     def law(self, meas: Measurement, ref: Reference, z: Array) -> ControlLaw:
-        """The wrench u = M_c (ddx_od + k_d de + k_p e) + C_c dx_o + G_c, applied through (34)-(35)."""
+        """The wrench u = M_c (ddx_od + k_d de + k_p e) + C_c dx_o + G_c, applied through (34)-(35).
+
+        Args:
+            meas: The measured state.
+            ref: The desired motion.
+            z: The controller's state.
+        """
         e, de = self.tracking_error(meas, ref)
         u = object_dynamics(self.nominal, meas).inverse_dynamics(ref.ddx + self.kd * de + self.kp * e)
         return self.object_law(meas, ref, u, force_ki=self.force_ki)

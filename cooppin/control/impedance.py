@@ -121,7 +121,13 @@ class ImpedanceController(Controller):
         return np.asarray(ref.ddx + (self.damping * de + self.stiffness * e) / self.mass, dtype=float)
 
     def law(self, meas: Measurement, ref: Reference, z: Array) -> ControlLaw:
-        """The torques of ddx_r by inverse dynamics, arms and payload apart, with F_Ic = F_Id + N K_I d (C2)."""
+        """The torques of ddx_r by inverse dynamics, arms and payload apart, with F_Ic = F_Id + N K_I d (C2).
+
+        Args:
+            meas: The measured state.
+            ref: The desired motion.
+            z: The controller's state.
+        """
         mn = self.kin.m * self.kin.n
         split = arm_inverse_dynamics(self.nominal, meas, self.reference_acceleration(meas, ref))
         N = self.kin.grasps.force_matrices(meas.pose).N
@@ -130,7 +136,14 @@ class ImpedanceController(Controller):
         return law._replace(tau_free=law.tau_free + split.tau_arms)
 
     def state_derivative(self, meas: Measurement, ref: Reference, z: Array, F_e: Array) -> Array:
-        """(dd, ddd) with M_I ddd = N (F_Id - F_e) - D_I dd, from the measured grasp wrenches F_e."""
+        """(dd, ddd) with M_I ddd = N (F_Id - F_e) - D_I dd, from the measured grasp wrenches.
+
+        Args:
+            meas: The measured state.
+            ref: The desired motion.
+            z: The controller's state.
+            F_e: The measured grasp wrenches (mn).
+        """
         mn = self.kin.m * self.kin.n
         N = self.kin.grasps.force_matrices(meas.pose).N
         d_rate = z[..., mn:]

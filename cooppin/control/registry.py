@@ -124,6 +124,10 @@ def _from_target(target: str, spec: str) -> type[Controller]:
 def controller_class(spec: str | type[Controller]) -> type[Controller]:
     """The controller class a name, entry point, ``file.py:Class`` or ``module:Class`` names.
 
+    Args:
+        spec: A registered or built-in name, an entry point's name, ``file.py:Class``,
+            ``module:Class``, or the class itself.
+
     Raises:
         OptionError: Nothing by that name, or not a usable Controller subclass (one line).
     """
