@@ -18,6 +18,7 @@ nav:
   - Design: design.md
   - Reproduce the paper: reproduce.md
   - Write a controller: custom-controller.md
+  - Classic baselines: baselines.md
   - Bring your own arm: own-arm.md
   - Scenario files: scenarios.md
   - The run record: run-record.md

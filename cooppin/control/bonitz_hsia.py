@@ -60,8 +60,9 @@ Array = NDArray[np.float64]
 
 #: Default grasp impedance per wrench component: 1 [kg, kg m^2], critically damped at 50 rad/s.
 MASS, DAMPING, STIFFNESS = 1.0, 100.0, 2500.0
-#: Default internal-force gains: K_F [-], K_FI [1/s].
-FORCE_KP, FORCE_KI = 10.0, 1000.0
+#: Default internal-force gains: K_F [-], K_FI [1/s]. K_F < 1 keeps the direct force loop stable
+#: when sampled (its loop gain per sample is K_F, docs/digital.md); K_FI h = 0.1 at 1 kHz.
+FORCE_KP, FORCE_KI = 0.5, 100.0
 
 
 class Targets(NamedTuple):
