@@ -50,7 +50,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from cooppin.control.base import Controller, diagonal
-from cooppin.control.ct import arm_inverse_dynamics, batches, nominal
+from cooppin.control.ct import batches, nominal, split_law
 from cooppin.control.kinematics import Kinematics
 from cooppin.linalg import mv, solve
 from cooppin.signals import ControlLaw, Measurement, Reference
@@ -142,10 +142,9 @@ class BonitzHsiaController(Controller):
         tg = self.targets(meas, ref)
         N, kp = tg.N, self.force_kp
         F_c = tg.F_Ir + mv(N, kp * tg.F_Ir + self.force_ki * z)
-        split = arm_inverse_dynamics(self.nominal, meas, tg.ddx_r)
-        law = self.object_law(meas, ref._replace(F_Id=F_c), split.payload)
         JT = self.kin.joint_jacobian(meas.q).mT
-        return law._replace(tau_free=law.tau_free + split.tau_arms, force_gain=-(JT @ (N @ (kp[:, None] * N))))
+        law = split_law(self, self.nominal, meas, ref, tg.ddx_r, F_c)
+        return law._replace(force_gain=-(JT @ (N @ (kp[:, None] * N))))
 
     def state_derivative(self, meas: Measurement, ref: Reference, z: Array, F_e: Array) -> Array:
         """The rate dxi/dt = N (F_Ir - N F_e), from the measured grasp wrenches.
@@ -153,8 +152,8 @@ class BonitzHsiaController(Controller):
         Args:
             meas: The measured state.
             ref: The desired motion.
-            z: The controller's state.
-            F_e: The measured grasp wrenches (mn).
+            z: xi, the integral of the projected internal-force error (mn).
+            F_e: The grasp wrenches as measured (mn) [N, N m].
         """
         tg = self.targets(meas, ref)
         return mv(tg.N, tg.F_Ir - mv(tg.N, np.asarray(F_e, dtype=float)))

@@ -188,6 +188,27 @@ def operational_space_torques(model: CooperativeSystem, meas: Measurement, ddx: 
     return ArmInverseDynamics(np.concatenate(taus), payload_wrench(model, meas, ddx))
 
 
+def split_law(controller: Controller, model: CooperativeSystem, meas: Measurement, ref: Reference, ddx: Array,
+              F_c: Array) -> ControlLaw:
+    """The torques ``tau_arms + J_e^T [F_c + (J_o^T)^+ payload]`` of :func:`arm_inverse_dynamics`.
+
+    The payload accelerates at ``ddx`` on the nominal plant, and the grasps add the internal
+    wrench ``F_c`` (its part in the null space of J_o^T).
+
+    Args:
+        controller: The controller whose :meth:`~cooppin.control.base.Controller.object_law` maps
+            grasp wrenches to torques.
+        model: The nominal system.
+        meas: The measured state.
+        ref: The desired motion (its F_Id is replaced by ``F_c``).
+        ddx: The payload acceleration wanted [m/s^2, rad/s^2].
+        F_c: The commanded internal wrench (mn) [N, N m].
+    """
+    split = arm_inverse_dynamics(model, meas, ddx)
+    law = controller.object_law(meas, ref._replace(F_Id=F_c), split.payload)
+    return law._replace(tau_free=law.tau_free + split.tau_arms)
+
+
 def object_dynamics(model: CooperativeSystem, meas: Measurement) -> ObjectDynamics:
     """Eq. (25)'s M_c and C_c dx_o + G_c of the nominal model at the measured state.
 

@@ -57,7 +57,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from cooppin.control.base import Controller, diagonal
-from cooppin.control.ct import arm_inverse_dynamics, batches, nominal
+from cooppin.control.ct import batches, nominal, split_law
 from cooppin.control.kinematics import Kinematics
 from cooppin.linalg import mv
 from cooppin.signals import ControlLaw, Measurement, Reference
@@ -129,11 +129,9 @@ class ImpedanceController(Controller):
             z: The controller's state.
         """
         mn = self.kin.m * self.kin.n
-        split = arm_inverse_dynamics(self.nominal, meas, self.reference_acceleration(meas, ref))
         N = self.kin.grasps.force_matrices(meas.pose).N
         F_Ic = ref.F_Id + mv(N, self.internal_stiffness * z[..., :mn])
-        law = self.object_law(meas, ref._replace(F_Id=F_Ic), split.payload)
-        return law._replace(tau_free=law.tau_free + split.tau_arms)
+        return split_law(self, self.nominal, meas, ref, self.reference_acceleration(meas, ref), F_Ic)
 
     def state_derivative(self, meas: Measurement, ref: Reference, z: Array, F_e: Array) -> Array:
         """(dd, ddd) with M_I ddd = N (F_Id - F_e) - D_I dd, from the measured grasp wrenches.
@@ -141,8 +139,8 @@ class ImpedanceController(Controller):
         Args:
             meas: The measured state.
             ref: The desired motion.
-            z: The controller's state.
-            F_e: The measured grasp wrenches (mn).
+            z: The internal displacement d and its rate dd (2mn).
+            F_e: The grasp wrenches measured (mn) [N, N m].
         """
         mn = self.kin.m * self.kin.n
         N = self.kin.grasps.force_matrices(meas.pose).N
