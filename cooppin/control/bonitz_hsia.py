@@ -14,10 +14,10 @@ Reading. The grasps are rigid, so e_e = J_o e_o (eq. (10)) and (B1) splits along
 (12)-(13). Its J_o^T part is free of the internal wrench (J_o^T F_I = 0): the object's impedance
 is the grasps' impedances summed through the grasp map,
 
-    M_o dde_o + D_o de_o + K_o e_o = 0,   M_o = J_o^T M_e J_o, D_o = J_o^T D_e J_o, K_o = J_o^T K_e J_o,
+    M_g dde_o + D_g de_o + K_g e_o = 0,   M_g = J_o^T M_e J_o, D_g = J_o^T D_e J_o, K_g = J_o^T K_e J_o,
 
 realised by inverse dynamics on the nominal model (:func:`cooppin.control.ct.object_dynamics`):
-ddx_r = ddx_od + M_o^-1 (D_o de_o + K_o e_o), u = M_c ddx_r + C_c dx_o + G_c. With
+ddx_r = ddx_od + M_g^-1 (D_g de_o + K_g e_o), u = M_c ddx_r + C_c dx_o + G_c. With
 proportional gains (D_e = 2 zeta omega M_e, K_e = omega^2 M_e, the defaults) the object error obeys
 dde_o + 2 zeta omega de_o + omega^2 e_o = 0 whatever the grasp geometry. Its N part (13) cannot
 become motion; it sets the internal wrench the impedance asks for,
@@ -126,8 +126,8 @@ class BonitzHsiaController(Controller):
         J_o, _, N = self.kin.grasps.force_matrices(meas.pose)
         JoT = J_o.mT
         Je, dJe = mv(J_o, e), mv(J_o, de)
-        M_o = JoT @ (self.mass[:, None] * J_o)
-        ddx_r = ref.ddx + solve(M_o, mv(JoT, self.damping * dJe + self.stiffness * Je))
+        M_g = JoT @ (self.mass[:, None] * J_o)  # the object impedance the grasps give
+        ddx_r = ref.ddx + solve(M_g, mv(JoT, self.damping * dJe + self.stiffness * Je))
         residual = self.mass * mv(J_o, ref.ddx - ddx_r) + self.damping * dJe + self.stiffness * Je
         return Targets(ddx_r=ddx_r, F_Ir=mv(N, ref.F_Id - residual), N=N)
 

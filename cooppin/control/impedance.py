@@ -37,14 +37,13 @@ internal wrench,
 with tau_arms = D ddq_r + C dq + G the arms' own inverse dynamics at the joint accelerations
 (23) of ddx_r (:func:`cooppin.control.ct.arm_inverse_dynamics`): the inverse-dynamics motion
 loops of the arms, as in the paper. Its object wrench J_o^T J_e^-T tau is the u above, and the
-arms' dynamics stay out of the internal wrench,
-
-with F_I = N F_e the measured internal wrench and N the projector (13). Eliminating d, the
+arms' dynamics stay out of the internal wrench. F_I = N F_e is the measured internal wrench and
+N the projector (13). Eliminating d, the
 internal-force error e_F = F_I - F_Id obeys (uniform K_I)
 
     M_I dde_F + D_I de_F + K_I e_F = M_I ddw + D_I dw,
 
-w being the internal wrench the command does not account for (the arms' own dynamics, tau_d): a
+w being the internal wrench the command does not account for (model errors, tau_d): a
 constant one is rejected, and e_F then decays with the characteristic polynomial
 M_I s^2 + D_I s + K_I (time constant about D_I / K_I when heavily damped), which
 ``tests/test_baselines.py`` checks. The state z = (d, dd) starts at zero; its rate depends on the
