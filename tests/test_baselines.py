@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import assert_one_line_error, run_cli, states_along
+from conftest import REPO, assert_one_line_error, run_cli, states_along
 from scipy.linalg import expm
 
 from cooppin import RunOptions, simulate
@@ -206,10 +206,30 @@ def test_a_bad_gain_is_refused_in_one_line(setup, name, bad):
 
 def test_the_command_line_refuses_a_bad_gain_in_one_line(tmp_path):
     scenario = tmp_path / "bad.toml"
-    scenario.write_text((run_cli.__globals__["REPO"] / "scenarios" / "paper.toml").read_text()
+    scenario.write_text((REPO / "scenarios" / "paper.toml").read_text()
                         + "\n[controllers.bonitz_hsia]\nforce_ki = -5.0\n")
     proc = run_cli("simulate", "--scenario", str(scenario), "--controller", "bonitz_hsia", "--duration", "0.01")
     assert_one_line_error(proc, "K_FI", ">= 0")
+
+
+@pytest.mark.parametrize("name", BASELINES)
+def test_a_batch_gives_each_states_law(setup, rng, name):
+    system, traj, ic, kin = setup
+    ctrl = build_controller(name, kin, TABLES[name], model=system)
+    assert ctrl.supports_batch
+    rows = [state(system, traj, ic, t, rng.normal(scale=0.01, size=3)) for t in (0.2, 0.9, 1.7)]
+    meas = Measurement(*(np.stack([np.asarray(r[0][k]) for r in rows]) for k in range(4)))
+    ref = Reference(*(np.stack([np.asarray(r[1][k]) for r in rows]) for k in range(5)))
+    z, F_e = rng.normal(size=(3, ctrl.state_dim)), rng.normal(size=(3, 6))
+    batch = ctrl.law(meas, ref, z)
+    for i, (m, r) in enumerate(rows):
+        one = ctrl.law(m, r, z[i])
+        assert np.allclose(batch.tau_free[i], one.tau_free, rtol=1e-12, atol=1e-10)
+        if one.force_gain is not None:
+            assert np.allclose(batch.force_gain[i], one.force_gain, rtol=1e-12, atol=1e-10)
+        if ctrl.state_dim:
+            assert np.allclose(ctrl.state_derivative(meas, ref, z, F_e)[i], ctrl.state_derivative(m, r, z[i], F_e[i]),
+                               rtol=1e-12, atol=1e-10)
 
 
 def test_baselines_are_registered():
