@@ -23,6 +23,7 @@ from cooppin import (
     simulate,
 )
 from cooppin.control import registry
+from cooppin.sim.runlog import Extremes
 from tests.conftest import assert_one_line_error, run_cli
 
 DURATION = 0.5  # [s]
@@ -269,9 +270,9 @@ def test_a_loop_of_ones_own_evaluates_and_logs_through_the_simulation():
                          sim.controller.initial_state()])
     ev = sim.evaluate(0.0, y0)
     assert isinstance(ev, Evaluation) and ev.meas is ev.prep.measurement
-    worst = {"cp": 0.0, "cv": 0.0, "je": 0.0, "jo": 0.0}
+    worst = Extremes()
     rows, error = sim.logged_rows([0.0], ev, worst)
-    assert error is None and worst["je"] > 1.0
+    assert error is None and worst.cond_Je > 1.0
     for name, values in rows.items():
         np.testing.assert_allclose(values[0], result.data[name][0], rtol=1e-12, atol=1e-12, err_msg=name)
     held = np.zeros_like(ev.tau)
