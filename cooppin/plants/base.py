@@ -17,15 +17,20 @@ Then ``Prepared.derivative(tau)`` and ``Prepared.output(tau)`` are cheap.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from cooppin.linalg import mv
 from cooppin.model.task_space import Pose
 from cooppin.signals import Measurement
 from cooppin.system.closed_chain import BAUMGARTE_KD, BAUMGARTE_KP, check_baumgarte
-from cooppin.system.cooperative import CooperativeSystem
+from cooppin.system.cooperative import CooperativeSystem, JointValues
+
+#: Torques as a plant takes them: stacked (N, or B x N for a batch), one vector per arm, or None (zero).
+Torques = np.ndarray | Sequence[np.ndarray] | None
 
 
 @dataclass(frozen=True)
@@ -42,7 +47,7 @@ class PlantOutput:
         closure_velocity: Largest velocity gap ``|J_ei dq_i - J_oi dx_o|`` [m/s, rad/s].
 
     For a batch of states every field has a leading batch axis (the closures
-    are then one value per state).
+    are then arrays, one value per state).
     """
 
     derivative: np.ndarray
@@ -54,8 +59,8 @@ class PlantOutput:
     acceleration: np.ndarray
     F_e: np.ndarray
     F_I: np.ndarray
-    closure_position: float
-    closure_velocity: float
+    closure_position: float | np.ndarray
+    closure_velocity: float | np.ndarray
 
 
 class Prepared(ABC):
@@ -73,11 +78,12 @@ class Prepared(ABC):
 
     def forces(self, tau: np.ndarray) -> np.ndarray:
         """F_e for torques tau (or for each state of a batch)."""
-        return self.force_offset + mv(self.force_gain, tau)
+        F_e: np.ndarray = self.force_offset + mv(self.force_gain, tau)
+        return F_e
 
     @abstractmethod
     def derivative(self, tau: np.ndarray) -> np.ndarray:
-        """Time derivative of the plant state (a fresh array)."""
+        """Time derivative of the plant state for the joint torques ``tau`` (a fresh array)."""
 
     @abstractmethod
     def output(self, tau: np.ndarray) -> PlantOutput:
@@ -88,6 +94,12 @@ class Plant(ABC):
     """Interface shared by the plants.
 
     :class:`~cooppin.plants.FullOrderPlant` and :class:`~cooppin.plants.ReducedPlant` implement it.
+
+    Args:
+        system: The cooperative system (the truth) the plant simulates.
+
+    Every evaluation takes the time ``t`` [s], the ``state``, the joint torques ``tau`` and the
+    disturbance torques ``tau_d`` (None: zero), stacked over the arms.
     """
 
     #: Short name used in records and on the command line.
@@ -96,7 +108,7 @@ class Plant(ABC):
     #: and gives a :class:`Prepared` whose every array has that leading axis.
     supports_batch: bool = False
 
-    def __init__(self, system: CooperativeSystem):
+    def __init__(self, system: CooperativeSystem) -> None:
         self.system = system
 
     @property
@@ -105,15 +117,18 @@ class Plant(ABC):
         """Length of the state vector."""
 
     @abstractmethod
-    def initial_state(self, q0, pose0, velocity0=None) -> np.ndarray:
+    def initial_state(self, q0: JointValues, pose0: Pose, velocity0: ArrayLike | None = None) -> np.ndarray:
         """State for joint positions ``q0`` (closing the chain at ``pose0``).
 
         The payload velocity is ``velocity0`` (default zero); the joint velocities follow (22).
         """
 
     @abstractmethod
-    def prepare(self, t: float, state: np.ndarray, tau_d=None) -> Prepared:
-        """The state-dependent part of an evaluation (explained at the top of ``cooppin/plants/base.py``)."""
+    def prepare(self, t: float, state: np.ndarray, tau_d: np.ndarray | None = None) -> Prepared:
+        """The state-dependent part of an evaluation at time ``t`` with disturbance torques ``tau_d``.
+
+        Explained at the top of ``cooppin/plants/base.py``.
+        """
 
     @abstractmethod
     def measure(self, state: np.ndarray) -> Measurement:
@@ -123,23 +138,24 @@ class Plant(ABC):
     def payload_coords(self, state: np.ndarray) -> np.ndarray:
         """The payload's integration coordinates within a state vector."""
 
-    def evaluate(self, t: float, state: np.ndarray, tau, tau_d=None) -> PlantOutput:
-        """Derivative and logged outputs at ``state`` for torques ``tau`` (N)."""
+    def evaluate(self, t: float, state: np.ndarray, tau: Torques, tau_d: np.ndarray | None = None) -> PlantOutput:
+        """Derivative and logged outputs at (``t``, ``state``) for torques ``tau`` (N) and ``tau_d``."""
         return self.prepare(t, state, tau_d).output(self._stack(tau))
 
-    def derivative(self, t: float, state: np.ndarray, tau, tau_d=None) -> np.ndarray:
-        """Time derivative of the state (a fresh array)."""
+    def derivative(self, t: float, state: np.ndarray, tau: Torques, tau_d: np.ndarray | None = None) -> np.ndarray:
+        """Time derivative of the state at ``t`` for torques ``tau`` and ``tau_d`` (a fresh array)."""
         return self.prepare(t, state, tau_d).derivative(self._stack(tau))
 
-    def sense(self, t: float, state: np.ndarray, tau, tau_d=None) -> tuple[Measurement, np.ndarray]:
-        """What the sensors read at ``state`` while torques tau act: the measurement and the grasp wrenches F_e.
+    def sense(self, t: float, state: np.ndarray, tau: Torques,
+              tau_d: np.ndarray | None = None) -> tuple[Measurement, np.ndarray]:
+        """What the sensors read at (``t``, ``state``) while torques tau (and ``tau_d``) act: the measurement and F_e.
 
         A sampled controller's reading, where the torque is known (held) and no gain in it is needed.
         """
         prep = self.prepare(t, state, tau_d)
         return prep.measurement, prep.forces(self._stack(tau))
 
-    def _stack(self, values) -> np.ndarray:
+    def _stack(self, values: Torques) -> np.ndarray:
         if values is None:
             return np.zeros(self.system.N)
         if isinstance(values, (tuple, list)):
@@ -160,7 +176,8 @@ class JointSpacePlant(Plant):
         baumgarte: (K_p [1/s^2], K_d [1/s]) of the drift stabilization, >= 0.
     """
 
-    def __init__(self, system: CooperativeSystem, baumgarte: tuple[float, float] = (BAUMGARTE_KP, BAUMGARTE_KD)):
+    def __init__(self, system: CooperativeSystem,
+                 baumgarte: tuple[float, float] = (BAUMGARTE_KP, BAUMGARTE_KD)) -> None:
         super().__init__(system)
         self.baumgarte = check_baumgarte(baumgarte)
         s = system
@@ -175,15 +192,15 @@ class JointSpacePlant(Plant):
         """2N + coord_dim + n: ``[q, payload coordinates (3 planar, 7 spatial), dq, dx_o]``."""
         return 2 * self.system.N + self._nc + self.system.n
 
-    def initial_state(self, q0, pose0, velocity0=None) -> np.ndarray:
+    def initial_state(self, q0: JointValues, pose0: Pose, velocity0: ArrayLike | None = None) -> np.ndarray:
         """``[q0, coordinates of pose0, dq0, velocity0]``, with dq0 from (22) for the payload velocity."""
         s = self.system
         v0 = np.zeros(s.n) if velocity0 is None else np.asarray(velocity0, dtype=float)
-        qs = s._per_arm(q0)
+        qs = s.per_arm(q0)
         dqs = s.joint_velocities(qs, pose0, v0)
         return np.concatenate([np.concatenate(qs), s.task.to_coords(pose0), np.concatenate(dqs), v0])
 
-    def split_state(self, state: np.ndarray):
+    def split_state(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(q, payload coordinates, dq, dx_o) views of a state vector (or of each state of a batch)."""
         return state[..., self._iq], state[..., self._ix], state[..., self._idq], state[..., self._iv]
 
@@ -196,8 +213,11 @@ class JointSpacePlant(Plant):
         q, xc, dq, v = self.split_state(state)
         return Measurement(q=q.copy(), dq=dq.copy(), pose=self.system.task.from_coords(xc), velocity=v.copy())
 
-    def closure_gaps(self, q: np.ndarray, dq: np.ndarray, pose, velocity: np.ndarray):
+    def closure_gaps(self, q: np.ndarray, dq: np.ndarray, pose: Pose,
+                     velocity: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(e_p, e_v): each end effector's pose gap to its grasp and ``J_e dq - J_o dx_o``, stacked (mn each).
+
+        At joint positions ``q`` and rates ``dq``, the payload at ``pose`` moving at ``velocity``.
 
         From the arms' forward kinematics and the grasp layer (world-aligned task coordinates);
         of each state of a planar batch too.
@@ -205,10 +225,11 @@ class JointSpacePlant(Plant):
         s = self.system
         J_o, _, targets = s.grasps.stacked_kinematics(pose, velocity)
         e_p = s.task.closure_gaps(s.stack.poses(q), targets)
-        return e_p, mv(s.stack.jacobian(q), dq) - mv(J_o, velocity)
+        e_v: np.ndarray = mv(s.stack.jacobian(q), dq) - mv(J_o, velocity)
+        return e_p, e_v
 
 
-def _largest(gaps: np.ndarray):
+def _largest(gaps: np.ndarray) -> float | np.ndarray:
     """Largest |entry| of the stacked gaps: a float, or one per state of a batch."""
     worst = np.abs(gaps).max(axis=-1)
     return float(worst) if worst.ndim == 0 else worst
@@ -225,8 +246,8 @@ class ChainPrepared(Prepared):
         gaps: The closure gaps (e_p, e_v) when already known, else None (computed for an output).
     """
 
-    def __init__(self, plant: JointSpacePlant, state: np.ndarray, z0: np.ndarray, Z: np.ndarray, pose,
-                 gaps: tuple[np.ndarray, np.ndarray] | None = None):
+    def __init__(self, plant: JointSpacePlant, state: np.ndarray, z0: np.ndarray, Z: np.ndarray, pose: Pose,
+                 gaps: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         s = plant.system
         q, xc, dq, v = plant.split_state(state)
         self._plant = plant
@@ -240,21 +261,22 @@ class ChainPrepared(Prepared):
         self.force_gain = Z[..., f, :]
         self.measurement = Measurement(q=q.copy(), dq=dq.copy(), pose=pose, velocity=v.copy())
 
-    def _unknowns(self, tau):
-        return self._z0 + mv(self._Z, tau)
+    def _unknowns(self, tau: np.ndarray) -> np.ndarray:
+        z: np.ndarray = self._z0 + mv(self._Z, tau)
+        return z
 
-    def derivative(self, tau):
+    def derivative(self, tau: np.ndarray) -> np.ndarray:
         """``[dq, payload coordinates' rate, ddq, ddx_o]`` for torques tau (a fresh array)."""
         z = self._unknowns(tau)
         return np.concatenate([self._dq, self._rate, z[..., : self._N + self._n]], axis=-1)
 
-    def output(self, tau):
+    def output(self, tau: np.ndarray) -> PlantOutput:
         """The logged outputs for torques tau (the closure gaps from the arms' kinematics unless known)."""
         s = self._plant.system
         z = self._unknowns(tau)
         N, n = self._N, self._n
         F_e = z[..., N + n :]
-        F_I = mv(s.grasps.force_matrices(self._pose)[2], F_e)  # N F_e, eq. (13)
+        F_I = mv(s.grasps.force_matrices(self._pose).N, F_e)  # N F_e, eq. (13)
         gaps = self._gaps
         if gaps is None:
             gaps = self._plant.closure_gaps(self._q, self._dq, self._pose, self._v)

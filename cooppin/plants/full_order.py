@@ -22,6 +22,8 @@ State: ``[q (N), payload coordinates (3 planar, 7 spatial), dq (N), dx_o (n)]``.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from cooppin.linalg import fresh, mv, solve
@@ -42,7 +44,8 @@ class FullOrderPlant(JointSpacePlant):
 
     name = "full"
 
-    def __init__(self, system: CooperativeSystem, baumgarte: tuple[float, float] = (BAUMGARTE_KP, BAUMGARTE_KD)):
+    def __init__(self, system: CooperativeSystem,
+                 baumgarte: tuple[float, float] = (BAUMGARTE_KP, BAUMGARTE_KD)) -> None:
         super().__init__(system, baumgarte)
         s = system
         self.supports_batch = s.task.batchable  # every step below broadcasts over a batch
@@ -57,8 +60,9 @@ class FullOrderPlant(JointSpacePlant):
         self._b0 = np.zeros(self._size)
         self._b0[s.N : s.N + s.n] = -s.payload.gravity_vector(None)
 
-    def kkt(self, state: np.ndarray, tau_d=None):
-        """KKT matrix K and right-hand side b for tau = 0 at ``state``.
+    def kkt(self, state: np.ndarray,
+            tau_d: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, tuple[Any, ...]]:
+        """KKT matrix K and right-hand side b for tau = 0 at ``state`` with the disturbance torques ``tau_d``.
 
         With torques, ``K z = b + [tau; 0; 0]`` where ``z = [ddq, ddx_o, F_e]``.
         Returns ``(K, b, context)`` with context ``(pose, q, dq, dx_o, position
@@ -92,7 +96,7 @@ class FullOrderPlant(JointSpacePlant):
         b[..., f:] = mv(dJ_o, v) - arms.dJdq - kd * e_v - kp * e_p
         return K, b, (pose, q, dq, v, e_p, e_v)
 
-    def prepare(self, t: float, state: np.ndarray, tau_d=None) -> ChainPrepared:
+    def prepare(self, t: float, state: np.ndarray, tau_d: np.ndarray | None = None) -> ChainPrepared:
         """The :meth:`kkt` system at ``state`` solved for tau = 0 and each unit torque (``t`` is not used)."""
         K, b, (pose, _, _, _, gaps_p, gaps_v) = self.kkt(state, tau_d)
         rhs = fresh(self._rhs_template, state.shape[:-1])

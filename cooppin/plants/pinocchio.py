@@ -31,12 +31,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from cooppin.errors import SimulationError, SingularityError
-from cooppin.plants.base import ChainPrepared, JointSpacePlant
+from cooppin.model.task_space import Pose
+from cooppin.plants.base import ChainPrepared, JointSpacePlant, Torques
 from cooppin.signals import Measurement
 from cooppin.system.closed_chain import BAUMGARTE_KD, BAUMGARTE_KP, PROXIMAL_MU, WELD_TOLERANCE
-from cooppin.system.cooperative import CooperativeSystem
+from cooppin.system.cooperative import CooperativeSystem, JointValues
 
 
 class PinocchioPlant(JointSpacePlant):
@@ -55,7 +57,7 @@ class PinocchioPlant(JointSpacePlant):
     name = "pinocchio"
 
     def __init__(self, system: CooperativeSystem, baumgarte: tuple[float, float] = (BAUMGARTE_KP, BAUMGARTE_KD),
-                 mu: float = PROXIMAL_MU):
+                 mu: float = PROXIMAL_MU) -> None:
         super().__init__(system, baumgarte)
         self.chain = system.pinocchio_model(self.baumgarte, mu)
         self.mu = self.chain.mu
@@ -74,7 +76,7 @@ class PinocchioPlant(JointSpacePlant):
         p = s.task.position_dims  # a spatial payload's angular rows, turned per state
         self._angular, self._angular_cols = slice(N + p, N + n), slice(nc + N + p, nc + N + n)
 
-    def initial_state(self, q0, pose0, velocity0=None) -> np.ndarray:
+    def initial_state(self, q0: JointValues, pose0: Pose, velocity0: ArrayLike | None = None) -> np.ndarray:
         """As the full-order plant's, once every weld is checked closed at the start.
 
         Raises:
@@ -93,8 +95,8 @@ class PinocchioPlant(JointSpacePlant):
                                   f"{WELD_TOLERANCE:g}); the start must close the chain")
         return state
 
-    def prepare(self, t: float, state: np.ndarray, tau_d=None) -> ChainPrepared:
-        """Pinocchio's solution at ``state`` as z0 + Z tau (a batch: state by state; ``t`` is not used)."""
+    def prepare(self, t: float, state: np.ndarray, tau_d: np.ndarray | None = None) -> ChainPrepared:
+        """Pinocchio's solution at ``state`` with ``tau_d`` as z0 + Z tau (a batch: state by state; ``t`` unused)."""
         s = self.system
         if state.ndim == 1:
             z0, Z, pose, J_e = self._solve(state, tau_d)
@@ -116,8 +118,8 @@ class PinocchioPlant(JointSpacePlant):
         s.stack.remember_jacobian(state[..., self._iq], J_e)
         return ChainPrepared(self, state, z0, Z, s.task.from_coords(self.payload_coords(state)))
 
-    def derivative(self, t: float, state: np.ndarray, tau, tau_d=None) -> np.ndarray:
-        """The state's rate at torques tau: one ``constraintDynamics`` at tau + tau_d, without the gains.
+    def derivative(self, t: float, state: np.ndarray, tau: Torques, tau_d: np.ndarray | None = None) -> np.ndarray:
+        """The state's rate at torques tau: one ``constraintDynamics`` at tau + tau_d, without the gains (``t`` unused).
 
         What a loop that holds the torque between samples asks for (the sampled loop's RK4 stages).
         """
@@ -137,8 +139,9 @@ class PinocchioPlant(JointSpacePlant):
                                    "the welds are singular at this state")
         return rate
 
-    def sense(self, t: float, state: np.ndarray, tau, tau_d=None) -> tuple[Measurement, np.ndarray]:
-        """The measurement and F_e at torques tau: one ``constraintDynamics`` at tau + tau_d, without the gains."""
+    def sense(self, t: float, state: np.ndarray, tau: Torques,
+              tau_d: np.ndarray | None = None) -> tuple[Measurement, np.ndarray]:
+        """The measurement and F_e at torques tau: one ``constraintDynamics`` at tau + tau_d (``t`` unused)."""
         if state.ndim != 1:
             return super().sense(t, state, tau, tau_d)
         s = self.system
@@ -153,7 +156,7 @@ class PinocchioPlant(JointSpacePlant):
         s.stack.remember_jacobian(q, self.chain.arm_jacobian())  # for a controller on these arms
         return Measurement(q=q.copy(), dq=dq.copy(), pose=pose, velocity=v.copy()), F_e
 
-    def _model_state(self, state: np.ndarray, pose, R: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    def _model_state(self, state: np.ndarray, pose: Pose, R: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
         """The model's configuration and velocity at a state (its slices when the payload joint is in world axes)."""
         if R is None:
             return state[: self._ix.stop], state[self._idq.start :]
@@ -163,7 +166,8 @@ class PinocchioPlant(JointSpacePlant):
         return (np.concatenate([q, s.task.to_coords(pose)]),
                 np.concatenate([state[self._idq], v[:p], R.T @ v[p:]]))
 
-    def _solve(self, state: np.ndarray, tau_d):
+    def _solve(self, state: np.ndarray,
+               tau_d: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, Pose, np.ndarray]:
         """(z0, Z, pose, J_e) at one state.
 
         ``z = W u`` maps Pinocchio's unknowns ``u = [lambda, a]`` to cooppin's ``[ddq, ddx_o, F_e]``:

@@ -30,25 +30,31 @@ each end effector, by forward kinematics, and its grasp point.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from cooppin.linalg import inv, mv
+from cooppin.model.task_space import Pose
 from cooppin.model.urdf_intake import require_square
 from cooppin.plants.base import Plant, PlantOutput, Prepared
 from cooppin.signals import Measurement
-from cooppin.system.cooperative import CooperativeSystem, object_space_dynamics, velocity_map
+from cooppin.system.cooperative import CooperativeSystem, JointValues, object_space_dynamics, velocity_map
 
 
 class ReducedPlant(Plant):
-    """Object-space plant of eq. (25) (explained at the top of ``cooppin/plants/reduced.py``)."""
+    """Object-space plant of eq. (25) (explained at the top of ``cooppin/plants/reduced.py``).
+
+    Args:
+        system: The cooperative system; every arm square (n joints), for eq. (25).
+    """
 
     name = "reduced"
 
-    def __init__(self, system: CooperativeSystem):
+    def __init__(self, system: CooperativeSystem) -> None:
         require_square(system.arms, "the reduced plant (eq. (25) in x_o, q by inverse kinematics)")
         super().__init__(system)
         self._nc = system.task.coord_dim
         self._seeds: tuple[np.ndarray, ...] | None = None
-        self._branches: tuple | None = None
+        self._branches: tuple[int | None, ...] | None = None
         # planar 3R arms: closed-form IK and every other step broadcast over a batch of states
         self._closed_form = all(a.has_closed_form_ik for a in system.arms)
         self.supports_batch = system.task.batchable and self._closed_form
@@ -62,10 +68,10 @@ class ReducedPlant(Plant):
         """coord_dim + n: ``[payload coordinates (3 planar, 7 spatial), dx_o]``."""
         return self._nc + self.system.n
 
-    def initial_state(self, q0, pose0, velocity0=None) -> np.ndarray:
+    def initial_state(self, q0: JointValues, pose0: Pose, velocity0: ArrayLike | None = None) -> np.ndarray:
         """``[coordinates of pose0, velocity0]``; q0 sets the IK seeds and the elbow branches kept from then on."""
         s = self.system
-        qs = s._per_arm(q0)
+        qs = s.per_arm(q0)
         self._seeds = tuple(q.copy() for q in qs)
         self._branches = tuple(a.elbow_branch(q) if a.has_closed_form_ik else None for a, q in zip(s.arms, qs))
         v0 = np.zeros(s.n) if velocity0 is None else np.asarray(velocity0, dtype=float)
@@ -75,8 +81,8 @@ class ReducedPlant(Plant):
         """The first coord_dim entries of one state vector (a view)."""
         return state[: self._nc]
 
-    def joint_positions(self, pose, targets=None) -> np.ndarray:
-        """Stacked q (N, or B x N for a batch of planar poses) from x_o by IK.
+    def joint_positions(self, pose: Pose, targets: np.ndarray | None = None) -> np.ndarray:
+        """Stacked q (N, or B x N for a batch of planar poses) from x_o = ``pose`` by IK.
 
         On the branches of the initial state, continuous in time.
 
@@ -107,13 +113,13 @@ class ReducedPlant(Plant):
         """The measurement of :meth:`prepare` at ``state``: q by IK, dq by (22) (the IK seeds move as in a run)."""
         return self.prepare(0.0, state).measurement
 
-    def prepare(self, t: float, state: np.ndarray, tau_d=None) -> _ReducedPrepared:
-        """Eq. (25) at ``state``, q by IK and dq by (22): ddx_o and F_e affine in tau (``t`` is not used)."""
+    def prepare(self, t: float, state: np.ndarray, tau_d: np.ndarray | None = None) -> _ReducedPrepared:
+        """Eq. (25) at ``state`` with ``tau_d``, q by IK and dq by (22): ddx_o and F_e affine in tau (``t`` unused)."""
         return _ReducedPrepared(self, state, tau_d)
 
 
 class _ReducedPrepared(Prepared):
-    def __init__(self, plant: ReducedPlant, state: np.ndarray, tau_d):
+    def __init__(self, plant: ReducedPlant, state: np.ndarray, tau_d: np.ndarray | None) -> None:
         s = plant.system
         xc = state[..., : plant._nc]
         v = state[..., plant._nc :].copy()
@@ -149,13 +155,13 @@ class _ReducedPrepared(Prepared):
         self.force_gain = JinvT @ (plant._eye - D @ ddq_gain)
         self.measurement = Measurement(q=q, dq=dq, pose=pose, velocity=v)
 
-    def derivative(self, tau):
+    def derivative(self, tau: np.ndarray) -> np.ndarray:
         return np.concatenate([self._rate, self._ddx0 + mv(self._ddx_gain, tau)], axis=-1)
 
-    def output(self, tau):
+    def output(self, tau: np.ndarray) -> PlantOutput:
         s = self._system
         F_e = self.forces(tau)
-        F_I = mv(s.grasps.force_matrices(self._pose)[2], F_e)  # N F_e, eq. (13)
+        F_I = mv(s.grasps.force_matrices(self._pose).N, F_e)  # N F_e, eq. (13)
         poses = self._poses if self._poses is not None else s.stack.poses(self._q)  # forward kinematics
         gaps = s.task.closure_gaps(poses, self._targets)
         worst = np.abs(gaps).max(axis=-1)

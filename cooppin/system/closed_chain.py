@@ -38,12 +38,14 @@ negative (moment about the end-effector point).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
 from cooppin.errors import OptionError
+from cooppin.model.task_space import Pose
 
 if TYPE_CHECKING:
     from cooppin.system.cooperative import CooperativeSystem
@@ -65,8 +67,8 @@ PROXIMAL_MU_MAX = 1e-6
 WELD_TOLERANCE = 1e-6
 
 
-def check_baumgarte(baumgarte) -> tuple[float, float]:
-    """(K_p, K_d) as floats, each finite and >= 0.
+def check_baumgarte(baumgarte: Sequence[float]) -> tuple[float, float]:
+    """The ``baumgarte`` gains (K_p, K_d) as floats, each finite and >= 0.
 
     Raises:
         OptionError: Naming the bad gains.
@@ -77,8 +79,8 @@ def check_baumgarte(baumgarte) -> tuple[float, float]:
     return kp, kd
 
 
-def check_mu(mu) -> float:
-    """The proximal damping as a float in (0, :data:`PROXIMAL_MU_MAX`].
+def check_mu(mu: float) -> float:
+    """The proximal damping ``mu`` as a float in (0, :data:`PROXIMAL_MU_MAX`].
 
     Raises:
         OptionError: Naming the value and the range.
@@ -122,7 +124,7 @@ class ClosedChainModel:
     """
 
     def __init__(self, system: CooperativeSystem, baumgarte: tuple[float, float] = (BAUMGARTE_KP, BAUMGARTE_KD),
-                 mu: float = PROXIMAL_MU):
+                 mu: float = PROXIMAL_MU) -> None:
         self.baumgarte = check_baumgarte(baumgarte)
         self.mu = check_mu(mu)
         self.system = system
@@ -183,12 +185,15 @@ class ClosedChainModel:
         return out
 
     # ------------------------------------------------------------ coordinates
-    def configuration(self, q: np.ndarray, pose) -> np.ndarray:
+    def configuration(self, q: np.ndarray, pose: Pose) -> np.ndarray:
         """The model's configuration ``[q, payload coordinates]`` for joint positions q and the payload pose."""
         return np.concatenate([q, self.system.task.to_coords(pose)])
 
-    def velocity(self, dq: np.ndarray, pose, velocity: np.ndarray) -> np.ndarray:
-        """The model's velocity ``[dq, payload joint velocity]`` for the payload's world-aligned task velocity."""
+    def velocity(self, dq: np.ndarray, pose: Pose, velocity: np.ndarray) -> np.ndarray:
+        """The model's velocity ``[dq, payload joint velocity]``.
+
+        For the payload's world-aligned task ``velocity`` at ``pose``.
+        """
         task = self.system.task
         v = np.array(velocity, dtype=float)
         R = task.body_rotation(pose)
@@ -198,7 +203,7 @@ class ClosedChainModel:
 
     # ------------------------------------------------------------ dynamics
     def solve(self, q_model: np.ndarray, v_model: np.ndarray, tau_d: np.ndarray | None) -> ChainSolution:
-        """``pin.constraintDynamics`` at (q, v) with the arms' torques tau_d, and the gains in tau.
+        """``pin.constraintDynamics`` at (``q_model``, ``v_model``) with the arms' torques tau_d, and the gains in tau.
 
         The gains come from the factorisation of the damped KKT matrix that the solve leaves in
         ``data.constraint_chol``: with ``K^-1 = [[X, Y], [Y^T, Z]]`` (constraints first),
@@ -213,11 +218,15 @@ class ClosedChainModel:
         return ChainSolution(np.concatenate([data.lambda_c, a]), data.constraint_chol.solve(self._unit_torques))
 
     def acceleration(self, q_model: np.ndarray, v_model: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """The model's acceleration at (q, v) for the arms' torques tau (N): one ``constraintDynamics``, no gains."""
+        """The model's acceleration at (``q_model``, ``v_model``) for the arms' torques tau (N).
+
+        One ``constraintDynamics``, no gains.
+        """
         full = self._tau
         full[: self.N] = tau
-        return pin.constraintDynamics(self.model, self.data, q_model, v_model, full, self.constraint_models,
-                                      self.constraint_datas, self.settings)
+        a: np.ndarray = pin.constraintDynamics(self.model, self.data, q_model, v_model, full, self.constraint_models,
+                                               self.constraint_datas, self.settings)
+        return a
 
     def arm_jacobian(self) -> np.ndarray:
         """J_e = blockdiag(J_ei), mn x N, the end effectors' task rows, at the latest :meth:`solve`.
@@ -229,10 +238,14 @@ class ClosedChainModel:
         effector, not at the grasp point.)
         """
         J_c = pin.getConstraintsJacobian(self.model, self.data, self.constraint_models, self.constraint_datas)
-        return J_c.take(self._arm_entries).reshape(-1, self.N)
+        J_e: np.ndarray = J_c.take(self._arm_entries).reshape(-1, self.N)
+        return J_e
 
     def weld_gaps(self, q_model: np.ndarray) -> np.ndarray:
-        """Each weld's gap ``log6(c1Mc2)`` at a configuration, m x 6 [m, rad] (joint 1's constraint frame)."""
+        """Each weld's gap ``log6(c1Mc2)`` at the configuration ``q_model``, m x 6 [m, rad].
+
+        In joint 1's constraint frame.
+        """
         model, data = self.model, self.data
         pin.forwardKinematics(model, data, q_model)
         out = np.empty((len(self.constraint_models), 6))

@@ -24,13 +24,14 @@ JOJ_COND_MAX = 1e8
 
 
 def condition_numbers(matrices: np.ndarray) -> np.ndarray:
-    """sigma_max / sigma_min of a matrix or of each matrix of a stack (inf when singular), one batched SVD."""
+    """sigma_max / sigma_min of ``matrices``, a matrix or a stack of them (inf when singular), one batched SVD."""
     sv = np.linalg.svd(matrices, compute_uv=False)
     small = sv[..., -1]
     # one masked division: sigma_max / sigma_min where sigma_min > 0, inf where it is not
-    return np.divide(sv[..., 0], small, out=np.full(small.shape, np.inf), where=small > 0)
+    ratio: np.ndarray = np.divide(sv[..., 0], small, out=np.full(small.shape, np.inf), where=small > 0)
+    return ratio
 
 
 def singular(what: str, cond: float, limit: float) -> SingularityError:
-    """The error for ``what`` (``"arm1: J_e"``, ``"J_o^T J_o"``) whose condition number passed ``limit``."""
+    """The error for ``what`` (``"arm1: J_e"``, ``"J_o^T J_o"``) whose condition number ``cond`` passed ``limit``."""
     return SingularityError(f"{what} is singular (condition number {cond:.3g} > {limit:.0e})")

@@ -24,19 +24,25 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any, TypeAlias
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.linalg import block_diag
 
 from cooppin.errors import OptionError, ScenarioError, SingularityError
 from cooppin.linalg import inv, mv, solve
 from cooppin.model.arm import Arm, ArmTerms
 from cooppin.model.arm_stack import ArmStack
+from cooppin.model.task_space import Pose
 from cooppin.model.urdf_intake import require_square
 from cooppin.system.closed_chain import BAUMGARTE_KD, BAUMGARTE_KP, PROXIMAL_MU, ClosedChainModel
 from cooppin.system.conditioning import JE_COND_MAX, JOJ_COND_MAX, condition_numbers, singular
 from cooppin.system.grasp import GraspMap
 from cooppin.system.payload import Payload
+
+#: Joint values of all arms: a stacked N-vector (B x N for a batch) or one vector per arm.
+JointValues: TypeAlias = "np.ndarray | Sequence[np.ndarray]"
 
 
 @dataclass(frozen=True)
@@ -70,15 +76,18 @@ class ClosedChainTerms:
 
     def u(self, tau: Sequence[np.ndarray]) -> np.ndarray:
         """The object-space wrench u = J_o^T J_e^-T tau of eq. (25), from per-arm torques [N, N m]."""
-        return np.sum([mv(A.mT, np.asarray(t, dtype=float)) for A, t in zip(self.A, tau)], axis=0)
+        u: np.ndarray = np.sum([mv(A.mT, np.asarray(t, dtype=float)) for A, t in zip(self.A, tau)], axis=0)
+        return u
 
-    def inverse_dynamics(self, ddx_o, velocity) -> np.ndarray:
+    def inverse_dynamics(self, ddx_o: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         """The object-space wrench u that gives the payload acceleration ``ddx_o``: eq. (25) read left to right.
 
-        ``u = M_c ddx_o + C_c dx_o + G_c`` [N, N m]; for one state or, like every field, a batch.
+        ``u = M_c ddx_o + C_c dx_o + G_c`` [N, N m], with ``velocity`` dx_o; for one state or, like
+        every field, a batch.
         """
         ddx, v = np.asarray(ddx_o, dtype=float), np.asarray(velocity, dtype=float)
-        return mv(self.M_c, ddx) + mv(self.C_c, v) + self.G_c
+        u: np.ndarray = mv(self.M_c, ddx) + mv(self.C_c, v) + self.G_c
+        return u
 
 
 @dataclass(frozen=True)
@@ -118,7 +127,10 @@ class ObjectSpaceDynamics:
 
 
 def velocity_map(J_e: np.ndarray, J_o: np.ndarray, velocity: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(J_e^-1, A = J_e^-1 J_o, dq = A dx_o) of eqs. (21)-(22), for block-diagonal J_e (or a batch)."""
+    """(J_e^-1, A = J_e^-1 J_o, dq = A dx_o) of eqs. (21)-(22), for block-diagonal J_e (or a batch).
+
+    ``velocity`` is the payload velocity dx_o [m/s, rad/s].
+    """
     J_e_inv = inv(J_e)  # block diagonal: each block J_ei^-1
     A = J_e_inv @ J_o
     return J_e_inv, A, mv(A, velocity)
@@ -149,6 +161,33 @@ def object_space_dynamics(J_e_inv: np.ndarray, A: np.ndarray, dq: np.ndarray, D:
     return ObjectSpaceDynamics(J_e_inv=J_e_inv, A=A, dq=dq, dAv=dAv, M_c=M_c, rhs0=rhs0)
 
 
+def coriolis_gravity(J_e_inv: np.ndarray, A: np.ndarray, D: np.ndarray, C: np.ndarray, G: np.ndarray,
+                     dJ: np.ndarray, dJ_o: np.ndarray, tau_d: np.ndarray, C_o: np.ndarray,
+                     G_o: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(dA, C_c, G_c) of eq. (25) as matrices, beside :func:`object_space_dynamics` (which forms M_c).
+
+    The plants need only ``C_c dx_o + G_c`` (``object_space_dynamics``'s right side); the users of
+    :meth:`CooperativeSystem.terms` (the theory's bounds, a model-based controller) take the matrices,
+    which this one place forms (every array may carry a leading batch axis):
+    ``dA = J_e^-1 (dJ_o - dJ_e A)``, ``C_c = C_o + A^T (D dA + C A)``, ``G_c = G_o + A^T (G - tau_d)``.
+
+    Args:
+        J_e_inv: blockdiag(J_ei^-1), from :func:`velocity_map`.
+        A: ``J_e^-1 J_o``, from :func:`velocity_map`.
+        D: blockdiag(D_i) (N x N) [kg m^2].
+        C: blockdiag(C_i) (N x N).
+        G: Stacked G_i (N) [N m].
+        dJ: blockdiag(dJ_ei) (mn x N).
+        dJ_o: dJ_o/dt (mn x n).
+        tau_d: Stacked disturbance torques (N) [N m].
+        C_o: The payload's C_o of eq. (9).
+        G_o: The payload's G_o of eq. (9) [N, N m].
+    """
+    dA = J_e_inv @ (dJ_o - dJ @ A)  # d/dt (J_e^-1 J_o), so that ObjectSpaceDynamics.dAv = dA dx_o
+    AT = A.mT
+    return dA, C_o + AT @ (D @ dA + C @ A), G_o + mv(AT, G - tau_d)
+
+
 class CooperativeSystem:
     """m arms, a payload and the grasps that join them.
 
@@ -161,7 +200,7 @@ class CooperativeSystem:
         ScenarioError: If the counts or task spaces do not match.
     """
 
-    def __init__(self, arms: Sequence[Arm], payload: Payload, grasps: GraspMap):
+    def __init__(self, arms: Sequence[Arm], payload: Payload, grasps: GraspMap) -> None:
         self.arms = tuple(arms)
         self.payload = payload
         self.grasps = grasps
@@ -186,7 +225,7 @@ class CooperativeSystem:
         self.dofs = tuple(a.dof for a in self.arms)
         self.N = sum(self.dofs)
         self._chains: dict[tuple[float, float, float], ClosedChainModel] = {}
-        self._slices = []
+        self._slices: list[slice] = []
         start = 0
         for d in self.dofs:
             self._slices.append(slice(start, start + d))
@@ -196,9 +235,9 @@ class CooperativeSystem:
                         mu: float = PROXIMAL_MU) -> ClosedChainModel:
         """The whole closed chain as one Pinocchio model: the arms, the payload on a free-flyer, a weld per grasp.
 
-        Built once per (Baumgarte gains, proximal mu) and kept: the Pinocchio plant solves on it,
-        and its ``model``, ``data``, ``constraint_models`` and ``constraint_datas`` are there for
-        Pinocchio's other algorithms (see :class:`~cooppin.system.closed_chain.ClosedChainModel`).
+        Built once per (``baumgarte`` gains (K_p, K_d), proximal ``mu``) and kept: the Pinocchio plant
+        solves on it, and its ``model``, ``data``, ``constraint_models`` and ``constraint_datas`` are
+        there for Pinocchio's other algorithms (see :class:`~cooppin.system.closed_chain.ClosedChainModel`).
         """
         key = (float(baumgarte[0]), float(baumgarte[1]), float(mu))
         chain = self._chains.get(key)
@@ -207,10 +246,23 @@ class CooperativeSystem:
         return chain
 
     # ------------------------------------------------------------ layout
-    def split_joints(self, vector) -> tuple[np.ndarray, ...]:
+    def split_joints(self, vector: ArrayLike) -> tuple[np.ndarray, ...]:
         """Cut a stacked joint vector (length N) into one piece per arm."""
         v = np.asarray(vector, dtype=float)
         return tuple(v[s] for s in self._slices)
+
+    def per_arm(self, values: JointValues | None) -> tuple[np.ndarray, ...]:
+        """Per-arm pieces of joint values, however given.
+
+        Args:
+            values: A stacked N-vector, a sequence of m per-arm vectors (as float arrays), or
+                None (zeros).
+        """
+        if values is None:
+            return tuple(np.zeros(d) for d in self.dofs)
+        if isinstance(values, (tuple, list)) and len(values) == self.m and np.ndim(values[0]) == 1:
+            return tuple(np.asarray(v, dtype=float) for v in values)
+        return self.split_joints(values)
 
     @property
     def joint_slices(self) -> tuple[slice, ...]:
@@ -218,7 +270,9 @@ class CooperativeSystem:
         return tuple(self._slices)
 
     # -------------------------------------------------------- kinematics
-    def joint_positions(self, pose, seeds=None, branches=None, rests=None) -> tuple[np.ndarray, ...]:
+    def joint_positions(self, pose: Pose, seeds: Sequence[np.ndarray | None] | None = None,
+                        branches: Sequence[int | str | None] | None = None,
+                        rests: Sequence[np.ndarray | None] | None = None) -> tuple[np.ndarray, ...]:
         """q_i from x_o: every arm's IK to its gripper pose.
 
         Args:
@@ -239,42 +293,45 @@ class CooperativeSystem:
             out.append(arm.ik(target, seed=seed, branch=branch, rest=rest))
         return tuple(out)
 
-    def payload_pose(self, q, arm_index: int = 0):
-        """x_o implied by arm ``arm_index``'s end-effector pose (forward kinematics)."""
-        qs = self._per_arm(q)
+    def payload_pose(self, q: JointValues, arm_index: int = 0) -> Pose:
+        """x_o implied by arm ``arm_index``'s end-effector pose at joint positions ``q`` (forward kinematics)."""
+        qs = self.per_arm(q)
         return self.grasps.payload_pose_from_gripper(arm_index, self.arms[arm_index].pose(qs[arm_index]))
 
-    def closure_errors(self, q, pose) -> np.ndarray:
-        """Per-arm task-space gap between each end effector and its grasp on the payload, m x n."""
-        qs = self._per_arm(q)
+    def closure_errors(self, q: JointValues, pose: Pose) -> np.ndarray:
+        """Per-arm task-space gap between each end effector (at ``q``) and its grasp on the payload at ``pose``.
+
+        An m x n array.
+        """
+        qs = self.per_arm(q)
         targets = self.grasps.gripper_poses(pose)
         return np.array([self.task.difference(t, a.pose(qi)) for a, qi, t in zip(self.arms, qs, targets)])
 
-    def joint_velocities(self, q, pose, velocity) -> tuple[np.ndarray, ...]:
-        """dq_i = J_ei^-1 J_oi dx_o, eqs. (21)-(22) (a batch, as in :meth:`terms`: state by state).
+    def joint_velocities(self, q: JointValues, pose: Pose, velocity: ArrayLike) -> tuple[np.ndarray, ...]:
+        """dq_i = J_ei^-1 J_oi dx_o, eqs. (21)-(22), at joint positions ``q``, ``pose`` and ``velocity`` dx_o.
 
-        For a redundant arm (J_ei n x n_i, n_i > n) the minimum-norm solution
-        ``J_ei^T (J_ei J_ei^T)^-1 J_oi dx_o``: no self-motion at the start.
+        A batch, as in :meth:`terms`, is solved state by state. For a redundant arm (J_ei n x n_i,
+        n_i > n) the minimum-norm solution ``J_ei^T (J_ei J_ei^T)^-1 J_oi dx_o``: no self-motion at the start.
         """
         if np.ndim(velocity) == 2:  # Pinocchio's calls are per state anyway
             rows = [self.joint_velocities(qk, pk, vk) for qk, pk, vk in zip(*self._batch(q, pose, velocity))]
             return tuple(np.stack(parts) for parts in zip(*rows))
-        qs = self._per_arm(q)
+        qs = self.per_arm(q)
         J_oi = self.grasps.jacobians(pose)
         return tuple(self._solve_je(arm, arm.jacobian(qi), Jo @ velocity) for arm, qi, Jo in zip(self.arms, qs, J_oi))
 
     # ------------------------------------------------------------ health
-    def condition_numbers(self, q: np.ndarray, pose) -> np.ndarray:
+    def condition_numbers(self, q: np.ndarray, pose: Pose) -> np.ndarray:
         """[cond(J_e1), ..., cond(J_em), cond(J_o^T J_o)] from one batched SVD (inf when singular).
 
         ``q`` is the stacked joint vector (or B x N for a batch of planar
-        states, giving one row per state). This is the one conditioning check
-        of the package: the simulation loop applies it at every logged sample.
+        states, giving one row per state), ``pose`` the payload's. This is the one conditioning
+        check of the package: the simulation loop applies it at every logged sample.
         """
         J = self.stack.jacobian(q)
         n = self.n
         blocks = [J[..., i * n : (i + 1) * n, sl] for i, sl in enumerate(self._slices)]
-        J_o = self.grasps.force_matrices(pose)[0]
+        J_o = self.grasps.force_matrices(pose).J_o
         if len(set(self.dofs)) == 1 and self.dofs[0] == n:
             return condition_numbers(np.stack([*blocks, J_o.mT @ J_o], axis=-3))
         # rectangular or unequal blocks (redundant arms): one SVD per shape; sigma_max / sigma_min of J_ei
@@ -286,11 +343,12 @@ class CooperativeSystem:
         return np.array([JE_COND_MAX] * self.m + [JOJ_COND_MAX])
 
     def regular(self, conds: np.ndarray) -> np.ndarray:
-        """For rows of :meth:`condition_numbers`: True where every condition number is below its threshold."""
-        return np.all(conds < self.condition_limits, axis=-1)
+        """For rows ``conds`` of :meth:`condition_numbers`: True where every condition number is below its threshold."""
+        regular: np.ndarray = np.all(conds < self.condition_limits, axis=-1)
+        return regular
 
     def singularity(self, conds: np.ndarray) -> SingularityError | None:
-        """The error for a row of :meth:`condition_numbers` past its threshold (None when regular)."""
+        """The error for a row ``conds`` of :meth:`condition_numbers` past its threshold (None when regular)."""
         for arm, c in zip(self.arms, conds[:-1]):
             if not c < JE_COND_MAX:
                 return singular(f"{arm.name}: J_e", c, JE_COND_MAX)
@@ -308,7 +366,8 @@ class CooperativeSystem:
         self._check_je(arm, J)
         if J.shape[0] == J.shape[1]:
             return solve(J, rhs)
-        return J.T @ solve(J @ J.T, rhs)  # minimum norm, for a redundant arm
+        dq: np.ndarray = J.T @ solve(J @ J.T, rhs)  # minimum norm, for a redundant arm
+        return dq
 
     @property
     def redundant(self) -> bool:
@@ -316,7 +375,8 @@ class CooperativeSystem:
         return any(d != self.n for d in self.dofs)
 
     # ----------------------------------------------------------- dynamics
-    def terms(self, q, pose, velocity, tau_d=None, check: bool = True) -> ClosedChainTerms:
+    def terms(self, q: JointValues, pose: Pose, velocity: ArrayLike, tau_d: JointValues | None = None,
+              check: bool = True) -> ClosedChainTerms:
         """All terms of eqs. (19)-(25) at (x_o, dx_o), with q the arms' joint positions there.
 
         Args:
@@ -339,16 +399,14 @@ class CooperativeSystem:
         require_square(self.arms, "eq. (25) (M_c, C_c, G_c)")
         if np.ndim(velocity) == 2:
             return self._terms_batch(q, pose, velocity, tau_d, check)
-        qs = self._per_arm(q)
+        qs = self.per_arm(q)
         v = np.asarray(velocity, dtype=float)
-        td = np.concatenate(self._per_arm(tau_d))
+        td = np.concatenate(self.per_arm(tau_d))
         payload = self.payload
         J_oi = self.grasps.jacobians(pose)
         dJ_oi = self.grasps.jacobian_derivatives(pose, v)
         J_o, dJ_o = np.vstack(J_oi), np.vstack(dJ_oi)
-        D_o = payload.mass_matrix(pose)
-        C_o = payload.coriolis_matrix(pose, v)
-        G_o = payload.gravity_vector(pose)
+        D_o, C_o, G_o = payload.mass_matrix(pose), payload.coriolis_matrix(pose, v), payload.gravity_vector(pose)
         jacobians = [arm.jacobian(qi) for arm, qi in zip(self.arms, qs)]
         if check:
             for arm, J in zip(self.arms, jacobians):
@@ -359,27 +417,12 @@ class CooperativeSystem:
         D, C, dJ = (block_diag(*(getattr(t, k) for t in arm_terms)) for k in ("D", "C", "dJ"))
         G = np.concatenate([t.G for t in arm_terms])
         dyn = object_space_dynamics(J_e_inv, A, dq, D, C @ dq + G, dJ @ dq, dJ_o, v, td, D_o, C_o @ v + G_o)
-        dA = J_e_inv @ (dJ_o - dJ @ A)  # d/dt (J_e^-1 J_o), so that dyn.dAv = dA dx_o
-        C_c = C_o + A.T @ (D @ dA + C @ A)
-        G_c = G_o + A.T @ (G - td)
-        return ClosedChainTerms(
-            q=tuple(qs),
-            dq=tuple(dqs),
-            arms=arm_terms,
-            J_oi=tuple(J_oi),
-            dJ_oi=tuple(dJ_oi),
-            J_o=J_o,
-            A=self.split_joints(A),
-            dA=self.split_joints(dA),
-            M_c=dyn.M_c,
-            C_c=C_c,
-            G_c=G_c,
-            D_o=D_o,
-            C_o=C_o,
-            G_o=G_o,
-        )
+        dA, C_c, G_c = coriolis_gravity(J_e_inv, A, D, C, G, dJ, dJ_o, td, C_o, G_o)
+        return ClosedChainTerms(q=tuple(qs), dq=tuple(dqs), arms=arm_terms, J_oi=tuple(J_oi), dJ_oi=tuple(dJ_oi),
+                                J_o=J_o, A=self.split_joints(A), dA=self.split_joints(dA), M_c=dyn.M_c, C_c=C_c,
+                                G_c=G_c, D_o=D_o, C_o=C_o, G_o=G_o)
 
-    def _batch(self, q, pose, velocity) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _batch(self, q: Any, pose: Any, velocity: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """A batch's stacked q (B x N), poses and velocities (B x n), checked against each other."""
         if not self.task.batchable:
             raise OptionError(f"a batch of states needs poses as arrays (planar tasks), not the {self.task.name} task")
@@ -392,7 +435,8 @@ class CooperativeSystem:
                               f"{qb.shape}, {poses.shape} and {v.shape}")
         return qb, poses, v
 
-    def _terms_batch(self, q, pose, velocity, tau_d, check: bool) -> ClosedChainTerms:
+    def _terms_batch(self, q: Any, pose: Any, velocity: ArrayLike, tau_d: JointValues | None,
+                     check: bool) -> ClosedChainTerms:
         """:meth:`terms` for a batch: Pinocchio per state, the rest of eqs. (19)-(25) in one vectorised pass."""
         qb, poses, v = self._batch(q, pose, velocity)
         B, N, n = v.shape[0], self.N, self.n
@@ -422,8 +466,7 @@ class CooperativeSystem:
             dJ[:, i * n : (i + 1) * n, sl] = stacked.dJ
         dyn = object_space_dynamics(J_e_inv, A, dq, D, mv(C, dq) + G, mv(dJ, dq), dJ_o, v, td, D_o,
                                     mv(C_o, v) + G_o)
-        dA = J_e_inv @ (dJ_o - dJ @ A)
-        AT = A.mT
+        dA, C_c, G_c = coriolis_gravity(J_e_inv, A, D, C, G, dJ, dJ_o, td, C_o, G_o)
         return ClosedChainTerms(
             q=tuple(qb[:, sl] for sl in self._slices),
             dq=tuple(dq[:, sl] for sl in self._slices),
@@ -433,26 +476,18 @@ class CooperativeSystem:
             J_o=J_o,
             A=tuple(A[:, sl] for sl in self._slices),
             dA=tuple(dA[:, sl] for sl in self._slices),
-            M_c=dyn.M_c,
-            C_c=C_o + AT @ (D @ dA + C @ A),
-            G_c=G_o + mv(AT, G - td),
-            D_o=D_o,
-            C_o=C_o,
-            G_o=G_o,
+            M_c=dyn.M_c, C_c=C_c, G_c=G_c, D_o=D_o, C_o=C_o, G_o=G_o,
         )
 
-    def _per_arm(self, values) -> tuple[np.ndarray, ...]:
-        """Per-arm pieces of a stacked N-vector or of a per-arm sequence (None: zeros)."""
-        if values is None:
-            return tuple(np.zeros(d) for d in self.dofs)
-        if isinstance(values, (tuple, list)) and len(values) == self.m and np.ndim(values[0]) == 1:
-            return tuple(np.asarray(v, dtype=float) for v in values)
-        return self.split_joints(values)
-
-    def response(self, terms: ClosedChainTerms, velocity, tau, tau_d=None) -> ClosedChainResponse:
+    def response(self, terms: ClosedChainTerms, velocity: ArrayLike, tau: JointValues,
+                 tau_d: JointValues | None = None) -> ClosedChainResponse:
         """Payload acceleration (25), joint accelerations (23) and grasp forces (1), (12).
 
-        ``terms`` must have been computed with the same ``tau_d``.
+        Args:
+            terms: :meth:`terms` at this state, computed with the same ``tau_d``.
+            velocity: dx_o [m/s, rad/s] (B x n for a batch).
+            tau: The joint torques, stacked or per arm (B x N for a batch) [N m].
+            tau_d: The disturbance torques, as ``tau`` (None: zero).
         """
         v = np.asarray(velocity, dtype=float)
         if v.ndim == 2:  # a batch (see terms): stacked B x N torques, cut per arm along the last axis
@@ -462,8 +497,8 @@ class CooperativeSystem:
             taus = tuple(tau_b[:, sl] for sl in self._slices)
             tds = tuple(td_b[:, sl] for sl in self._slices)
         else:
-            taus = self._per_arm(tau)
-            tds = self._per_arm(tau_d)
+            taus = self.per_arm(tau)
+            tds = self.per_arm(tau_d)
         rhs = terms.u(taus) - mv(terms.C_c, v) - terms.G_c
         ddx = solve(terms.M_c, rhs)
         ddqs, forces = [], []
@@ -480,14 +515,14 @@ class CooperativeSystem:
         return ClosedChainResponse(ddx_o=ddx, ddq=tuple(ddqs), F_e=F_e, F_I=F_I, F_o=F_o)
 
     # ------------------------------------------------------------- energy
-    def kinetic_energy(self, q, dq, pose, velocity) -> float:
-        """Kinetic energy of every arm (Pinocchio) and the payload [J]."""
-        qs = self._per_arm(q)
-        dqs = self._per_arm(dq)
+    def kinetic_energy(self, q: JointValues, dq: JointValues, pose: Pose, velocity: ArrayLike) -> float:
+        """Kinetic energy of every arm (Pinocchio) at ``q``, ``dq`` and the payload at ``pose``, ``velocity`` [J]."""
+        qs = self.per_arm(q)
+        dqs = self.per_arm(dq)
         arms = sum(a.kinetic_energy(qi, dqi) for a, qi, dqi in zip(self.arms, qs, dqs))
         return arms + self.payload.kinetic_energy(pose, velocity)
 
-    def potential_energy(self, q, pose) -> float:
-        """Gravitational potential energy of every arm and the payload [J]."""
-        qs = self._per_arm(q)
+    def potential_energy(self, q: JointValues, pose: Pose) -> float:
+        """Gravitational potential energy of every arm at ``q`` and the payload at ``pose`` [J]."""
+        qs = self.per_arm(q)
         return sum(a.potential_energy(qi) for a, qi in zip(self.arms, qs)) + self.payload.potential_energy(pose)

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -60,7 +60,7 @@ class Grasp:
     offset: tuple[float, ...]
     rotation: object = 0.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         r = np.asarray(self.offset, dtype=float).reshape(-1)
         if r.size not in (2, 3) or not np.all(np.isfinite(r)):
             raise ScenarioError(f"grasp offset must be 2 or 3 finite values [m], got {self.offset}")
@@ -77,15 +77,15 @@ class GraspMap:
         task: The task space (of the payload and of every gripper).
     """
 
-    def __init__(self, grasps: Sequence[Grasp], task: TaskSpace):
+    def __init__(self, grasps: Sequence[Grasp], task: TaskSpace) -> None:
         if len(grasps) < 1:
             raise ScenarioError("a payload needs at least one grasp")
         self.task = task
         self.m = len(grasps)
         self.n = task.dim
         self.grasps = tuple(grasps)
-        self._force_key: tuple | None = None
-        self._kin_key: tuple | None = None  # pose of the latest stacked_kinematics, and its J_o
+        self._force_key: tuple[Any, ...] | None = None
+        self._kin_key: tuple[Any, ...] | None = None  # pose of the latest stacked_kinematics, and its J_o
         self._kin_J_o: np.ndarray | None = None
         self._eye_mn = np.eye(self.m * self.n)
         self._force: ForceMatrices | None = None
@@ -109,28 +109,28 @@ class GraspMap:
         """Each gripper frame in the payload frame: (offset r_i [m], roll-pitch-yaw [rad]), 3-vectors (copies)."""
         return [(r.copy(), rot.copy()) for r, rot in self._placements]
 
-    def lever_arms(self, pose) -> list[np.ndarray]:
-        """p_i = R(x_o) r_i, each grasp point relative to the payload centre, world axes [m]."""
+    def lever_arms(self, pose: Pose) -> list[np.ndarray]:
+        """p_i = R(x_o) r_i, each grasp point relative to the payload centre at ``pose``, world axes [m]."""
         return self.kinematics.lever_arms(pose)
 
-    def gripper_poses(self, pose) -> list:
+    def gripper_poses(self, pose: Pose) -> Any:
         """Pose of every gripper's end-effector frame when the payload is at ``pose``."""
         return self.kinematics.gripper_poses(pose)
 
-    def payload_pose_from_gripper(self, i: int, gripper_pose):
-        """The payload pose implied by gripper i's pose (inverse of :meth:`gripper_poses`)."""
+    def payload_pose_from_gripper(self, i: int, gripper_pose: Pose) -> Pose:
+        """The payload pose implied by gripper i's pose ``gripper_pose`` (inverse of :meth:`gripper_poses`)."""
         return self.kinematics.payload_pose_from_gripper(i, gripper_pose)
 
-    def jacobians(self, pose) -> list[np.ndarray]:
-        """J_oi(x_o) of eqs. (20), (93), one n x n matrix per grasp."""
+    def jacobians(self, pose: Pose) -> list[np.ndarray]:
+        """J_oi(x_o) of eqs. (20), (93) at ``pose`` x_o, one n x n matrix per grasp."""
         return self.kinematics.jacobians(pose)
 
-    def jacobian_derivatives(self, pose, velocity: np.ndarray) -> list[np.ndarray]:
-        """dJ_oi/dt at (x_o, dx_o)."""
+    def jacobian_derivatives(self, pose: Pose, velocity: np.ndarray) -> list[np.ndarray]:
+        """dJ_oi/dt at (x_o, dx_o) = (``pose``, ``velocity``)."""
         return self.kinematics.jacobian_derivatives(pose, velocity)
 
-    def stacked_kinematics(self, pose, velocity: np.ndarray):
-        """(J_o, dJ_o/dt, gripper poses) in one pass (the hot path).
+    def stacked_kinematics(self, pose: Pose, velocity: np.ndarray) -> tuple[np.ndarray, np.ndarray, Any]:
+        """(J_o, dJ_o/dt, gripper poses) at (x_o, dx_o) = (``pose``, ``velocity``) in one pass (the hot path).
 
         J_o of eq. (10) and its time derivative, mn x n each; the gripper poses as an m x 3 array
         (planar) or a list of ``pin.SE3``.
@@ -158,11 +158,12 @@ class GraspMap:
         self._force_key, self._force = key, ForceMatrices(J_o, P, N)
         return self._force
 
-    def stacked(self, pose) -> np.ndarray:
-        """J_o(x_o) of eq. (10), mn x n (B x mn x n for a batch of planar poses)."""
+    def stacked(self, pose: Pose) -> np.ndarray:
+        """J_o(x_o) of eq. (10) at ``pose``, mn x n (B x mn x n for a batch of planar poses)."""
         if self.task.batchable:
             pose = np.asarray(pose, dtype=float)
-        return self.kinematics.stacked_jacobian(pose)
+        J_o: np.ndarray = self.kinematics.stacked_jacobian(pose)
+        return J_o
 
     # ------------------------------------------------------------- forces
     def pinv_transpose(self, J_o: np.ndarray, check: bool = True) -> np.ndarray:
@@ -185,7 +186,8 @@ class GraspMap:
 
     def null_projector(self, J_o: np.ndarray) -> np.ndarray:
         """I - (J_o^T)^+ J_o^T: projects onto the null space of J_o^T, eq. (13)."""
-        return np.eye(J_o.shape[0]) - self.pinv_transpose(J_o) @ J_o.T
+        projector: np.ndarray = np.eye(J_o.shape[0]) - self.pinv_transpose(J_o) @ J_o.T
+        return projector
 
     def split(self, J_o: np.ndarray, F_e: np.ndarray, check: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Split grasp forces as in eqs. (11)-(13) (``check``: J_o^T J_o's conditioning, see pinv_transpose).

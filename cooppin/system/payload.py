@@ -19,9 +19,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from cooppin.errors import ScenarioError
-from cooppin.model.task_space import PLANAR, TaskSpace, skew, task_space  # noqa: F401 - skew: public here too
+from cooppin.model.task_space import PLANAR, Pose, TaskSpace, task_space
+from cooppin.model.task_space import skew as skew  # public here too
 
 
 @dataclass(frozen=True)
@@ -46,7 +48,7 @@ class Payload:
     _weight: np.ndarray = field(init=False, repr=False, compare=False)
     _constant_D: np.ndarray | None = field(init=False, repr=False, compare=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         object.__setattr__(self, "task", task_space(self.task))
         if not (np.isfinite(self.mass) and self.mass > 0.0):
             raise ScenarioError(f"payload mass must be > 0 kg, got {self.mass}")
@@ -75,27 +77,27 @@ class Payload:
         """The task dimension n (3 planar, 6 spatial)."""
         return self.task.dim
 
-    def mass_matrix(self, pose) -> np.ndarray:
-        """D_o(x_o) of eqs. (9), (92)."""
+    def mass_matrix(self, pose: Pose | None) -> np.ndarray:
+        """D_o(x_o) of eqs. (9), (92) at ``pose`` x_o (None: a constant D_o's)."""
         if self._constant_D is not None:
             return self._constant_D.copy()
         return self.task.payload_mass_matrix(self.mass, self.inertia, pose)
 
-    def coriolis_matrix(self, pose, velocity: np.ndarray) -> np.ndarray:
-        """C_o(x_o, dx_o) of eq. (9) (zero for the planar payload)."""
+    def coriolis_matrix(self, pose: Pose, velocity: np.ndarray) -> np.ndarray:
+        """C_o(x_o, dx_o) of eq. (9) at (``pose``, ``velocity``) (zero for the planar payload)."""
         return self.task.payload_coriolis(self.inertia, pose, velocity)
 
-    def gravity_vector(self, pose=None) -> np.ndarray:
-        """G_o of eqs. (9), (92): the weight's generalized force, moved to the left side."""
+    def gravity_vector(self, pose: Pose | None = None) -> np.ndarray:
+        """G_o of eqs. (9), (92): the weight's generalized force, moved to the left side (the same at any ``pose``)."""
         return self._weight.copy()
 
-    def kinetic_energy(self, pose, velocity: np.ndarray) -> float:
-        """1/2 dx_o^T D_o dx_o [J]."""
+    def kinetic_energy(self, pose: Pose, velocity: ArrayLike) -> float:
+        """1/2 dx_o^T D_o dx_o [J] at ``pose`` x_o and ``velocity`` dx_o."""
         v = np.asarray(velocity, dtype=float)
         return 0.5 * float(v @ self.mass_matrix(pose) @ v)
 
-    def potential_energy(self, pose) -> float:
-        """-m_o g . p_o [J] (zero at the world origin)."""
+    def potential_energy(self, pose: Pose) -> float:
+        """-m_o g . p_o [J] at ``pose`` x_o (zero at the world origin)."""
         p = self.task.position(pose)
         g = np.asarray(self.gravity, dtype=float)[: p.size]
         return -self.mass * float(g @ p)
