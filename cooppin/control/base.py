@@ -27,20 +27,21 @@ from __future__ import annotations
 
 import inspect
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
-from typing import TYPE_CHECKING
+from collections.abc import Callable, Mapping
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from cooppin.control.gains import diagonal as diagonal  # public here too
+from cooppin.control.gains import finite_diagonal as finite_diagonal  # public here too
 from cooppin.control.internal_force import InternalForceLaw
 from cooppin.control.kinematics import Kinematics
+from cooppin.control.null_space import NullSpacePosture
 from cooppin.errors import OptionError, ScenarioError, name_list
 from cooppin.signals import ControlLaw, Measurement, Reference
 from cooppin.suggest import suggestions
 from cooppin.system.cooperative import CooperativeSystem
-
-if TYPE_CHECKING:
-    from cooppin.control.null_space import NullSpacePosture
 
 #: Arguments of a controller's ``__init__`` that are not its parameters.
 _NOT_PARAMETERS = ("self", "kinematics", "model")
@@ -48,39 +49,7 @@ _NOT_PARAMETERS = ("self", "kinematics", "model")
 _OBJECT_LAW = InternalForceLaw(None)
 
 
-def diagonal(name: str, values, size: int, allow_zero: bool = False) -> np.ndarray:
-    """A validated diagonal gain: a scalar or ``size`` finite values, > 0 (>= 0 with allow_zero)."""
-    try:
-        arr = np.asarray(values, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise OptionError(f"gain {name} must be a number or a list of numbers, got {values!r}") from None
-    if arr.size == 1:
-        arr = np.full(size, arr[0])
-    if arr.size != size:
-        raise OptionError(f"gain {name} needs 1 or {size} values, got {arr.size}")
-    if not np.all(np.isfinite(arr)):
-        raise OptionError(f"gain {name} has non-finite values: {arr.tolist()}")
-    if np.any(arr < 0) or (not allow_zero and np.any(arr == 0)):
-        bound = ">= 0" if allow_zero else "> 0"
-        raise OptionError(f"gain {name} must be {bound}, got {arr.tolist()}")
-    return arr
-
-
-def finite_diagonal(name: str, values) -> np.ndarray:
-    """A diagonal as a 1-D float array of finite values, with no range check.
-
-    The theory also takes gains that no controller would run with.
-    """
-    try:
-        arr = np.asarray(values, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise OptionError(f"gain {name} must be a number or a list of numbers, got {values!r}") from None
-    if arr.size == 0 or not np.all(np.isfinite(arr)):
-        raise OptionError(f"gain {name} must hold finite values, got {arr.tolist()}")
-    return arr
-
-
-def keyword_names(function, skip: tuple[str, ...] = ()) -> tuple[str, ...] | None:
+def keyword_names(function: Callable[..., Any], skip: tuple[str, ...] = ()) -> tuple[str, ...] | None:
     """The names ``function`` takes by keyword, less ``skip`` (None when it takes ``**kwargs``)."""
     params = inspect.signature(function).parameters.values()
     if any(p.kind is p.VAR_KEYWORD for p in params):
@@ -89,7 +58,10 @@ def keyword_names(function, skip: tuple[str, ...] = ()) -> tuple[str, ...] | Non
 
 
 def tracking_error(kin: Kinematics, ref: Reference, meas: Measurement) -> tuple[np.ndarray, np.ndarray]:
-    """e_o = x_od - x_o and de_o = dx_od - dx_o, eq. (26) (SO(3) log for spatial poses)."""
+    """e_o = x_od - x_o and de_o = dx_od - dx_o, eq. (26) (SO(3) log for spatial poses).
+
+    x_od, dx_od from ``ref``, x_o, dx_o from ``meas``, the difference in ``kin``'s task space.
+    """
     return kin.task.difference(ref.x, meas.pose), ref.dx - meas.velocity
 
 
@@ -110,7 +82,7 @@ class Controller(ABC):
     #: Integrator settings this controller runs best with (``method``, ``rtol``,
     #: ``atol``, ``step``), used unless the scenario or the user says otherwise;
     #: None for the package default.
-    preferred_integrator: dict | None = None
+    preferred_integrator: dict[str, Any] | None = None
     #: True when :meth:`law` and :meth:`state_derivative` also accept a batch of
     #: measurements and states (leading axis B, planar task). Otherwise the loop
     #: evaluates this controller once per state of a batch (and says so in the record).
@@ -121,7 +93,7 @@ class Controller(ABC):
     #: run for a system with redundant arms and added by :meth:`torque_law`; None: no term.
     null_space: NullSpacePosture | None = None
 
-    def __init__(self, kinematics: Kinematics, model: CooperativeSystem | None = None):
+    def __init__(self, kinematics: Kinematics, model: CooperativeSystem | None = None) -> None:
         if self.needs_model and model is None:
             raise OptionError(f"controller {self.label()!r} needs a model (needs_model = True) and got none")
         self.kin = kinematics
@@ -140,7 +112,7 @@ class Controller(ABC):
         return keyword_names(cls.__init__, skip=_NOT_PARAMETERS)
 
     @classmethod
-    def checked_table(cls, table: Mapping | None) -> dict:
+    def checked_table(cls, table: Mapping[str, Any] | None) -> dict[str, Any]:
         """``table`` as a dict, once every key is one of :meth:`accepted_parameters`.
 
         Raises:
@@ -155,9 +127,14 @@ class Controller(ABC):
         return table
 
     @classmethod
-    def from_parameters(cls, kinematics: Kinematics, table: Mapping | None = None,
+    def from_parameters(cls, kinematics: Kinematics, table: Mapping[str, Any] | None = None,
                         model: CooperativeSystem | None = None) -> Controller:
         """Build from a gain table (a scenario's ``[controllers.NAME]``); unknown keys are refused.
+
+        Args:
+            kinematics: The arms' kinematics and the grasps.
+            table: The gains by keyword (None: the defaults).
+            model: The nominal closed-chain model (used when ``needs_model``).
 
         Raises:
             ScenarioError: A key the controller does not take.
@@ -196,24 +173,36 @@ class Controller(ABC):
     # ----------------------------------------------------------------- law
     @abstractmethod
     def law(self, meas: Measurement, ref: Reference, z: np.ndarray) -> ControlLaw:
-        """The torque law at this instant (see :class:`~cooppin.signals.ControlLaw`)."""
+        """The torque law at this instant (see :class:`~cooppin.signals.ControlLaw`).
+
+        Args:
+            meas: What the sensors read (q, dq, x_o, dx_o).
+            ref: The desired motion and internal wrenches at this instant.
+            z: The controller's state (length :attr:`state_dim`; B x state_dim for a batch).
+        """
 
     def torque_law(self, meas: Measurement, ref: Reference, z: np.ndarray) -> ControlLaw:
         """:meth:`law` plus the null-space posture term of redundant arms (what the simulation loop applies).
 
         The term does not depend on F_e, so it only adds to ``tau_free``; every controller gets it
-        without code of its own.
+        without code of its own. ``meas``, ``ref`` and ``z`` as for :meth:`law`.
         """
         return self.with_null_space(self.law(meas, ref, z), meas)
 
     def with_null_space(self, law: ControlLaw, meas: Measurement) -> ControlLaw:
-        """``law`` with the null-space posture term of redundant arms added to ``tau_free`` (none: ``law``)."""
+        """``law`` with the null-space posture term of redundant arms at ``meas`` added to ``tau_free``.
+
+        Without a term: ``law`` itself.
+        """
         if self.null_space is None or not self.null_space.active:
             return law
         return law._replace(tau_free=law.tau_free + self.null_space.torque(meas.q, meas.dq))
 
     def state_derivative(self, meas: Measurement, ref: Reference, z: np.ndarray, F_e: np.ndarray) -> np.ndarray:
-        """dz/dt given the measured grasp wrenches F_e (needed only when :meth:`law` gives no ``state_rate``)."""
+        """dz/dt given the measured grasp wrenches F_e (needed only when :meth:`law` gives no ``state_rate``).
+
+        ``meas``, ``ref`` and ``z`` as for :meth:`law`.
+        """
         if self.state_dim:
             raise NotImplementedError(f"{self.label()}: a controller with state must return ControlLaw.state_rate "
                                       "or define state_derivative")
@@ -221,15 +210,16 @@ class Controller(ABC):
 
     # ------------------------------------------------------------- helpers
     def tracking_error(self, meas: Measurement, ref: Reference) -> tuple[np.ndarray, np.ndarray]:
-        """e_o = x_od - x_o and de_o = dx_od - dx_o, eq. (26) (SO(3) log for spatial poses)."""
+        """e_o = x_od - x_o and de_o = dx_od - dx_o, eq. (26), from ``ref`` and ``meas`` (SO(3) log, spatial)."""
         return tracking_error(self.kin, ref, meas)
 
-    def object_law(self, meas: Measurement, ref: Reference, u: np.ndarray, force_ki=None,
+    def object_law(self, meas: Measurement, ref: Reference, u: np.ndarray, force_ki: ArrayLike | None = None,
                    state_rate: np.ndarray | None = None) -> ControlLaw:
         """The torques that apply the object-space wrench ``u`` [N, N m] through the grasps, eq. (34).
 
         ``tau = J_e^T [F_Id + (J_o^T)^+ u]``; with ``force_ki`` (K_I, 1 or mn values) also the
-        internal-force feedback (35), ``- J_e^T K_I (F_I - F_Id)``.
+        internal-force feedback (35), ``- J_e^T K_I (F_I - F_Id)``. ``meas`` and ``ref`` as for
+        :meth:`law`; ``state_rate`` is passed on as the law's (see :class:`~cooppin.signals.ControlLaw`).
         """
         if force_ki is None:
             law = _OBJECT_LAW
@@ -238,12 +228,12 @@ class Controller(ABC):
         return law(self.kin, meas, ref, u, state_rate=state_rate)
 
     # -------------------------------------------------------------- record
-    def parameters(self) -> dict[str, list]:
+    def parameters(self) -> dict[str, list[Any]]:
         """The adjustable parameters (Table 1), name -> values.
 
         By default the ``__init__`` keyword arguments, read back from the attributes of the same name.
         """
-        out = {}
+        out: dict[str, list[Any]] = {}
         for key in self.accepted_parameters() or ():
             if hasattr(self, key):
                 value = getattr(self, key)
@@ -257,7 +247,7 @@ class Controller(ABC):
         """Number of adjustable scalars (Table 1, counted from :meth:`parameters`)."""
         return int(sum(np.asarray(v).size for v in self.parameters().values()))
 
-    def describe(self) -> dict:
+    def describe(self) -> dict[str, Any]:
         """JSON-ready description for run records (``null_space``: the redundant arms' posture terms)."""
         return {"name": self.label(), "class": f"{type(self).__module__}.{type(self).__qualname__}",
                 "parameters": {k: np.asarray(v).tolist() for k, v in self.parameters().items()},

@@ -60,15 +60,26 @@ then ``int_0^t (F_Id - F_I) dt`` (mn): 2670 numbers for the paper's system.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from cooppin.control.base import Controller, diagonal, keyword_names, tracking_error
+from cooppin.control.base import Controller, keyword_names, tracking_error
+from cooppin.control.chebyshev import ChebyshevBasis, FunctionalLinkFeatures, WeightLayout
+from cooppin.control.gains import diagonal
 from cooppin.control.kinematics import Kinematics
 from cooppin.errors import OptionError
 from cooppin.linalg import mv, transpose
 from cooppin.signals import ControlLaw, Measurement, Reference
+from cooppin.system.cooperative import CooperativeSystem
+
+__all__ = ["DEFAULT_ANGLE_SCALE", "DEFAULT_FORCE_KI", "DEFAULT_KD", "DEFAULT_LAMBDA", "DEFAULT_ORDER", "DEFAULT_Q_C",
+           "DEFAULT_Q_G", "DEFAULT_Q_M", "DEFAULT_Q_TAU", "DEFAULT_SIGMA_C", "DEFAULT_SIGMA_G", "DEFAULT_SIGMA_M",
+           "DEFAULT_SIGMA_TAU", "DEFAULT_VELOCITY_SCALE", "LEAK_RATE", "CNNController", "CNNParameters", "CNNSignals",
+           "ChebyshevBasis", "FunctionalLinkFeatures", "WeightLayout"]  # the network's three: public here too
 
 #: Highest Chebyshev degree of the angle terms (velocity terms: one less). Gives
 #: the paper's 42 / 78 terms per block for two 3-DOF arms.
@@ -98,153 +109,7 @@ DEFAULT_SIGMA_G = LEAK_RATE * DEFAULT_Q_G
 DEFAULT_SIGMA_TAU = LEAK_RATE * DEFAULT_Q_TAU
 
 
-class ChebyshevBasis:
-    """Chebyshev polynomials of the first kind T_0..T_p on [-1, 1], as ``T_k(cos t) = cos(k t)``.
-
-    T_k(x) = cos(k arccos x), the same polynomials as the recurrence T_0 = 1,
-    T_1 = x, T_(k+1) = 2 x T_k - T_(k-1) (to about k^2 machine epsilons). A
-    measured speed reason: the closed form is three numpy calls where the
-    recurrence is 3 (p - 1), and on one state the cost is per-call overhead:
-    for the 12 inputs of one evaluation (6 angles, 6 rates), 3.3 us against
-    13 us. On batches it is the other way round (a batch of 40 logged samples:
-    47 us against 28 us; a Jacobian's 2,693 states: 6.3 ms against 0.6 ms), but
-    the integrator (CVODE with GMRES, see :attr:`CNNController.preferred_integrator`)
-    makes ~9,500 one-state evaluations, 31 sample batches and no Jacobian in a 6 s run.
-
-    Args:
-        degree: The highest degree p (>= 0).
-    """
-
-    def __init__(self, degree: int):
-        if degree < 0:
-            raise OptionError(f"Chebyshev degree must be >= 0, got {degree}")
-        self.degree = int(degree)
-        self._k = np.arange(self.degree + 1, dtype=float)
-
-    @property
-    def size(self) -> int:
-        """Terms per input, p + 1."""
-        return self.degree + 1
-
-    def __call__(self, x: np.ndarray) -> np.ndarray:
-        """T_k(x) for every input x in [-1, 1] (NaN outside), on a new last axis: ``x.shape + (p + 1,)``.
-
-        For a vector x, row j is [T_0..T_p](x_j); a batch (B x len) gives B such blocks.
-        """
-        return np.cos(np.arccos(np.asarray(x, dtype=float))[..., None] * self._k)
-
-
-class FunctionalLinkFeatures:
-    """The CNN's basis functions Z_M, Z_C, Z_G, Z_tau of (94) (explained at the top of ``cooppin/control/cnn.py``).
-
-    Args:
-        n: Task dimension (blocks of Z_M and Z_C).
-        angle_scale, velocity_scale: Per-joint normalizations [rad], [rad/s] (N each).
-        order: Highest degree p of the angle terms; velocity terms go to p - 1.
-    """
-
-    def __init__(self, n: int, angle_scale: np.ndarray, velocity_scale: np.ndarray, order: int):
-        self.n = int(n)
-        self.angle_scale = np.asarray(angle_scale, dtype=float)
-        self.velocity_scale = np.asarray(velocity_scale, dtype=float)
-        self.joints = self.angle_scale.size
-        self.order = int(order)
-        self._basis = ChebyshevBasis(order)  # T_0..T_p; the velocity terms are its first p columns
-        self._scales = np.concatenate([self.angle_scale, self.velocity_scale])
-
-    @property
-    def angle_size(self) -> int:
-        """Length of phi_q: N (p + 1) (42 for the paper)."""
-        return self.joints * (self.order + 1)
-
-    @property
-    def coriolis_size(self) -> int:
-        """Length of phi_c: N (2p + 1) (78 for the paper)."""
-        return self.angle_size + self.joints * self.order
-
-    def terms(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(phi_q, phi_c) at q, dq (B x len each for a batch).
-
-        phi_q = [T_0..T_p](tanh(q_j / angle_scale_j)), joint by joint: Z_G, Z_tau and the
-        block of Z_M; phi_c = [phi_q, [T_0..T_(p-1)](tanh(dq_j / velocity_scale_j))], the
-        block of Z_C. One pass over the 2N inputs (half the numpy calls of two).
-        """
-        x = np.tanh(np.concatenate([q, dq], axis=-1) / self._scales)
-        T = self._basis(x)  # (..., 2N, p + 1)
-        batch, N = x.shape[:-1], self.joints
-        phi_q = T[..., :N, :].reshape(batch + (-1,))
-        return phi_q, np.concatenate([phi_q, T[..., N:, : self.order].reshape(batch + (-1,))], axis=-1)
-
-    def angle_terms(self, q: np.ndarray) -> np.ndarray:
-        """phi_q at q (see :meth:`terms`)."""
-        q = np.asarray(q, dtype=float)
-        return self.terms(q, np.zeros_like(q))[0]
-
-    def coriolis_terms(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """phi_c at q, dq (see :meth:`terms`)."""
-        return self.terms(np.asarray(q, dtype=float), np.asarray(dq, dtype=float))[1]
-
-    def block_diagonal(self, phi: np.ndarray) -> np.ndarray:
-        """blockdiag(phi, ..., phi) with n blocks: Z_M from phi_q, Z_C from phi_c (n len(phi) x n).
-
-        In the control law only ``Z @ w = kron(w, phi)`` is used, without forming Z.
-        """
-        return np.kron(np.eye(self.n), phi.reshape(-1, 1))
-
-    def Z_M(self, q: np.ndarray) -> np.ndarray:
-        """The block-diagonal basis Z_M of (94) at the joint angles q (126 x 3 for the paper)."""
-        return self.block_diagonal(self.angle_terms(q))
-
-    def Z_C(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """The block-diagonal basis Z_C of (94) at the joint angles and rates q, dq (234 x 3 for the paper)."""
-        return self.block_diagonal(self.coriolis_terms(q, dq))
-
-
-class WeightLayout:
-    """Where W_M, W_C, W_G, W_tau and the force integral sit in the controller state z.
-
-    Each W is (basis length x N), stored row by row, one after the other, so
-    that together they are the stacked weights [W_M; W_C; W_G; W_tau]
-    (444 x N for the paper); the force integral (mn) comes last.
-    """
-
-    NAMES = ("M", "C", "G", "tau")
-
-    def __init__(self, features: FunctionalLinkFeatures, N: int, wrenches: int):
-        self.rows = {"M": features.n * features.angle_size, "C": features.n * features.coriolis_size,
-                     "G": features.angle_size, "tau": features.angle_size}
-        self.N = int(N)
-        self.slices: dict[str, slice] = {}  # in z: W_* row by row
-        self.row_slices: dict[str, slice] = {}  # in the stacked weights [W_M; W_C; W_G; W_tau] and regressor
-        row = 0
-        for name in self.NAMES:
-            self.row_slices[name] = slice(row, row + self.rows[name])
-            row += self.rows[name]
-            self.slices[name] = slice(self.row_slices[name].start * self.N, row * self.N)
-        #: Rows of the stacked weights (444 for the paper).
-        self.total_rows = row
-        self.force = slice(row * self.N, row * self.N + int(wrenches))
-        self.size = self.force.stop
-
-    def weights(self, z: np.ndarray) -> dict[str, np.ndarray]:
-        """Views W_M, W_C, W_G, W_tau of z, each (rows x N) (B x rows x N for a batch B x size)."""
-        batch = z.shape[:-1]
-        return {k: z[..., self.slices[k]].reshape(batch + (self.rows[k], self.N)) for k in self.NAMES}
-
-    def stacked_weights(self, z: np.ndarray) -> np.ndarray:
-        """[W_M; W_C; W_G; W_tau] in z (total_rows x N; B x total_rows x N for a batch).
-
-        A view of z whenever z's last axis is contiguous (always for a C-ordered z, as the
-        loop's states are), so that what is written into it lands in z.
-        """
-        return z[..., : self.force.start].reshape(z.shape[:-1] + (self.total_rows, self.N))
-
-    def force_integral(self, z: np.ndarray) -> np.ndarray:
-        """View of int_0^t (F_Id - F_I) dt in z (mn; B x mn for a batch) [N s, N m s]."""
-        return z[..., self.force]
-
-
-def _scalar(name: str, value, allow_zero: bool) -> float:
+def _scalar(name: str, value: ArrayLike, allow_zero: bool) -> float:
     """A validated scalar gain (a number or a one-element list)."""
     size = np.asarray(value).size
     if size != 1:
@@ -252,7 +117,7 @@ def _scalar(name: str, value, allow_zero: bool) -> float:
     return float(diagonal(name, value, 1, allow_zero=allow_zero)[0])
 
 
-def _order(value) -> int:
+def _order(value: Any) -> int:
     """A validated basis order: an integer >= 1 (6.0 is accepted as 6)."""
     integral = isinstance(value, (int, np.integer)) or (isinstance(value, float) and value.is_integer())
     if isinstance(value, bool) or not integral or value < 1:
@@ -320,11 +185,17 @@ class CNNParameters:
     order: int
 
     @classmethod
-    def make(cls, kin: Kinematics, lam=DEFAULT_LAMBDA, kd=DEFAULT_KD, force_ki=DEFAULT_FORCE_KI, q_m=DEFAULT_Q_M,
-             q_c=DEFAULT_Q_C, q_g=DEFAULT_Q_G, q_tau=DEFAULT_Q_TAU, sigma_m=DEFAULT_SIGMA_M, sigma_c=DEFAULT_SIGMA_C,
-             sigma_g=DEFAULT_SIGMA_G, sigma_tau=DEFAULT_SIGMA_TAU, angle_scale=DEFAULT_ANGLE_SCALE,
-             velocity_scale=DEFAULT_VELOCITY_SCALE, order=DEFAULT_ORDER) -> CNNParameters:
+    def make(cls, kin: Kinematics, lam: ArrayLike = DEFAULT_LAMBDA, kd: ArrayLike = DEFAULT_KD,
+             force_ki: ArrayLike = DEFAULT_FORCE_KI, q_m: ArrayLike = DEFAULT_Q_M, q_c: ArrayLike = DEFAULT_Q_C,
+             q_g: ArrayLike = DEFAULT_Q_G, q_tau: ArrayLike = DEFAULT_Q_TAU, sigma_m: ArrayLike = DEFAULT_SIGMA_M,
+             sigma_c: ArrayLike = DEFAULT_SIGMA_C, sigma_g: ArrayLike = DEFAULT_SIGMA_G,
+             sigma_tau: ArrayLike = DEFAULT_SIGMA_TAU, angle_scale: ArrayLike = DEFAULT_ANGLE_SCALE,
+             velocity_scale: ArrayLike = DEFAULT_VELOCITY_SCALE, order: Any = DEFAULT_ORDER) -> CNNParameters:
         """Validated parameters for the system of ``kin`` (sizes follow n, m, N and ``order``).
+
+        Each keyword is the field of the same name (the class's attributes say what it is): lam,
+        kd, force_ki, q_m, q_c, q_g, q_tau (scalars broadcast), sigma_m, sigma_c, sigma_g,
+        sigma_tau (scalars), angle_scale, velocity_scale (scalars broadcast) and order (an integer).
 
         Raises:
             OptionError: A value of the wrong size, not finite, or out of its domain.
@@ -425,7 +296,7 @@ class CNNController(Controller):
     #: LSODA and BDF that way took 300-400 s.
     preferred_integrator = {"method": "cvode", "rtol": 1e-8, "atol": 1e-10}
 
-    def __init__(self, kinematics: Kinematics, params: CNNParameters | None = None):
+    def __init__(self, kinematics: Kinematics, params: CNNParameters | None = None) -> None:
         super().__init__(kinematics)
         self.supports_batch = kinematics.task.batchable  # every operation below broadcasts
         self.params = params if params is not None else CNNParameters.make(kinematics)
@@ -439,7 +310,7 @@ class CNNController(Controller):
                                 zip(WeightLayout.NAMES, (p.sigma_m, p.sigma_c, p.sigma_g, p.sigma_tau))])
         self._rate = -q_inv  # multiplies the regressor
         self._leak = (-q_inv * sigma)[:, None]  # multiplies the weights
-        self._cache: tuple | None = None
+        self._cache: tuple[Measurement, Reference, CNNSignals] | None = None
 
     @classmethod
     def accepted_parameters(cls) -> tuple[str, ...] | None:
@@ -447,7 +318,8 @@ class CNNController(Controller):
         return keyword_names(CNNParameters.make, skip=("kin",))
 
     @classmethod
-    def from_parameters(cls, kinematics, table=None, model=None):
+    def from_parameters(cls, kinematics: Kinematics, table: Mapping[str, Any] | None = None,
+                        model: CooperativeSystem | None = None) -> CNNController:
         """Build with ``CNNParameters.make(kinematics, **table)`` once :meth:`checked_table` passes (no model used)."""
         return cls(kinematics, CNNParameters.make(kinematics, **cls.checked_table(table)))
 
@@ -457,7 +329,7 @@ class CNNController(Controller):
         return self.layout.size
 
     def signals(self, meas: Measurement, ref: Reference) -> CNNSignals:
-        """e_o, s, v, dv (95)-(96), Lambda_phi and the regressors Z dv, Z v, Z_G, Z_tau."""
+        """e_o, s, v, dv (95)-(96), Lambda_phi and the regressors Z dv, Z v, Z_G, Z_tau at ``meas`` and ``ref``."""
         kin, p = self.kin, self.params
         e_pid, de_pid = tracking_error(kin, ref, meas)
         e, de = -e_pid, -de_pid
@@ -515,7 +387,7 @@ class CNNController(Controller):
         out[..., layout.force] = ref.F_Id - mv(sig.projector, F_e)
         return out
 
-    def parameters(self) -> dict[str, list]:
+    def parameters(self) -> dict[str, list[Any]]:
         """Every adjustable value. Q's are diagonal: Q_M counts 126 values, not 126^2.
 
         For the paper's system: Lambda 3 + K_D 3 + K_I 6 + Q_M 126 + Q_C 234 +

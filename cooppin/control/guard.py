@@ -20,12 +20,15 @@ import inspect
 import os
 import sysconfig
 import traceback
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from cooppin.control.base import Controller
 from cooppin.errors import ControllerError, CoopPinError, InputError, PluginError
-from cooppin.signals import ControlLaw
+from cooppin.signals import ControlLaw, Measurement, Reference
 
 #: Folders whose frames are never the user's: cooppin itself, the standard library and installed packages.
 _NOT_USER = tuple(
@@ -50,7 +53,7 @@ def _shown_path(path: str) -> str:
     return path if rel.startswith("..") else rel
 
 
-def source_site(function) -> str:
+def source_site(function: Callable[..., Any]) -> str:
     """``file.py:line`` where ``function`` is defined ("unknown place" when Python cannot tell)."""
     function = inspect.unwrap(function)
     try:
@@ -105,7 +108,7 @@ def plugin_error(what: str, exc: BaseException, cls: type | None = None) -> Plug
     return PluginError(f"{what} failed{place}: {type(exc).__name__}: {exc}", user_traceback(exc, also))
 
 
-def _time(ref) -> str:
+def _time(ref: Reference) -> str:
     t = np.ravel(np.asarray(getattr(ref, "t", np.nan), dtype=float))
     if t.size == 0:
         return "t = ?"
@@ -123,7 +126,7 @@ class LawGuard:
         mn: Grasp-wrench coordinates (the columns of the force gain).
     """
 
-    def __init__(self, controller, N: int, mn: int):
+    def __init__(self, controller: Controller, N: int, mn: int) -> None:
         self.controller = controller
         self.N, self.mn = N, mn
         cls = type(controller)
@@ -135,12 +138,13 @@ class LawGuard:
         site = self._law_site if method == "law" else source_site(getattr(type(self.controller), method))
         return f"controller {self._label}, {method} at {site}"
 
-    def _raised(self, method: str, exc: Exception, ref, batch: tuple[int, ...]) -> ControllerError:
+    def _raised(self, method: str, exc: Exception, ref: Reference, batch: tuple[int, ...]) -> ControllerError:
         hint = f" (it was given a batch of {batch[0]} states: supports_batch = True)" if batch else ""
         return ControllerError(f"{self._name(method)}: raised {type(exc).__name__} at {_time(ref)}{hint}: {exc}",
                                user_traceback(exc, self._files))
 
-    def _checked(self, method: str, what: str, value, shapes: tuple[tuple[int, ...], ...], ref) -> np.ndarray:
+    def _checked(self, method: str, what: str, value: Any, shapes: tuple[tuple[int, ...], ...],
+                 ref: Reference) -> np.ndarray:
         """``value`` as a float array of one of ``shapes``, finite; else the one-line error."""
         try:
             arr = np.asarray(value)
@@ -159,8 +163,8 @@ class LawGuard:
                                   f"values) at {_time(ref)}")
         return arr
 
-    def law(self, meas, ref, z) -> ControlLaw:
-        """The controller's :meth:`~cooppin.control.Controller.law`, its output checked."""
+    def law(self, meas: Measurement, ref: Reference, z: np.ndarray) -> ControlLaw:
+        """The controller's :meth:`~cooppin.control.Controller.law` at ``meas``, ``ref``, ``z``, its output checked."""
         batch = tuple(np.shape(z)[:-1])
         try:
             out = self.controller.law(meas, ref, z)
@@ -183,12 +187,18 @@ class LawGuard:
             rate = self._checked("law", "state_rate", rate, (batch + (self.controller.state_dim,),), ref)
         return ControlLaw(tau, gain, rate)
 
-    def torque_law(self, meas, ref, z) -> ControlLaw:
-        """:meth:`law`, checked, with the null-space term (:meth:`~cooppin.control.Controller.torque_law`)."""
+    def torque_law(self, meas: Measurement, ref: Reference, z: np.ndarray) -> ControlLaw:
+        """:meth:`law` at ``meas``, ``ref``, ``z``, checked, with the null-space term.
+
+        As :meth:`~cooppin.control.Controller.torque_law`.
+        """
         return self.controller.with_null_space(self.law(meas, ref, z), meas)
 
-    def state_derivative(self, meas, ref, z, F_e) -> np.ndarray:
-        """The controller's :meth:`~cooppin.control.Controller.state_derivative`, its output checked."""
+    def state_derivative(self, meas: Measurement, ref: Reference, z: np.ndarray, F_e: np.ndarray) -> np.ndarray:
+        """The controller's :meth:`~cooppin.control.Controller.state_derivative`, its output checked.
+
+        At ``meas``, ``ref``, ``z`` and the measured grasp wrenches ``F_e``.
+        """
         batch = tuple(np.shape(z)[:-1])
         try:
             out = self.controller.state_derivative(meas, ref, z, F_e)

@@ -17,10 +17,12 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from cooppin.control.base import diagonal, finite_diagonal
+from cooppin.control.gains import diagonal, finite_diagonal
 from cooppin.control.pid import PAPER_FORCE_KI, PAPER_KD, PAPER_KI, PAPER_KP, PIDController
 
 #: The paper's nonlinear-gain parameters (Section 5), diagonals.
@@ -45,14 +47,18 @@ class NPIDGains:
     #: Which theorem covers these gains (Theorem 2: the nonlinear PID).
     kind = "npid"
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name in ("kp", "ki", "kd", "k0", "k1"):
             object.__setattr__(self, name, finite_diagonal(name, getattr(self, name)))
 
     @classmethod
-    def make(cls, n: int, m: int, kp=PAPER_KP, ki=PAPER_KI, kd=PAPER_KD, k0=PAPER_K0, k1=PAPER_K1,
-             force_ki=PAPER_FORCE_KI) -> NPIDGains:
-        """Validated gains (scalars broadcast); the paper's by default."""
+    def make(cls, n: int, m: int, kp: ArrayLike = PAPER_KP, ki: ArrayLike = PAPER_KI, kd: ArrayLike = PAPER_KD,
+             k0: ArrayLike = PAPER_K0, k1: ArrayLike = PAPER_K1, force_ki: ArrayLike = PAPER_FORCE_KI) -> NPIDGains:
+        """Validated gains (scalars broadcast); the paper's by default.
+
+        kp, ki, kd, k0, k1: kbar_p, kbar_I, kbar_d, k_0, k_1 (1 or n values, n the task dimension);
+        force_ki: K_I (1 or m n values, m the number of arms).
+        """
         return cls(diagonal("kbar_p", kp, n), diagonal("kbar_I", ki, n), diagonal("kbar_d", kd, n),
                    diagonal("k_0", k0, n), diagonal("k_1", k1, n, allow_zero=True),
                    diagonal("K_I", force_ki, m * n, allow_zero=True))
@@ -71,8 +77,8 @@ class NPIDGains:
         """kbar_p, kbar_I, kbar_d times c (k_0, k_1 and K_I unchanged)."""
         return dataclasses.replace(self, kp=c * self.kp, ki=c * self.ki, kd=c * self.kd)
 
-    def with_kp(self, kp) -> NPIDGains:
-        """The same gains with another kbar_p (a scalar or n values)."""
+    def with_kp(self, kp: ArrayLike) -> NPIDGains:
+        """The same gains with another kbar_p, ``kp`` (a scalar or n values)."""
         return dataclasses.replace(self, kp=np.broadcast_to(np.asarray(kp, dtype=float), self.kp.shape).copy())
 
     def to_dict(self) -> dict[str, list[float]]:
@@ -84,7 +90,10 @@ class NPIDGains:
 
 
 def scaled_error(e: np.ndarray, de: np.ndarray, k0: np.ndarray, k1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The scaled error g = k(e) e of (65) and its time derivative dg/dt (closed form)."""
+    """The scaled error g = k(e) e of (65) and its time derivative dg/dt (closed form).
+
+    From the tracking error ``e``, its rate ``de`` and the diagonals ``k0``, ``k1`` of k(e).
+    """
     k1_sech = k1 / np.cosh(e)
     k = (k0 + k1) - k1_sech  # k_0 + k_1 (1 - sech e)
     return k * e, (k + k1_sech * np.tanh(e) * e) * de  # dk/de = k_1 sech(e) tanh(e)
@@ -100,10 +109,10 @@ class NPIDController(PIDController):
     gains_type = NPIDGains
 
     def scaled(self, e: np.ndarray, de: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The scaled error g = k(e) e of (65) and dg/dt, per task coordinate."""
+        """The scaled error g = k(e) e of (65) and dg/dt, per task coordinate (``de``: the rate of ``e``)."""
         return scaled_error(e, de, self.gains.k0, self.gains.k1)
 
-    def parameters(self) -> dict[str, list]:
+    def parameters(self) -> dict[str, list[Any]]:
         """The gains by the keys of a ``[controllers.npid]`` table (no Gammas), ``force_ki`` when it is set.
 
         kp, ki, kd, k0, k1 are the paper's kbar_p, kbar_I, kbar_d, k_0, k_1 of (63), (65); force_ki its K_I (35).

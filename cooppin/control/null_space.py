@@ -23,10 +23,12 @@ controller returns, so no controller needs code of its own.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from cooppin.control.base import diagonal
+from cooppin.control.gains import diagonal
 from cooppin.system.cooperative import CooperativeSystem
 
 
@@ -42,7 +44,8 @@ class NullSpacePosture:
     Arms with n_i = n, and redundant arms whose gains are both zero, get no term.
     """
 
-    def __init__(self, model: CooperativeSystem, rests: Sequence[np.ndarray | None], kp: Sequence, kd: Sequence):
+    def __init__(self, model: CooperativeSystem, rests: Sequence[np.ndarray | None], kp: Sequence[ArrayLike],
+                 kd: Sequence[ArrayLike]) -> None:
         self.model = model
         self.slices = model.joint_slices
         self.arms: list[int] = []
@@ -71,10 +74,14 @@ class NullSpacePosture:
         J = arm.jacobian(q_i)
         Dinv_JT = np.linalg.solve(arm.mass_matrix(q_i), J.T)  # D^-1 J^T
         Lambda_J_Dinv = np.linalg.solve(J @ Dinv_JT, Dinv_JT.T)  # (J D^-1 J^T)^-1 J D^-1 = Jbar^T
-        return np.eye(arm.dof) - J.T @ Lambda_J_Dinv
+        P: np.ndarray = np.eye(arm.dof) - J.T @ Lambda_J_Dinv
+        return P
 
     def torque(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """tau_null stacked over the arms (N), zeros for arms without a term; a batch (B x N) row by row."""
+        """tau_null stacked over the arms (N) at joint positions ``q`` and rates ``dq``, zeros for arms without a term.
+
+        A batch (B x N) row by row.
+        """
         if q.ndim == 2:
             return np.stack([self.torque(qk, dqk) for qk, dqk in zip(q, dq)])
         out = np.zeros(q.shape[-1])
@@ -86,7 +93,7 @@ class NullSpacePosture:
             out[sl] = self.projector(i, q_i) @ (-self.kp[i] * (q_i - rest) - self.kd[i] * dq_i)
         return out
 
-    def describe(self) -> dict:
+    def describe(self) -> dict[str, Any]:
         """JSON-ready: per arm with a term, its rest posture and gains."""
         return {self.model.arms[i].name: {"q_rest": self.rests[i].tolist(),  # type: ignore[union-attr]
                                           "null_kp": self.kp[i].tolist(), "null_kd": self.kd[i].tolist()}

@@ -27,7 +27,8 @@ from cooppin.linalg import mv
 from cooppin.model.task_space import Pose
 from cooppin.signals import Measurement
 from cooppin.system.closed_chain import BAUMGARTE_KD, BAUMGARTE_KP, check_baumgarte
-from cooppin.system.cooperative import CooperativeSystem, JointValues
+from cooppin.system.cooperative import CooperativeSystem
+from cooppin.system.object_space import JointValues
 
 #: Torques as a plant takes them: stacked (N, or B x N for a batch), one vector per arm, or None (zero).
 Torques = np.ndarray | Sequence[np.ndarray] | None

@@ -38,7 +38,8 @@ from cooppin.model.task_space import Pose
 from cooppin.plants.base import ChainPrepared, JointSpacePlant, Torques
 from cooppin.signals import Measurement
 from cooppin.system.closed_chain import BAUMGARTE_KD, BAUMGARTE_KP, PROXIMAL_MU, WELD_TOLERANCE
-from cooppin.system.cooperative import CooperativeSystem, JointValues
+from cooppin.system.cooperative import CooperativeSystem
+from cooppin.system.object_space import JointValues
 
 
 class PinocchioPlant(JointSpacePlant):

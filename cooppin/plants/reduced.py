@@ -16,7 +16,7 @@ block diagonal), the right-hand side is assembled without forming C_c:
     C_c dx_o + G_c = C_o dx_o + G_o + sum_i A_i^T (D_i dA_i dx_o + h_i - tau_di),
     u              = sum_i A_i^T tau_i = Abar^T tau,
 
-assembled once, by :func:`~cooppin.system.cooperative.object_space_dynamics`, which
+assembled once, by :func:`~cooppin.system.object_space.object_space_dynamics`, which
 :meth:`~cooppin.system.cooperative.CooperativeSystem.terms` calls too (adding the
 matrices C_c and G_c for its users). Hence
 
@@ -37,7 +37,8 @@ from cooppin.model.task_space import Pose
 from cooppin.model.urdf_intake import require_square
 from cooppin.plants.base import Plant, PlantOutput, Prepared
 from cooppin.signals import Measurement
-from cooppin.system.cooperative import CooperativeSystem, JointValues, object_space_dynamics, velocity_map
+from cooppin.system.cooperative import CooperativeSystem
+from cooppin.system.object_space import JointValues, object_space_dynamics, velocity_map
 
 
 class ReducedPlant(Plant):

@@ -39,16 +39,16 @@ negative (moment about the end-effector point).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple, Protocol
 
 import numpy as np
 import pinocchio as pin
 
 from cooppin.errors import OptionError
-from cooppin.model.task_space import Pose
-
-if TYPE_CHECKING:
-    from cooppin.system.cooperative import CooperativeSystem
+from cooppin.model.arm_stack import ArmStack
+from cooppin.model.task_space import Pose, TaskSpace
+from cooppin.system.grasp import GraspMap
+from cooppin.system.payload import Payload
 
 #: Default Baumgarte gains: critically damped at 50 rad/s (K_p [1/s^2], K_d [1/s]). Measured on
 #: 2 s of the default run at the default tolerances: the largest closure gap is 3.4e-7 m
@@ -106,6 +106,25 @@ class ChainSolution(NamedTuple):
     gain: np.ndarray
 
 
+class ChainParts(Protocol):
+    """What :class:`ClosedChainModel` reads of a :class:`~cooppin.system.cooperative.CooperativeSystem`.
+
+    Attributes:
+        stack: The arms as one Pinocchio model.
+        payload: The payload.
+        grasps: The grasps, in arm order.
+        task: The task space of the payload and of every arm.
+        N: The joints of all arms; ``m`` the number of arms.
+    """
+
+    stack: ArmStack
+    payload: Payload
+    grasps: GraspMap
+    task: TaskSpace
+    N: int
+    m: int
+
+
 class ClosedChainModel:
     """One Pinocchio model of the arms, the payload and the welds (``cooppin/system/closed_chain.py`` says how).
 
@@ -123,7 +142,7 @@ class ClosedChainModel:
         ee_frames: Each arm's end-effector frame id in :attr:`model`.
     """
 
-    def __init__(self, system: CooperativeSystem, baumgarte: tuple[float, float] = (BAUMGARTE_KP, BAUMGARTE_KD),
+    def __init__(self, system: ChainParts, baumgarte: tuple[float, float] = (BAUMGARTE_KP, BAUMGARTE_KD),
                  mu: float = PROXIMAL_MU) -> None:
         self.baumgarte = check_baumgarte(baumgarte)
         self.mu = check_mu(mu)
