@@ -46,8 +46,8 @@ class Reference(NamedTuple):
         F_Id: Desired internal wrenches F_Id (mn), task coordinates.
     """
 
-    t: Any  # float, or an array of times for a batch
-    x: Any
+    t: Any  # float, or an array of times for a batch (sim/loop.py indexes it)
+    x: Pose
     dx: np.ndarray
     ddx: np.ndarray
     F_Id: np.ndarray
