@@ -133,7 +133,7 @@ def interleaved(jobs: Mapping[Any, Callable[[], Any]], repeats: int,
     return out
 
 
-def median_row(config: tuple[str, str], duration: float, runs: list) -> BenchRow:
+def median_row(config: tuple[str, str], duration: float, runs: list[Any]) -> BenchRow:
     """The :class:`BenchRow` of one configuration's repeats (each ``(run, result, counts)``)."""
     walls = [result.wall_time_s for _, result, _ in runs]
     counts = [c for _, _, c in runs]

@@ -16,6 +16,7 @@ import operator
 import statistics
 import time
 from dataclasses import dataclass
+from typing import Any
 
 from cooppin.scenario import scenario_to_dict
 
@@ -60,7 +61,7 @@ class SweepTiming:
                            self.failed + other.failed, self.round_throughputs + other.round_throughputs)
 
 
-def _time_sweep(task: dict, workers: int, points: int, folder) -> SweepTiming:
+def _time_sweep(task: dict[str, Any], workers: int, points: int, folder) -> SweepTiming:
     from cooppin.study.execute import execute, local_executor
     from cooppin.study.table import ResultsTable
 
@@ -68,7 +69,7 @@ def _time_sweep(task: dict, workers: int, points: int, folder) -> SweepTiming:
     finished: list[float] = []
     failed = [0]
 
-    def on_row(t: dict, outcome: dict) -> None:
+    def on_row(t: dict[str, Any], outcome: dict[str, Any]) -> None:
         table.append({"point": t["index"], "sample": t["index"], "point_id": t["point_id"],
                       "controller": t["controller"], **outcome})
         finished.append(time.perf_counter())

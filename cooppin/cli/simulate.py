@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+from typing import Any
 
 from cooppin.cli import ArgumentParser, add_scenario_arguments, float_list, one_line, positive_float
 from cooppin.errors import OptionError
@@ -132,7 +133,7 @@ _CONTROL_KEYS = ("rate_hz", "delay_samples", "encoder_counts_per_rev", "velocity
                  "ft_cutoff_hz", "force_law", "force_integral_rate", "seed", "noise")
 
 
-def control_overrides(args) -> dict:
+def control_overrides(args) -> dict[str, Any]:
     """The ``control.*`` overrides the digital-control options ask for."""
     out = {f"control.{key}": getattr(args, key) for key in _CONTROL_KEYS if getattr(args, key, None) is not None}
     if getattr(args, "ft_noise", None) is not None:
@@ -205,7 +206,7 @@ class _Viewing:
             raise OptionError(f"--at {self.args.at:g} s is past the end of the run ({duration:g} s)")
         check_meshes(system, self.args.allow_mesh_dir)
 
-    def simulate(self, opts, **kwargs) -> tuple:
+    def simulate(self, opts, **kwargs) -> tuple[Any, ...]:
         """``cooppin.runner.simulate(opts, **kwargs)``, the viewer's checks made first (and --live streaming)."""
         from cooppin.runner import prepare, run_prepared
 

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import itertools
 import json
 import math
 import warnings
@@ -48,6 +49,8 @@ from typing import Any
 import numpy as np
 
 from cooppin.errors import CoopPinError, OptionError, ScenarioError
+from cooppin.runner import prepare
+from cooppin.scenario import apply_overrides, load_scenario, scenario_to_dict
 from cooppin.study.factors import Factor
 from cooppin.study.spec import StudySpec
 
@@ -80,14 +83,14 @@ class Point:
     index: int
     sample: int
     controller: str
-    values: dict
-    overrides: dict
-    truth: dict
+    values: dict[str, Any]
+    overrides: dict[str, Any]
+    truth: dict[str, Any]
     point_id: str
     part: str = "design"
     oat_factor: str | None = None
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """JSON-ready."""
         return dataclasses.asdict(self)
 
@@ -121,7 +124,7 @@ def saltelli_unit_samples(n: int, d: int, seed: int) -> np.ndarray:
     return salib_sobol.sample(problem, n, calc_second_order=False, scramble=True, seed=seed)
 
 
-def oat_levels(factor: Factor, k: int) -> list:
+def oat_levels(factor: Factor, k: int) -> list[Any]:
     """The levels of ``factor`` on its one-at-a-time curve: its grid ``values``, else ``k`` steps of its range.
 
     Uniform and log-uniform factors get ``k`` equal steps from ``low`` to ``high`` (equal
@@ -140,7 +143,7 @@ def _ndtri(u: np.ndarray) -> np.ndarray:
     return ndtri(u)
 
 
-def factor_values(factor: Factor, u: np.ndarray) -> list:
+def factor_values(factor: Factor, u: np.ndarray) -> list[Any]:
     """The factor's values for unit coordinates ``u`` (inverse CDF, or equal shares of ``values``)."""
     u = np.clip(np.asarray(u, dtype=float), 0.0, np.nextafter(1.0, 0.0))
     if factor.values is not None:
@@ -199,7 +202,7 @@ def check_size(spec: StudySpec) -> None:
                             "(lhs, sobol) instead of a full grid")
 
 
-def draw_samples(spec: StudySpec) -> list[tuple]:
+def draw_samples(spec: StudySpec) -> list[tuple[Any, ...]]:
     """Every sample of the study's design: one tuple of values (in factor order) per draw.
 
     The one-at-a-time samples are :func:`oat_samples`'.
@@ -212,8 +215,6 @@ def draw_samples(spec: StudySpec) -> list[tuple]:
     if spec.design == "oat":
         return []
     if spec.design == "grid":
-        import itertools
-
         return [tuple(combo) for combo in itertools.product(*(f.values or () for f in factors))]
     assert spec.samples is not None  # drawn designs require samples
     if spec.design == "saltelli":
@@ -249,7 +250,7 @@ def canonical_json(obj: Any) -> str:
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False, default=str)
 
 
-def run_id(scenario_dict: dict, controller: str, settings: dict) -> str:
+def run_id(scenario_dict: dict[str, Any], controller: str, settings: dict[str, Any]) -> str:
     """The id of a resolved run (explained at the top of ``cooppin/study/design.py``)."""
     text = canonical_json({"scenario": scenario_dict, "controller": controller, "settings": settings})
     return hashlib.sha256(text.encode()).hexdigest()[:ID_LENGTH]
@@ -258,22 +259,18 @@ def run_id(scenario_dict: dict, controller: str, settings: dict) -> str:
 @lru_cache(maxsize=8)
 def base_scenario(scenario: str, case: str | None):
     """The loaded base scenario (cached per process: workers load it once)."""
-    from cooppin.scenario import load_scenario
-
     return load_scenario(scenario, case=case)
 
 
-def resolve(base, overrides: dict, truth: dict, where: str = "override"):
+def resolve(base, overrides: dict[str, Any], truth: dict[str, Any], where: str = "override"):
     """The scenario a run with these options simulates, as :func:`cooppin.prepare` resolves it."""
-    from cooppin.scenario import apply_overrides
-
     scenario = apply_overrides(base, overrides, where=where)
     if truth:
         scenario = dataclasses.replace(scenario, truth={**scenario.truth, **truth})
     return scenario
 
 
-def sample_options(spec: StudySpec, values: tuple) -> tuple[dict, dict]:
+def sample_options(spec: StudySpec, values: tuple[Any, ...]) -> tuple[dict, dict[str, Any]]:
     """(overrides, truth) of one sample: the study's own, then each factor's assignments."""
     overrides, truth = dict(spec.overrides), dict(spec.truth)
     for factor, value in zip(spec.factors, values):
@@ -287,13 +284,11 @@ def build_points(spec: StudySpec) -> list[Point]:
     Raises:
         ScenarioError: A drawn value the scenario refuses, naming the spec file and the factor.
     """
-    from cooppin.scenario import scenario_to_dict
-
     base = base_scenario(spec.scenario, spec.case)
     settings = spec.run_settings()
     points: list[Point] = []
 
-    def add(sample: int, values: tuple, sets: StudySpec, set_values: tuple, oat_factor: str | None = None,
+    def add(sample: int, values: tuple[Any, ...], sets: StudySpec, set_values: tuple[Any, ...], oat_factor: str | None = None,
             part: str = "oat") -> None:
         """Points of one sample; ``sets`` and ``set_values``: the factors it sets (all, one, or none)."""
         overrides, truth = sample_options(sets, set_values)
@@ -330,7 +325,7 @@ def build_points(spec: StudySpec) -> list[Point]:
     return points
 
 
-def _culprit(spec: StudySpec, base, values: tuple, sample: int) -> ScenarioError:
+def _culprit(spec: StudySpec, base, values: tuple[Any, ...], sample: int) -> ScenarioError:
     """The error of the first factor that alone makes the scenario refuse this sample."""
     for factor, value in zip(spec.factors, values):
         one = dataclasses.replace(spec, factors=(factor,))  # on the spec's own overrides: they make the base
@@ -356,15 +351,10 @@ def check_points(spec: StudySpec, points: list[Point]) -> None:
     Raises:
         OptionError, ScenarioError: A refused gain table or run option.
     """
-    from cooppin.runner import RunOptions, prepare
-
     base = base_scenario(spec.scenario, spec.case)
     for controller in spec.controllers:
-        opts = RunOptions(scenario=base, controller=controller, plant=spec.plant, duration=spec.duration,
-                          overrides=spec.overrides, truth=spec.truth, log_rate=spec.log_rate,
-                          integrator=spec.integrator, rtol=spec.rtol, atol=spec.atol, step=spec.step)
         try:
-            run = prepare(opts)
+            run = prepare(spec.run_options(base, controller))
         except CoopPinError as exc:
             raise type(exc)(f"{spec.source}: [study] base run ({controller}): {exc}") from None
         name = base.gain_table(controller, type(run.controller).label())

@@ -32,6 +32,7 @@ from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
+from typing import Any
 
 from cooppin.errors import InputError, MissingOptionalDependency, OptionError, SimulationError, Terminated
 from cooppin.study.folder import STUDY_FILE, read_study, study_lock, write_study
@@ -126,7 +127,7 @@ class Progress:
     terminated: bool = False
 
 
-def execute(tasks: Iterable[dict], executor: Executor, on_row: Callable[[dict, dict], None], slots: int,
+def execute(tasks: Iterable[dict[str, Any]], executor: Executor, on_row: Callable[[dict, dict[str, Any]], None], slots: int,
             total: int | None = None, initial: int = 0, initial_failed: int = 0,
             progress: bool | None = None) -> Progress:
     """Run ``tasks`` with :func:`run_point` on ``executor``, at most ``slots`` at a time.
@@ -152,7 +153,7 @@ def execute(tasks: Iterable[dict], executor: Executor, on_row: Callable[[dict, d
 
     state = Progress(failed=initial_failed)
     todo = iter(tasks)
-    running: dict[Future, dict] = {}
+    running: dict[Future, dict[str, Any]] = {}
     bar = tqdm(total=total, initial=initial, unit="pt", desc="sweep", dynamic_ncols=True,
                disable=None if progress is None else not progress)
     bar.set_postfix(failed=state.failed)
@@ -329,14 +330,14 @@ def _run(spec, points, folder: Path, table, start: float, workers, scheduler, ex
     if keep_records:
         runs_dir.mkdir(exist_ok=True)
 
-    def task(p) -> dict:
+    def task(p) -> dict[str, Any]:
         return {"index": p.index, "scenario": spec.scenario, "case": spec.case, "controller": p.controller,
                 "overrides": p.overrides, "truth": p.truth, "settings": settings, "point_id": p.point_id,
                 "record": str((runs_dir / p.point_id).resolve()) if keep_records else None}
 
     by_index = {p.index: p for p in pending}
 
-    def on_row(t: dict, outcome: dict) -> None:
+    def on_row(t: dict[str, Any], outcome: dict[str, Any]) -> None:
         p = by_index[t["index"]]
         row = {"point": p.index, "sample": p.sample, "point_id": p.point_id, "controller": p.controller}
         row.update({name: factor_cell(p.values[name], numeric) for name, numeric in factors})

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from cooppin.errors import ScenarioError
+from cooppin.scenario import get_path
 from cooppin.scenario.table import TableReader
 
 #: Distributions of a factor.
@@ -53,13 +54,13 @@ class Factor:
     expanded: tuple[str, ...]
     target: str
     mode: str
-    values: tuple | None = None
+    values: tuple[Any, ...] | None = None
     distribution: str | None = None
     low: float | None = None
     high: float | None = None
     mean: float | None = None
     std: float | None = None
-    nominal: dict = field(default_factory=dict)
+    nominal: dict[str, Any] = field(default_factory=dict)
 
     @property
     def numeric(self) -> bool:
@@ -91,7 +92,7 @@ class Factor:
         v = next(iter(self.nominal.values()))
         return float(v) if len(values) == 1 and _is_number(v) else None
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """A JSON-ready description (for ``study.json`` and the report)."""
         return {"name": self.name, "keys": list(self.keys), "expanded": list(self.expanded), "target": self.target,
                 "mode": self.mode, "values": None if self.values is None else list(self.values),
@@ -116,7 +117,7 @@ def _scalable(value: Any) -> bool:
     return _is_number(value)
 
 
-def expand_key(raw: dict, key: str) -> list[str]:
+def expand_key(raw: dict[str, Any], key: str) -> list[str]:
     """The concrete keys ``key`` addresses in a scenario's dictionary form.
 
     A ``*`` matches every arm (``1``, ``2``, ...) or table entry that has the
@@ -125,8 +126,6 @@ def expand_key(raw: dict, key: str) -> list[str]:
     Raises:
         ScenarioError: When nothing matches (the message names the key).
     """
-    from cooppin.scenario import get_path
-
     parts = key.split(".")
     if "*" not in parts:
         get_path(raw, key)
@@ -151,14 +150,12 @@ def expand_key(raw: dict, key: str) -> list[str]:
     return found
 
 
-def read_factor(k: int, table: Any, raw: dict, truth_prefixes: tuple[str, ...]) -> Factor:
+def read_factor(k: int, table: Any, raw: dict[str, Any], truth_prefixes: tuple[str, ...]) -> Factor:
     """The ``k``-th ``[[vary]]`` table, validated against the base scenario's dictionary form ``raw``.
 
     Raises:
         ScenarioError: An unknown or malformed key, or a dotted key the scenario does not have.
     """
-    from cooppin.scenario import get_path
-
     where = f"[[vary]] #{k}"
     vt = TableReader(where, table, _VARY_KEYS)
     if ("key" in table) == ("keys" in table):
@@ -212,7 +209,7 @@ def read_factor(k: int, table: Any, raw: dict, truth_prefixes: tuple[str, ...]) 
                   **fields)
 
 
-def _distribution(where: str, vt: TableReader, distribution: str) -> dict:
+def _distribution(where: str, vt: TableReader, distribution: str) -> dict[str, Any]:
     if distribution not in DISTRIBUTIONS:
         raise ScenarioError(f"{where}.distribution = {distribution!r}; choose one of: {', '.join(DISTRIBUTIONS)}")
     out: dict[str, Any] = {"distribution": distribution}

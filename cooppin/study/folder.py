@@ -20,8 +20,11 @@ import json
 import os
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 from cooppin.errors import InputError, OptionError, name_list
+from cooppin.record.record import record_lock
+from cooppin.version import __version__
 
 #: The study description written beside the results.
 STUDY_FILE = "study.json"
@@ -36,8 +39,6 @@ def study_lock(folder: str | Path) -> Iterator[Path]:
     Re-entrant within a thread: :func:`~cooppin.study.execute.run_study` holds it and
     writes the report under it.
     """
-    from cooppin.record.record import record_lock
-
     out = Path(os.path.abspath(folder))
     with record_lock(out, busy=f"{out}: another cooppin sweep is writing this study folder now; wait for it to "
                                "finish, or choose another --out"):
@@ -78,7 +79,7 @@ def _field(path: Path, table: object, key: str, types: type | tuple, where: str)
 _NUMBER = (int, float, type(None))
 
 
-def _check(path: Path, raw: object) -> dict:
+def _check(path: Path, raw: object) -> dict[str, Any]:
     """``raw`` once every field a reader uses has its type."""
     if not isinstance(raw, dict):
         raise InputError(f"{path}: not a study (a JSON object), got {type(raw).__name__}")
@@ -114,7 +115,7 @@ def _check(path: Path, raw: object) -> dict:
     return raw
 
 
-def read_study(folder: str | Path) -> dict:
+def read_study(folder: str | Path) -> dict[str, Any]:
     """The ``study.json`` of a study folder, once it is what :func:`write_study` writes.
 
     Raises:
@@ -127,7 +128,7 @@ def read_study(folder: str | Path) -> dict:
     return _check(path, _load(path))
 
 
-def point_ids(study: dict) -> list[str]:
+def point_ids(study: dict[str, Any]) -> list[str]:
     """The ids of a study's points, in its order."""
     return [p["point_id"] for p in study["points"]]
 
@@ -143,8 +144,6 @@ def write_study(folder: Path, spec, points, overwrite: bool = False) -> None:
     Raises:
         OptionError: The folder holds another study and ``overwrite`` is False.
     """
-    from cooppin import __version__
-
     path = folder / STUDY_FILE
     if (path.is_symlink() or path.exists()) and not overwrite:
         old = point_ids(read_study(folder))

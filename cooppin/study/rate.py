@@ -40,8 +40,24 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, cast
 
+import numpy as np
+
+from cooppin.control.cnn import CNNController
+from cooppin.control.pid import PIDController
+from cooppin.control.registry import controller_class
 from cooppin.errors import CoopPinError, OptionError
-from cooppin.study.execute import StudyResult
+from cooppin.runner import prepare
+from cooppin.scenario import apply_overrides
+from cooppin.sim.digital import DigitalControl
+from cooppin.study.design import base_scenario
+from cooppin.study.execute import (
+    StudyResult,
+    dask_executor,
+    default_workers,
+    executor_slots,
+    local_executor,
+    run_study,
+)
 from cooppin.study.rate_report import (
     CSV_COLUMNS,
     NOISE_KEY,
@@ -53,7 +69,8 @@ from cooppin.study.rate_report import (
     stability,
     write_csv,
 )
-from cooppin.study.spec import StudySpec
+from cooppin.study.spec import StudySpec, load_spec
+from cooppin.study.table import study_table
 
 #: The shipped spec of the study.
 RATE_SPEC = "rate"
@@ -74,8 +91,8 @@ class RateStudyResult:
     """
 
     folder: Path
-    rows: list[dict] = field(default_factory=list)
-    stability: list[dict] = field(default_factory=list)
+    rows: list[dict[str, Any]] = field(default_factory=list)
+    stability: list[dict[str, Any]] = field(default_factory=list)
     studies: dict[str, StudyResult] = field(default_factory=dict)
     interrupted: bool = False
     terminated: bool = False
@@ -132,16 +149,13 @@ def _noises(values: Iterable[Any], where: str) -> list[bool]:
     return sorted(out)
 
 
-def _continuous_overrides(spec: StudySpec) -> dict:
+def _continuous_overrides(spec: StudySpec) -> dict[str, Any]:
     """The spec's overrides without its ``control.*`` keys (but the torque limit, which the continuous loop has)."""
     return {k: v for k, v in spec.overrides.items() if not k.startswith("control.") or k == "control.torque_limit"}
 
 
-def _refusal(base, overrides: dict) -> str | None:
+def _refusal(base, overrides: dict[str, Any]) -> str | None:
     """Why the sensor model refuses these overrides (one line), or None."""
-    from cooppin.scenario import apply_overrides
-    from cooppin.sim.digital import DigitalControl
-
     try:
         scenario = apply_overrides(base, overrides, where="rate study")
         DigitalControl.from_dict(scenario.control)
@@ -153,7 +167,6 @@ def _refusal(base, overrides: dict) -> str | None:
 
 
 def _plan(spec: StudySpec, case: str, rates: list[float], noises: list[bool]) -> _Plan:
-    from cooppin.study.design import base_scenario
 
     sub = dataclasses.replace(spec, case=case)
     base = base_scenario(spec.scenario, case)
@@ -181,9 +194,6 @@ def _plan(spec: StudySpec, case: str, rates: list[float], noises: list[bool]) ->
 
 
 def _check_continuous(spec: StudySpec) -> None:
-    from cooppin.scenario import apply_overrides
-    from cooppin.sim.digital import DigitalControl
-    from cooppin.study.design import base_scenario
 
     scenario = apply_overrides(base_scenario(spec.scenario, spec.case), _continuous_overrides(spec),
                                where=str(spec.source))
@@ -213,17 +223,10 @@ def force_loop_prediction(spec: StudySpec, controller: str, noise: bool, rate_hz
         (the rate, or None when the loop is not stable up to 1 MHz or the
         controller has no such loop; a short description of the loop).
     """
-    import numpy as np
-
-    from cooppin.control.cnn import CNNController
-    from cooppin.control.pid import PIDController
-    from cooppin.runner import RunOptions, prepare
-    from cooppin.study.design import base_scenario
     from cooppin.theory.sampled import Law, force_loop_design, lowest_stable_rate
 
-    run = prepare(RunOptions(scenario=base_scenario(spec.scenario, spec.case), controller=controller,
-                             plant=spec.plant, duration=spec.duration,
-                             overrides={**spec.overrides, RATE_KEY: rate_hz, NOISE_KEY: noise}))
+    run = prepare(spec.run_options(base_scenario(spec.scenario, spec.case), controller,
+                                   overrides={**spec.overrides, RATE_KEY: rate_hz, NOISE_KEY: noise}))
     ctrl, digital = run.controller, run.digital
     cutoff = digital.ft_cutoff_hz if digital.ft_cutoff_hz > 0 else None
     if isinstance(ctrl, CNNController):
@@ -247,13 +250,11 @@ def force_loop_prediction(spec: StudySpec, controller: str, noise: bool, rate_hz
 
 # ---------------------------------------------------------------- the rows
 def _collect(folder: Path, plans: list[_Plan], controllers: Sequence[str], rates: list[float],
-             noises: list[bool]) -> list[dict]:
+             noises: list[bool]) -> list[dict[str, Any]]:
     """The rows of ``rate.csv`` from the sub-studies' tables (points not run yet, e.g. past --limit, left out)."""
-    from cooppin.study.table import study_table
-
-    rows: list[dict] = []
+    rows: list[dict[str, Any]] = []
     for plan in plans:
-        tables: dict[bool | None, list[dict]] = {}
+        tables: dict[bool | None, list[dict[str, Any]]] = {}
         for sub, _, noise in plan.studies:
             tables[noise] = study_table(folder / sub).to_pylist() if (folder / sub / "study.json").is_file() else []
         for c in controllers:
@@ -280,8 +281,8 @@ def _collect(folder: Path, plans: list[_Plan], controllers: Sequence[str], rates
     return rows
 
 
-def _stability_rows(rows: list[dict], plans: list[_Plan], specs: dict[str, StudySpec],
-                    controllers: Sequence[str], noises: list[bool]) -> list[dict]:
+def _stability_rows(rows: list[dict[str, Any]], plans: list[_Plan], specs: dict[str, StudySpec],
+                    controllers: Sequence[str], noises: list[bool]) -> list[dict[str, Any]]:
     out = []
     for plan in plans:
         for c in controllers:
@@ -303,8 +304,6 @@ def _stability_rows(rows: list[dict], plans: list[_Plan], specs: dict[str, Study
 def _options(spec: StudySpec, cases: Sequence[str] | None, controllers: Sequence[str] | None,
              rates: Sequence[float] | None, noise: Sequence[bool] | None,
              duration: float | None) -> tuple[StudySpec, list[str], list[float], list[bool]]:
-    from cooppin.control.registry import controller_class
-    from cooppin.study.design import base_scenario
 
     _check_spec(spec)
     case_list = [str(c) for c in (cases if cases is not None else ("1", "2"))]
@@ -362,9 +361,6 @@ def rate_study(out: str | Path = "studies/rate", spec: str | Path | StudySpec = 
     Raises:
         OptionError, ScenarioError: A bad spec or option, before anything runs.
     """
-    from cooppin.study.execute import dask_executor, default_workers, executor_slots, local_executor, run_study
-    from cooppin.study.spec import load_spec
-
     start = time.perf_counter()
     spec = spec if isinstance(spec, StudySpec) else load_spec(spec)
     spec, case_list, rate_list, noise_list = _options(spec, cases, controllers, rates, noise, duration)
@@ -375,15 +371,7 @@ def rate_study(out: str | Path = "studies/rate", spec: str | Path | StudySpec = 
     folder.mkdir(parents=True, exist_ok=True)
     result = RateStudyResult(folder)
     with ExitStack() as stack:
-        if executor is not None:
-            ex, slots = executor, executor_slots(executor)
-        elif scheduler is not None:
-            ex, n = stack.enter_context(dask_executor(scheduler))
-            slots = 2 * n
-        else:
-            n = workers or default_workers()
-            ex = stack.enter_context(local_executor(n, spec.scenario, case_list[0]))
-            slots = n + 2
+        ex, slots = _executor(stack, executor, scheduler, workers, spec.scenario, case_list[0])
         for plan in plans:
             for sub, sub_spec, _ in plan.studies:
                 res = run_study(sub_spec, folder / sub, executor=ex, slots=slots, limit=limit, progress=progress,
@@ -393,6 +381,28 @@ def rate_study(out: str | Path = "studies/rate", spec: str | Path | StudySpec = 
                     result.interrupted, result.terminated = True, res.terminated
                     result.wall_s = time.perf_counter() - start
                     return result
+    _write(result, spec, plans, case_list, rate_list, noise_list, figure, start)
+    return result
+
+
+def _executor(stack: ExitStack, executor: Executor | None, scheduler: str | None, workers: int | None,
+              scenario: str, case: str) -> tuple[Executor, int]:
+    """The executor every sub-study runs on (entered on ``stack``) and how many points to keep submitted."""
+    if executor is not None:
+        return executor, executor_slots(executor)
+    if scheduler is not None:
+        ex, n = stack.enter_context(dask_executor(scheduler))
+        return ex, 2 * n
+    n = workers or default_workers()
+    return stack.enter_context(local_executor(n, scenario, case)), n + 2
+
+
+def _write(result: RateStudyResult, spec: StudySpec, plans: list[_Plan], case_list: list[str],
+           rate_list: list[float], noise_list: list[bool], figure: bool, start: float) -> None:
+    """Collect the sub-studies' rows into ``result`` and write ``rate.csv``, ``rate_stability.csv``, the figure
+    and ``rate.md``.
+    """
+    folder = result.folder
     controllers_run = list(spec.controllers)
     result.rows = _collect(folder, plans, controllers_run, rate_list, noise_list)
     specs = {p.case: dataclasses.replace(spec, case=p.case) for p in plans}
@@ -404,5 +414,4 @@ def rate_study(out: str | Path = "studies/rate", spec: str | Path | StudySpec = 
     result.wall_s = time.perf_counter() - start
     result.markdown = folder / "rate.md"
     result.markdown.write_text(markdown_summary(spec, result.rows, result.stability, case_list, result.figure,
-                                         result.wall_s))
-    return result
+                                                result.wall_s))

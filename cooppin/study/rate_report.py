@@ -13,6 +13,10 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from cooppin.sim.digital import NOISE_PRESET
+from cooppin.study.plotting import axes_grid, controller_colour, fmt_value
 from cooppin.study.spec import StudySpec
 
 #: The two keys the spec's grid varies.
@@ -30,12 +34,12 @@ STABILITY_COLUMNS = ("case", "controller", "noise", "stable_from_hz", "highest_u
                      "theory_force_loop_hz", "force_loop")
 
 
-def metric_cells(row: dict | None) -> dict:
+def metric_cells(row: dict[str, Any] | None) -> dict[str, Any]:
     """The metrics of a row as floats (NaN where the row or its value is missing)."""
     return {m: (math.nan if row is None or row.get(m) is None else float(row[m])) for m in METRICS}
 
 
-def stability(rows: Sequence[dict]) -> tuple[float | None, float | None]:
+def stability(rows: Sequence[dict[str, Any]]) -> tuple[float | None, float | None]:
     """(stable from, highest unstable) [Hz] of one (case, controller, noise) from its sampled rows.
 
     "Stable from" is the lowest rate at which the run is ``ok`` and every higher
@@ -56,7 +60,7 @@ def _csv_value(v: Any) -> Any:
     return repr(v) if isinstance(v, float) else v
 
 
-def write_csv(path: Path, columns: Sequence[str], rows: Iterable[dict]) -> Path:
+def write_csv(path: Path, columns: Sequence[str], rows: Iterable[dict[str, Any]]) -> Path:
     """Write ``rows`` as a CSV file of ``columns`` at ``path`` and return the path."""
     with path.open("w", newline="") as fh:
         writer = csv.writer(fh)
@@ -70,18 +74,15 @@ def _hz(v: float | None) -> str:
     return "-" if v is None else f"{v:.4g}"
 
 
-def _status(row: dict) -> str:
+def _status(row: dict[str, Any]) -> str:
     if row["status"] in ("stopped", "diverged") and math.isfinite(row["t_stop"]):
         return f"{row['status']} at {row['t_stop']:.3g} s"
     return row["status"]
 
 
-def markdown_summary(spec: StudySpec, rows: list[dict], stab: list[dict], cases: Sequence[str],
+def markdown_summary(spec: StudySpec, rows: list[dict[str, Any]], stab: list[dict[str, Any]], cases: Sequence[str],
                      figure: Path | None, wall_s: float) -> str:
     """``rate.md``: the settings, where each controller becomes stable, and every run."""
-    from cooppin.sim.digital import NOISE_PRESET
-    from cooppin.study.report import _fmt
-
     control = {k.removeprefix("control."): v for k, v in spec.overrides.items()
                if k.startswith("control.") and k not in (RATE_KEY, NOISE_KEY)}
     lines = ["# The control-rate study", "",
@@ -112,7 +113,7 @@ def markdown_summary(spec: StudySpec, rows: list[dict], stab: list[dict], cases:
         rate = "continuous" if r["rate_hz"] == 0 else _hz(r["rate_hz"])
         partial = r["status"] == "stopped"  # its integrals cover its start only
         lines.append(f"| {r['case']} | {r['controller']} | {r['noise']} | {rate} | {_status(r)} | "
-                     + " | ".join(_fmt(r[m]) + (" (partial)" if partial and m in ("ISE", "IAE", "ITAE")
+                     + " | ".join(fmt_value(r[m]) + (" (partial)" if partial and m in ("ISE", "IAE", "ITAE")
                                                 and isinstance(r[m], float) and math.isfinite(r[m]) else "")
                                   for m in METRICS) + " |")
     if figure is not None:
@@ -120,78 +121,98 @@ def markdown_summary(spec: StudySpec, rows: list[dict], stab: list[dict], cases:
     return "\n".join(lines) + "\n"
 
 
-def rate_figure(rows: list[dict], stab: list[dict], cases: Sequence[str], controllers: Sequence[str],
-                path: Path) -> Path:
+def rate_figure(rows: list[dict[str, Any]], stab: list[dict[str, Any]], cases: Sequence[str],
+                controllers: Sequence[str], path: Path) -> Path:
     """Each metric against the rate (log-log), one column per case; see :mod:`cooppin.study.rate`.
 
     One colour per controller, solid without noise and dashed with; a failed
     run is an x near the top of the panel at its rate; the continuous value a
     thin horizontal line; each controller's "stable from" rate a dotted
     vertical line.
-    """
-    import numpy as np
-    from matplotlib.lines import Line2D
-    from matplotlib.ticker import NullFormatter
 
-    from cooppin.study.report import _axes, _colour
+    Args:
+        rows: The rows of ``rate.csv``.
+        stab: The rows of ``rate_stability.csv``.
+        cases: The cases, one column each.
+        controllers: The controllers, one colour each.
+        path: The PNG to write.
+    """
     from cooppin.viz.figures import require_matplotlib, save_figure
 
     require_matplotlib()
-    fig, axes = _axes(len(METRIC_LABELS), len(cases), width=5.2 * len(cases) + 1.0, height=13.0)
+    fig, axes = axes_grid(len(METRIC_LABELS), len(cases), width=5.2 * len(cases) + 1.0, height=13.0)
     rates = sorted({r["rate_hz"] for r in rows if r["rate_hz"] > 0})
     noises = sorted({r["noise"] for r in rows if r["rate_hz"] > 0}, key=lambda n: n == "on")
     for j, case in enumerate(cases):
         for i, (metric, label) in enumerate(METRIC_LABELS):
             ax = axes[i, j]
             for k, c in enumerate(controllers):
-                colour = _colour(c, k)
-                mine = [r for r in rows if r["case"] == case and r["controller"] == c]
-                ref = next((r for r in mine if r["rate_hz"] == 0), None)
-                if ref is not None and ref["status"] == "ok" and ref[metric] > 0:
-                    ax.axhline(ref[metric], color=colour, lw=0.7, alpha=0.8)
-                for n, noise in enumerate(noises):
-                    pts = sorted((r for r in mine if r["noise"] == noise and r["rate_hz"] > 0
-                                  and r["status"] != "refused"), key=lambda r: r["rate_hz"])
-                    x = np.array([r["rate_hz"] for r in pts])
-                    y = np.array([r[metric] if r["status"] == "ok" and r[metric] > 0 else np.nan for r in pts])
-                    style = "-" if noise == "off" else "--"
-                    ax.plot(x, y, style, marker="o", ms=3, color=colour, lw=1.3)
-                    bad = x[[r["status"] != "ok" for r in pts]] if pts else x
-                    if bad.size:
-                        level = 0.96 - 0.05 * (k * len(noises) + n)  # one height per (controller, noise)
-                        ax.plot(bad, np.full(bad.size, level), "x", color=colour, ms=6 if noise == "off" else 4,
-                                mew=1.5 if noise == "off" else 1.0, transform=ax.get_xaxis_transform(),
-                                clip_on=False)
-                    s = next((s for s in stab if s["case"] == case and s["controller"] == c
-                              and s["noise"] == noise), None)
-                    if s is not None and s["stable_from_hz"] is not None:
-                        ax.axvline(s["stable_from_hz"], color=colour, ls=":", lw=1.2 if noise == "off" else 0.8,
-                                   alpha=0.9 if noise == "off" else 0.6)
-            ax.set_xscale("log")
-            finite = [r[metric] for r in rows if r["case"] == case and r["status"] == "ok" and r[metric] > 0]
-            if finite:
-                ax.set_yscale("log")
-                ax.yaxis.set_minor_formatter(NullFormatter())
-            if rates:
-                ax.set_xticks(rates, [f"{r / 1000:g}k" if r >= 1000 else f"{r:g}" for r in rates], fontsize=7)
-                ax.xaxis.set_minor_formatter(NullFormatter())
-                ax.set_xlim(rates[0] / 1.25, rates[-1] * 1.25)
-            ax.tick_params(axis="y", labelsize=7)
-            ax.grid(True, alpha=0.3, which="major")
+                _draw_controller(ax, rows, stab, case, metric, c, k, noises)
+            _style_panel(ax, rows, case, metric, rates)
             ax.set_ylabel(label, fontsize=8)
             if i == 0:
                 ax.set_title(f"case {case}", fontsize=10)
             if i == len(METRIC_LABELS) - 1:
                 ax.set_xlabel("control rate [Hz]", fontsize=8)
-    handles = [Line2D([], [], color=_colour(c, k), lw=1.5, label=c) for k, c in enumerate(controllers)]
+    fig.legend(handles=_legend_handles(controllers), loc="outside lower center", ncol=4, fontsize=8, frameon=False)
+    fig.suptitle("Metrics against the control rate (delay and force law as in rate.md)", fontsize=11)
+    return save_figure(fig, path)
+
+
+def _draw_controller(ax: Any, rows: list[dict[str, Any]], stab: list[dict[str, Any]], case: str, metric: str,
+                     c: str, k: int, noises: list[str]) -> None:
+    """One controller's curves in one panel: the continuous line, each noise's curve, failures, "stable from"."""
+    colour = controller_colour(c, k)
+    mine = [r for r in rows if r["case"] == case and r["controller"] == c]
+    ref = next((r for r in mine if r["rate_hz"] == 0), None)
+    if ref is not None and ref["status"] == "ok" and ref[metric] > 0:
+        ax.axhline(ref[metric], color=colour, lw=0.7, alpha=0.8)
+    for n, noise in enumerate(noises):
+        pts = sorted((r for r in mine if r["noise"] == noise and r["rate_hz"] > 0
+                      and r["status"] != "refused"), key=lambda r: r["rate_hz"])
+        x = np.array([r["rate_hz"] for r in pts])
+        y = np.array([r[metric] if r["status"] == "ok" and r[metric] > 0 else np.nan for r in pts])
+        style = "-" if noise == "off" else "--"
+        ax.plot(x, y, style, marker="o", ms=3, color=colour, lw=1.3)
+        bad = x[[r["status"] != "ok" for r in pts]] if pts else x
+        if bad.size:
+            level = 0.96 - 0.05 * (k * len(noises) + n)  # one height per (controller, noise)
+            ax.plot(bad, np.full(bad.size, level), "x", color=colour, ms=6 if noise == "off" else 4,
+                    mew=1.5 if noise == "off" else 1.0, transform=ax.get_xaxis_transform(), clip_on=False)
+        s = next((s for s in stab if s["case"] == case and s["controller"] == c and s["noise"] == noise), None)
+        if s is not None and s["stable_from_hz"] is not None:
+            ax.axvline(s["stable_from_hz"], color=colour, ls=":", lw=1.2 if noise == "off" else 0.8,
+                       alpha=0.9 if noise == "off" else 0.6)
+
+
+def _style_panel(ax: Any, rows: list[dict[str, Any]], case: str, metric: str, rates: list[float]) -> None:
+    """A panel's scales, ticks and grid."""
+    from matplotlib.ticker import NullFormatter
+
+    ax.set_xscale("log")
+    finite = [r[metric] for r in rows if r["case"] == case and r["status"] == "ok" and r[metric] > 0]
+    if finite:
+        ax.set_yscale("log")
+        ax.yaxis.set_minor_formatter(NullFormatter())
+    if rates:
+        ax.set_xticks(rates, [f"{r / 1000:g}k" if r >= 1000 else f"{r:g}" for r in rates], fontsize=7)
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_xlim(rates[0] / 1.25, rates[-1] * 1.25)
+    ax.tick_params(axis="y", labelsize=7)
+    ax.grid(True, alpha=0.3, which="major")
+
+
+def _legend_handles(controllers: Sequence[str]) -> list[Any]:
+    """The figure's legend: a colour per controller, then what the line styles and marks mean."""
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color=controller_colour(c, k), lw=1.5, label=c) for k, c in enumerate(controllers)]
     handles += [Line2D([], [], color="k", ls="-", lw=1.3, label="exact sensors"),
                 Line2D([], [], color="k", ls="--", lw=1.3, label="noise preset"),
                 Line2D([], [], color="k", ls="none", marker="x", label="stopped or diverged"),
                 Line2D([], [], color="k", lw=0.7, label="continuous"),
                 Line2D([], [], color="k", ls=":", lw=1.2, label="stable from")]
-    fig.legend(handles=handles, loc="outside lower center", ncol=4, fontsize=8, frameon=False)
-    fig.suptitle("Metrics against the control rate (delay and force law as in rate.md)", fontsize=11)
-    return save_figure(fig, path)
+    return handles
 
 
 # ---------------------------------------------------------------- the study

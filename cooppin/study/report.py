@@ -30,11 +30,16 @@ from __future__ import annotations
 import math
 import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from cooppin.study.oat import oat_curves
+from cooppin.study.plotting import axes_grid, controller_colour, fmt_value
 from cooppin.study.rows import StudyRows
-from cooppin.study.table import METRICS
+from cooppin.study.sensitivity import sensitivity_indices, write_indices
+from cooppin.study.sensitivity_report import oat_figure, oat_markdown, sensitivity_figure, sensitivity_markdown
+from cooppin.study.table import METRICS, factor_cell
 
 #: Units of the metrics (ISE & co. are in the task error's units: m and rad mixed for a planar pose).
 UNITS = {"ISE": "m^2 s", "IAE": "m s", "ITAE": "m s^2", "rms_error": "m", "peak_tau": "N m",
@@ -47,15 +52,7 @@ def _slug(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_") or "factor"
 
 
-def _fmt(x: float | None) -> str:
-    if x is None or (isinstance(x, float) and math.isnan(x)):
-        return "-"
-    if math.isinf(x):
-        return "failed"
-    return f"{x:.4g}"
-
-
-def _bins(x: np.ndarray, f: dict) -> list[tuple[float, float]]:
+def _bins(x: np.ndarray, f: dict[str, Any]) -> list[tuple[float, float]]:
     """(low, high) bins of a numeric factor's values."""
     values = np.unique(x[np.isfinite(x)])
     if f["values"] is not None or values.size <= BINS:
@@ -72,10 +69,10 @@ def _in_bin(x: np.ndarray, bins: list[tuple[float, float]], k: int) -> np.ndarra
 
 
 def _label(lo: float, hi: float) -> str:
-    return _fmt(lo) if lo == hi else f"{_fmt(lo)}-{_fmt(hi)}"
+    return fmt_value(lo) if lo == hi else f"{fmt_value(lo)}-{fmt_value(hi)}"
 
 
-def bin_table(data: StudyRows, f: dict, controller: str) -> list[dict]:
+def bin_table(data: StudyRows, f: dict[str, Any], controller: str) -> list[dict[str, Any]]:
     """Per bin of factor ``f``: the range, runs, median RMS error (failures infinite) and failure share."""
     x = data.factor(f)
     assert x is not None  # only numeric factors are binned
@@ -92,7 +89,7 @@ def bin_table(data: StudyRows, f: dict, controller: str) -> list[dict]:
     return out
 
 
-def breaking_points(bins: list[dict], nominal: float | None, threshold: float, fail_share: float) -> dict:
+def breaking_points(bins: list[dict[str, Any]], nominal: float | None, threshold: float, fail_share: float) -> dict[str, Any]:
     """Per side of the nominal bin: where the median RMS error passes ``threshold``, and where runs fail.
 
     Going outward from the nominal bin, a side's answer is the bin nearest to
@@ -119,14 +116,14 @@ def breaking_points(bins: list[dict], nominal: float | None, threshold: float, f
     return out
 
 
-def _where(hit: dict | None, side: str, nominal_bin: dict, tried: bool = True) -> str:
+def _where(hit: dict[str, Any] | None, side: str, nominal_bin: dict[str, Any], tried: bool = True) -> str:
     if not tried:
         return f"none tried {side}"  # the nominal bin is the last on this side: nothing to say
     if hit is None:
         return "-"
     if hit is nominal_bin:  # it breaks in the nominal bin already, through the factors varied within it
         return f"already at nominal ({_label(hit['low'], hit['high'])}, others varied)"
-    return f"{'<=' if side == 'below' else '>='} {_fmt(hit['high'] if side == 'below' else hit['low'])}"
+    return f"{'<=' if side == 'below' else '>='} {fmt_value(hit['high'] if side == 'below' else hit['low'])}"
 
 
 # ---------------------------------------------------------------- markdown
@@ -168,7 +165,7 @@ def _markdown(data: StudyRows, threshold: float, fail_share: float, figures: lis
             x = data.metric(name)[ok]
             x = x[np.isfinite(x)]
             stats = (np.median(x), np.quantile(x, 0.9), np.max(x)) if x.size else (None, None, None)
-            lines.append(f"| {name} | {UNITS[name]} | " + " | ".join(_fmt(v) for v in stats) + " |")
+            lines.append(f"| {name} | {UNITS[name]} | " + " | ".join(fmt_value(v) for v in stats) + " |")
         lines.append("")
     numeric = [f for f in data.factors if f["numeric"]]
     if numeric and np.any(data.design):
@@ -186,7 +183,7 @@ def _markdown(data: StudyRows, threshold: float, fail_share: float, figures: lis
                 if not br:
                     continue
                 nb = br["nominal_bin"]
-                lines.append(f"| {c} | {f['name']} | {_label(nb['low'], nb['high'])}: {_fmt(nb['median_rms'])}, "
+                lines.append(f"| {c} | {f['name']} | {_label(nb['low'], nb['high'])}: {fmt_value(nb['median_rms'])}, "
                              f"{100 * nb['failed']:.0f} % | "
                              + " | ".join(_where(br[side][what], side, nb, br[side]["tried"])
                                           for what in ("rms", "fail") for side in ("below", "above")) + " |")
@@ -197,7 +194,7 @@ def _markdown(data: StudyRows, threshold: float, fail_share: float, figures: lis
             tables = {c: {(b["low"], b["high"]): b for b in bin_table(data, f, c)} for c in data.controllers}
             keys = sorted({k for t in tables.values() for k in t})
             for key in keys:
-                cells = [(f"{_fmt(t[key]['median_rms'])} / {100 * t[key]['failed']:.0f} %" if key in t else "-")
+                cells = [(f"{fmt_value(t[key]['median_rms'])} / {100 * t[key]['failed']:.0f} %" if key in t else "-")
                          for t in tables.values()]
                 lines.append(f"| {_label(*key)} | " + " | ".join(cells) + " |")
             lines.append("")
@@ -208,28 +205,13 @@ def _markdown(data: StudyRows, threshold: float, fail_share: float, figures: lis
 
 
 # ---------------------------------------------------------------- figures
-def _axes(rows: int, cols: int, width: float = 13.0, height: float = 6.0):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width, height), layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig, fig.subplots(rows, cols, squeeze=False)
-
-
 def _log_worthy(x: np.ndarray) -> bool:
     """True when the finite values of ``x`` are positive and span more than two decades."""
     x = x[np.isfinite(x)]
     return bool(x.size > 1 and np.all(x > 0) and x.max() / x.min() > 100)
 
 
-def _colour(controller: str, k: int) -> str:
-    from cooppin.viz.figures import COLOURS
-
-    return COLOURS.get(controller, f"C{k + 3}")
-
-
-def factor_figure(data: StudyRows, f: dict, path: Path, curves: list | None = None) -> Path:
+def factor_figure(data: StudyRows, f: dict[str, Any], path: Path, curves: list[Any] | None = None) -> Path:
     """Each metric against factor ``f``: points, failed runs, the binned median and one-at-a-time curves.
 
     Failed runs are crosses along the top; ``curves`` (:class:`~cooppin.study.oat.OATCurve`) that vary ``f``
@@ -239,7 +221,7 @@ def factor_figure(data: StudyRows, f: dict, path: Path, curves: list | None = No
 
     x = data.factor(f)
     assert x is not None  # only numeric factors are drawn against
-    fig, axes = _axes(2, 4)
+    fig, axes = axes_grid(2, 4)
     panels = [*METRICS, "failure rate"]
     for ax, name in zip(axes.flat, panels):
         for k, c in enumerate(data.controllers):
@@ -249,23 +231,23 @@ def factor_figure(data: StudyRows, f: dict, path: Path, curves: list | None = No
             curve = next((cv for cv in curves or () if cv.controller == c and cv.factor == f["name"]), None)
             if name == "failure rate":
                 share = [np.mean(~data.ok[sel & _in_bin(x, bins, j)]) for j in range(len(bins))]
-                ax.plot(mids, share, "o-", color=_colour(c, k), lw=1.2, ms=3, label=c)
+                ax.plot(mids, share, "o-", color=controller_colour(c, k), lw=1.2, ms=3, label=c)
                 if curve is not None:
-                    ax.plot(curve.levels, (~curve.ok).astype(float), "D--", color=_colour(c, k), lw=1.0, ms=3)
+                    ax.plot(curve.levels, (~curve.ok).astype(float), "D--", color=controller_colour(c, k), lw=1.0, ms=3)
                 continue
             y = data.metric(name)
             ok = sel & data.ok & np.isfinite(y)
-            ax.scatter(x[ok], y[ok], s=6, alpha=0.35, color=_colour(c, k), label=c)
+            ax.scatter(x[ok], y[ok], s=6, alpha=0.35, color=controller_colour(c, k), label=c)
             ys = data.metric(name, failed_as_inf=True)
             med = [np.median(ys[sel & _in_bin(x, bins, j)]) for j in range(len(bins))]
-            ax.plot(mids, np.where(np.isfinite(med), med, np.nan), "-", color=_colour(c, k), lw=1.6)
+            ax.plot(mids, np.where(np.isfinite(med), med, np.nan), "-", color=controller_colour(c, k), lw=1.6)
             if curve is not None and name in curve.metrics:
                 good = curve.ok
-                ax.plot(curve.levels[good], curve.metrics[name][good], "D--", color=_colour(c, k), lw=1.0, ms=3,
+                ax.plot(curve.levels[good], curve.metrics[name][good], "D--", color=controller_colour(c, k), lw=1.0, ms=3,
                         mec="k", mew=0.4)
             bad = sel & ~data.ok
             if np.any(bad):
-                ax.plot(x[bad], np.zeros(int(bad.sum())), "x", color=_colour(c, k), ms=4, alpha=0.7,
+                ax.plot(x[bad], np.zeros(int(bad.sum())), "x", color=controller_colour(c, k), ms=4, alpha=0.7,
                         transform=ax.get_xaxis_transform(), clip_on=False)
         if name != "failure rate" and _log_worthy(data.metric(name)[data.ok]):
             ax.set_yscale("log")
@@ -292,13 +274,13 @@ def cdf_figure(data: StudyRows, path: Path) -> Path:
     """The CDF of each metric per controller (failed runs infinite)."""
     from cooppin.viz.figures import save_figure
 
-    fig, axes = _axes(2, 4)
+    fig, axes = axes_grid(2, 4)
     for ax, name in zip(axes.flat, METRICS):
         for k, c in enumerate(data.controllers):
             y = np.sort(data.metric(name, failed_as_inf=True)[data.rows(c)])
             p = np.arange(1, y.size + 1) / y.size
             fin = np.isfinite(y)
-            ax.step(y[fin], p[fin], where="post", color=_colour(c, k), label=c)
+            ax.step(y[fin], p[fin], where="post", color=controller_colour(c, k), label=c)
         if _log_worthy(data.metric(name)[data.ok]):
             ax.set_xscale("log")
         ax.set_title(f"{name} [{UNITS[name]}]", fontsize=9)
@@ -319,7 +301,7 @@ def heatmap_figure(data: StudyRows, name: str, path: Path) -> Path:
     ca, cb = data.columns[fa["name"]], data.columns[fb["name"]]
     cells_a = [_cell(v, fa) for v in va]
     cells_b = [_cell(v, fb) for v in vb]
-    fig, axes = _axes(1, len(data.controllers), width=4.5 * len(data.controllers) + 1, height=4.0)
+    fig, axes = axes_grid(1, len(data.controllers), width=4.5 * len(data.controllers) + 1, height=4.0)
     y = data.metric(name, failed_as_inf=True)
     for ax, c in zip(axes.flat, data.controllers):
         grid = np.full((len(vb), len(va)), np.nan)
@@ -332,7 +314,7 @@ def heatmap_figure(data: StudyRows, name: str, path: Path) -> Path:
         logged = _log_worthy(shown.ravel())
         im = ax.imshow(np.log10(shown) if logged else shown, origin="lower", aspect="auto", cmap="viridis")
         for (j, i), v in np.ndenumerate(grid):
-            ax.text(i, j, _fmt(float(v)), ha="center", va="center", fontsize=7, color="k" if np.isfinite(v) else "r",
+            ax.text(i, j, fmt_value(float(v)), ha="center", va="center", fontsize=7, color="k" if np.isfinite(v) else "r",
                     bbox={"facecolor": "w", "alpha": 0.6, "lw": 0, "pad": 1})
         ax.set_xticks(range(len(va)), [str(v) for v in va], fontsize=7)
         ax.set_yticks(range(len(vb)), [str(v) for v in vb], fontsize=7)
@@ -344,9 +326,7 @@ def heatmap_figure(data: StudyRows, name: str, path: Path) -> Path:
     return save_figure(fig, path)
 
 
-def _cell(value, f: dict):
-    from cooppin.study.table import factor_cell
-
+def _cell(value, f: dict[str, Any]):
     return factor_cell(value, f["numeric"])
 
 
@@ -360,10 +340,6 @@ def write_report(folder: str | Path, threshold: float = 0.01, fail_share: float 
         fail_share: Failure rate of a bin that counts as failing (0-1).
         figures: Draw the PNG figures.
     """
-    from cooppin.study.oat import oat_curves
-    from cooppin.study.sensitivity import sensitivity_indices, write_indices
-    from cooppin.study.sensitivity_report import oat_figure, oat_markdown, sensitivity_figure, sensitivity_markdown
-
     folder = Path(folder)
     data = StudyRows(folder)
     indices = sensitivity_indices(data) if data.n else []

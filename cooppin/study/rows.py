@@ -10,14 +10,20 @@ study written before there were parts is all design.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
+from cooppin.study.folder import read_study
 from cooppin.study.table import study_table
 
 
 class StudyRows:
     """The rows of the study in ``folder``, in point order.
+
+    Args:
+        folder: The study's folder.
 
     Attributes:
         study: ``study.json``.
@@ -31,9 +37,7 @@ class StudyRows:
         design: Rows of the design's draws.
     """
 
-    def __init__(self, folder: str | Path):
-        from cooppin.study.execute import read_study
-
+    def __init__(self, folder: str | Path) -> None:
         self.study = read_study(folder)
         self.spec = self.study["spec"]
         table = study_table(folder)
@@ -48,27 +52,50 @@ class StudyRows:
         self.oat_factor = np.array([p.get("oat_factor") or "" for p in points], dtype=object)
         self.design = self.part == "design"
 
-    def rows(self, controller: str) -> np.ndarray:
-        """The design rows of ``controller``."""
+    def rows(self, controller: str) -> NDArray[np.bool_]:
+        """The design rows of ``controller``.
+
+        Args:
+            controller: The controller's name.
+        """
         return (self.columns["controller"] == controller) & self.design
 
-    def metric(self, name: str, failed_as_inf: bool = False) -> np.ndarray:
-        """A metric column as floats (a failed run infinite when asked)."""
-        x = np.asarray(self.columns[name], dtype=float)
+    def metric(self, name: str, failed_as_inf: bool = False) -> NDArray[np.float64]:
+        """A metric column as floats (a failed run infinite when asked).
+
+        Args:
+            name: The metric's column (:data:`~cooppin.study.table.METRICS`).
+            failed_as_inf: Give a failed run's value as infinity.
+        """
+        x: NDArray[np.float64] = np.asarray(self.columns[name], dtype=float)
         return np.where(self.ok, x, np.inf) if failed_as_inf else x
 
-    def factor(self, f: dict) -> np.ndarray | None:
-        """The factor's values as floats (None for a non-numeric factor)."""
+    def factor(self, f: dict[str, Any]) -> NDArray[np.float64] | None:
+        """The factor's values as floats (None for a non-numeric factor).
+
+        Args:
+            f: The factor (a dict of ``study.json``'s spec).
+        """
         return np.asarray(self.columns[f["name"]], dtype=float) if f["numeric"] else None
 
     def nominal_row(self, controller: str, part: str = "oat") -> int | None:
-        """The row of ``controller``'s nominal run (``part="reference"``: its tight-tolerance twin), if run."""
+        """The row of ``controller``'s nominal run (``part="reference"``: its tight-tolerance twin), if run.
+
+        Args:
+            controller: The controller's name.
+            part: ``"oat"`` (the nominal run) or ``"reference"``.
+        """
         hit = np.flatnonzero((self.columns["controller"] == controller) & (self.part == part)
                              & (self.oat_factor == ""))
         return int(hit[0]) if hit.size else None
 
-    def oat_rows(self, controller: str, factor: str) -> np.ndarray:
-        """Row numbers of ``factor``'s one-at-a-time curve for ``controller``, the nominal run included, by level."""
+    def oat_rows(self, controller: str, factor: str) -> NDArray[np.intp]:
+        """Row numbers of ``factor``'s one-at-a-time curve for ``controller``, the nominal run included, by level.
+
+        Args:
+            controller: The controller's name.
+            factor: The factor's name.
+        """
         c = self.columns["controller"] == controller
         rows = np.flatnonzero(c & (self.part == "oat") & (self.oat_factor == factor))
         nominal = self.nominal_row(controller)

@@ -37,6 +37,7 @@ import math
 import warnings
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -108,7 +109,7 @@ def _note(controller: str, response: str, text: str, rows: int) -> SensitivityIn
     return SensitivityIndex(controller, response, "", "", "", nan, nan, nan, rows, text)
 
 
-def _problem(names: list[str]) -> dict:
+def _problem(names: list[str]) -> dict[str, Any]:
     return {"num_vars": len(names), "names": names, "bounds": [[0.0, 1.0]] * len(names)}
 
 

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from cooppin.study.oat import OAT_METRICS, OATCurve, reference_noise
+from cooppin.study.plotting import axes_grid, controller_colour
 from cooppin.study.rows import StudyRows
 from cooppin.study.sensitivity import CONF_LEVEL, RESPONSES, SensitivityIndex
 
@@ -130,14 +131,13 @@ def oat_markdown(data: StudyRows, curves: list[OATCurve]) -> list[str]:
 
 def sensitivity_figure(data: StudyRows, indices: list[SensitivityIndex], path: Path) -> Path | None:
     """S1 and ST with their intervals, one panel per response and controller (None if there is no index)."""
-    from cooppin.study.report import _axes
     from cooppin.viz.figures import save_figure
 
     numbers = [ix for ix in indices if not ix.note]
     if not numbers:
         return None
     names = [f["name"] for f in data.factors]
-    fig, axes = _axes(len(RESPONSES), len(data.controllers), width=4.2 * len(data.controllers) + 2,
+    fig, axes = axes_grid(len(RESPONSES), len(data.controllers), width=4.2 * len(data.controllers) + 2,
                       height=2.2 * len(RESPONSES) + 1)
     for i, (label, _) in enumerate(RESPONSES):
         for j, c in enumerate(data.controllers):
@@ -168,13 +168,12 @@ def sensitivity_figure(data: StudyRows, indices: list[SensitivityIndex], path: P
 
 def oat_figure(data: StudyRows, curves: list[OATCurve], path: Path) -> Path | None:
     """Each one-at-a-time curve relative to the nominal run: one column per factor, one row per metric."""
-    from cooppin.study.report import _axes, _colour
     from cooppin.viz.figures import save_figure
 
     if not curves:
         return None
     factors = [f for f in data.factors if any(cv.factor == f["name"] for cv in curves)]
-    fig, axes = _axes(len(OAT_METRICS), len(factors), width=max(2.6 * len(factors) + 1, 7.0), height=5.5)
+    fig, axes = axes_grid(len(OAT_METRICS), len(factors), width=max(2.6 * len(factors) + 1, 7.0), height=5.5)
     for j, f in enumerate(factors):
         for i, m in enumerate(OAT_METRICS):
             ax = axes[i, j]
@@ -183,9 +182,9 @@ def oat_figure(data: StudyRows, curves: list[OATCurve], path: Path) -> Path | No
                 if cv is None or cv.nominal is None or not cv.ok[cv.nominal]:
                     continue
                 y = cv.metrics[m] / cv.metrics[m][cv.nominal]
-                ax.plot(cv.levels[cv.ok], y[cv.ok], "o-", ms=3, color=_colour(c, k), label=c)
+                ax.plot(cv.levels[cv.ok], y[cv.ok], "o-", ms=3, color=controller_colour(c, k), label=c)
                 if np.any(~cv.ok):
-                    ax.plot(cv.levels[~cv.ok], np.ones(int(np.sum(~cv.ok))), "x", color=_colour(c, k), ms=6,
+                    ax.plot(cv.levels[~cv.ok], np.ones(int(np.sum(~cv.ok))), "x", color=controller_colour(c, k), ms=6,
                             transform=ax.get_xaxis_transform(), clip_on=False)
             ax.set_yscale("log")
             if f["logarithmic"]:

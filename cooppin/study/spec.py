@@ -49,13 +49,23 @@ linear and nonlinear PID's kp, not the CNN, which has none). Physical keys
 
 from __future__ import annotations
 
+import dataclasses
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
+from cooppin.control.registry import controller_class
 from cooppin.errors import OptionError, ScenarioError
+from cooppin.plants import PLANTS
+from cooppin.resources import shipped_toml
+from cooppin.runner import RunOptions
+from cooppin.scenario import Scenario, apply_overrides, flatten, load_scenario, scenario_to_dict
+from cooppin.scenario.spec import TRUTH_PREFIXES
 from cooppin.scenario.table import TableReader
 from cooppin.study.factors import Factor, read_factor
+from cooppin.study.table import BASE_COLUMNS, RESULT_COLUMNS
 
 #: Ways to draw the points (:mod:`cooppin.study.design`).
 DESIGNS = ("grid", "lhs", "sobol", "random", "saltelli", "oat")
@@ -64,6 +74,23 @@ OAT_LEVELS = 9
 
 _STUDY_KEYS = ("name", "description", "scenario", "case", "controllers", "plant", "duration", "design", "samples",
                "seed", "oat", "diverge_error", "log_rate", "integrator", "rtol", "atol", "step", "overrides", "truth")
+
+
+def run_options(scenario: Scenario, controller: str, settings: Mapping[str, Any], overrides: dict[str, Any],
+                truth: dict[str, Any]) -> RunOptions:
+    """The run of one point: the one mapping from a study's run settings to :class:`~cooppin.runner.RunOptions`.
+
+    Args:
+        scenario: The base scenario (loaded once, :func:`~cooppin.study.design.base_scenario`).
+        controller: The controller's name.
+        settings: :meth:`StudySpec.run_settings` (what a worker receives in its task).
+        overrides: Dotted keys for the controllers and the plant (``RunOptions.overrides``).
+        truth: Dotted keys for the plant only (``RunOptions.truth``).
+    """
+    return RunOptions(scenario=scenario, controller=controller, plant=settings["plant"],
+                      duration=settings["duration"], overrides=overrides, truth=truth,
+                      log_rate=settings["log_rate"], integrator=settings["integrator"], rtol=settings["rtol"],
+                      atol=settings["atol"], step=settings["step"])
 
 
 @dataclass(frozen=True)
@@ -109,19 +136,32 @@ class StudySpec:
     rtol: float | None
     atol: float | None
     step: float | None
-    overrides: dict
-    truth: dict
+    overrides: dict[str, Any]
+    truth: dict[str, Any]
     factors: tuple[Factor, ...]
     text: str = ""
     oat: int | None = None
 
-    def run_settings(self) -> dict:
+    def run_settings(self) -> dict[str, Any]:
         """The run options every point shares (JSON-ready; part of each point's id)."""
         return {"plant": self.plant, "duration": self.duration, "log_rate": self.log_rate,
                 "integrator": self.integrator, "rtol": self.rtol, "atol": self.atol, "step": self.step,
                 "diverge_error": self.diverge_error}
 
-    def to_dict(self) -> dict:
+    def run_options(self, scenario: Scenario, controller: str, overrides: dict[str, Any] | None = None,
+                    truth: dict[str, Any] | None = None) -> RunOptions:
+        """One run of this study (:func:`run_options` on :meth:`run_settings`).
+
+        Args:
+            scenario: The base scenario.
+            controller: The controller's name.
+            overrides: Dotted keys for the controllers and the plant (None: the spec's own).
+            truth: Dotted keys for the plant only (None: the spec's own).
+        """
+        return run_options(scenario, controller, self.run_settings(),
+                           self.overrides if overrides is None else overrides, self.truth if truth is None else truth)
+
+    def to_dict(self) -> dict[str, Any]:
         """A JSON-ready description (for ``study.json``)."""
         return {"source": str(self.source), "name": self.name, "description": self.description,
                 "scenario": self.scenario, "case": self.case, "controllers": list(self.controllers),
@@ -131,9 +171,11 @@ class StudySpec:
 
 
 def resolve_spec_path(spec: str | Path) -> Path:
-    """A spec file, or the name of a shipped study (``"robustness"``, ``"smoke"``)."""
-    from cooppin.resources import shipped_toml
+    """A spec file, or the name of a shipped study (``"robustness"``, ``"smoke"``).
 
+    Args:
+        spec: A path, or a shipped study's name.
+    """
     path, shipped = shipped_toml(spec, "sweeps")
     if path is not None:
         return path
@@ -167,16 +209,40 @@ def load_spec(spec: str | Path) -> StudySpec:
         raise type(exc)(msg if msg.startswith(str(path)) else f"{path}: {msg}") from None
 
 
-def _read(path: Path, raw: dict, text: str) -> StudySpec:
-    import dataclasses
-
-    from cooppin.control.registry import controller_class
-    from cooppin.plants import PLANTS
-    from cooppin.scenario import apply_overrides, flatten, load_scenario, scenario_to_dict
-    from cooppin.scenario.spec import TRUTH_PREFIXES
-
+def _read(path: Path, raw: dict[str, Any], text: str) -> StudySpec:
     top = TableReader("top level", raw, ("study", "vary"))
     st = TableReader("[study]", top.get("study", dict, required=True), _STUDY_KEYS)
+    scenario, case, base = _read_base(path, st)
+    controllers = _read_controllers(path, st, base)
+    plant = st.get("plant", str, base.simulation.plant)
+    if plant not in PLANTS:
+        raise OptionError(f"[study].plant = {plant!r}; choose one of: {', '.join(PLANTS)}")
+    design, samples, oat = _read_design(st)
+    integrator = st.get("integrator", str, None)
+    overrides = flatten(st.get("overrides", dict, {}))
+    truth = flatten(st.get("truth", dict, {}))
+    for key in truth:
+        if not key.startswith(TRUTH_PREFIXES):
+            raise ScenarioError(f"[study].truth.{key}: the plant may differ in {', '.join(TRUTH_PREFIXES)}* only")
+    where = f"{path}: [study].overrides"
+    base = apply_overrides(base, overrides, where=where)
+    if truth:
+        dataclasses.replace(base, truth={**base.truth, **truth}).plant_scenario()
+    factors = _read_factors(top, base, design)
+    duration = st.number("duration", base.simulation.duration, positive=True)
+    return StudySpec(
+        source=path, name=st.get("name", str, path.stem), description=st.get("description", str, ""),
+        scenario=scenario, case=base.case if case is None else case, controllers=tuple(controllers), plant=plant,
+        duration=duration, design=design, samples=samples, seed=st.get("seed", int, 0),
+        diverge_error=st.number("diverge_error", 1.0, positive=True),
+        log_rate=st.number("log_rate", None, positive=True), integrator=integrator,
+        rtol=st.number("rtol", None, positive=True), atol=st.number("atol", None, positive=True),
+        step=st.number("step", None, positive=True), overrides=overrides, truth=truth, factors=tuple(factors),
+        text=text, oat=oat)
+
+
+def _read_base(path: Path, st: TableReader) -> tuple[str, str | None, Scenario]:
+    """``[study].scenario`` (a path relative to the spec made absolute) and ``case``, and the base loaded."""
     scenario = st.get("scenario", str, "paper")
     if scenario.endswith(".toml") or "/" in scenario or "\\" in scenario:
         scenario = str((path.parent / Path(scenario).expanduser()).resolve())
@@ -186,6 +252,11 @@ def _read(path: Path, raw: dict, text: str) -> StudySpec:
         base = load_scenario(scenario, case=case)
     except ScenarioError as exc:
         raise ScenarioError(f"[study].scenario: {exc}") from None
+    return scenario, case, base
+
+
+def _read_controllers(path: Path, st: TableReader, base: Scenario) -> list[str]:
+    """``[study].controllers``: distinct names the registry finds (a ``file.py:Class`` relative to the spec)."""
     controllers = st.get("controllers", list, [base.simulation.controller])
     if not controllers or not all(isinstance(c, str) for c in controllers) or len(set(controllers)) < len(controllers):
         raise OptionError(f"[study].controllers must list distinct controller names, got {controllers!r}")
@@ -198,9 +269,11 @@ def _read(path: Path, raw: dict, text: str) -> StudySpec:
             controller_class(name)
         except Exception as exc:  # noqa: BLE001 - any refusal is the spec's problem
             raise OptionError(f"[study].controllers: {exc}") from None
-    plant = st.get("plant", str, base.simulation.plant)
-    if plant not in PLANTS:
-        raise OptionError(f"[study].plant = {plant!r}; choose one of: {', '.join(PLANTS)}")
+    return list(controllers)
+
+
+def _read_design(st: TableReader) -> tuple[str, int | None, int | None]:
+    """``[study].design``, ``samples`` and ``oat``, checked together."""
     design = st.get("design", str, "grid")
     if design not in DESIGNS:
         raise OptionError(f"[study].design = {design!r}; choose one of: {', '.join(DESIGNS)}")
@@ -216,18 +289,12 @@ def _read(path: Path, raw: dict, text: str) -> StudySpec:
     oat = st.get("oat", int, OAT_LEVELS if design == "oat" else None)
     if oat is not None and oat < 2:
         raise ScenarioError(f"[study].oat: one-at-a-time curves need at least 2 levels per factor, got {oat}")
-    integrator = st.get("integrator", str, None)
-    overrides = flatten(st.get("overrides", dict, {}))
-    truth = flatten(st.get("truth", dict, {}))
-    for key in truth:
-        if not key.startswith(TRUTH_PREFIXES):
-            raise ScenarioError(f"[study].truth.{key}: the plant may differ in {', '.join(TRUTH_PREFIXES)}* only")
-    where = f"{path}: [study].overrides"
-    base = apply_overrides(base, overrides, where=where)
-    if truth:
-        dataclasses.replace(base, truth={**base.truth, **truth}).plant_scenario()
-    nominal_raw = scenario_to_dict(base)
+    return design, samples, oat
 
+
+def _read_factors(top: TableReader, base: Scenario, design: str) -> list[Factor]:
+    """The ``[[vary]]`` tables, on the base with the spec's overrides applied."""
+    nominal_raw = scenario_to_dict(base)
     varies = top.get("vary", list, [])
     factors = [read_factor(k, v, nominal_raw, TRUTH_PREFIXES) for k, v in enumerate(varies, start=1)]
     names = [f.name for f in factors]
@@ -237,19 +304,8 @@ def _read(path: Path, raw: dict, text: str) -> StudySpec:
     if design == "grid" and any(f.values is None for f in factors):
         bad = next(f.name for f in factors if f.values is None)
         raise ScenarioError(f"[[vary]] {bad}: design 'grid' needs values = [...] for every factor")
-    duration = st.number("duration", base.simulation.duration, positive=True)
-    return StudySpec(
-        source=path, name=st.get("name", str, path.stem), description=st.get("description", str, ""),
-        scenario=scenario, case=base.case if case is None else case, controllers=tuple(controllers), plant=plant,
-        duration=duration, design=design, samples=samples, seed=st.get("seed", int, 0),
-        diverge_error=st.number("diverge_error", 1.0, positive=True),
-        log_rate=st.number("log_rate", None, positive=True), integrator=integrator,
-        rtol=st.number("rtol", None, positive=True), atol=st.number("atol", None, positive=True),
-        step=st.number("step", None, positive=True), overrides=overrides, truth=truth, factors=tuple(factors),
-        text=text, oat=oat)
+    return factors
 
 
 def _reserved_columns() -> tuple[str, ...]:
-    from cooppin.study.table import BASE_COLUMNS, RESULT_COLUMNS
-
     return tuple(name for name, _ in (*BASE_COLUMNS, *RESULT_COLUMNS))

@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from cooppin.errors import InputError, MissingOptionalDependency, name_list
-from cooppin.study.worker import one_line
+from cooppin.study.folder import read_study
 
 try:
     import pyarrow as pa
@@ -64,8 +64,38 @@ METRICS = ("ISE", "IAE", "ITAE", "rms_error", "peak_tau", "peak_force_error", "c
 STATUSES = ("ok", "diverged", "stopped", "error")
 
 
+def one_line(text: str, limit: int = 500) -> str:
+    """``text`` on one line, cut to ``limit`` characters.
+
+    Args:
+        text: Any text (a message, an exception's).
+        limit: The most characters kept.
+    """
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def failed_row(status: str, reason: str, wall: float = math.nan) -> dict[str, Any]:
+    """The outcome columns of a point that has no run to measure (NaN metrics), with its status and reason.
+
+    Args:
+        status: The row's status (``error``, ``interrupted``).
+        reason: Why, on one line.
+        wall: Wall time spent on the point [s].
+    """
+    row: dict[str, Any] = {name: math.nan for name in ("t_stop", "ISE", "IAE", "ITAE", "rms_error", "max_error",
+                                                       "peak_tau", "peak_force_error", "closure_gap")}
+    row.update(status=status, reason=reason, wall_time_s=wall, rhs_evaluations=0, record=None)
+    return row
+
+
 def factor_cell(value: Any, numeric: bool) -> Any:
-    """A factor value as stored: a float for a numeric factor, else JSON text (None: NaN, or null)."""
+    """A factor value as stored: a float for a numeric factor, else JSON text (None: NaN, or null).
+
+    Args:
+        value: The drawn value.
+        numeric: Whether the factor is numeric.
+    """
     if numeric:
         return math.nan if value is None else float(value)
     return json.dumps(value, separators=(",", ":"))
@@ -95,11 +125,11 @@ class ResultsTable:
         self.path = self.folder / TABLE_NAME
         self.schema = schema(factors or [])
         self.flush_rows, self.flush_seconds = flush_rows, flush_seconds
-        self._buffer: list[dict] = []
+        self._buffer: list[dict[str, Any]] = []
         self._since = 0.0
 
     # ------------------------------------------------------------ writing
-    def append(self, row: dict) -> None:
+    def append(self, row: dict[str, Any]) -> None:
         """Queue one row; it is on disk after the next :meth:`flush` (automatic by size and age)."""
         if not self._buffer:
             self._since = time.monotonic()
@@ -184,7 +214,7 @@ class ResultsTable:
             table = table.take(sorted(last.values()))
         return table.sort_by("point")
 
-    def rows(self) -> dict[str, dict]:
+    def rows(self) -> dict[str, dict[str, Any]]:
         """Point id -> stored row (a dict)."""
         return {row["point_id"]: row for row in self.read_all().to_pylist()}
 
@@ -203,9 +233,10 @@ def study_table(folder: str | Path) -> pa.Table:
     and factor columns come from the study, the outcome columns from the stored
     rows. Points without a row yet are left out; rows of other studies run in
     the same folder are ignored.
-    """
-    from cooppin.study.folder import read_study
 
+    Args:
+        folder: The study's folder.
+    """
     study = read_study(folder)
     factors = [(f["name"], f["numeric"]) for f in study["spec"]["factors"]]
     stored = ResultsTable(folder, factors).rows()
@@ -223,6 +254,10 @@ def study_table(folder: str | Path) -> pa.Table:
     return pa.Table.from_pylist(out, schema=schema(factors))
 
 
-def load_results(folder: str | Path):
-    """:func:`study_table` as a pandas DataFrame (needs pandas: ``pip install 'cooppin[pandas]'``)."""
+def load_results(folder: str | Path) -> Any:
+    """:func:`study_table` as a pandas DataFrame (needs pandas: ``pip install 'cooppin[pandas]'``).
+
+    Args:
+        folder: The study's folder.
+    """
     return study_table(folder).to_pandas()

@@ -17,7 +17,18 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from cooppin.errors import SimulationError
+from cooppin.runner import PreparedRun, prepare, run_prepared
+from cooppin.scenario import scenario_to_dict
+from cooppin.sim.integrators import DEFAULT, solver_class
+from cooppin.sim.loop import RunResult
+from cooppin.study.design import base_scenario, run_id
+from cooppin.study.spec import run_options
+from cooppin.study.table import failed_row, one_line
+
+__all__ = ["RUNS_DIR", "failed_row", "one_line", "run_point", "worker_init"]
 
 #: Folder of kept run records, one per point id.
 RUNS_DIR = "runs"
@@ -28,21 +39,20 @@ def worker_init(scenario: str | None = None, case: str | None = None) -> None:
 
     A worker ignores SIGINT and SIGTERM (the terminal's Ctrl-C reaches the whole process group):
     the study decides, and stops its workers itself (:func:`~cooppin.study.execute.stop_workers`).
+    Importing this module imported the run's own modules (``import cooppin`` alone is lazy).
+
+    Args:
+        scenario: The study's base scenario, loaded here once (None: none yet).
+        case: Its case.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    import cooppin.runner  # noqa: F401 - the import is the point (``import cooppin`` alone is lazy)
-    from cooppin.sim.integrators import DEFAULT, solver_class
-
     solver_class(DEFAULT.method)  # the default integrator's package, imported on a run's first use, once per worker
-
     if scenario is not None:
-        from cooppin.study.design import base_scenario
-
         base_scenario(scenario, case)
 
 
-def run_point(task: dict) -> dict:
+def run_point(task: dict[str, Any]) -> dict[str, Any]:
     """Run one point and return its outcome columns (see :mod:`cooppin.study.table`). Never raises.
 
     A run that Ctrl-C interrupted in the worker has status ``"interrupted"``:
@@ -60,19 +70,10 @@ def run_point(task: dict) -> dict:
         return failed_row("error", one_line(f"{type(exc).__name__}: {exc}"), time.perf_counter() - start)
 
 
-def _run(task: dict) -> dict:
-    import numpy as np
-
-    from cooppin.runner import RunOptions, prepare, run_prepared
-    from cooppin.scenario import scenario_to_dict
-    from cooppin.study.design import base_scenario, run_id
-
+def _run(task: dict[str, Any]) -> dict[str, Any]:
     s = task["settings"]
     base = base_scenario(task["scenario"], task["case"])
-    opts = RunOptions(scenario=base, controller=task["controller"], plant=s["plant"], duration=s["duration"],
-                      overrides=task["overrides"], truth=task["truth"], log_rate=s["log_rate"],
-                      integrator=s["integrator"], rtol=s["rtol"], atol=s["atol"], step=s["step"])
-    run = prepare(opts)
+    run = prepare(run_options(base, task["controller"], s, task["overrides"], task["truth"]))
     got = run_id(scenario_to_dict(run.scenario), task["controller"], s)
     if got != task["point_id"]:
         raise SimulationError(f"the worker resolved point {task['point_id']} as {got}: it runs another cooppin "
@@ -87,17 +88,23 @@ def _run(task: dict) -> dict:
         if Path(record).exists():
             shutil.rmtree(record)
         os.replace(out, record)
+    if result.status == "interrupted":  # Ctrl-C reached the worker: no row, a rerun runs the point again
+        return failed_row("interrupted", one_line(result.message))
+    return _outcome(run, result, summary, s["diverge_error"], record)
+
+
+def _outcome(run: PreparedRun, result: RunResult, summary: dict[str, Any], diverge_error: float,
+             record: str | None) -> dict[str, Any]:
+    """The outcome columns of a finished (or stopped) run."""
     t, e = result.t, result.data["e"]
     enorm = np.linalg.norm(e.reshape(t.size, -1), axis=1) if t.size else np.zeros(0)
     metrics = summary["metrics"]
     max_error = float(enorm.max()) if t.size else math.nan
     t_end = float(t[-1]) if t.size else 0.0
-    if result.status == "interrupted":  # Ctrl-C reached the worker: no row, a rerun runs the point again
-        return failed_row("interrupted", one_line(result.message))
     if not result.ok:
         status, reason = "stopped", one_line(result.message)
-    elif not max_error <= s["diverge_error"]:
-        status, reason = "diverged", f"max ||e_o|| = {max_error:.4g} > diverge_error = {s['diverge_error']:g}"
+    elif not max_error <= diverge_error:
+        status, reason = "diverged", f"max ||e_o|| = {max_error:.4g} > diverge_error = {diverge_error:g}"
     else:
         status, reason = "ok", ""
     tau = result.data["tau"]
@@ -116,21 +123,5 @@ def _run(task: dict) -> dict:
     }
 
 
-def _num(value) -> float:
+def _num(value: float | None) -> float:
     return math.nan if value is None else float(value)
-
-
-def one_line(text: str, limit: int = 500) -> str:
-    """``text`` on one line, cut to ``limit`` characters."""
-    text = " ".join(str(text).split())
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
-def failed_row(status: str, reason: str, wall: float = math.nan) -> dict:
-    """The outcome columns of a point that has no run to measure (NaN metrics), with its status and reason."""
-    row: dict[str, Any] = {name: math.nan for name in ("t_stop", "ISE", "IAE", "ITAE", "rms_error", "max_error",
-                                                       "peak_tau", "peak_force_error", "closure_gap")}
-    row.update(status=status, reason=reason, wall_time_s=wall, rhs_evaluations=0, record=None)
-    return row
-
-
