@@ -288,7 +288,8 @@ def build_points(spec: StudySpec) -> list[Point]:
     settings = spec.run_settings()
     points: list[Point] = []
 
-    def add(sample: int, values: tuple[Any, ...], sets: StudySpec, set_values: tuple[Any, ...], oat_factor: str | None = None,
+    def add(sample: int, values: tuple[Any, ...], sets: StudySpec, set_values: tuple[Any, ...],
+            oat_factor: str | None = None,
             part: str = "oat") -> None:
         """Points of one sample; ``sets`` and ``set_values``: the factors it sets (all, one, or none)."""
         overrides, truth = sample_options(sets, set_values)

@@ -35,8 +35,12 @@ from pathlib import Path
 from typing import Any
 
 from cooppin.errors import InputError, MissingOptionalDependency, OptionError, SimulationError, Terminated
+from cooppin.study.design import Point, build_points, check_points
 from cooppin.study.folder import STUDY_FILE, read_study, study_lock, write_study
-from cooppin.study.worker import RUNS_DIR, failed_row, one_line, run_point, worker_init
+from cooppin.study.report import write_report
+from cooppin.study.spec import StudySpec, load_spec
+from cooppin.study.table import ResultsTable, factor_cell, failed_row, one_line
+from cooppin.study.worker import RUNS_DIR, run_point, worker_init
 
 __all__ = ["STUDY_FILE", "StudyResult", "default_workers", "dask_executor", "execute", "local_executor",
            "read_study", "run_study"]
@@ -127,9 +131,9 @@ class Progress:
     terminated: bool = False
 
 
-def execute(tasks: Iterable[dict[str, Any]], executor: Executor, on_row: Callable[[dict, dict[str, Any]], None], slots: int,
-            total: int | None = None, initial: int = 0, initial_failed: int = 0,
-            progress: bool | None = None) -> Progress:
+def execute(tasks: Iterable[dict[str, Any]], executor: Executor,
+            on_row: Callable[[dict[str, Any], dict[str, Any]], None], slots: int, total: int | None = None,
+            initial: int = 0, initial_failed: int = 0, progress: bool | None = None) -> Progress:
     """Run ``tasks`` with :func:`run_point` on ``executor``, at most ``slots`` at a time.
 
     Args:
@@ -153,13 +157,48 @@ def execute(tasks: Iterable[dict[str, Any]], executor: Executor, on_row: Callabl
 
     state = Progress(failed=initial_failed)
     todo = iter(tasks)
-    running: dict[Future, dict[str, Any]] = {}
     bar = tqdm(total=total, initial=initial, unit="pt", desc="sweep", dynamic_ncols=True,
                disable=None if progress is None else not progress)
     bar.set_postfix(failed=state.failed)
+    flight = _InFlight(executor, on_row, state, bar)
+    try:
+        try:
+            while True:
+                while len(flight.running) < slots:
+                    task = next(todo, None)
+                    if task is None:
+                        break
+                    flight.submit(task)
+                if not flight.running:
+                    break
+                flight.collect_some()
+        except KeyboardInterrupt as exc:
+            flight.interrupt(isinstance(exc, Terminated))
+    finally:
+        bar.close()
+    return state
 
-    def collect(fut: Future) -> None:
-        task = running.pop(fut)
+
+class _InFlight:
+    """The tasks submitted to one executor and not yet collected, and what a finished one does."""
+
+    def __init__(self, executor: Executor, on_row: Callable[[dict[str, Any], dict[str, Any]], None],
+                 state: Progress, bar: Any) -> None:
+        self.executor, self.on_row, self.state, self.bar = executor, on_row, state, bar
+        self.running: dict[Future[dict[str, Any]], dict[str, Any]] = {}
+
+    def submit(self, task: dict[str, Any]) -> None:
+        self.running[self.executor.submit(run_point, task)] = task
+        self.state.submitted += 1
+
+    def collect_some(self) -> None:
+        """Wait for at least one running task and collect every finished one."""
+        done, _ = wait(list(self.running), return_when=FIRST_COMPLETED)
+        for fut in done:
+            self.collect(fut)
+
+    def collect(self, fut: Future[dict[str, Any]]) -> None:
+        task = self.running.pop(fut)
         try:
             outcome = fut.result()
         except CancelledError:
@@ -169,44 +208,27 @@ def execute(tasks: Iterable[dict[str, Any]], executor: Executor, on_row: Callabl
         except Exception as exc:  # noqa: BLE001 - e.g. a dask worker lost mid-run: this point's row says so
             outcome = failed_row("error", one_line(f"{type(exc).__name__}: {exc}"))
         if outcome["status"] == "interrupted":  # Ctrl-C in the worker: not a result, left for a rerun
-            state.interrupted = True
+            self.state.interrupted = True
             return
-        on_row(task, outcome)
-        state.finished += 1
-        state.failed += outcome["status"] != "ok"
-        bar.update(1)
-        bar.set_postfix(failed=state.failed)
+        self.on_row(task, outcome)
+        self.state.finished += 1
+        self.state.failed += outcome["status"] != "ok"
+        self.bar.update(1)
+        self.bar.set_postfix(failed=self.state.failed)
 
-    try:
-        try:
-            while True:
-                while len(running) < slots:
-                    task = next(todo, None)
-                    if task is None:
-                        break
-                    running[executor.submit(run_point, task)] = task
-                    state.submitted += 1
-                if not running:
-                    break
-                done, _ = wait(list(running), return_when=FIRST_COMPLETED)
-                for fut in done:
-                    collect(fut)
-        except KeyboardInterrupt as exc:
-            state.interrupted = True
-            for fut in list(running):
-                if fut.cancel():
-                    running.pop(fut)
-            state.terminated = isinstance(exc, Terminated)
-            if stop_workers(executor) or state.terminated:  # leave now, even from a controller that blocks
-                return state
-            bar.write("interrupted: no new points; waiting for the running ones (Ctrl-C again to leave now)")
-            while running:  # a second Ctrl-C propagates: the rows so far are kept by the caller
-                done, _ = wait(list(running), return_when=FIRST_COMPLETED)
-                for fut in done:
-                    collect(fut)
-    finally:
-        bar.close()
-    return state
+    def interrupt(self, terminated: bool) -> None:
+        """After Ctrl-C (or SIGTERM, ``terminated``): cancel what has not started, stop or wait for the rest."""
+        state = self.state
+        state.interrupted = True
+        for fut in list(self.running):
+            if fut.cancel():
+                self.running.pop(fut)
+        state.terminated = terminated
+        if stop_workers(self.executor) or state.terminated:  # leave now, even from a controller that blocks
+            return
+        self.bar.write("interrupted: no new points; waiting for the running ones (Ctrl-C again to leave now)")
+        while self.running:  # a second Ctrl-C propagates: the rows so far are kept by the caller
+            self.collect_some()
 
 
 # ---------------------------------------------------------------- the study
@@ -282,10 +304,6 @@ def run_study(spec, out: str | Path, workers: int | None = None, scheduler: str 
             or another study (without ``overwrite``), or another sweep holds its lock;
             before anything runs.
     """
-    from cooppin.study.design import build_points, check_points
-    from cooppin.study.spec import StudySpec, load_spec
-    from cooppin.study.table import ResultsTable
-
     start = time.perf_counter()
     spec = spec if isinstance(spec, StudySpec) else load_spec(spec)
     if limit is not None and limit < 0:
@@ -307,30 +325,23 @@ def run_study(spec, out: str | Path, workers: int | None = None, scheduler: str 
                     progress, report)
 
 
-def _run(spec, points, folder: Path, table, start: float, workers, scheduler, executor, slots, limit,
-         keep_records, progress, report) -> StudyResult:
+def _run(spec: StudySpec, points: list[Point], folder: Path, table: ResultsTable, start: float,
+         workers: int | None, scheduler: str | None, executor: Executor | None, slots: int | None,
+         limit: int | None, keep_records: bool, progress: bool | None, report: bool) -> StudyResult:
     """:func:`run_study` once its folder is locked, checked and its ``study.json`` written."""
-    from cooppin.study.table import factor_cell
-
     factors = [(f.name, f.numeric) for f in spec.factors]
     todo_points = points if limit is None else points[:limit]
     table.compact()
     stored = table.rows()
     done = [p for p in todo_points if p.point_id in stored]
     failed_before = sum(stored[p.point_id]["status"] != "ok" for p in done)
-    done_ids = {p.point_id for p in done}
-    settings = spec.run_settings()
-    pending, seen = [], set(done_ids)
-    for p in todo_points:
-        if p.point_id in seen:
-            continue  # done, or the same run earlier in this study
-        seen.add(p.point_id)
-        pending.append(p)
+    pending = _pending(todo_points, {p.point_id for p in done})
     runs_dir = folder / RUNS_DIR
     if keep_records:
         runs_dir.mkdir(exist_ok=True)
+    settings = spec.run_settings()
 
-    def task(p) -> dict[str, Any]:
+    def task(p: Point) -> dict[str, Any]:
         return {"index": p.index, "scenario": spec.scenario, "case": spec.case, "controller": p.controller,
                 "overrides": p.overrides, "truth": p.truth, "settings": settings, "point_id": p.point_id,
                 "record": str((runs_dir / p.point_id).resolve()) if keep_records else None}
@@ -344,21 +355,10 @@ def _run(spec, points, folder: Path, table, start: float, workers, scheduler, ex
         row.update(outcome)
         table.append(row)
 
-    run = partial(execute, total=len(todo_points), initial=len(todo_points) - len(pending),
-                  initial_failed=failed_before, progress=progress)
-    tasks = (task(p) for p in pending)
+    run = partial(execute, (task(p) for p in pending), on_row=on_row, total=len(todo_points),
+                  initial=len(todo_points) - len(pending), initial_failed=failed_before, progress=progress)
     try:
-        if not pending:
-            state = Progress()
-        elif executor is not None:
-            state = run(tasks, executor, on_row, slots or executor_slots(executor))
-        elif scheduler is not None:
-            with dask_executor(scheduler) as (ex, n):
-                state = run(tasks, ex, on_row, slots or 2 * n)
-        else:
-            n = workers or default_workers()
-            with local_executor(min(n, len(pending)), spec.scenario, spec.case) as ex:
-                state = run(tasks, ex, on_row, slots or n + 2)
+        state = _dispatch(run, bool(pending), spec, workers, scheduler, executor, slots, len(pending))
     finally:
         with _signals_held():
             table.flush()
@@ -369,8 +369,32 @@ def _run(spec, points, folder: Path, table, start: float, workers, scheduler, ex
     result = StudyResult(folder, len(todo_points), len(todo_points) - len(pending), state.finished, failed,
                          state.interrupted, time.perf_counter() - start, terminated=state.terminated)
     if report and not state.interrupted:
-        from cooppin.study.report import write_report
-
         result.report = write_report(folder)
         result.wall_s = time.perf_counter() - start
     return result
+
+
+def _pending(points: list[Point], done_ids: set[str]) -> list[Point]:
+    """The points still to run, each run once (a point whose run an earlier point shares is not run again)."""
+    pending, seen = [], set(done_ids)
+    for p in points:
+        if p.point_id in seen:
+            continue  # done, or the same run earlier in this study
+        seen.add(p.point_id)
+        pending.append(p)
+    return pending
+
+
+def _dispatch(run: Callable[..., Progress], any_pending: bool, spec: StudySpec, workers: int | None,
+              scheduler: str | None, executor: Executor | None, slots: int | None, pending: int) -> Progress:
+    """``run(executor, slots)`` on the executor given, a dask scheduler's, or a local pool."""
+    if not any_pending:
+        return Progress()
+    if executor is not None:
+        return run(executor=executor, slots=slots or executor_slots(executor))
+    if scheduler is not None:
+        with dask_executor(scheduler) as (ex, n):
+            return run(executor=ex, slots=slots or 2 * n)
+    n = workers or default_workers()
+    with local_executor(min(n, pending), spec.scenario, spec.case) as ex:
+        return run(executor=ex, slots=slots or n + 2)

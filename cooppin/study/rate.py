@@ -399,9 +399,7 @@ def _executor(stack: ExitStack, executor: Executor | None, scheduler: str | None
 
 def _write(result: RateStudyResult, spec: StudySpec, plans: list[_Plan], case_list: list[str],
            rate_list: list[float], noise_list: list[bool], figure: bool, start: float) -> None:
-    """Collect the sub-studies' rows into ``result`` and write ``rate.csv``, ``rate_stability.csv``, the figure
-    and ``rate.md``.
-    """
+    """The sub-studies' rows into ``result``; then ``rate.csv``, ``rate_stability.csv``, the figure, ``rate.md``."""
     folder = result.folder
     controllers_run = list(spec.controllers)
     result.rows = _collect(folder, plans, controllers_run, rate_list, noise_list)

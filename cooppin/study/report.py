@@ -89,7 +89,8 @@ def bin_table(data: StudyRows, f: dict[str, Any], controller: str) -> list[dict[
     return out
 
 
-def breaking_points(bins: list[dict[str, Any]], nominal: float | None, threshold: float, fail_share: float) -> dict[str, Any]:
+def breaking_points(bins: list[dict[str, Any]], nominal: float | None, threshold: float,
+                    fail_share: float) -> dict[str, Any]:
     """Per side of the nominal bin: where the median RMS error passes ``threshold``, and where runs fail.
 
     Going outward from the nominal bin, a side's answer is the bin nearest to
@@ -129,6 +130,18 @@ def _where(hit: dict[str, Any] | None, side: str, nominal_bin: dict[str, Any], t
 # ---------------------------------------------------------------- markdown
 def _markdown(data: StudyRows, threshold: float, fail_share: float, figures: list[Path], folder: Path,
               sections: list[str]) -> str:
+    lines = _summary_lines(data) + _factor_lines(data) + _controller_lines(data)
+    numeric = [f for f in data.factors if f["numeric"]]
+    if numeric and np.any(data.design):
+        lines += _breaking_lines(data, numeric, threshold, fail_share) + _bin_lines(data, numeric)
+    lines += sections
+    if figures:
+        lines += ["## Figures", ""] + [f"![{p.stem}]({p.relative_to(folder).as_posix()})" for p in figures] + [""]
+    return "\n".join(lines)
+
+
+def _summary_lines(data: StudyRows) -> list[str]:
+    """The title, the description and the base runs' settings."""
     spec = data.spec
     points = len(data.study["points"])
     lines = [f"# Study `{spec['name']}`", ""]
@@ -142,15 +155,25 @@ def _markdown(data: StudyRows, threshold: float, fail_share: float, figures: lis
               + f"; controllers {', '.join(spec['controllers'])}. Rows: {data.n} of {points} points "
               f"({int(data.design.sum())} of the design). "
               f"A finished run whose max ||e_o|| exceeds {spec['diverge_error']:g} counts as diverged.", ""]
-    lines += ["## Factors", "", "| factor | keys | target | mode | drawn |", "| --- | --- | --- | --- | --- |"]
+    return lines
+
+
+def _factor_lines(data: StudyRows) -> list[str]:
+    """The table of the factors."""
+    lines = ["## Factors", "", "| factor | keys | target | mode | drawn |", "| --- | --- | --- | --- | --- |"]
     for f in data.factors:
         drawn = (f"values {f['values']}" if f["values"] is not None else
                  f"{f['distribution']} " + ", ".join(f"{k} {f[k]:g}" for k in ("low", "high", "mean", "std")
                                                    if f[k] is not None))
         lines.append(f"| {f['name']} | {', '.join(f['expanded'])} | {f['target']} | {f['mode']} | {drawn} |")
-    lines += ["", "## Per controller", "",
-              "Statistics over the design's runs that finished `ok`; the failure rate counts every other status.",
-              ""]
+    return lines
+
+
+def _controller_lines(data: StudyRows) -> list[str]:
+    """Per controller: its runs, failure rate and each metric's median, 90th percentile and worst."""
+    lines = ["", "## Per controller", "",
+             "Statistics over the design's runs that finished `ok`; the failure rate counts every other status.",
+             ""]
     for c in (data.controllers if np.any(data.design) else []):
         sel = data.rows(c)
         status = data.columns["status"][sel]
@@ -167,41 +190,47 @@ def _markdown(data: StudyRows, threshold: float, fail_share: float, figures: lis
             stats = (np.median(x), np.quantile(x, 0.9), np.max(x)) if x.size else (None, None, None)
             lines.append(f"| {name} | {UNITS[name]} | " + " | ".join(fmt_value(v) for v in stats) + " |")
         lines.append("")
-    numeric = [f for f in data.factors if f["numeric"]]
-    if numeric and np.any(data.design):
-        lines += ["## Where it breaks", "",
-                  f"From the nominal value outward, on each side: where the median RMS tracking error "
-                  f"(sqrt(ISE / T), failed runs infinite) passes {threshold:g} m, and where the failure rate "
-                  f"reaches {100 * fail_share:g} %, for good (every bin further out too). The bins are marginal: "
-                  "every other factor varies within each.", "",
-                  "| controller | factor | nominal bin: median RMS, failed | RMS > threshold below | above "
-                  "| failing below | above |", "| --- | --- | --- | --- | --- | --- | --- |"]
-        for c in data.controllers:
-            for f in numeric:
-                bins = bin_table(data, f, c)
-                br = breaking_points(bins, f["nominal_value"], threshold, fail_share)
-                if not br:
-                    continue
-                nb = br["nominal_bin"]
-                lines.append(f"| {c} | {f['name']} | {_label(nb['low'], nb['high'])}: {fmt_value(nb['median_rms'])}, "
-                             f"{100 * nb['failed']:.0f} % | "
-                             + " | ".join(_where(br[side][what], side, nb, br[side]["tried"])
-                                          for what in ("rms", "fail") for side in ("below", "above")) + " |")
-        lines += ["", "### Median RMS error and failure share per bin", ""]
+    return lines
+
+
+def _breaking_lines(data: StudyRows, numeric: list[dict[str, Any]], threshold: float,
+                    fail_share: float) -> list[str]:
+    """The "Where it breaks" table: per controller and numeric factor, each side's breaking points."""
+    lines = ["## Where it breaks", "",
+             f"From the nominal value outward, on each side: where the median RMS tracking error "
+             f"(sqrt(ISE / T), failed runs infinite) passes {threshold:g} m, and where the failure rate "
+             f"reaches {100 * fail_share:g} %, for good (every bin further out too). The bins are marginal: "
+             "every other factor varies within each.", "",
+             "| controller | factor | nominal bin: median RMS, failed | RMS > threshold below | above "
+             "| failing below | above |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for c in data.controllers:
         for f in numeric:
-            lines += [f"**{f['name']}**", "", "| bin | " + " | ".join(data.controllers) + " |",
-                      "| --- |" + " --- |" * len(data.controllers)]
-            tables = {c: {(b["low"], b["high"]): b for b in bin_table(data, f, c)} for c in data.controllers}
-            keys = sorted({k for t in tables.values() for k in t})
-            for key in keys:
-                cells = [(f"{fmt_value(t[key]['median_rms'])} / {100 * t[key]['failed']:.0f} %" if key in t else "-")
-                         for t in tables.values()]
-                lines.append(f"| {_label(*key)} | " + " | ".join(cells) + " |")
-            lines.append("")
-    lines += sections
-    if figures:
-        lines += ["## Figures", ""] + [f"![{p.stem}]({p.relative_to(folder).as_posix()})" for p in figures] + [""]
-    return "\n".join(lines)
+            bins = bin_table(data, f, c)
+            br = breaking_points(bins, f["nominal_value"], threshold, fail_share)
+            if not br:
+                continue
+            nb = br["nominal_bin"]
+            lines.append(f"| {c} | {f['name']} | {_label(nb['low'], nb['high'])}: {fmt_value(nb['median_rms'])}, "
+                         f"{100 * nb['failed']:.0f} % | "
+                         + " | ".join(_where(br[side][what], side, nb, br[side]["tried"])
+                                      for what in ("rms", "fail") for side in ("below", "above")) + " |")
+    return lines
+
+
+def _bin_lines(data: StudyRows, numeric: list[dict[str, Any]]) -> list[str]:
+    """Per numeric factor: each bin's median RMS error and failure share, per controller."""
+    lines = ["", "### Median RMS error and failure share per bin", ""]
+    for f in numeric:
+        lines += [f"**{f['name']}**", "", "| bin | " + " | ".join(data.controllers) + " |",
+                  "| --- |" + " --- |" * len(data.controllers)]
+        tables = {c: {(b["low"], b["high"]): b for b in bin_table(data, f, c)} for c in data.controllers}
+        keys = sorted({k for t in tables.values() for k in t})
+        for key in keys:
+            cells = [(f"{fmt_value(t[key]['median_rms'])} / {100 * t[key]['failed']:.0f} %" if key in t else "-")
+                     for t in tables.values()]
+            lines.append(f"| {_label(*key)} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return lines
 
 
 # ---------------------------------------------------------------- figures
@@ -243,8 +272,8 @@ def factor_figure(data: StudyRows, f: dict[str, Any], path: Path, curves: list[A
             ax.plot(mids, np.where(np.isfinite(med), med, np.nan), "-", color=controller_colour(c, k), lw=1.6)
             if curve is not None and name in curve.metrics:
                 good = curve.ok
-                ax.plot(curve.levels[good], curve.metrics[name][good], "D--", color=controller_colour(c, k), lw=1.0, ms=3,
-                        mec="k", mew=0.4)
+                ax.plot(curve.levels[good], curve.metrics[name][good], "D--", color=controller_colour(c, k), lw=1.0,
+                        ms=3, mec="k", mew=0.4)
             bad = sel & ~data.ok
             if np.any(bad):
                 ax.plot(x[bad], np.zeros(int(bad.sum())), "x", color=controller_colour(c, k), ms=4, alpha=0.7,
@@ -314,7 +343,8 @@ def heatmap_figure(data: StudyRows, name: str, path: Path) -> Path:
         logged = _log_worthy(shown.ravel())
         im = ax.imshow(np.log10(shown) if logged else shown, origin="lower", aspect="auto", cmap="viridis")
         for (j, i), v in np.ndenumerate(grid):
-            ax.text(i, j, fmt_value(float(v)), ha="center", va="center", fontsize=7, color="k" if np.isfinite(v) else "r",
+            ax.text(i, j, fmt_value(float(v)), ha="center", va="center", fontsize=7,
+                    color="k" if np.isfinite(v) else "r",
                     bbox={"facecolor": "w", "alpha": 0.6, "lw": 0, "pad": 1})
         ax.set_xticks(range(len(va)), [str(v) for v in va], fontsize=7)
         ax.set_yticks(range(len(vb)), [str(v) for v in vb], fontsize=7)
