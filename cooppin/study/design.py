@@ -50,7 +50,7 @@ import numpy as np
 
 from cooppin.errors import CoopPinError, OptionError, ScenarioError
 from cooppin.runner import prepare
-from cooppin.scenario import apply_overrides, load_scenario, scenario_to_dict
+from cooppin.scenario import Scenario, apply_overrides, load_scenario, scenario_to_dict
 from cooppin.study.factors import Factor
 from cooppin.study.spec import StudySpec
 
@@ -104,11 +104,11 @@ def unit_samples(design: str, n: int, d: int, seed: int) -> np.ndarray:
     from scipy.stats import qmc
 
     if design == "lhs":
-        return qmc.LatinHypercube(d, rng=np.random.default_rng(seed)).random(n)
+        return np.asarray(qmc.LatinHypercube(d, rng=np.random.default_rng(seed)).random(n))
     if design == "sobol":
         with warnings.catch_warnings():  # a count that is not a power of 2 loses balance, not validity
             warnings.simplefilter("ignore", UserWarning)
-            return qmc.Sobol(d, scramble=True, rng=np.random.default_rng(seed)).random(n)
+            return np.asarray(qmc.Sobol(d, scramble=True, rng=np.random.default_rng(seed)).random(n))
     raise OptionError(f"design {design!r} draws no unit samples")
 
 
@@ -121,7 +121,7 @@ def saltelli_unit_samples(n: int, d: int, seed: int) -> np.ndarray:
     from SALib.sample import sobol as salib_sobol
 
     problem = {"num_vars": d, "names": [f"x{j}" for j in range(d)], "bounds": [[0.0, 1.0]] * d}
-    return salib_sobol.sample(problem, n, calc_second_order=False, scramble=True, seed=seed)
+    return np.asarray(salib_sobol.sample(problem, n, calc_second_order=False, scramble=True, seed=seed))
 
 
 def oat_levels(factor: Factor, k: int) -> list[Any]:
@@ -140,7 +140,7 @@ def oat_levels(factor: Factor, k: int) -> list[Any]:
 def _ndtri(u: np.ndarray) -> np.ndarray:
     from scipy.special import ndtri
 
-    return ndtri(u)
+    return np.asarray(ndtri(u))
 
 
 def factor_values(factor: Factor, u: np.ndarray) -> list[Any]:
@@ -257,20 +257,28 @@ def run_id(scenario_dict: dict[str, Any], controller: str, settings: dict[str, A
 
 
 @lru_cache(maxsize=8)
-def base_scenario(scenario: str, case: str | None):
+def base_scenario(scenario: str, case: str | None) -> Scenario:
     """The loaded base scenario (cached per process: workers load it once)."""
     return load_scenario(scenario, case=case)
 
 
-def resolve(base, overrides: dict[str, Any], truth: dict[str, Any], where: str = "override"):
-    """The scenario a run with these options simulates, as :func:`cooppin.prepare` resolves it."""
-    scenario = apply_overrides(base, overrides, where=where)
+def resolve(base: Scenario, overrides: dict[str, Any], truth: dict[str, Any],
+            where: str = "override") -> Scenario:
+    """The scenario a run with these options simulates, as :func:`cooppin.prepare` resolves it.
+
+    Args:
+        base: The base scenario.
+        overrides: Dotted keys for the controllers and the plant.
+        truth: Dotted keys for the plant only.
+        where: What an error names as the keys' source.
+    """
+    scenario: Scenario = apply_overrides(base, overrides, where=where)
     if truth:
         scenario = dataclasses.replace(scenario, truth={**scenario.truth, **truth})
     return scenario
 
 
-def sample_options(spec: StudySpec, values: tuple[Any, ...]) -> tuple[dict, dict[str, Any]]:
+def sample_options(spec: StudySpec, values: tuple[Any, ...]) -> tuple[dict[str, Any], dict[str, Any]]:
     """(overrides, truth) of one sample: the study's own, then each factor's assignments."""
     overrides, truth = dict(spec.overrides), dict(spec.truth)
     for factor, value in zip(spec.factors, values):
@@ -326,7 +334,7 @@ def build_points(spec: StudySpec) -> list[Point]:
     return points
 
 
-def _culprit(spec: StudySpec, base, values: tuple[Any, ...], sample: int) -> ScenarioError:
+def _culprit(spec: StudySpec, base: Scenario, values: tuple[Any, ...], sample: int) -> ScenarioError:
     """The error of the first factor that alone makes the scenario refuse this sample."""
     for factor, value in zip(spec.factors, values):
         one = dataclasses.replace(spec, factors=(factor,))  # on the spec's own overrides: they make the base

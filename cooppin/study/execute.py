@@ -22,11 +22,12 @@ written through :mod:`cooppin.study.folder`, under its lock.
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import signal
 import time
-from collections.abc import Callable, Iterable
-from concurrent.futures import FIRST_COMPLETED, CancelledError, Executor, Future, wait
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, CancelledError, Executor, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass
@@ -56,11 +57,9 @@ def default_workers() -> int:
 
 
 @contextmanager
-def local_executor(workers: int, scenario: str | None = None, case: str | None = None):
+def local_executor(workers: int, scenario: str | None = None,
+                   case: str | None = None) -> Iterator[ProcessPoolExecutor]:
     """A process pool of ``workers`` fresh (spawned) processes that import cooppin once and keep it."""
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-
     if workers < 1:
         raise OptionError(f"--workers must be >= 1, got {workers}")
     pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=worker_init,
@@ -75,7 +74,7 @@ def local_executor(workers: int, scenario: str | None = None, case: str | None =
     pool.shutdown(wait=True, cancel_futures=True)
 
 
-def stop_workers(pool) -> bool:
+def stop_workers(pool: Executor) -> bool:
     """Kill the worker processes of a local pool; False when ``pool`` has none (a dask executor).
 
     After Ctrl-C or SIGTERM the points they run are not waited for: they are not finished,
@@ -89,12 +88,13 @@ def stop_workers(pool) -> bool:
 
 
 @contextmanager
-def dask_executor(address: str):
+def dask_executor(address: str) -> Iterator[tuple[Executor, int]]:
     """The executor of a ``distributed.Client`` connected to the scheduler at ``address``; yields (executor, slots)."""
     try:
-        import distributed
+        import distributed as dist_module
     except ImportError:
         raise MissingOptionalDependency("--scheduler needs dask.distributed: pip install 'cooppin[cluster]'") from None
+    distributed: Any = dist_module  # untyped: its calls are Any
     try:
         client = distributed.Client(address, timeout=30)
     except (OSError, TimeoutError, ValueError) as exc:
@@ -259,7 +259,7 @@ class StudyResult:
 
 
 @contextmanager
-def _signals_held():
+def _signals_held() -> Iterator[None]:
     """SIGINT and SIGTERM wait while the results are written (they are delivered after)."""
     held = {signal.SIGINT, signal.SIGTERM}
     try:
@@ -273,7 +273,7 @@ def _signals_held():
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
-def run_study(spec, out: str | Path, workers: int | None = None, scheduler: str | None = None,
+def run_study(spec: StudySpec | str | Path, out: str | Path, workers: int | None = None, scheduler: str | None = None,
               executor: Executor | None = None, slots: int | None = None, limit: int | None = None,
               keep_records: bool = False, progress: bool | None = None, report: bool = True,
               overwrite: bool = False) -> StudyResult:

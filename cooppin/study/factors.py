@@ -75,7 +75,7 @@ class Factor:
         if self.distribution == "loguniform":
             return True
         if self.values is not None and self.numeric and all(v > 0 for v in self.values):
-            return max(self.values) / min(self.values) >= 20
+            return bool(max(self.values) / min(self.values) >= 20)
         return False
 
     def assignments(self, value: Any) -> dict[str, Any]:

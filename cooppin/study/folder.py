@@ -18,13 +18,17 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from cooppin.errors import InputError, OptionError, name_list
 from cooppin.record.record import record_lock
 from cooppin.version import __version__
+
+if TYPE_CHECKING:  # folder.py is below the spec and the design, which write through it
+    from cooppin.study.design import Point
+    from cooppin.study.spec import StudySpec
 
 #: The study description written beside the results.
 STUDY_FILE = "study.json"
@@ -65,7 +69,7 @@ def _load(path: Path) -> object:
         raise InputError(f"{path}: not the JSON cooppin sweep writes (nested too deeply)") from None
 
 
-def _field(path: Path, table: object, key: str, types: type | tuple, where: str):
+def _field(path: Path, table: object, key: str, types: type | tuple[type, ...], where: str) -> Any:
     value = table.get(key) if isinstance(table, dict) else None
     if (isinstance(value, bool) and bool not in (types if isinstance(types, tuple) else (types,))) \
             or not isinstance(value, types):
@@ -133,7 +137,7 @@ def point_ids(study: dict[str, Any]) -> list[str]:
     return [p["point_id"] for p in study["points"]]
 
 
-def write_study(folder: Path, spec, points, overwrite: bool = False) -> None:
+def write_study(folder: Path, spec: StudySpec, points: Sequence[Point], overwrite: bool = False) -> None:
     """Write ``folder/study.json`` for ``spec`` and its ``points``; the caller holds :func:`study_lock`.
 
     The same study (the same points, whatever the spec file's name or text) is

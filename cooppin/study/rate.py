@@ -47,7 +47,7 @@ from cooppin.control.pid import PIDController
 from cooppin.control.registry import controller_class
 from cooppin.errors import CoopPinError, OptionError
 from cooppin.runner import prepare
-from cooppin.scenario import apply_overrides
+from cooppin.scenario import Scenario, apply_overrides
 from cooppin.sim.digital import DigitalControl
 from cooppin.study.design import base_scenario
 from cooppin.study.execute import (
@@ -58,6 +58,7 @@ from cooppin.study.execute import (
     local_executor,
     run_study,
 )
+from cooppin.study.factors import Factor
 from cooppin.study.rate_report import (
     CSV_COLUMNS,
     NOISE_KEY,
@@ -115,7 +116,7 @@ def _noise_name(noise: bool) -> str:
     return "on" if noise else "off"
 
 
-def _factor(spec: StudySpec, key: str):
+def _factor(spec: StudySpec, key: str) -> Factor:
     found = [f for f in spec.factors if f.expanded == (key,)]
     if not found or found[0].values is None:
         raise OptionError(f"{spec.source}: the rate study needs a grid factor on {key} (values = [...])")
@@ -154,7 +155,7 @@ def _continuous_overrides(spec: StudySpec) -> dict[str, Any]:
     return {k: v for k, v in spec.overrides.items() if not k.startswith("control.") or k == "control.torque_limit"}
 
 
-def _refusal(base, overrides: dict[str, Any]) -> str | None:
+def _refusal(base: Scenario, overrides: dict[str, Any]) -> str | None:
     """Why the sensor model refuses these overrides (one line), or None."""
     try:
         scenario = apply_overrides(base, overrides, where="rate study")
@@ -324,8 +325,8 @@ def _options(spec: StudySpec, cases: Sequence[str] | None, controllers: Sequence
             raise OptionError(f"--duration must be > 0 s, got {duration!r}")
         changes["duration"] = float(duration)
     spec = dataclasses.replace(spec, **changes)
-    rate_list = _rates(_factor(spec, RATE_KEY).values if rates is None else rates, "--rates")
-    noise_list = _noises(_factor(spec, NOISE_KEY).values if noise is None else noise, "--noise")
+    rate_list = _rates((_factor(spec, RATE_KEY).values or ()) if rates is None else rates, "--rates")
+    noise_list = _noises((_factor(spec, NOISE_KEY).values or ()) if noise is None else noise, "--noise")
     _check_continuous(spec)
     return spec, case_list, rate_list, noise_list
 

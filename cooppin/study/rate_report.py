@@ -77,7 +77,7 @@ def _hz(v: float | None) -> str:
 def _status(row: dict[str, Any]) -> str:
     if row["status"] in ("stopped", "diverged") and math.isfinite(row["t_stop"]):
         return f"{row['status']} at {row['t_stop']:.3g} s"
-    return row["status"]
+    return str(row["status"])
 
 
 def markdown_summary(spec: StudySpec, rows: list[dict[str, Any]], stab: list[dict[str, Any]], cases: Sequence[str],

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -64,7 +65,7 @@ def _bins(x: np.ndarray, f: dict[str, Any]) -> list[tuple[float, float]]:
 def _in_bin(x: np.ndarray, bins: list[tuple[float, float]], k: int) -> np.ndarray:
     lo, hi = bins[k]
     if lo == hi:
-        return x == lo
+        return np.asarray(x == lo)
     return (x >= lo) & ((x < hi) if k < len(bins) - 1 else (x <= hi))
 
 
@@ -104,7 +105,8 @@ def breaking_points(bins: list[dict[str, Any]], nominal: float | None, threshold
     if start is None:
         start = int(np.argmin([abs(c - nominal) for c in centres]))
     out = {"nominal_bin": bins[start]}
-    criteria = {"rms": lambda b: b["median_rms"] > threshold, "fail": lambda b: b["failed"] >= fail_share}
+    criteria: dict[str, Callable[[dict[str, Any]], bool]] = {"rms": lambda b: b["median_rms"] > threshold,
+                                                             "fail": lambda b: b["failed"] >= fail_share}
     for side, order in (("below", list(range(start, -1, -1))), ("above", list(range(start, len(bins))))):
         out[side] = {"tried": len(order) > 1}  # a bin beyond the nominal one on this side
         for what, meets in criteria.items():
@@ -356,7 +358,7 @@ def heatmap_figure(data: StudyRows, name: str, path: Path) -> Path:
     return save_figure(fig, path)
 
 
-def _cell(value, f: dict[str, Any]):
+def _cell(value: Any, f: dict[str, Any]) -> Any:
     return factor_cell(value, f["numeric"])
 
 

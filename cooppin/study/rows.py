@@ -58,7 +58,8 @@ class StudyRows:
         Args:
             controller: The controller's name.
         """
-        return (self.columns["controller"] == controller) & self.design
+        rows: NDArray[np.bool_] = (self.columns["controller"] == controller) & self.design
+        return rows
 
     def metric(self, name: str, failed_as_inf: bool = False) -> NDArray[np.float64]:
         """A metric column as floats (a failed run infinite when asked).

@@ -93,7 +93,7 @@ def response_values(data: StudyRows, rows: np.ndarray, metric: str | None) -> np
     """The response over ``rows`` (see the module docstring); None when no run finished."""
     failed = ~data.ok[rows]
     if metric is None:
-        return failed.astype(float)
+        return np.asarray(failed, dtype=float)
     status = data.columns["status"][rows]
     x = data.metric(metric)[rows]
     finished = np.isin(status, ("ok", "diverged")) & np.isfinite(x) & (x > 0)
@@ -113,7 +113,7 @@ def _problem(names: list[str]) -> dict[str, Any]:
     return {"num_vars": len(names), "names": names, "bounds": [[0.0, 1.0]] * len(names)}
 
 
-def _pairs(controller: str, response: str, names: list[str], kind: str, estimator: str, value, conf,
+def _pairs(controller: str, response: str, names: list[str], kind: str, estimator: str, value: Any, conf: Any,
            rows: int) -> list[SensitivityIndex]:
     out = []
     for name, v, c in zip(names, np.asarray(value, float), np.asarray(conf, float)):
