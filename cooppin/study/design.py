@@ -96,7 +96,14 @@ class Point:
 
 
 def unit_samples(design: str, n: int, d: int, seed: int) -> np.ndarray:
-    """``n`` points of the unit cube [0, 1)^d drawn by ``design`` (``lhs``, ``sobol``, ``random``)."""
+    """``n`` points of the unit cube [0, 1)^d drawn by ``design`` (``lhs``, ``sobol``, ``random``).
+
+    Args:
+        design: ``lhs``, ``sobol`` or ``random``.
+        n: Points.
+        d: Dimensions (factors).
+        seed: Seed of the draws.
+    """
     if d == 0:
         return np.zeros((n, 0))
     if design == "random":
@@ -174,6 +181,9 @@ def point_count(spec: StudySpec) -> int:
 
     A grid's samples are the product of its factors' values; a Saltelli design's, its base draws times
     (factors + 2); one-at-a-time curves add at most each factor's levels, the nominal run and its reference.
+
+    Args:
+        spec: The study.
     """
     if spec.design == "oat":
         samples = 0
@@ -206,6 +216,9 @@ def draw_samples(spec: StudySpec) -> list[tuple[Any, ...]]:
     """Every sample of the study's design: one tuple of values (in factor order) per draw.
 
     The one-at-a-time samples are :func:`oat_samples`'.
+
+    Args:
+        spec: The study.
 
     Raises:
         ScenarioError: The study has more than :data:`MAX_POINTS` points (:func:`check_size`).
@@ -246,12 +259,22 @@ def oat_samples(spec: StudySpec) -> list[tuple[int | None, Any]]:
 
 
 def canonical_json(obj: Any) -> str:
-    """Sorted keys, no spaces, no NaN: the same object always gives the same text."""
+    """Sorted keys, no spaces, no NaN: the same object always gives the same text.
+
+    Args:
+        obj: A JSON-ready object.
+    """
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False, default=str)
 
 
 def run_id(scenario_dict: dict[str, Any], controller: str, settings: dict[str, Any]) -> str:
-    """The id of a resolved run (explained at the top of ``cooppin/study/design.py``)."""
+    """The id of a resolved run (explained at the top of ``cooppin/study/design.py``).
+
+    Args:
+        scenario_dict: The resolved scenario (:func:`~cooppin.scenario.scenario_to_dict`).
+        controller: The controller's name.
+        settings: :meth:`~cooppin.study.spec.StudySpec.run_settings`.
+    """
     text = canonical_json({"scenario": scenario_dict, "controller": controller, "settings": settings})
     return hashlib.sha256(text.encode()).hexdigest()[:ID_LENGTH]
 
@@ -279,7 +302,12 @@ def resolve(base: Scenario, overrides: dict[str, Any], truth: dict[str, Any],
 
 
 def sample_options(spec: StudySpec, values: tuple[Any, ...]) -> tuple[dict[str, Any], dict[str, Any]]:
-    """(overrides, truth) of one sample: the study's own, then each factor's assignments."""
+    """(overrides, truth) of one sample: the study's own, then each factor's assignments.
+
+    Args:
+        spec: The study (its overrides, truth and factors).
+        values: One value per factor, in factor order.
+    """
     overrides, truth = dict(spec.overrides), dict(spec.truth)
     for factor, value in zip(spec.factors, values):
         (truth if factor.target == "plant" else overrides).update(factor.assignments(value))

@@ -59,7 +59,13 @@ def default_workers() -> int:
 @contextmanager
 def local_executor(workers: int, scenario: str | None = None,
                    case: str | None = None) -> Iterator[ProcessPoolExecutor]:
-    """A process pool of ``workers`` fresh (spawned) processes that import cooppin once and keep it."""
+    """A process pool of ``workers`` fresh (spawned) processes that import cooppin once and keep it.
+
+    Args:
+        workers: Worker processes (>= 1).
+        scenario: The base scenario each worker loads once (None: none).
+        case: Its case.
+    """
     if workers < 1:
         raise OptionError(f"--workers must be >= 1, got {workers}")
     pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=worker_init,

@@ -123,6 +123,10 @@ def expand_key(raw: dict[str, Any], key: str) -> list[str]:
     A ``*`` matches every arm (``1``, ``2``, ...) or table entry that has the
     rest of the key; a key without ``*`` must exist as written.
 
+    Args:
+        raw: The scenario's dictionary form.
+        key: A dotted key, which may hold ``*``.
+
     Raises:
         ScenarioError: When nothing matches (the message names the key).
     """
@@ -152,6 +156,12 @@ def expand_key(raw: dict[str, Any], key: str) -> list[str]:
 
 def read_factor(k: int, table: Any, raw: dict[str, Any], truth_prefixes: tuple[str, ...]) -> Factor:
     """The ``k``-th ``[[vary]]`` table, validated against the base scenario's dictionary form ``raw``.
+
+    Args:
+        k: The table's number (1-based), for messages.
+        table: The ``[[vary]]`` table as read.
+        raw: The base scenario's dictionary form.
+        truth_prefixes: The key prefixes the plant alone may differ in (``target = "plant"``).
 
     Raises:
         ScenarioError: An unknown or malformed key, or a dotted key the scenario does not have.

@@ -86,7 +86,13 @@ def oat_curves(folder: str | Path | StudyRows) -> list[OATCurve]:
 
 
 def reference_noise(data: StudyRows, controller: str, metric: str) -> float | None:
-    """|metric(nominal) - metric(tight tolerances)| / |metric(tight tolerances)|, or None without both runs."""
+    """|metric(nominal) - metric(tight tolerances)| / |metric(tight tolerances)|, or None without both runs.
+
+    Args:
+        data: The study's rows.
+        controller: The controller's name.
+        metric: A metric column.
+    """
     a, b = data.nominal_row(controller), data.nominal_row(controller, part="reference")
     if a is None or b is None or not (data.ok[a] and data.ok[b]):
         return None

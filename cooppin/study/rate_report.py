@@ -82,7 +82,16 @@ def _status(row: dict[str, Any]) -> str:
 
 def markdown_summary(spec: StudySpec, rows: list[dict[str, Any]], stab: list[dict[str, Any]], cases: Sequence[str],
                      figure: Path | None, wall_s: float) -> str:
-    """``rate.md``: the settings, where each controller becomes stable, and every run."""
+    """``rate.md``: the settings, where each controller becomes stable, and every run.
+
+    Args:
+        spec: The study spec (its settings).
+        rows: The rows of ``rate.csv``.
+        stab: The rows of ``rate_stability.csv``.
+        cases: The cases run.
+        figure: ``rate.png`` (None: not drawn).
+        wall_s: The study's wall time [s].
+    """
     control = {k.removeprefix("control."): v for k, v in spec.overrides.items()
                if k.startswith("control.") and k not in (RATE_KEY, NOISE_KEY)}
     lines = ["# The control-rate study", "",

@@ -74,7 +74,13 @@ def _label(lo: float, hi: float) -> str:
 
 
 def bin_table(data: StudyRows, f: dict[str, Any], controller: str) -> list[dict[str, Any]]:
-    """Per bin of factor ``f``: the range, runs, median RMS error (failures infinite) and failure share."""
+    """Per bin of factor ``f``: the range, runs, median RMS error (failures infinite) and failure share.
+
+    Args:
+        data: The study's rows.
+        f: A numeric factor (a dict of ``study.json``).
+        controller: The controller's name.
+    """
     x = data.factor(f)
     assert x is not None  # only numeric factors are binned
     sel = data.rows(controller)
@@ -97,6 +103,12 @@ def breaking_points(bins: list[dict[str, Any]], nominal: float | None, threshold
     Going outward from the nominal bin, a side's answer is the bin nearest to
     nominal from which *every* further bin meets the criterion (at least two
     bins, unless one is all that side has), so that one noisy bin is no answer.
+
+    Args:
+        bins: :func:`bin_table`'s bins.
+        nominal: The factor's nominal value (None: start from the first bin).
+        threshold: RMS tracking error that counts as broken [m].
+        fail_share: Failure rate of a bin that counts as failing (0-1).
     """
     if not bins:
         return {}
@@ -247,6 +259,12 @@ def factor_figure(data: StudyRows, f: dict[str, Any], path: Path, curves: list[A
 
     Failed runs are crosses along the top; ``curves`` (:class:`~cooppin.study.oat.OATCurve`) that vary ``f``
     are dashed lines with diamonds (every other factor nominal).
+
+    Args:
+        data: The study's rows.
+        f: A numeric factor (a dict of ``study.json``).
+        path: The PNG to write.
+        curves: The study's one-at-a-time curves (None: none).
     """
     from cooppin.viz.figures import save_figure
 
@@ -302,7 +320,12 @@ def factor_figure(data: StudyRows, f: dict[str, Any], path: Path, curves: list[A
 
 
 def cdf_figure(data: StudyRows, path: Path) -> Path:
-    """The CDF of each metric per controller (failed runs infinite)."""
+    """The CDF of each metric per controller (failed runs infinite).
+
+    Args:
+        data: The study's rows.
+        path: The PNG to write.
+    """
     from cooppin.viz.figures import save_figure
 
     fig, axes = axes_grid(2, 4)
@@ -324,7 +347,13 @@ def cdf_figure(data: StudyRows, path: Path) -> Path:
 
 
 def heatmap_figure(data: StudyRows, name: str, path: Path) -> Path:
-    """Median ``name`` over a two-factor grid, one panel per controller (failed cells marked)."""
+    """Median ``name`` over a two-factor grid, one panel per controller (failed cells marked).
+
+    Args:
+        data: The study's rows (a two-factor grid).
+        name: The metric.
+        path: The PNG to write.
+    """
     from cooppin.viz.figures import save_figure
 
     fa, fb = data.factors

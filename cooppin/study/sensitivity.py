@@ -90,7 +90,13 @@ class SensitivityIndex:
 
 
 def response_values(data: StudyRows, rows: np.ndarray, metric: str | None) -> np.ndarray | None:
-    """The response over ``rows`` (see the module docstring); None when no run finished."""
+    """The response over ``rows`` (see the module docstring); None when no run finished.
+
+    Args:
+        data: The study's rows.
+        rows: Row numbers.
+        metric: A metric column (None: failed or not, as 0 or 1).
+    """
     failed = ~data.ok[rows]
     if metric is None:
         return np.asarray(failed, dtype=float)
@@ -123,7 +129,13 @@ def _pairs(controller: str, response: str, names: list[str], kind: str, estimato
 
 
 def controller_indices(data: StudyRows, controller: str, seed: int = 0) -> list[SensitivityIndex]:
-    """Every index (or note) of one controller, per response of :data:`RESPONSES`."""
+    """Every index (or note) of one controller, per response of :data:`RESPONSES`.
+
+    Args:
+        data: The study's rows.
+        controller: The controller's name.
+        seed: Seed of the bootstrap.
+    """
     design = data.spec["design"]
     rows = np.flatnonzero(data.rows(controller))
     rows = rows[np.argsort(data.columns["sample"][rows], kind="stable")]
@@ -203,7 +215,12 @@ def sensitivity_indices(folder: str | Path | StudyRows) -> list[SensitivityIndex
 
 
 def write_indices(folder: str | Path, indices: list[SensitivityIndex]) -> Path:
-    """Write ``folder/sensitivity.parquet`` (one row per index or note; written, then renamed)."""
+    """Write ``folder/sensitivity.parquet`` (one row per index or note; written, then renamed).
+
+    Args:
+        folder: The study's folder.
+        indices: The indices and notes to write.
+    """
     import os
 
     import pyarrow as pa

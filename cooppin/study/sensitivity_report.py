@@ -32,7 +32,11 @@ def _g(x: float) -> str:
 
 
 def interval(ix: SensitivityIndex | None) -> str:
-    """``value [low, high]``, or ``-``."""
+    """``value [low, high]``, or ``-``.
+
+    Args:
+        ix: An index (None: none).
+    """
     if ix is None or not math.isfinite(ix.value):
         return "-"
     return f"{ix.value:.3g} [{ix.low:.3g}, {ix.high:.3g}]"
@@ -53,7 +57,13 @@ def _oat_effect(curve: OATCurve | None, metric: str | None) -> tuple[str, float 
 
 
 def reading(total: SensitivityIndex | None, effect: float | None, noise: float | None) -> str:
-    """What the total index and the one-at-a-time effect say together (see the module docstring)."""
+    """What the total index and the one-at-a-time effect say together (see the module docstring).
+
+    Args:
+        total: The total index (None: none).
+        effect: The one-at-a-time effect (None: none).
+        noise: The noise floor of one-at-a-time effects (None: zero).
+    """
     floor = 0.0 if noise is None else noise
     st_known = total is not None and math.isfinite(total.value)
     st_zero = st_known and total is not None and total.includes_zero
@@ -70,7 +80,13 @@ def reading(total: SensitivityIndex | None, effect: float | None, noise: float |
 
 
 def sensitivity_markdown(data: StudyRows, indices: list[SensitivityIndex], curves: list[OATCurve]) -> list[str]:
-    """The ``## Global sensitivity`` section."""
+    """The ``## Global sensitivity`` section.
+
+    Args:
+        data: The study's rows.
+        indices: The sensitivity indices.
+        curves: The one-at-a-time curves.
+    """
     level = f"{100 * CONF_LEVEL:g} %"
     lines = ["## Global sensitivity", "",
              f"Per controller and response, each factor's first-order index S1 (its share of the response's "
@@ -109,7 +125,12 @@ def sensitivity_markdown(data: StudyRows, indices: list[SensitivityIndex], curve
 
 
 def oat_markdown(data: StudyRows, curves: list[OATCurve]) -> list[str]:
-    """The ``## One at a time`` section (empty when the study ran no curves)."""
+    """The ``## One at a time`` section (empty when the study ran no curves).
+
+    Args:
+        data: The study's rows.
+        curves: The one-at-a-time curves.
+    """
     if not curves:
         return []
     lines = ["## One at a time", "",
@@ -130,7 +151,13 @@ def oat_markdown(data: StudyRows, curves: list[OATCurve]) -> list[str]:
 
 
 def sensitivity_figure(data: StudyRows, indices: list[SensitivityIndex], path: Path) -> Path | None:
-    """S1 and ST with their intervals, one panel per response and controller (None if there is no index)."""
+    """S1 and ST with their intervals, one panel per response and controller (None if there is no index).
+
+    Args:
+        data: The study's rows.
+        indices: The sensitivity indices.
+        path: The PNG to write.
+    """
     from cooppin.viz.figures import save_figure
 
     numbers = [ix for ix in indices if not ix.note]
@@ -167,7 +194,13 @@ def sensitivity_figure(data: StudyRows, indices: list[SensitivityIndex], path: P
 
 
 def oat_figure(data: StudyRows, curves: list[OATCurve], path: Path) -> Path | None:
-    """Each one-at-a-time curve relative to the nominal run: one column per factor, one row per metric."""
+    """Each one-at-a-time curve relative to the nominal run: one column per factor, one row per metric.
+
+    Args:
+        data: The study's rows.
+        curves: The one-at-a-time curves.
+        path: The PNG to write.
+    """
     from cooppin.viz.figures import save_figure
 
     if not curves:
