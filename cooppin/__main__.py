@@ -6,11 +6,13 @@ lists its options. ``scripts/*.py`` call the same commands.
 
 from __future__ import annotations
 
+import argparse
 import importlib
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from cooppin.cli import ArgumentParser, run
+from cooppin.version import __version__
 
 #: command -> (module, function adding its options, function running it, one-line help)
 COMMANDS: dict[str, tuple[str, str, str, str]] = {
@@ -40,7 +42,7 @@ COMMANDS: dict[str, tuple[str, str, str, str]] = {
 }
 
 
-def _command(name: str):
+def _command(name: str) -> tuple[Callable[[ArgumentParser], None], Callable[[argparse.Namespace], int], str]:
     module, add, call, help_text = COMMANDS[name]
     mod = importlib.import_module(module)
     return getattr(mod, add), getattr(mod, call), help_text
@@ -53,8 +55,6 @@ def build_parser(selected: str | None = None) -> ArgumentParser:
     """
     parser = ArgumentParser(prog="cooppin", description="Cooperative manipulation on Pinocchio: several arms "
                                                         "rigidly carrying one payload.")
-    from cooppin import __version__
-
     parser.add_argument("--version", action="version", version=f"cooppin {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=ArgumentParser)
     for name, (_, _, _, help_text) in COMMANDS.items():
@@ -92,7 +92,8 @@ def script_main(name: str, prog: str, argv: Sequence[str] | None = None) -> int:
 
 def _dispatch(parser: ArgumentParser, argv: Sequence[str] | None) -> int:
     args = parser.parse_args(argv)
-    return args.func(args)
+    code: int = args.func(args)
+    return code
 
 
 if __name__ == "__main__":

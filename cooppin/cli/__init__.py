@@ -32,7 +32,8 @@ import sys
 import tempfile
 import warnings
 from collections.abc import Callable, Iterator, Sequence
-from typing import IO
+from types import FrameType
+from typing import IO, NoReturn
 
 from cooppin.errors import CoopPinError, Terminated
 
@@ -42,7 +43,7 @@ PROG = "cooppin"
 class ArgumentParser(argparse.ArgumentParser):
     """argparse with a one-line error message (no usage dump) and exit code 2."""
 
-    def error(self, message: str):  # noqa: D102 - argparse API
+    def error(self, message: str) -> NoReturn:  # noqa: D102 - argparse API
         self.exit(2, f"{self.prog}: error: {one_line(message)}{_choice_hint(message)}\n")
 
 
@@ -91,7 +92,11 @@ def positive_int(text: str) -> int:
 
 
 def float_list(values: Sequence[str]) -> list[float]:
-    """Flatten ``["0.1,0.2", "0.3"]`` into finite floats (commas or spaces)."""
+    """Flatten ``["0.1,0.2", "0.3"]`` into finite floats (commas or spaces).
+
+    Args:
+        values: The option's values as typed.
+    """
     out = []
     for item in values:
         for part in str(item).replace(",", " ").split():
@@ -103,7 +108,11 @@ def float_list(values: Sequence[str]) -> list[float]:
 
 
 def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
-    """``--scenario`` and ``--case``, the options every scenario-driven command shares."""
+    """``--scenario`` and ``--case``, the options every scenario-driven command shares.
+
+    Args:
+        p: The command's parser, to which its options are added.
+    """
     p.add_argument("--scenario", default="paper", metavar="FILE",
                    help="scenario TOML file or shipped name (default: paper)")
     p.add_argument("--case", default=None, help="case of the scenario (paper: 1 or 2; default 2)")
@@ -212,7 +221,7 @@ def _sigterm_interrupts() -> Iterator[None]:
     """SIGTERM raises :class:`~cooppin.errors.Terminated` while the command runs (main thread only)."""
     _terminated["seen"] = False
 
-    def handler(signum, frame):
+    def handler(signum: int, frame: FrameType | None) -> None:
         _terminated["seen"] = True
         raise Terminated()
 

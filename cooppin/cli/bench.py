@@ -7,13 +7,19 @@ and controller (the optional ``[bench]`` extra).
 
 from __future__ import annotations
 
+import argparse
 import sys
+from collections.abc import Callable
 
 from cooppin.cli import ArgumentParser, positive_float
 
 
 def add_bench_arguments(p: ArgumentParser) -> None:
-    """Options of ``bench``."""
+    """Options of ``bench``.
+
+    Args:
+        p: The command's parser, to which its options are added.
+    """
     p.add_argument("--duration", type=positive_float, default=6.0, help="simulated seconds per run (default 6)")
     p.add_argument("--repeats", type=int, default=3,
                    help="runs per configuration, interleaved; medians reported (default 3); with --sweep: "
@@ -48,8 +54,12 @@ def add_bench_arguments(p: ArgumentParser) -> None:
                    help="with --sweep: points on one worker (default: a quarter of --points, at least 10)")
 
 
-def bench_command(args) -> int:
-    """Print the medians of interleaved repeats (see :mod:`cooppin.bench`)."""
+def bench_command(args: argparse.Namespace) -> int:
+    """Print the medians of interleaved repeats (see :mod:`cooppin.bench`).
+
+    Args:
+        args: The parsed command line.
+    """
     from cooppin.bench import bench, format_rows, plant_ratios
     from cooppin.cli import CoopPinErrorFromArgs
     from cooppin.control.registry import controller_class
@@ -91,7 +101,7 @@ def bench_command(args) -> int:
     return 0
 
 
-def _bench_profile(args, config: tuple[str, str]) -> int:
+def _bench_profile(args: argparse.Namespace, config: tuple[str, str]) -> int:
     """``bench --profile``: one run of ``config`` (controller, plant) under cProfile, after a warm-up run."""
     import cProfile
     import io
@@ -113,7 +123,7 @@ def _bench_profile(args, config: tuple[str, str]) -> int:
     return 0
 
 
-def _bench_scenarios(args, scenarios: list[str], configs: list[tuple[str, str]]) -> int:
+def _bench_scenarios(args: argparse.Namespace, scenarios: list[str], configs: list[tuple[str, str]]) -> int:
     """``bench --scenario A,B``: the configurations on each scenario, interleaved, and B's cost over A's."""
     from cooppin.bench import bench_scenarios, format_rows, scenario_ratios
 
@@ -127,11 +137,11 @@ def _bench_scenarios(args, scenarios: list[str], configs: list[tuple[str, str]])
     return 0
 
 
-def _round_printer(repeats: int):
+def _round_printer(repeats: int) -> Callable[[int], None]:
     return lambda k: print(f"round {k + 1}/{repeats} done", file=sys.stderr, flush=True)
 
 
-def _bench_scaling(args, configs: list[tuple[str, str]]) -> int:
+def _bench_scaling(args: argparse.Namespace, configs: list[tuple[str, str]]) -> int:
     """``bench --arms LIST``: the configurations on m arms for each m (see :func:`cooppin.bench.bench_scaling`)."""
     from cooppin.bench import bench_scaling, format_scaling
     from cooppin.cli import CoopPinErrorFromArgs
@@ -148,7 +158,7 @@ def _bench_scaling(args, configs: list[tuple[str, str]]) -> int:
     return 0
 
 
-def _bench_peer(args, controllers: list[str], plant: str) -> int:
+def _bench_peer(args: argparse.Namespace, controllers: list[str], plant: str) -> int:
     """``bench --peer mujoco``: cooppin and MuJoCo, interleaved (see :func:`cooppin.bench.bench_peer`)."""
     from cooppin.bench import bench_peer, format_peer
     from cooppin.cli import CoopPinErrorFromArgs, float_list
@@ -162,7 +172,7 @@ def _bench_peer(args, controllers: list[str], plant: str) -> int:
     return 0
 
 
-def _bench_sweep(args) -> int:
+def _bench_sweep(args: argparse.Namespace) -> int:
     """``bench --sweep``: study points through the local process pool, on --workers and on one."""
     from cooppin.bench import bench_sweep, format_sweep
     from cooppin.cli import CoopPinErrorFromArgs

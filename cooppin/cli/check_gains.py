@@ -15,7 +15,11 @@ from cooppin.theory.check import CHECKED_CONTROLLERS, DEFAULT_TRANSIENT
 
 
 def add_check_gains_arguments(p: ArgumentParser) -> None:
-    """Options of ``check-gains``."""
+    """Options of ``check-gains``.
+
+    Args:
+        p: The command's parser, to which its options are added.
+    """
     from cooppin.scenario.spec import INITIAL_MODES
 
     add_scenario_arguments(p)
@@ -48,8 +52,11 @@ def _nonnegative(text: str) -> float:
 
 
 
-def check_gains_command(args) -> int:
+def check_gains_command(args: argparse.Namespace) -> int:
     """Run ``check-gains`` from parsed arguments; print the report (or JSON).
+
+    Args:
+        args: The parsed command line.
 
     Returns:
         0: the conditions' verdict is in the report, not in the exit code.

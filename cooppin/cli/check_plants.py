@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 
 from cooppin.cli import ArgumentParser, positive_float, positive_int
 
 
 def add_check_plants_arguments(p: ArgumentParser) -> None:
-    """Options of ``check-plants``."""
+    """Options of ``check-plants``.
+
+    Args:
+        p: The command's parser, to which its options are added.
+    """
     p.add_argument("scenario", nargs="?", default="paper",
                    help="scenario TOML file or shipped name (default: paper), your own arms included")
     p.add_argument("--case", default=None, help="case of the scenario (paper: 1 or 2; default 2)")
@@ -23,8 +28,12 @@ def add_check_plants_arguments(p: ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
-def check_plants_command(args) -> int:
-    """Run ``check-plants``: print the comparison (or JSON). Returns 0."""
+def check_plants_command(args: argparse.Namespace) -> int:
+    """Run ``check-plants``: print the comparison (or JSON). Returns 0.
+
+    Args:
+        args: The parsed command line.
+    """
     from cooppin.plant_check import check_plants
 
     controllers = None

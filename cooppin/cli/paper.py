@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import shlex
 import sys
 from pathlib import Path
@@ -10,7 +11,11 @@ from cooppin.cli import ArgumentParser, positive_float
 
 
 def add_reproduce_arguments(p: ArgumentParser) -> None:
-    """Options of ``reproduce``."""
+    """Options of ``reproduce``.
+
+    Args:
+        p: The command's parser, to which its options are added.
+    """
     from cooppin.plants import DEFAULT_PLANT, PLANTS
     from cooppin.reproduce import CASES, DEFAULT_DURATION, PAPER_CONTROLLERS
 
@@ -28,8 +33,12 @@ def add_reproduce_arguments(p: ArgumentParser) -> None:
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
 
 
-def reproduce_command(args) -> int:
-    """Run the reproduction; exit 1 if any run failed or stopped early."""
+def reproduce_command(args: argparse.Namespace) -> int:
+    """Run the reproduction; exit 1 if any run failed or stopped early.
+
+    Args:
+        args: The parsed command line.
+    """
     from cooppin.reproduce import CASES, PAPER_CONTROLLERS, ReproduceOptions, parse_choices, reproduce
 
     opts = ReproduceOptions(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 from pathlib import Path
@@ -10,15 +11,22 @@ from cooppin.cli import ArgumentParser, positive_float, positive_int
 
 
 def add_plot_arguments(p: ArgumentParser) -> None:
-    """Options of ``plot``."""
+    """Options of ``plot``.
+
+    Args:
+        p: The command's parser, to which its options are added.
+    """
     p.add_argument("records", nargs="+", help="run record folders (overlaid; same layout)")
     p.add_argument("--out", required=True, help="folder for the PNG files")
 
 
-def plot_command(args) -> int:
+def plot_command(args: argparse.Namespace) -> int:
     """Figures of one or more run records.
 
     The payload path, the tracking errors, and per arm the joint angles, torques and internal wrench.
+
+    Args:
+        args: The parsed command line.
     """
     from cooppin.record import load_record
     from cooppin.viz.figures import record_figures, require_matplotlib
@@ -31,15 +39,23 @@ def plot_command(args) -> int:
 
 
 def add_check_record_arguments(p: ArgumentParser) -> None:
-    """Options of ``check-record``."""
+    """Options of ``check-record``.
+
+    Args:
+        p: The command's parser, to which its options are added.
+    """
     p.add_argument("record", help="folder with timeseries.csv and summary.json")
     p.add_argument("--tol", type=positive_float, default=1e-6, help="largest accepted residual (default 1e-6)")
     p.add_argument("--every", type=positive_int, default=1, help="check every k-th sample (default 1: all)")
     p.add_argument("--json", action="store_true", help="print only the residuals as JSON (the machine form)")
 
 
-def check_record_command(args) -> int:
-    """Re-derive eqs. (1), (9), the closure, the split (12)-(13) and the metrics; exit 1 above --tol."""
+def check_record_command(args: argparse.Namespace) -> int:
+    """Re-derive eqs. (1), (9), the closure, the split (12)-(13) and the metrics; exit 1 above --tol.
+
+    Args:
+        args: The parsed command line.
+    """
     from cooppin.record.check import check_record, verdict
 
     worst = check_record(args.record, every=args.every)
@@ -57,15 +73,23 @@ def check_record_command(args) -> int:
 
 
 def add_compare_arguments(p: ArgumentParser) -> None:
-    """Options of ``compare``."""
+    """Options of ``compare``.
+
+    Args:
+        p: The command's parser, to which its options are added.
+    """
     p.add_argument("records", nargs="+", help="run record folders, side by side")
     p.add_argument("--all", action="store_true", help="list every compared entry, not only the main ones and "
                                                       "those that differ")
     p.add_argument("--json", action="store_true", help="print the comparison as JSON")
 
 
-def compare_command(args) -> int:
-    """Print the runs' metrics, controller, gains, plant, integrator and scenario side by side."""
+def compare_command(args: argparse.Namespace) -> int:
+    """Print the runs' metrics, controller, gains, plant, integrator and scenario side by side.
+
+    Args:
+        args: The parsed command line.
+    """
     from cooppin.record import load_record
     from cooppin.record.compare import compare, format_comparison
 

@@ -2,16 +2,28 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
-from typing import Any
+import tempfile
+from typing import TYPE_CHECKING, Any
 
 from cooppin.cli import ArgumentParser, add_scenario_arguments, float_list, one_line, positive_float
 from cooppin.errors import OptionError
 
+if TYPE_CHECKING:  # the run's and the viewer's modules load when the command runs
+    from cooppin.runner import RunOptions
+    from cooppin.system.cooperative import CooperativeSystem
+    from cooppin.viz.live import LiveView
+    from cooppin.viz.overlays import Overlays
 
-def describe_command(args) -> int:
-    """Print what cooppin reads from a URDF (and D, C, G, J_e at a state)."""
+
+def describe_command(args: argparse.Namespace) -> int:
+    """Print what cooppin reads from a URDF (and D, C, G, J_e at a state).
+
+    Args:
+        args: The parsed command line.
+    """
     from cooppin.errors import RobotNotFound
     from cooppin.model.arm import Arm
     from cooppin.model.describe import describe_arm, format_description
@@ -36,7 +48,11 @@ def describe_command(args) -> int:
 
 
 def add_simulate_arguments(p: ArgumentParser) -> None:
-    """Options of ``simulate`` (shared with scripts/simulate.py)."""
+    """Options of ``simulate`` (shared with scripts/simulate.py).
+
+    Args:
+        p: The command's parser, to which its options are added.
+    """
     from cooppin.control.registry import controller_names
     from cooppin.plants import DEFAULT_PLANT, PLANTS
     from cooppin.scenario.spec import INITIAL_MODES
@@ -99,7 +115,11 @@ _OVERLAYS = ("ghost", "desired_path", "trace", "grasp_forces", "internal_forces"
 
 
 def add_control_arguments(p: ArgumentParser) -> None:
-    """Options of digital control: each sets a key of the scenario's ``[control]`` table (docs/digital.md)."""
+    """Options of digital control: each sets a key of the scenario's ``[control]`` table (docs/digital.md).
+
+    Args:
+        p: The command's parser, to which its options are added.
+    """
     from cooppin.sim.digital import FORCE_LAWS, VELOCITY_ESTIMATES
 
     g = p.add_argument_group("digital control (the scenario's [control] table; default: continuous, exact sensors)")
@@ -133,8 +153,12 @@ _CONTROL_KEYS = ("rate_hz", "delay_samples", "encoder_counts_per_rev", "velocity
                  "ft_cutoff_hz", "force_law", "force_integral_rate", "seed", "noise")
 
 
-def control_overrides(args) -> dict[str, Any]:
-    """The ``control.*`` overrides the digital-control options ask for."""
+def control_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """The ``control.*`` overrides the digital-control options ask for.
+
+    Args:
+        args: The parsed command line.
+    """
     out = {f"control.{key}": getattr(args, key) for key in _CONTROL_KEYS if getattr(args, key, None) is not None}
     if getattr(args, "ft_noise", None) is not None:
         out["control.ft_force_std"], out["control.ft_torque_std"] = args.ft_noise
@@ -170,7 +194,7 @@ def _run_time(text: str) -> float:
     return value
 
 
-def _overlays(args):
+def _overlays(args: argparse.Namespace) -> Overlays:
     import dataclasses
 
     from cooppin.viz.overlays import Overlays
@@ -184,10 +208,10 @@ def _overlays(args):
 class _Viewing:
     """The viewing options of one command, checked before anything is simulated, and what they show."""
 
-    def __init__(self, args):
+    def __init__(self, args: argparse.Namespace) -> None:
         self.args = args
         self.overlays = _overlays(args)
-        self.live = None
+        self.live: LiveView | None = None
         if args.live and args.replay:
             raise OptionError("--live streams a run while it is simulated; --replay shows a saved one")
         if args.live and args.html:
@@ -198,7 +222,7 @@ class _Viewing:
 
             check_port_free(args.port)
 
-    def check(self, system, duration: float) -> None:
+    def check(self, system: CooperativeSystem, duration: float) -> None:
         """--at within the run, and every mesh the page would embed allowed and readable (one line if not)."""
         from cooppin.viz.meshes import check_meshes
 
@@ -206,7 +230,7 @@ class _Viewing:
             raise OptionError(f"--at {self.args.at:g} s is past the end of the run ({duration:g} s)")
         check_meshes(system, self.args.allow_mesh_dir)
 
-    def simulate(self, opts, **kwargs) -> tuple[Any, ...]:
+    def simulate(self, opts: RunOptions, **kwargs: Any) -> tuple[Any, ...]:
         """``cooppin.runner.simulate(opts, **kwargs)``, the viewer's checks made first (and --live streaming)."""
         from cooppin.runner import prepare, run_prepared
 
@@ -219,7 +243,7 @@ class _Viewing:
         self.live = LiveView(run, self.overlays, port=self.args.port, mesh_dirs=self.args.allow_mesh_dir)
         return self.live.simulate(**kwargs)
 
-    def show(self, record_dir, system=None, interrupted: bool = False) -> None:
+    def show(self, record_dir: Any, system: CooperativeSystem | None = None, interrupted: bool = False) -> None:
         """--html and --meshcat for a written run record."""
         from cooppin.viz.export import export_html
         from cooppin.viz.live import show_live
@@ -249,22 +273,21 @@ class _Viewing:
             self.live.close()
 
 
-def _view(args, record_dir, system=None) -> None:
+def _view(args: argparse.Namespace, record_dir: str, system: CooperativeSystem | None = None) -> None:
     """--html and --meshcat for a written run record (--replay)."""
     _Viewing(args).show(record_dir, system)
 
 
-def simulate_command(args) -> int:
+def simulate_command(args: argparse.Namespace) -> int:
     """Run one simulation from parsed arguments and print the metrics.
+
+    Args:
+        args: The parsed command line.
 
     Returns:
         The exit code: 3 if the run stopped early (130 after Ctrl-C, 143 after SIGTERM,
         the record written in both).
     """
-    import tempfile
-
-    from cooppin.runner import RunOptions, simulate
-
     if args.replay:
         _view(args, args.replay)
         return 0
@@ -275,13 +298,16 @@ def simulate_command(args) -> int:
         raise OptionError("--overwrite replaces the record in --out: give --out DIR")
     scratch = tempfile.TemporaryDirectory(prefix="cooppin-run-") if viewing and not args.out else None
     try:  # the scratch record goes, however the command ends (an error, Ctrl-C, SIGTERM)
-        return _simulate(args, RunOptions, simulate, scratch, viewer)
+        return _simulate(args, scratch, viewer)
     finally:
         if scratch is not None:
             scratch.cleanup()
 
 
-def _simulate(args, RunOptions, simulate, scratch, viewer=None) -> int:  # noqa: N803 - the class, passed in
+def _simulate(args: argparse.Namespace, scratch: tempfile.TemporaryDirectory[str] | None,
+              viewer: _Viewing | None = None) -> int:
+    from cooppin.runner import RunOptions, simulate
+
     out = args.out if args.out or scratch is None else scratch.name
     viewing = args.meshcat or args.html
     opts = RunOptions(
@@ -318,7 +344,7 @@ def _simulate(args, RunOptions, simulate, scratch, viewer=None) -> int:  # noqa:
         print(f"ISE, IAE, ITAE: none ({result.t.size} logged sample{'' if result.t.size == 1 else 's'}; "
               "the integrals need two)")
     terminated = result.status == "interrupted" and int(result.extra.get("exit_code", 130)) == 143
-    if viewing and not terminated:  # SIGTERM asks the process to end: no viewer is started
+    if viewer is not None and viewing and not terminated:  # SIGTERM asks the process to end: no viewer starts
         viewer.show(out, system=run.system, interrupted=result.status == "interrupted")
     elif viewer is not None:
         viewer.close()
@@ -335,7 +361,11 @@ def _simulate(args, RunOptions, simulate, scratch, viewer=None) -> int:  # noqa:
 
 
 def add_describe_arguments(d: ArgumentParser) -> None:
-    """Options of ``describe``."""
+    """Options of ``describe``.
+
+    Args:
+        d: The command's parser, to which its options are added.
+    """
     d.add_argument("urdf", help="URDF path, shipped URDF name (planar_3r) or example-robot-data robot (ur5)")
     d.add_argument("--frame", default=None, help="end-effector frame (link or fixed joint); default: the robot's")
     d.add_argument("--root", default=None, help="link the chain starts at (one arm of a dual-arm robot); "

@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
+import argparse
+from typing import TYPE_CHECKING
+
 from cooppin.cli import ArgumentParser, positive_float, positive_int
+
+if TYPE_CHECKING:  # the command's modules load when it runs
+    from cooppin.study import RateStudyResult, StudyResult
 
 
 def _share(text: str) -> float:
@@ -24,7 +30,11 @@ def _add_executor_arguments(p: ArgumentParser) -> None:
 
 
 def add_sweep_arguments(p: ArgumentParser) -> None:
-    """Options of ``sweep``."""
+    """Options of ``sweep``.
+
+    Args:
+        p: The command's parser, to which its options are added.
+    """
     p.add_argument("spec", metavar="SPEC", help="study spec TOML file, or a shipped study (robustness, smoke)")
     p.add_argument("--out", required=True, metavar="DIR",
                    help="study folder: results.parquet, study.json, report.md, figures/ (a rerun resumes)")
@@ -38,7 +48,7 @@ def add_sweep_arguments(p: ArgumentParser) -> None:
                         "the same runs are reused)")
 
 
-def _stopped(result) -> int:
+def _stopped(result: StudyResult | RateStudyResult) -> int:
     """After Ctrl-C (exit 130) or SIGTERM (exit 143): one line saying the finished rows are kept."""
     import sys
 
@@ -49,8 +59,12 @@ def _stopped(result) -> int:
     return code
 
 
-def sweep_command(args) -> int:
-    """Run or resume a study; print what was run and where the results are. Exit 130 after Ctrl-C, 143 after SIGTERM."""
+def sweep_command(args: argparse.Namespace) -> int:
+    """Run or resume a study; print what was run and where the results are. Exit 130 after Ctrl-C, 143 after SIGTERM.
+
+    Args:
+        args: The parsed command line.
+    """
     from cooppin.study.execute import run_study
 
     result = run_study(args.spec, args.out, workers=args.workers, scheduler=args.scheduler, limit=args.limit,
@@ -65,7 +79,11 @@ def sweep_command(args) -> int:
 
 
 def add_sweep_report_arguments(p: ArgumentParser) -> None:
-    """Options of ``sweep-report``."""
+    """Options of ``sweep-report``.
+
+    Args:
+        p: The command's parser, to which its options are added.
+    """
     p.add_argument("folder", metavar="DIR", help="a study folder written by cooppin sweep")
     p.add_argument("--rms-threshold", type=positive_float, default=0.01, metavar="M",
                    help="RMS tracking error that counts as broken [m] (default 0.01)")
@@ -74,10 +92,13 @@ def add_sweep_report_arguments(p: ArgumentParser) -> None:
     p.add_argument("--no-figures", action="store_true", help="write report.md only")
 
 
-def sweep_report_command(args) -> int:
+def sweep_report_command(args: argparse.Namespace) -> int:
     """Write DIR/report.md, DIR/sensitivity.parquet and DIR/figures/*.png (under the folder's lock).
 
     Prints the sensitivity indices and the report's path.
+
+    Args:
+        args: The parsed command line.
     """
     from cooppin.study.folder import study_lock
     from cooppin.study.report import write_report
@@ -130,7 +151,11 @@ def _noise(text: str) -> list[bool]:
 
 
 def add_study_arguments(p: ArgumentParser) -> None:
-    """Options of ``study``."""
+    """Options of ``study``.
+
+    Args:
+        p: The command's parser, to which its options are added.
+    """
     p.add_argument("study", choices=STUDIES,
                    help="rate: the metrics (101)-(103), the peak torque and internal-force error against the "
                         "control rate, and where each controller goes unstable (docs/studies.md)")
@@ -156,8 +181,12 @@ def add_study_arguments(p: ArgumentParser) -> None:
     p.add_argument("--overwrite", action="store_true", help="replace the study.json of other sub-studies in DIR")
 
 
-def study_command(args) -> int:
-    """Run or resume a study; print where each controller goes unstable and where the outputs are."""
+def study_command(args: argparse.Namespace) -> int:
+    """Run or resume a study; print where each controller goes unstable and where the outputs are.
+
+    Args:
+        args: The parsed command line.
+    """
     from cooppin.study.rate import rate_study
 
     result = rate_study(args.out, spec=args.spec, cases=args.cases, controllers=args.controllers, rates=args.rates,
