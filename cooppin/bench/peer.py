@@ -77,12 +77,20 @@ def _step_label(dt: float) -> str:
 
 
 def bench_peer(duration: float = 6.0, repeats: int = 3, steps: Sequence[float] | None = None,
-               controllers: Sequence[str] = ("npid", "pid"), on_round=None,
+               controllers: Sequence[str] = ("npid", "pid"), on_round: Callable[[int], None] | None = None,
                plant: str = DEFAULT_PLANT) -> list[PeerRow]:
     """Time cooppin (on ``plant``) and MuJoCo at each step, every controller: medians of interleaved repeats.
 
     MuJoCo runs :class:`~cooppin.peers.mujoco.MujocoPeer` on the paper's scenario (Case 2), the
     controller called before every ``mj_step``; its models are built before the timing.
+
+    Args:
+        duration: Simulated time per run [s].
+        repeats: Rounds.
+        steps: MuJoCo's time steps [s] (None: the peer's defaults).
+        controllers: The controllers' names.
+        on_round: Called with k after round k.
+        plant: cooppin's plant.
     """
     from cooppin.peers.mujoco import DEFAULT_STEPS, MujocoPeer, import_mujoco
 

@@ -27,8 +27,9 @@ import numpy as np
 import pinocchio as pin
 
 from cooppin.plants import PinocchioPlant
-from cooppin.runner import RunOptions, prepare
+from cooppin.runner import PreparedRun, RunOptions, prepare
 from cooppin.scenario import Scenario
+from cooppin.sim.loop import RunResult
 
 
 @dataclass(frozen=True)
@@ -58,8 +59,14 @@ class BenchRow:
         return self.wall_s / self.pinocchio_s if self.pinocchio_s > 0 else float("inf")
 
 
-def pinocchio_floor(run, states: int, repeats: int = 3) -> float:
-    """Seconds that ``states`` closed-loop evaluations spend in Pinocchio calls alone."""
+def pinocchio_floor(run: PreparedRun, states: int, repeats: int = 3) -> float:
+    """Seconds that ``states`` closed-loop evaluations spend in Pinocchio calls alone.
+
+    Args:
+        run: The prepared run whose model is timed.
+        states: Closed-loop evaluations to account for.
+        repeats: Timings, of which the median is taken.
+    """
     if isinstance(run.plant, PinocchioPlant):
         return _constrained_floor(run.plant, run, states, repeats)
     stack = run.system.stack
@@ -84,7 +91,7 @@ def pinocchio_floor(run, states: int, repeats: int = 3) -> float:
     return statistics.median(once() for _ in range(repeats)) * states
 
 
-def _constrained_floor(plant: PinocchioPlant, run, states: int, repeats: int) -> float:
+def _constrained_floor(plant: PinocchioPlant, run: PreparedRun, states: int, repeats: int) -> float:
     """:func:`pinocchio_floor` of the Pinocchio plant: its two calls per state, on its own model."""
     chain = plant.chain
     pose = run.initial.pose0
@@ -106,8 +113,18 @@ def _constrained_floor(plant: PinocchioPlant, run, states: int, repeats: int) ->
     return statistics.median(once() for _ in range(repeats)) * states
 
 
-def run_once(controller: str, plant: str, duration: float, scenario: str | Scenario, case, log_rate):
-    """One run: ``(prepared run, result, (evaluations, Jacobians, samples, states evaluated))``."""
+def run_once(controller: str, plant: str, duration: float, scenario: str | Scenario, case: str | None,
+             log_rate: float | None) -> tuple[PreparedRun, RunResult, tuple[int, int, int, int]]:
+    """One run: ``(prepared run, result, (evaluations, Jacobians, samples, states evaluated))``.
+
+    Args:
+        controller: The controller's name.
+        plant: The plant's name.
+        duration: Simulated time [s].
+        scenario: A scenario, a file or a shipped name.
+        case: Its case (None: the scenario's default).
+        log_rate: Samples per second [Hz] (None: the scenario's).
+    """
     run = prepare(RunOptions(scenario=scenario, case=case, controller=controller, plant=plant, duration=duration,
                              log_rate=log_rate))
     result = run.simulation.run(run.initial, run.duration, run.integrator, run.log_rate, progress=False)
@@ -118,13 +135,13 @@ def run_once(controller: str, plant: str, duration: float, scenario: str | Scena
 
 
 def interleaved(jobs: Mapping[Any, Callable[[], Any]], repeats: int,
-                on_round: Callable[[int], None] | None = None) -> dict[Any, list]:
+                on_round: Callable[[int], None] | None = None) -> dict[Any, list[Any]]:
     """Each job's results over ``repeats`` rounds, every round running every job once, in order.
 
     A shared machine's slow spells then fall on all jobs alike, so that their ratios stay meaningful.
     ``on_round(k)`` is called after round k.
     """
-    out: dict[Any, list] = {key: [] for key in jobs}
+    out: dict[Any, list[Any]] = {key: [] for key in jobs}
     for k in range(repeats):
         for key, job in jobs.items():
             out[key].append(job())
@@ -134,7 +151,13 @@ def interleaved(jobs: Mapping[Any, Callable[[], Any]], repeats: int,
 
 
 def median_row(config: tuple[str, str], duration: float, runs: list[Any]) -> BenchRow:
-    """The :class:`BenchRow` of one configuration's repeats (each ``(run, result, counts)``)."""
+    """The :class:`BenchRow` of one configuration's repeats (each ``(run, result, counts)``).
+
+    Args:
+        config: (controller, plant).
+        duration: Simulated time per run [s].
+        runs: :func:`run_once`'s results, one per repeat.
+    """
     walls = [result.wall_time_s for _, result, _ in runs]
     counts = [c for _, _, c in runs]
     failed = [result.message for _, result, _ in runs if not result.ok]
@@ -146,12 +169,22 @@ def median_row(config: tuple[str, str], duration: float, runs: list[Any]) -> Ben
 
 
 def bench(configs: list[tuple[str, str]], duration: float, repeats: int, scenario: str | Scenario = "paper",
-          case: str | None = None, log_rate: float | None = None, on_round=None) -> list[BenchRow]:
+          case: str | None = None, log_rate: float | None = None,
+          on_round: Callable[[int], None] | None = None) -> list[BenchRow]:
     """Medians over ``repeats`` runs of each (controller, plant) in ``configs``.
 
     The repeats are interleaved (each round runs every configuration once), so
     that a shared machine's slow spells fall on all configurations alike and
     their ratios stay meaningful. ``on_round(k)`` is called after round k.
+
+    Args:
+        configs: (controller, plant) pairs.
+        duration: Simulated time per run [s].
+        repeats: Rounds.
+        scenario: A scenario, a file or a shipped name.
+        case: Its case (None: the scenario's default).
+        log_rate: Samples per second [Hz] (None: the scenario's).
+        on_round: Called with k after round k.
     """
     jobs = {config: partial(run_once, *config, duration, scenario, case, log_rate) for config in configs}
     runs = interleaved(jobs, repeats, on_round)
@@ -159,10 +192,19 @@ def bench(configs: list[tuple[str, str]], duration: float, repeats: int, scenari
 
 
 def bench_scenarios(scenarios: list[str], configs: list[tuple[str, str]], duration: float, repeats: int,
-                    case: str | None = None, on_round=None) -> dict[str, list[BenchRow]]:
+                    case: str | None = None,
+                    on_round: Callable[[int], None] | None = None) -> dict[str, list[BenchRow]]:
     """:func:`bench` on several scenarios, every (scenario, configuration) interleaved in each round.
 
     So that the scenarios' costs are compared under the same load: ``{scenario: rows}``.
+
+    Args:
+        scenarios: Scenario files or shipped names.
+        configs: (controller, plant) pairs.
+        duration: Simulated time per run [s].
+        repeats: Rounds.
+        case: The scenarios' case (None: each one's default).
+        on_round: Called with k after round k.
     """
     jobs = {(sc, config): partial(run_once, *config, duration, sc, case, None)
             for sc in scenarios for config in configs}
@@ -171,7 +213,7 @@ def bench_scenarios(scenarios: list[str], configs: list[tuple[str, str]], durati
 
 
 def scenario_ratios(rows: dict[str, list[BenchRow]]) -> list[str]:
-    """Each later scenario's wall time over the first's, per configuration."""
+    """Each later scenario's wall time over the first's, per configuration, from ``rows`` (:func:`bench_scenarios`)."""
     names = list(rows)
     out = []
     for sc in names[1:]:
@@ -182,7 +224,7 @@ def scenario_ratios(rows: dict[str, list[BenchRow]]) -> list[str]:
 
 
 def plant_ratios(rows: list[BenchRow], reference: str = "full") -> list[str]:
-    """For each controller: the ``reference`` plant's wall time over each other plant's (its speed-up)."""
+    """For each controller in ``rows``: the ``reference`` plant's wall time over each other plant's (its speed-up)."""
     by = {(r.controller, r.plant): r for r in rows}
     out = []
     for controller in dict.fromkeys(r.controller for r in rows):

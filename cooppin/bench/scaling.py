@@ -7,7 +7,7 @@ fewest arms' against m / m_min.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
 
@@ -132,11 +132,19 @@ def scaling_rows(rows: Mapping[int, Sequence[BenchRow]]) -> list[ScalingRow]:
 
 
 def bench_scaling(arms: Sequence[int] = SCALING_ARMS, configs: Sequence[tuple[str, str]] = DEFAULT_CONFIGS,
-                  duration: float = 6.0, repeats: int = 3, on_round=None) -> list[ScalingRow]:
+                  duration: float = 6.0, repeats: int = 3,
+                  on_round: Callable[[int], None] | None = None) -> list[ScalingRow]:
     """Medians of interleaved repeats of each configuration on :func:`ring_scenario` of each m.
 
     Every round runs every (m, controller, plant) once; the rows compare each m
     with the fewest arms (:func:`scaling_rows`).
+
+    Args:
+        arms: The arm counts m.
+        configs: (controller, plant) pairs.
+        duration: Simulated time per run [s].
+        repeats: Rounds.
+        on_round: Called with k after round k.
     """
     scenarios = {m: ring_scenario(m) for m in arms}
     jobs = {(m, config): partial(run_once, *config, duration, scenarios[m], None, None)

@@ -15,6 +15,7 @@ import functools
 import operator
 import statistics
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -61,7 +62,7 @@ class SweepTiming:
                            self.failed + other.failed, self.round_throughputs + other.round_throughputs)
 
 
-def _time_sweep(task: dict[str, Any], workers: int, points: int, folder) -> SweepTiming:
+def _time_sweep(task: dict[str, Any], workers: int, points: int, folder: str) -> SweepTiming:
     from cooppin.study.execute import execute, local_executor
     from cooppin.study.table import ResultsTable
 
@@ -87,7 +88,8 @@ def _time_sweep(task: dict[str, Any], workers: int, points: int, folder) -> Swee
 
 
 def bench_sweep(points: int = 1000, workers: int = 2, single_points: int | None = None, scenario: str = "paper",
-                duration: float | None = None, rounds: int = 1, on_phase=None) -> tuple[SweepTiming, SweepTiming]:
+                duration: float | None = None, rounds: int = 1,
+                on_phase: Callable[[str], None] | None = None) -> tuple[SweepTiming, SweepTiming]:
     """Time ``points`` points of the default run on ``workers`` processes and ``single_points`` on one.
 
     In ``rounds`` rounds, each running its share of the points on ``workers`` processes, then its
@@ -130,7 +132,13 @@ def bench_sweep(points: int = 1000, workers: int = 2, single_points: int | None 
 
 
 def format_sweep(many: SweepTiming, one: SweepTiming, duration: float) -> list[str]:
-    """The lines ``cooppin bench --sweep`` prints."""
+    """The lines ``cooppin bench --sweep`` prints.
+
+    Args:
+        many: The timing on several workers.
+        one: The timing on one worker.
+        duration: Simulated time per point [s].
+    """
     lines = []
     for t in (many, one):
         lines.append(f"{t.workers} worker{'s' if t.workers > 1 else ' '}: {t.points:5d} points of the default "

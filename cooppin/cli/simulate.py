@@ -48,11 +48,7 @@ def describe_command(args: argparse.Namespace) -> int:
 
 
 def add_simulate_arguments(p: ArgumentParser) -> None:
-    """Options of ``simulate`` (shared with scripts/simulate.py).
-
-    Args:
-        p: The command's parser, to which its options are added.
-    """
+    """Options of ``simulate`` added to its parser ``p`` (shared with scripts/simulate.py)."""
     from cooppin.control.registry import controller_names
     from cooppin.plants import DEFAULT_PLANT, PLANTS
     from cooppin.scenario.spec import INITIAL_MODES

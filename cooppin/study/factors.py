@@ -199,24 +199,26 @@ def read_factor(k: int, table: Any, raw: dict[str, Any], truth_prefixes: tuple[s
             if not _scalable(value):
                 raise ScenarioError(f"{where}: mode = 'scale' needs a number or list of numbers at {key}, "
                                     f"which holds {value!r}")
+    return Factor(name=name, keys=tuple(keys), expanded=tuple(expanded), target=target, mode=mode, nominal=nominal,
+                  **_draws(where, vt, table, mode))
+
+
+def _draws(where: str, vt: TableReader, table: Any, mode: str) -> dict[str, Any]:
+    """How a factor is drawn: its grid ``values``, or its distribution's fields."""
     values = vt.get("values", list, None)
     distribution = vt.get("distribution", str, None)
     if (values is None) == (distribution is None):
         raise ScenarioError(f"{where}: give values = [...] (a grid) or a distribution (one of them)")
-    fields: dict[str, Any] = {}
-    if values is not None:
-        if not values:
-            raise ScenarioError(f"{where}.values must not be empty")
-        if mode == "scale" and not all(_is_number(v) for v in values):
-            raise ScenarioError(f"{where}.values: mode = 'scale' needs numbers, got {values!r}")
-        for key in ("low", "high", "mean", "std"):
-            if key in table:
-                raise ScenarioError(f"{where}.{key}: a grid factor (values) takes no {key}")
-        fields["values"] = tuple(values)
-    else:
-        fields.update(_distribution(where, vt, distribution))
-    return Factor(name=name, keys=tuple(keys), expanded=tuple(expanded), target=target, mode=mode, nominal=nominal,
-                  **fields)
+    if values is None:
+        return _distribution(where, vt, distribution)
+    if not values:
+        raise ScenarioError(f"{where}.values must not be empty")
+    if mode == "scale" and not all(_is_number(v) for v in values):
+        raise ScenarioError(f"{where}.values: mode = 'scale' needs numbers, got {values!r}")
+    for key in ("low", "high", "mean", "std"):
+        if key in table:
+            raise ScenarioError(f"{where}.{key}: a grid factor (values) takes no {key}")
+    return {"values": tuple(values)}
 
 
 def _distribution(where: str, vt: TableReader, distribution: str) -> dict[str, Any]:

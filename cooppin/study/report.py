@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from cooppin.study.oat import oat_curves
 from cooppin.study.plotting import axes_grid, controller_colour, fmt_value
@@ -282,7 +283,8 @@ def factor_figure(data: StudyRows, f: dict[str, Any], path: Path, curves: list[A
                 share = [np.mean(~data.ok[sel & _in_bin(x, bins, j)]) for j in range(len(bins))]
                 ax.plot(mids, share, "o-", color=controller_colour(c, k), lw=1.2, ms=3, label=c)
                 if curve is not None:
-                    ax.plot(curve.levels, (~curve.ok).astype(float), "D--", color=controller_colour(c, k), lw=1.0, ms=3)
+                    ax.plot(curve.levels, (~curve.ok).astype(float), "D--", color=controller_colour(c, k), lw=1.0,
+                            ms=3)
                 continue
             y = data.metric(name)
             ok = sel & data.ok & np.isfinite(y)
@@ -298,25 +300,30 @@ def factor_figure(data: StudyRows, f: dict[str, Any], path: Path, curves: list[A
             if np.any(bad):
                 ax.plot(x[bad], np.zeros(int(bad.sum())), "x", color=controller_colour(c, k), ms=4, alpha=0.7,
                         transform=ax.get_xaxis_transform(), clip_on=False)
-        if name != "failure rate" and _log_worthy(data.metric(name)[data.ok]):
-            ax.set_yscale("log")
-        if f["logarithmic"]:
-            from matplotlib.ticker import NullFormatter
-
-            ax.set_xscale("log")
-            ax.xaxis.set_minor_formatter(NullFormatter())
-        finite = x[np.isfinite(x)]
-        if finite.size and finite.max() > finite.min():  # every panel over the factor's whole range
-            lo, hi = finite.min(), finite.max()
-            pad = (hi / lo) ** 0.03 if f["logarithmic"] and lo > 0 else None
-            ax.set_xlim((lo / pad, hi * pad) if pad else (lo - 0.03 * (hi - lo), hi + 0.03 * (hi - lo)))
-        ax.set_title(name if name == "failure rate" else f"{name} [{UNITS[name]}]", fontsize=9)
-        ax.grid(True, alpha=0.3)
-        ax.set_xlabel(f["name"], fontsize=8)
+        _factor_axes(ax, data, f, x, name)
     axes[0, 0].legend(fontsize=8)
     fig.suptitle(f"{data.spec['name']}: metrics against {f['name']} (solid: binned median of the design; dashed "
                  "diamonds: one at a time, the others nominal; crosses on the axis: failed runs)", fontsize=10)
     return save_figure(fig, path)
+
+
+def _factor_axes(ax: Any, data: StudyRows, f: dict[str, Any], x: NDArray[np.float64], name: str) -> None:
+    """One panel of :func:`factor_figure`: its scales, the factor's whole range, title, grid and label."""
+    if name != "failure rate" and _log_worthy(data.metric(name)[data.ok]):
+        ax.set_yscale("log")
+    if f["logarithmic"]:
+        from matplotlib.ticker import NullFormatter
+
+        ax.set_xscale("log")
+        ax.xaxis.set_minor_formatter(NullFormatter())
+    finite = x[np.isfinite(x)]
+    if finite.size and finite.max() > finite.min():  # every panel over the factor's whole range
+        lo, hi = finite.min(), finite.max()
+        pad = (hi / lo) ** 0.03 if f["logarithmic"] and lo > 0 else None
+        ax.set_xlim((lo / pad, hi * pad) if pad else (lo - 0.03 * (hi - lo), hi + 0.03 * (hi - lo)))
+    ax.set_title(name if name == "failure rate" else f"{name} [{UNITS[name]}]", fontsize=9)
+    ax.grid(True, alpha=0.3)
+    ax.set_xlabel(f["name"], fontsize=8)
 
 
 def cdf_figure(data: StudyRows, path: Path) -> Path:
