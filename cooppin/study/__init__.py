@@ -1,14 +1,17 @@
 """Studies: many runs over varied parameters (``cooppin sweep``), their results table and report.
 
-- :mod:`.spec`: a study spec TOML file read and validated; :mod:`.factors`: its ``[[vary]]`` tables;
+- :mod:`.spec`: a study spec TOML file read and validated, and the one mapping of its run settings to
+  :class:`~cooppin.runner.RunOptions` (:func:`.spec.run_options`); :mod:`.factors`: its ``[[vary]]`` tables;
 - :mod:`.design`: drawing the points (grid, Latin hypercube, Sobol, random, Saltelli, one at a time)
   and their ids;
 - :mod:`.execute`: running them on any ``concurrent.futures.Executor``, with resume and Ctrl-C;
   :mod:`.worker`: one point, run in a worker;
-- :mod:`.table`: the parquet results table; :mod:`.rows`: its rows read back by part;
+- :mod:`.folder`: ``study.json`` and the folder's lock; :mod:`.table`: the parquet results table and its
+  columns; :mod:`.rows`: its rows read back by part;
 - :mod:`.sensitivity`: global sensitivity indices with intervals (SALib), ``sensitivity.parquet``;
   :mod:`.oat`: the one-at-a-time curves;
-- :mod:`.report`: the markdown and PNG report (:mod:`.sensitivity_report`: its sections on both);
+- :mod:`.report`: the markdown and PNG report (:mod:`.sensitivity_report`: its sections on both;
+  :mod:`.plotting`: what the reports' figures and tables share);
 - :mod:`.rate`: the control-rate study (``cooppin study rate``) on the machinery above.
 
 ::
