@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import itertools
 import json
 import math
 import warnings
@@ -48,6 +49,8 @@ from typing import Any
 import numpy as np
 
 from cooppin.errors import CoopPinError, OptionError, ScenarioError
+from cooppin.runner import prepare
+from cooppin.scenario import Scenario, apply_overrides, load_scenario, scenario_to_dict
 from cooppin.study.factors import Factor
 from cooppin.study.spec import StudySpec
 
@@ -80,20 +83,27 @@ class Point:
     index: int
     sample: int
     controller: str
-    values: dict
-    overrides: dict
-    truth: dict
+    values: dict[str, Any]
+    overrides: dict[str, Any]
+    truth: dict[str, Any]
     point_id: str
     part: str = "design"
     oat_factor: str | None = None
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """JSON-ready."""
         return dataclasses.asdict(self)
 
 
 def unit_samples(design: str, n: int, d: int, seed: int) -> np.ndarray:
-    """``n`` points of the unit cube [0, 1)^d drawn by ``design`` (``lhs``, ``sobol``, ``random``)."""
+    """``n`` points of the unit cube [0, 1)^d drawn by ``design`` (``lhs``, ``sobol``, ``random``).
+
+    Args:
+        design: ``lhs``, ``sobol`` or ``random``.
+        n: Points.
+        d: Dimensions (factors).
+        seed: Seed of the draws.
+    """
     if d == 0:
         return np.zeros((n, 0))
     if design == "random":
@@ -101,11 +111,11 @@ def unit_samples(design: str, n: int, d: int, seed: int) -> np.ndarray:
     from scipy.stats import qmc
 
     if design == "lhs":
-        return qmc.LatinHypercube(d, rng=np.random.default_rng(seed)).random(n)
+        return np.asarray(qmc.LatinHypercube(d, rng=np.random.default_rng(seed)).random(n))
     if design == "sobol":
         with warnings.catch_warnings():  # a count that is not a power of 2 loses balance, not validity
             warnings.simplefilter("ignore", UserWarning)
-            return qmc.Sobol(d, scramble=True, rng=np.random.default_rng(seed)).random(n)
+            return np.asarray(qmc.Sobol(d, scramble=True, rng=np.random.default_rng(seed)).random(n))
     raise OptionError(f"design {design!r} draws no unit samples")
 
 
@@ -118,10 +128,10 @@ def saltelli_unit_samples(n: int, d: int, seed: int) -> np.ndarray:
     from SALib.sample import sobol as salib_sobol
 
     problem = {"num_vars": d, "names": [f"x{j}" for j in range(d)], "bounds": [[0.0, 1.0]] * d}
-    return salib_sobol.sample(problem, n, calc_second_order=False, scramble=True, seed=seed)
+    return np.asarray(salib_sobol.sample(problem, n, calc_second_order=False, scramble=True, seed=seed))
 
 
-def oat_levels(factor: Factor, k: int) -> list:
+def oat_levels(factor: Factor, k: int) -> list[Any]:
     """The levels of ``factor`` on its one-at-a-time curve: its grid ``values``, else ``k`` steps of its range.
 
     Uniform and log-uniform factors get ``k`` equal steps from ``low`` to ``high`` (equal
@@ -137,10 +147,10 @@ def oat_levels(factor: Factor, k: int) -> list:
 def _ndtri(u: np.ndarray) -> np.ndarray:
     from scipy.special import ndtri
 
-    return ndtri(u)
+    return np.asarray(ndtri(u))
 
 
-def factor_values(factor: Factor, u: np.ndarray) -> list:
+def factor_values(factor: Factor, u: np.ndarray) -> list[Any]:
     """The factor's values for unit coordinates ``u`` (inverse CDF, or equal shares of ``values``)."""
     u = np.clip(np.asarray(u, dtype=float), 0.0, np.nextafter(1.0, 0.0))
     if factor.values is not None:
@@ -171,6 +181,9 @@ def point_count(spec: StudySpec) -> int:
 
     A grid's samples are the product of its factors' values; a Saltelli design's, its base draws times
     (factors + 2); one-at-a-time curves add at most each factor's levels, the nominal run and its reference.
+
+    Args:
+        spec: The study.
     """
     if spec.design == "oat":
         samples = 0
@@ -199,10 +212,13 @@ def check_size(spec: StudySpec) -> None:
                             "(lhs, sobol) instead of a full grid")
 
 
-def draw_samples(spec: StudySpec) -> list[tuple]:
+def draw_samples(spec: StudySpec) -> list[tuple[Any, ...]]:
     """Every sample of the study's design: one tuple of values (in factor order) per draw.
 
     The one-at-a-time samples are :func:`oat_samples`'.
+
+    Args:
+        spec: The study.
 
     Raises:
         ScenarioError: The study has more than :data:`MAX_POINTS` points (:func:`check_size`).
@@ -212,8 +228,6 @@ def draw_samples(spec: StudySpec) -> list[tuple]:
     if spec.design == "oat":
         return []
     if spec.design == "grid":
-        import itertools
-
         return [tuple(combo) for combo in itertools.product(*(f.values or () for f in factors))]
     assert spec.samples is not None  # drawn designs require samples
     if spec.design == "saltelli":
@@ -245,36 +259,55 @@ def oat_samples(spec: StudySpec) -> list[tuple[int | None, Any]]:
 
 
 def canonical_json(obj: Any) -> str:
-    """Sorted keys, no spaces, no NaN: the same object always gives the same text."""
+    """Sorted keys, no spaces, no NaN: the same object always gives the same text.
+
+    Args:
+        obj: A JSON-ready object.
+    """
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False, default=str)
 
 
-def run_id(scenario_dict: dict, controller: str, settings: dict) -> str:
-    """The id of a resolved run (explained at the top of ``cooppin/study/design.py``)."""
+def run_id(scenario_dict: dict[str, Any], controller: str, settings: dict[str, Any]) -> str:
+    """The id of a resolved run (explained at the top of ``cooppin/study/design.py``).
+
+    Args:
+        scenario_dict: The resolved scenario (:func:`~cooppin.scenario.scenario_to_dict`).
+        controller: The controller's name.
+        settings: :meth:`~cooppin.study.spec.StudySpec.run_settings`.
+    """
     text = canonical_json({"scenario": scenario_dict, "controller": controller, "settings": settings})
     return hashlib.sha256(text.encode()).hexdigest()[:ID_LENGTH]
 
 
 @lru_cache(maxsize=8)
-def base_scenario(scenario: str, case: str | None):
+def base_scenario(scenario: str, case: str | None) -> Scenario:
     """The loaded base scenario (cached per process: workers load it once)."""
-    from cooppin.scenario import load_scenario
-
     return load_scenario(scenario, case=case)
 
 
-def resolve(base, overrides: dict, truth: dict, where: str = "override"):
-    """The scenario a run with these options simulates, as :func:`cooppin.prepare` resolves it."""
-    from cooppin.scenario import apply_overrides
+def resolve(base: Scenario, overrides: dict[str, Any], truth: dict[str, Any],
+            where: str = "override") -> Scenario:
+    """The scenario a run with these options simulates, as :func:`cooppin.prepare` resolves it.
 
-    scenario = apply_overrides(base, overrides, where=where)
+    Args:
+        base: The base scenario.
+        overrides: Dotted keys for the controllers and the plant.
+        truth: Dotted keys for the plant only.
+        where: What an error names as the keys' source.
+    """
+    scenario: Scenario = apply_overrides(base, overrides, where=where)
     if truth:
         scenario = dataclasses.replace(scenario, truth={**scenario.truth, **truth})
     return scenario
 
 
-def sample_options(spec: StudySpec, values: tuple) -> tuple[dict, dict]:
-    """(overrides, truth) of one sample: the study's own, then each factor's assignments."""
+def sample_options(spec: StudySpec, values: tuple[Any, ...]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(overrides, truth) of one sample: the study's own, then each factor's assignments.
+
+    Args:
+        spec: The study (its overrides, truth and factors).
+        values: One value per factor, in factor order.
+    """
     overrides, truth = dict(spec.overrides), dict(spec.truth)
     for factor, value in zip(spec.factors, values):
         (truth if factor.target == "plant" else overrides).update(factor.assignments(value))
@@ -287,13 +320,12 @@ def build_points(spec: StudySpec) -> list[Point]:
     Raises:
         ScenarioError: A drawn value the scenario refuses, naming the spec file and the factor.
     """
-    from cooppin.scenario import scenario_to_dict
-
     base = base_scenario(spec.scenario, spec.case)
     settings = spec.run_settings()
     points: list[Point] = []
 
-    def add(sample: int, values: tuple, sets: StudySpec, set_values: tuple, oat_factor: str | None = None,
+    def add(sample: int, values: tuple[Any, ...], sets: StudySpec, set_values: tuple[Any, ...],
+            oat_factor: str | None = None,
             part: str = "oat") -> None:
         """Points of one sample; ``sets`` and ``set_values``: the factors it sets (all, one, or none)."""
         overrides, truth = sample_options(sets, set_values)
@@ -330,7 +362,7 @@ def build_points(spec: StudySpec) -> list[Point]:
     return points
 
 
-def _culprit(spec: StudySpec, base, values: tuple, sample: int) -> ScenarioError:
+def _culprit(spec: StudySpec, base: Scenario, values: tuple[Any, ...], sample: int) -> ScenarioError:
     """The error of the first factor that alone makes the scenario refuse this sample."""
     for factor, value in zip(spec.factors, values):
         one = dataclasses.replace(spec, factors=(factor,))  # on the spec's own overrides: they make the base
@@ -356,15 +388,10 @@ def check_points(spec: StudySpec, points: list[Point]) -> None:
     Raises:
         OptionError, ScenarioError: A refused gain table or run option.
     """
-    from cooppin.runner import RunOptions, prepare
-
     base = base_scenario(spec.scenario, spec.case)
     for controller in spec.controllers:
-        opts = RunOptions(scenario=base, controller=controller, plant=spec.plant, duration=spec.duration,
-                          overrides=spec.overrides, truth=spec.truth, log_rate=spec.log_rate,
-                          integrator=spec.integrator, rtol=spec.rtol, atol=spec.atol, step=spec.step)
         try:
-            run = prepare(opts)
+            run = prepare(spec.run_options(base, controller))
         except CoopPinError as exc:
             raise type(exc)(f"{spec.source}: [study] base run ({controller}): {exc}") from None
         name = base.gain_table(controller, type(run.controller).label())

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from cooppin.errors import ScenarioError
+from cooppin.scenario import get_path
 from cooppin.scenario.table import TableReader
 
 #: Distributions of a factor.
@@ -53,13 +54,13 @@ class Factor:
     expanded: tuple[str, ...]
     target: str
     mode: str
-    values: tuple | None = None
+    values: tuple[Any, ...] | None = None
     distribution: str | None = None
     low: float | None = None
     high: float | None = None
     mean: float | None = None
     std: float | None = None
-    nominal: dict = field(default_factory=dict)
+    nominal: dict[str, Any] = field(default_factory=dict)
 
     @property
     def numeric(self) -> bool:
@@ -74,7 +75,7 @@ class Factor:
         if self.distribution == "loguniform":
             return True
         if self.values is not None and self.numeric and all(v > 0 for v in self.values):
-            return max(self.values) / min(self.values) >= 20
+            return bool(max(self.values) / min(self.values) >= 20)
         return False
 
     def assignments(self, value: Any) -> dict[str, Any]:
@@ -91,7 +92,7 @@ class Factor:
         v = next(iter(self.nominal.values()))
         return float(v) if len(values) == 1 and _is_number(v) else None
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """A JSON-ready description (for ``study.json`` and the report)."""
         return {"name": self.name, "keys": list(self.keys), "expanded": list(self.expanded), "target": self.target,
                 "mode": self.mode, "values": None if self.values is None else list(self.values),
@@ -116,17 +117,19 @@ def _scalable(value: Any) -> bool:
     return _is_number(value)
 
 
-def expand_key(raw: dict, key: str) -> list[str]:
+def expand_key(raw: dict[str, Any], key: str) -> list[str]:
     """The concrete keys ``key`` addresses in a scenario's dictionary form.
 
     A ``*`` matches every arm (``1``, ``2``, ...) or table entry that has the
     rest of the key; a key without ``*`` must exist as written.
 
+    Args:
+        raw: The scenario's dictionary form.
+        key: A dotted key, which may hold ``*``.
+
     Raises:
         ScenarioError: When nothing matches (the message names the key).
     """
-    from cooppin.scenario import get_path
-
     parts = key.split(".")
     if "*" not in parts:
         get_path(raw, key)
@@ -151,14 +154,18 @@ def expand_key(raw: dict, key: str) -> list[str]:
     return found
 
 
-def read_factor(k: int, table: Any, raw: dict, truth_prefixes: tuple[str, ...]) -> Factor:
+def read_factor(k: int, table: Any, raw: dict[str, Any], truth_prefixes: tuple[str, ...]) -> Factor:
     """The ``k``-th ``[[vary]]`` table, validated against the base scenario's dictionary form ``raw``.
+
+    Args:
+        k: The table's number (1-based), for messages.
+        table: The ``[[vary]]`` table as read.
+        raw: The base scenario's dictionary form.
+        truth_prefixes: The key prefixes the plant alone may differ in (``target = "plant"``).
 
     Raises:
         ScenarioError: An unknown or malformed key, or a dotted key the scenario does not have.
     """
-    from cooppin.scenario import get_path
-
     where = f"[[vary]] #{k}"
     vt = TableReader(where, table, _VARY_KEYS)
     if ("key" in table) == ("keys" in table):
@@ -192,27 +199,29 @@ def read_factor(k: int, table: Any, raw: dict, truth_prefixes: tuple[str, ...]) 
             if not _scalable(value):
                 raise ScenarioError(f"{where}: mode = 'scale' needs a number or list of numbers at {key}, "
                                     f"which holds {value!r}")
+    return Factor(name=name, keys=tuple(keys), expanded=tuple(expanded), target=target, mode=mode, nominal=nominal,
+                  **_draws(where, vt, table, mode))
+
+
+def _draws(where: str, vt: TableReader, table: Any, mode: str) -> dict[str, Any]:
+    """How a factor is drawn: its grid ``values``, or its distribution's fields."""
     values = vt.get("values", list, None)
     distribution = vt.get("distribution", str, None)
     if (values is None) == (distribution is None):
         raise ScenarioError(f"{where}: give values = [...] (a grid) or a distribution (one of them)")
-    fields: dict[str, Any] = {}
-    if values is not None:
-        if not values:
-            raise ScenarioError(f"{where}.values must not be empty")
-        if mode == "scale" and not all(_is_number(v) for v in values):
-            raise ScenarioError(f"{where}.values: mode = 'scale' needs numbers, got {values!r}")
-        for key in ("low", "high", "mean", "std"):
-            if key in table:
-                raise ScenarioError(f"{where}.{key}: a grid factor (values) takes no {key}")
-        fields["values"] = tuple(values)
-    else:
-        fields.update(_distribution(where, vt, distribution))
-    return Factor(name=name, keys=tuple(keys), expanded=tuple(expanded), target=target, mode=mode, nominal=nominal,
-                  **fields)
+    if values is None:
+        return _distribution(where, vt, distribution)
+    if not values:
+        raise ScenarioError(f"{where}.values must not be empty")
+    if mode == "scale" and not all(_is_number(v) for v in values):
+        raise ScenarioError(f"{where}.values: mode = 'scale' needs numbers, got {values!r}")
+    for key in ("low", "high", "mean", "std"):
+        if key in table:
+            raise ScenarioError(f"{where}.{key}: a grid factor (values) takes no {key}")
+    return {"values": tuple(values)}
 
 
-def _distribution(where: str, vt: TableReader, distribution: str) -> dict:
+def _distribution(where: str, vt: TableReader, distribution: str) -> dict[str, Any]:
     if distribution not in DISTRIBUTIONS:
         raise ScenarioError(f"{where}.distribution = {distribution!r}; choose one of: {', '.join(DISTRIBUTIONS)}")
     out: dict[str, Any] = {"distribution": distribution}

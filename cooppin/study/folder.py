@@ -18,10 +18,17 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from cooppin.errors import InputError, OptionError, name_list
+from cooppin.record.record import record_lock
+from cooppin.version import __version__
+
+if TYPE_CHECKING:  # folder.py is below the spec and the design, which write through it
+    from cooppin.study.design import Point
+    from cooppin.study.spec import StudySpec
 
 #: The study description written beside the results.
 STUDY_FILE = "study.json"
@@ -36,8 +43,6 @@ def study_lock(folder: str | Path) -> Iterator[Path]:
     Re-entrant within a thread: :func:`~cooppin.study.execute.run_study` holds it and
     writes the report under it.
     """
-    from cooppin.record.record import record_lock
-
     out = Path(os.path.abspath(folder))
     with record_lock(out, busy=f"{out}: another cooppin sweep is writing this study folder now; wait for it to "
                                "finish, or choose another --out"):
@@ -64,7 +69,7 @@ def _load(path: Path) -> object:
         raise InputError(f"{path}: not the JSON cooppin sweep writes (nested too deeply)") from None
 
 
-def _field(path: Path, table: object, key: str, types: type | tuple, where: str):
+def _field(path: Path, table: object, key: str, types: type | tuple[type, ...], where: str) -> Any:
     value = table.get(key) if isinstance(table, dict) else None
     if (isinstance(value, bool) and bool not in (types if isinstance(types, tuple) else (types,))) \
             or not isinstance(value, types):
@@ -78,7 +83,7 @@ def _field(path: Path, table: object, key: str, types: type | tuple, where: str)
 _NUMBER = (int, float, type(None))
 
 
-def _check(path: Path, raw: object) -> dict:
+def _check(path: Path, raw: object) -> dict[str, Any]:
     """``raw`` once every field a reader uses has its type."""
     if not isinstance(raw, dict):
         raise InputError(f"{path}: not a study (a JSON object), got {type(raw).__name__}")
@@ -114,7 +119,7 @@ def _check(path: Path, raw: object) -> dict:
     return raw
 
 
-def read_study(folder: str | Path) -> dict:
+def read_study(folder: str | Path) -> dict[str, Any]:
     """The ``study.json`` of a study folder, once it is what :func:`write_study` writes.
 
     Raises:
@@ -127,12 +132,12 @@ def read_study(folder: str | Path) -> dict:
     return _check(path, _load(path))
 
 
-def point_ids(study: dict) -> list[str]:
+def point_ids(study: dict[str, Any]) -> list[str]:
     """The ids of a study's points, in its order."""
     return [p["point_id"] for p in study["points"]]
 
 
-def write_study(folder: Path, spec, points, overwrite: bool = False) -> None:
+def write_study(folder: Path, spec: StudySpec, points: Sequence[Point], overwrite: bool = False) -> None:
     """Write ``folder/study.json`` for ``spec`` and its ``points``; the caller holds :func:`study_lock`.
 
     The same study (the same points, whatever the spec file's name or text) is
@@ -143,8 +148,6 @@ def write_study(folder: Path, spec, points, overwrite: bool = False) -> None:
     Raises:
         OptionError: The folder holds another study and ``overwrite`` is False.
     """
-    from cooppin import __version__
-
     path = folder / STUDY_FILE
     if (path.is_symlink() or path.exists()) and not overwrite:
         old = point_ids(read_study(folder))

@@ -29,12 +29,19 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
+from cooppin.study.oat import oat_curves
+from cooppin.study.plotting import axes_grid, controller_colour, fmt_value
 from cooppin.study.rows import StudyRows
-from cooppin.study.table import METRICS
+from cooppin.study.sensitivity import sensitivity_indices, write_indices
+from cooppin.study.sensitivity_report import oat_figure, oat_markdown, sensitivity_figure, sensitivity_markdown
+from cooppin.study.table import METRICS, factor_cell
 
 #: Units of the metrics (ISE & co. are in the task error's units: m and rad mixed for a planar pose).
 UNITS = {"ISE": "m^2 s", "IAE": "m s", "ITAE": "m s^2", "rms_error": "m", "peak_tau": "N m",
@@ -47,15 +54,7 @@ def _slug(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_") or "factor"
 
 
-def _fmt(x: float | None) -> str:
-    if x is None or (isinstance(x, float) and math.isnan(x)):
-        return "-"
-    if math.isinf(x):
-        return "failed"
-    return f"{x:.4g}"
-
-
-def _bins(x: np.ndarray, f: dict) -> list[tuple[float, float]]:
+def _bins(x: np.ndarray, f: dict[str, Any]) -> list[tuple[float, float]]:
     """(low, high) bins of a numeric factor's values."""
     values = np.unique(x[np.isfinite(x)])
     if f["values"] is not None or values.size <= BINS:
@@ -67,16 +66,22 @@ def _bins(x: np.ndarray, f: dict) -> list[tuple[float, float]]:
 def _in_bin(x: np.ndarray, bins: list[tuple[float, float]], k: int) -> np.ndarray:
     lo, hi = bins[k]
     if lo == hi:
-        return x == lo
+        return np.asarray(x == lo)
     return (x >= lo) & ((x < hi) if k < len(bins) - 1 else (x <= hi))
 
 
 def _label(lo: float, hi: float) -> str:
-    return _fmt(lo) if lo == hi else f"{_fmt(lo)}-{_fmt(hi)}"
+    return fmt_value(lo) if lo == hi else f"{fmt_value(lo)}-{fmt_value(hi)}"
 
 
-def bin_table(data: StudyRows, f: dict, controller: str) -> list[dict]:
-    """Per bin of factor ``f``: the range, runs, median RMS error (failures infinite) and failure share."""
+def bin_table(data: StudyRows, f: dict[str, Any], controller: str) -> list[dict[str, Any]]:
+    """Per bin of factor ``f``: the range, runs, median RMS error (failures infinite) and failure share.
+
+    Args:
+        data: The study's rows.
+        f: A numeric factor (a dict of ``study.json``).
+        controller: The controller's name.
+    """
     x = data.factor(f)
     assert x is not None  # only numeric factors are binned
     sel = data.rows(controller)
@@ -92,12 +97,19 @@ def bin_table(data: StudyRows, f: dict, controller: str) -> list[dict]:
     return out
 
 
-def breaking_points(bins: list[dict], nominal: float | None, threshold: float, fail_share: float) -> dict:
+def breaking_points(bins: list[dict[str, Any]], nominal: float | None, threshold: float,
+                    fail_share: float) -> dict[str, Any]:
     """Per side of the nominal bin: where the median RMS error passes ``threshold``, and where runs fail.
 
     Going outward from the nominal bin, a side's answer is the bin nearest to
     nominal from which *every* further bin meets the criterion (at least two
     bins, unless one is all that side has), so that one noisy bin is no answer.
+
+    Args:
+        bins: :func:`bin_table`'s bins.
+        nominal: The factor's nominal value (None: start from the first bin).
+        threshold: RMS tracking error that counts as broken [m].
+        fail_share: Failure rate of a bin that counts as failing (0-1).
     """
     if not bins:
         return {}
@@ -106,7 +118,8 @@ def breaking_points(bins: list[dict], nominal: float | None, threshold: float, f
     if start is None:
         start = int(np.argmin([abs(c - nominal) for c in centres]))
     out = {"nominal_bin": bins[start]}
-    criteria = {"rms": lambda b: b["median_rms"] > threshold, "fail": lambda b: b["failed"] >= fail_share}
+    criteria: dict[str, Callable[[dict[str, Any]], bool]] = {"rms": lambda b: b["median_rms"] > threshold,
+                                                             "fail": lambda b: b["failed"] >= fail_share}
     for side, order in (("below", list(range(start, -1, -1))), ("above", list(range(start, len(bins))))):
         out[side] = {"tried": len(order) > 1}  # a bin beyond the nominal one on this side
         for what, meets in criteria.items():
@@ -119,19 +132,31 @@ def breaking_points(bins: list[dict], nominal: float | None, threshold: float, f
     return out
 
 
-def _where(hit: dict | None, side: str, nominal_bin: dict, tried: bool = True) -> str:
+def _where(hit: dict[str, Any] | None, side: str, nominal_bin: dict[str, Any], tried: bool = True) -> str:
     if not tried:
         return f"none tried {side}"  # the nominal bin is the last on this side: nothing to say
     if hit is None:
         return "-"
     if hit is nominal_bin:  # it breaks in the nominal bin already, through the factors varied within it
         return f"already at nominal ({_label(hit['low'], hit['high'])}, others varied)"
-    return f"{'<=' if side == 'below' else '>='} {_fmt(hit['high'] if side == 'below' else hit['low'])}"
+    return f"{'<=' if side == 'below' else '>='} {fmt_value(hit['high'] if side == 'below' else hit['low'])}"
 
 
 # ---------------------------------------------------------------- markdown
 def _markdown(data: StudyRows, threshold: float, fail_share: float, figures: list[Path], folder: Path,
               sections: list[str]) -> str:
+    lines = _summary_lines(data) + _factor_lines(data) + _controller_lines(data)
+    numeric = [f for f in data.factors if f["numeric"]]
+    if numeric and np.any(data.design):
+        lines += _breaking_lines(data, numeric, threshold, fail_share) + _bin_lines(data, numeric)
+    lines += sections
+    if figures:
+        lines += ["## Figures", ""] + [f"![{p.stem}]({p.relative_to(folder).as_posix()})" for p in figures] + [""]
+    return "\n".join(lines)
+
+
+def _summary_lines(data: StudyRows) -> list[str]:
+    """The title, the description and the base runs' settings."""
     spec = data.spec
     points = len(data.study["points"])
     lines = [f"# Study `{spec['name']}`", ""]
@@ -145,15 +170,25 @@ def _markdown(data: StudyRows, threshold: float, fail_share: float, figures: lis
               + f"; controllers {', '.join(spec['controllers'])}. Rows: {data.n} of {points} points "
               f"({int(data.design.sum())} of the design). "
               f"A finished run whose max ||e_o|| exceeds {spec['diverge_error']:g} counts as diverged.", ""]
-    lines += ["## Factors", "", "| factor | keys | target | mode | drawn |", "| --- | --- | --- | --- | --- |"]
+    return lines
+
+
+def _factor_lines(data: StudyRows) -> list[str]:
+    """The table of the factors."""
+    lines = ["## Factors", "", "| factor | keys | target | mode | drawn |", "| --- | --- | --- | --- | --- |"]
     for f in data.factors:
         drawn = (f"values {f['values']}" if f["values"] is not None else
                  f"{f['distribution']} " + ", ".join(f"{k} {f[k]:g}" for k in ("low", "high", "mean", "std")
                                                    if f[k] is not None))
         lines.append(f"| {f['name']} | {', '.join(f['expanded'])} | {f['target']} | {f['mode']} | {drawn} |")
-    lines += ["", "## Per controller", "",
-              "Statistics over the design's runs that finished `ok`; the failure rate counts every other status.",
-              ""]
+    return lines
+
+
+def _controller_lines(data: StudyRows) -> list[str]:
+    """Per controller: its runs, failure rate and each metric's median, 90th percentile and worst."""
+    lines = ["", "## Per controller", "",
+             "Statistics over the design's runs that finished `ok`; the failure rate counts every other status.",
+             ""]
     for c in (data.controllers if np.any(data.design) else []):
         sel = data.rows(c)
         status = data.columns["status"][sel]
@@ -168,78 +203,75 @@ def _markdown(data: StudyRows, threshold: float, fail_share: float, figures: lis
             x = data.metric(name)[ok]
             x = x[np.isfinite(x)]
             stats = (np.median(x), np.quantile(x, 0.9), np.max(x)) if x.size else (None, None, None)
-            lines.append(f"| {name} | {UNITS[name]} | " + " | ".join(_fmt(v) for v in stats) + " |")
+            lines.append(f"| {name} | {UNITS[name]} | " + " | ".join(fmt_value(v) for v in stats) + " |")
         lines.append("")
-    numeric = [f for f in data.factors if f["numeric"]]
-    if numeric and np.any(data.design):
-        lines += ["## Where it breaks", "",
-                  f"From the nominal value outward, on each side: where the median RMS tracking error "
-                  f"(sqrt(ISE / T), failed runs infinite) passes {threshold:g} m, and where the failure rate "
-                  f"reaches {100 * fail_share:g} %, for good (every bin further out too). The bins are marginal: "
-                  "every other factor varies within each.", "",
-                  "| controller | factor | nominal bin: median RMS, failed | RMS > threshold below | above "
-                  "| failing below | above |", "| --- | --- | --- | --- | --- | --- | --- |"]
-        for c in data.controllers:
-            for f in numeric:
-                bins = bin_table(data, f, c)
-                br = breaking_points(bins, f["nominal_value"], threshold, fail_share)
-                if not br:
-                    continue
-                nb = br["nominal_bin"]
-                lines.append(f"| {c} | {f['name']} | {_label(nb['low'], nb['high'])}: {_fmt(nb['median_rms'])}, "
-                             f"{100 * nb['failed']:.0f} % | "
-                             + " | ".join(_where(br[side][what], side, nb, br[side]["tried"])
-                                          for what in ("rms", "fail") for side in ("below", "above")) + " |")
-        lines += ["", "### Median RMS error and failure share per bin", ""]
+    return lines
+
+
+def _breaking_lines(data: StudyRows, numeric: list[dict[str, Any]], threshold: float,
+                    fail_share: float) -> list[str]:
+    """The "Where it breaks" table: per controller and numeric factor, each side's breaking points."""
+    lines = ["## Where it breaks", "",
+             f"From the nominal value outward, on each side: where the median RMS tracking error "
+             f"(sqrt(ISE / T), failed runs infinite) passes {threshold:g} m, and where the failure rate "
+             f"reaches {100 * fail_share:g} %, for good (every bin further out too). The bins are marginal: "
+             "every other factor varies within each.", "",
+             "| controller | factor | nominal bin: median RMS, failed | RMS > threshold below | above "
+             "| failing below | above |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for c in data.controllers:
         for f in numeric:
-            lines += [f"**{f['name']}**", "", "| bin | " + " | ".join(data.controllers) + " |",
-                      "| --- |" + " --- |" * len(data.controllers)]
-            tables = {c: {(b["low"], b["high"]): b for b in bin_table(data, f, c)} for c in data.controllers}
-            keys = sorted({k for t in tables.values() for k in t})
-            for key in keys:
-                cells = [(f"{_fmt(t[key]['median_rms'])} / {100 * t[key]['failed']:.0f} %" if key in t else "-")
-                         for t in tables.values()]
-                lines.append(f"| {_label(*key)} | " + " | ".join(cells) + " |")
-            lines.append("")
-    lines += sections
-    if figures:
-        lines += ["## Figures", ""] + [f"![{p.stem}]({p.relative_to(folder).as_posix()})" for p in figures] + [""]
-    return "\n".join(lines)
+            bins = bin_table(data, f, c)
+            br = breaking_points(bins, f["nominal_value"], threshold, fail_share)
+            if not br:
+                continue
+            nb = br["nominal_bin"]
+            lines.append(f"| {c} | {f['name']} | {_label(nb['low'], nb['high'])}: {fmt_value(nb['median_rms'])}, "
+                         f"{100 * nb['failed']:.0f} % | "
+                         + " | ".join(_where(br[side][what], side, nb, br[side]["tried"])
+                                      for what in ("rms", "fail") for side in ("below", "above")) + " |")
+    return lines
+
+
+def _bin_lines(data: StudyRows, numeric: list[dict[str, Any]]) -> list[str]:
+    """Per numeric factor: each bin's median RMS error and failure share, per controller."""
+    lines = ["", "### Median RMS error and failure share per bin", ""]
+    for f in numeric:
+        lines += [f"**{f['name']}**", "", "| bin | " + " | ".join(data.controllers) + " |",
+                  "| --- |" + " --- |" * len(data.controllers)]
+        tables = {c: {(b["low"], b["high"]): b for b in bin_table(data, f, c)} for c in data.controllers}
+        keys = sorted({k for t in tables.values() for k in t})
+        for key in keys:
+            cells = [(f"{fmt_value(t[key]['median_rms'])} / {100 * t[key]['failed']:.0f} %" if key in t else "-")
+                     for t in tables.values()]
+            lines.append(f"| {_label(*key)} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return lines
 
 
 # ---------------------------------------------------------------- figures
-def _axes(rows: int, cols: int, width: float = 13.0, height: float = 6.0):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width, height), layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig, fig.subplots(rows, cols, squeeze=False)
-
-
 def _log_worthy(x: np.ndarray) -> bool:
     """True when the finite values of ``x`` are positive and span more than two decades."""
     x = x[np.isfinite(x)]
     return bool(x.size > 1 and np.all(x > 0) and x.max() / x.min() > 100)
 
 
-def _colour(controller: str, k: int) -> str:
-    from cooppin.viz.figures import COLOURS
-
-    return COLOURS.get(controller, f"C{k + 3}")
-
-
-def factor_figure(data: StudyRows, f: dict, path: Path, curves: list | None = None) -> Path:
+def factor_figure(data: StudyRows, f: dict[str, Any], path: Path, curves: list[Any] | None = None) -> Path:
     """Each metric against factor ``f``: points, failed runs, the binned median and one-at-a-time curves.
 
     Failed runs are crosses along the top; ``curves`` (:class:`~cooppin.study.oat.OATCurve`) that vary ``f``
     are dashed lines with diamonds (every other factor nominal).
+
+    Args:
+        data: The study's rows.
+        f: A numeric factor (a dict of ``study.json``).
+        path: The PNG to write.
+        curves: The study's one-at-a-time curves (None: none).
     """
     from cooppin.viz.figures import save_figure
 
     x = data.factor(f)
     assert x is not None  # only numeric factors are drawn against
-    fig, axes = _axes(2, 4)
+    fig, axes = axes_grid(2, 4)
     panels = [*METRICS, "failure rate"]
     for ax, name in zip(axes.flat, panels):
         for k, c in enumerate(data.controllers):
@@ -249,56 +281,67 @@ def factor_figure(data: StudyRows, f: dict, path: Path, curves: list | None = No
             curve = next((cv for cv in curves or () if cv.controller == c and cv.factor == f["name"]), None)
             if name == "failure rate":
                 share = [np.mean(~data.ok[sel & _in_bin(x, bins, j)]) for j in range(len(bins))]
-                ax.plot(mids, share, "o-", color=_colour(c, k), lw=1.2, ms=3, label=c)
+                ax.plot(mids, share, "o-", color=controller_colour(c, k), lw=1.2, ms=3, label=c)
                 if curve is not None:
-                    ax.plot(curve.levels, (~curve.ok).astype(float), "D--", color=_colour(c, k), lw=1.0, ms=3)
+                    ax.plot(curve.levels, (~curve.ok).astype(float), "D--", color=controller_colour(c, k), lw=1.0,
+                            ms=3)
                 continue
             y = data.metric(name)
             ok = sel & data.ok & np.isfinite(y)
-            ax.scatter(x[ok], y[ok], s=6, alpha=0.35, color=_colour(c, k), label=c)
+            ax.scatter(x[ok], y[ok], s=6, alpha=0.35, color=controller_colour(c, k), label=c)
             ys = data.metric(name, failed_as_inf=True)
             med = [np.median(ys[sel & _in_bin(x, bins, j)]) for j in range(len(bins))]
-            ax.plot(mids, np.where(np.isfinite(med), med, np.nan), "-", color=_colour(c, k), lw=1.6)
+            ax.plot(mids, np.where(np.isfinite(med), med, np.nan), "-", color=controller_colour(c, k), lw=1.6)
             if curve is not None and name in curve.metrics:
                 good = curve.ok
-                ax.plot(curve.levels[good], curve.metrics[name][good], "D--", color=_colour(c, k), lw=1.0, ms=3,
-                        mec="k", mew=0.4)
+                ax.plot(curve.levels[good], curve.metrics[name][good], "D--", color=controller_colour(c, k), lw=1.0,
+                        ms=3, mec="k", mew=0.4)
             bad = sel & ~data.ok
             if np.any(bad):
-                ax.plot(x[bad], np.zeros(int(bad.sum())), "x", color=_colour(c, k), ms=4, alpha=0.7,
+                ax.plot(x[bad], np.zeros(int(bad.sum())), "x", color=controller_colour(c, k), ms=4, alpha=0.7,
                         transform=ax.get_xaxis_transform(), clip_on=False)
-        if name != "failure rate" and _log_worthy(data.metric(name)[data.ok]):
-            ax.set_yscale("log")
-        if f["logarithmic"]:
-            from matplotlib.ticker import NullFormatter
-
-            ax.set_xscale("log")
-            ax.xaxis.set_minor_formatter(NullFormatter())
-        finite = x[np.isfinite(x)]
-        if finite.size and finite.max() > finite.min():  # every panel over the factor's whole range
-            lo, hi = finite.min(), finite.max()
-            pad = (hi / lo) ** 0.03 if f["logarithmic"] and lo > 0 else None
-            ax.set_xlim((lo / pad, hi * pad) if pad else (lo - 0.03 * (hi - lo), hi + 0.03 * (hi - lo)))
-        ax.set_title(name if name == "failure rate" else f"{name} [{UNITS[name]}]", fontsize=9)
-        ax.grid(True, alpha=0.3)
-        ax.set_xlabel(f["name"], fontsize=8)
+        _factor_axes(ax, data, f, x, name)
     axes[0, 0].legend(fontsize=8)
     fig.suptitle(f"{data.spec['name']}: metrics against {f['name']} (solid: binned median of the design; dashed "
                  "diamonds: one at a time, the others nominal; crosses on the axis: failed runs)", fontsize=10)
     return save_figure(fig, path)
 
 
+def _factor_axes(ax: Any, data: StudyRows, f: dict[str, Any], x: NDArray[np.float64], name: str) -> None:
+    """One panel of :func:`factor_figure`: its scales, the factor's whole range, title, grid and label."""
+    if name != "failure rate" and _log_worthy(data.metric(name)[data.ok]):
+        ax.set_yscale("log")
+    if f["logarithmic"]:
+        from matplotlib.ticker import NullFormatter
+
+        ax.set_xscale("log")
+        ax.xaxis.set_minor_formatter(NullFormatter())
+    finite = x[np.isfinite(x)]
+    if finite.size and finite.max() > finite.min():  # every panel over the factor's whole range
+        lo, hi = finite.min(), finite.max()
+        pad = (hi / lo) ** 0.03 if f["logarithmic"] and lo > 0 else None
+        ax.set_xlim((lo / pad, hi * pad) if pad else (lo - 0.03 * (hi - lo), hi + 0.03 * (hi - lo)))
+    ax.set_title(name if name == "failure rate" else f"{name} [{UNITS[name]}]", fontsize=9)
+    ax.grid(True, alpha=0.3)
+    ax.set_xlabel(f["name"], fontsize=8)
+
+
 def cdf_figure(data: StudyRows, path: Path) -> Path:
-    """The CDF of each metric per controller (failed runs infinite)."""
+    """The CDF of each metric per controller (failed runs infinite).
+
+    Args:
+        data: The study's rows.
+        path: The PNG to write.
+    """
     from cooppin.viz.figures import save_figure
 
-    fig, axes = _axes(2, 4)
+    fig, axes = axes_grid(2, 4)
     for ax, name in zip(axes.flat, METRICS):
         for k, c in enumerate(data.controllers):
             y = np.sort(data.metric(name, failed_as_inf=True)[data.rows(c)])
             p = np.arange(1, y.size + 1) / y.size
             fin = np.isfinite(y)
-            ax.step(y[fin], p[fin], where="post", color=_colour(c, k), label=c)
+            ax.step(y[fin], p[fin], where="post", color=controller_colour(c, k), label=c)
         if _log_worthy(data.metric(name)[data.ok]):
             ax.set_xscale("log")
         ax.set_title(f"{name} [{UNITS[name]}]", fontsize=9)
@@ -311,7 +354,13 @@ def cdf_figure(data: StudyRows, path: Path) -> Path:
 
 
 def heatmap_figure(data: StudyRows, name: str, path: Path) -> Path:
-    """Median ``name`` over a two-factor grid, one panel per controller (failed cells marked)."""
+    """Median ``name`` over a two-factor grid, one panel per controller (failed cells marked).
+
+    Args:
+        data: The study's rows (a two-factor grid).
+        name: The metric.
+        path: The PNG to write.
+    """
     from cooppin.viz.figures import save_figure
 
     fa, fb = data.factors
@@ -319,7 +368,7 @@ def heatmap_figure(data: StudyRows, name: str, path: Path) -> Path:
     ca, cb = data.columns[fa["name"]], data.columns[fb["name"]]
     cells_a = [_cell(v, fa) for v in va]
     cells_b = [_cell(v, fb) for v in vb]
-    fig, axes = _axes(1, len(data.controllers), width=4.5 * len(data.controllers) + 1, height=4.0)
+    fig, axes = axes_grid(1, len(data.controllers), width=4.5 * len(data.controllers) + 1, height=4.0)
     y = data.metric(name, failed_as_inf=True)
     for ax, c in zip(axes.flat, data.controllers):
         grid = np.full((len(vb), len(va)), np.nan)
@@ -332,7 +381,8 @@ def heatmap_figure(data: StudyRows, name: str, path: Path) -> Path:
         logged = _log_worthy(shown.ravel())
         im = ax.imshow(np.log10(shown) if logged else shown, origin="lower", aspect="auto", cmap="viridis")
         for (j, i), v in np.ndenumerate(grid):
-            ax.text(i, j, _fmt(float(v)), ha="center", va="center", fontsize=7, color="k" if np.isfinite(v) else "r",
+            ax.text(i, j, fmt_value(float(v)), ha="center", va="center", fontsize=7,
+                    color="k" if np.isfinite(v) else "r",
                     bbox={"facecolor": "w", "alpha": 0.6, "lw": 0, "pad": 1})
         ax.set_xticks(range(len(va)), [str(v) for v in va], fontsize=7)
         ax.set_yticks(range(len(vb)), [str(v) for v in vb], fontsize=7)
@@ -344,9 +394,7 @@ def heatmap_figure(data: StudyRows, name: str, path: Path) -> Path:
     return save_figure(fig, path)
 
 
-def _cell(value, f: dict):
-    from cooppin.study.table import factor_cell
-
+def _cell(value: Any, f: dict[str, Any]) -> Any:
     return factor_cell(value, f["numeric"])
 
 
@@ -360,10 +408,6 @@ def write_report(folder: str | Path, threshold: float = 0.01, fail_share: float 
         fail_share: Failure rate of a bin that counts as failing (0-1).
         figures: Draw the PNG figures.
     """
-    from cooppin.study.oat import oat_curves
-    from cooppin.study.sensitivity import sensitivity_indices, write_indices
-    from cooppin.study.sensitivity_report import oat_figure, oat_markdown, sensitivity_figure, sensitivity_markdown
-
     folder = Path(folder)
     data = StudyRows(folder)
     indices = sensitivity_indices(data) if data.n else []

@@ -37,6 +37,7 @@ import math
 import warnings
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -89,10 +90,16 @@ class SensitivityIndex:
 
 
 def response_values(data: StudyRows, rows: np.ndarray, metric: str | None) -> np.ndarray | None:
-    """The response over ``rows`` (see the module docstring); None when no run finished."""
+    """The response over ``rows`` (see the module docstring); None when no run finished.
+
+    Args:
+        data: The study's rows.
+        rows: Row numbers.
+        metric: A metric column (None: failed or not, as 0 or 1).
+    """
     failed = ~data.ok[rows]
     if metric is None:
-        return failed.astype(float)
+        return np.asarray(failed, dtype=float)
     status = data.columns["status"][rows]
     x = data.metric(metric)[rows]
     finished = np.isin(status, ("ok", "diverged")) & np.isfinite(x) & (x > 0)
@@ -108,11 +115,11 @@ def _note(controller: str, response: str, text: str, rows: int) -> SensitivityIn
     return SensitivityIndex(controller, response, "", "", "", nan, nan, nan, rows, text)
 
 
-def _problem(names: list[str]) -> dict:
+def _problem(names: list[str]) -> dict[str, Any]:
     return {"num_vars": len(names), "names": names, "bounds": [[0.0, 1.0]] * len(names)}
 
 
-def _pairs(controller: str, response: str, names: list[str], kind: str, estimator: str, value, conf,
+def _pairs(controller: str, response: str, names: list[str], kind: str, estimator: str, value: Any, conf: Any,
            rows: int) -> list[SensitivityIndex]:
     out = []
     for name, v, c in zip(names, np.asarray(value, float), np.asarray(conf, float)):
@@ -122,7 +129,13 @@ def _pairs(controller: str, response: str, names: list[str], kind: str, estimato
 
 
 def controller_indices(data: StudyRows, controller: str, seed: int = 0) -> list[SensitivityIndex]:
-    """Every index (or note) of one controller, per response of :data:`RESPONSES`."""
+    """Every index (or note) of one controller, per response of :data:`RESPONSES`.
+
+    Args:
+        data: The study's rows.
+        controller: The controller's name.
+        seed: Seed of the bootstrap.
+    """
     design = data.spec["design"]
     rows = np.flatnonzero(data.rows(controller))
     rows = rows[np.argsort(data.columns["sample"][rows], kind="stable")]
@@ -202,7 +215,12 @@ def sensitivity_indices(folder: str | Path | StudyRows) -> list[SensitivityIndex
 
 
 def write_indices(folder: str | Path, indices: list[SensitivityIndex]) -> Path:
-    """Write ``folder/sensitivity.parquet`` (one row per index or note; written, then renamed)."""
+    """Write ``folder/sensitivity.parquet`` (one row per index or note; written, then renamed).
+
+    Args:
+        folder: The study's folder.
+        indices: The indices and notes to write.
+    """
     import os
 
     import pyarrow as pa
