@@ -33,7 +33,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("theory",),
     ("viz",),
     ("runner",),
-    ("plant_check", "peers"),
+    ("plant_check", "gain_check", "peers"),
     ("reproduce", "study"),
     ("bench", "benchmark"),
     ("cli",),

@@ -4,7 +4,7 @@
   functions of bounds and gains (numpy only).
 - :mod:`.bounds`: the bounds of Section 2 and Appendix II estimated for a real
   system over the region a run visits (loaded on first use: it needs Pinocchio).
-- :mod:`.check`: ``check-gains`` computed (:func:`~cooppin.theory.check.check_gains`);
+- :mod:`.check`: the theory of ``check-gains`` (run end to end by :func:`cooppin.gain_check.check_gains`);
   :mod:`.report`: its report as text. The command is :mod:`cooppin.cli.check_gains`.
 - :mod:`.sampled`: stability of the sampled (digital) internal-force and motion
   loops: zero-order hold, computation delay, F/T filter (numpy only).

@@ -14,11 +14,13 @@ Steps (each reported by :func:`cooppin.theory.report.format_report`, or as one J
    smallest kappa_p (kbar_p) alone, for which every condition holds.
 5. Simulate the same case with the same gains and compare varpi with the
    measured sup ||y(t)|| after the transient, y = [int e, e, de] of (30).
+
+This module is the theory of each step, pure (no runner); :func:`cooppin.gain_check.check_gains`
+runs them on a prepared run and its simulations.
 """
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -27,7 +29,6 @@ import numpy as np
 
 from cooppin.errors import OptionError
 from cooppin.theory.conditions import (
-    MU_MAX,
     Evaluation,
     Gains,
     LinearGains,
@@ -182,40 +183,6 @@ def gain_selection(bounds, gains: Gains, y0_norm: float) -> dict:
 REGION_FROM_RUN_FACTOR = 1.1
 
 
-def simulate_case(args: GainCheckOptions, controller: str, duration: float, gains: Gains | None = None,
-                  table: dict | None = None, progress: bool | None = False):
-    """A run of step 5: the same scenario, case, initial state and controller.
-
-    With ``gains``, the controller's kp, ki, kd are replaced by theirs (the rest of its gain
-    ``table`` kept).
-
-    Args:
-        args: The check's options (scenario, case, initial state).
-        controller: The controller's name.
-        duration: Simulated time [s].
-        gains: Gains whose kp, ki, kd replace the controller's (None: its own).
-        table: The controller's gain table in the scenario (not read: only kp, ki, kd are
-            overridden, so the rest of the table stays as the scenario has it).
-        progress: Show the run's tqdm bar (None: when stderr is a terminal).
-
-    Returns:
-        (prepared run, result, summary) like :func:`cooppin.runner.simulate`.
-    """
-    from cooppin.runner import simulate
-
-    overrides = {}
-    if gains is not None:
-        overrides = {f"controllers.{controller}.{key}": getattr(gains, key).tolist() for key in ("kp", "ki", "kd")}
-    return simulate(_options(args, controller, duration, overrides), progress=progress)
-
-
-def _options(args: GainCheckOptions, controller: str | None, duration: float | None, overrides: dict | None = None):
-    from cooppin.runner import RunOptions
-
-    return RunOptions(scenario=args.scenario, case=args.case, initial=args.initial, controller=controller,
-                      duration=duration, overrides=overrides or {})
-
-
 def simulation_check(simulated, region: Region, varpi: float | None, transient: float) -> dict:
     """Step 5: sup ||y(t)|| for t >= ``transient`` in the run, whether it stayed in ``region``, the ratio."""
     run, result, info = simulated
@@ -268,99 +235,3 @@ def region_covering(simulated, region: Region, factor: float = REGION_FROM_RUN_F
     return Region(horizon=region.horizon, position_margin=max(region.position_margin, factor * pos),
                   angle_margin=max(region.angle_margin, factor * ang),
                   velocity_fraction=region.velocity_fraction, velocity_offset=region.velocity_offset)
-
-
-def check_gains(args: GainCheckOptions, progress: bool | None = False) -> dict:
-    """Everything the command reports, as one JSON-ready dict.
-
-    Args:
-        args: What to check, and how.
-        progress: Show tqdm bars on stderr while the bounds are sampled and the runs
-            simulated (each after 1 s of wall time); None: when stderr is a terminal.
-    """
-    from cooppin.model.urdf_intake import require_square
-    from cooppin.runner import prepare
-    from cooppin.scenario import load_scenario
-    from cooppin.theory.bounds import DEFAULT_TOLERANCE, Region, estimate_bounds
-
-    clock = {"start": time.perf_counter()}
-    sc = load_scenario(args.scenario, case=args.case, initial=args.initial)
-    name = args.controller or sc.simulation.controller
-    if name not in CHECKED_CONTROLLERS:
-        raise OptionError(f"the scenario's controller is {name!r}; check-gains covers pid and npid: give --controller")
-    horizon = sc.simulation.duration if args.duration is None else args.duration
-    if horizon > MAX_HORIZON:
-        raise OptionError(f"horizon {horizon:g} s: check-gains samples the bounds over the whole horizon and takes "
-                          f"horizons up to {MAX_HORIZON:g} s (the paper's paths repeat every 2 pi s); give a shorter "
-                          "--duration")
-    run = prepare(_options(args, name, args.duration))
-    require_square(run.system.arms, "the theorems of check-gains (Lemma 1, Theorems 1-2, on eq. (25))")
-    duration = run.duration
-    system, trajectory, disturbance, initial, controller = (run.system, run.trajectory, run.disturbance, run.initial,
-                                                           run.controller)
-    gains = theory_gains(controller)
-    region = Region(horizon=duration, position_margin=args.position_margin, angle_margin=args.angle_margin)
-    simulated = None
-    if args.region_from_run and args.simulate:
-        simulated = simulate_case(args, name, duration, progress=progress)
-        region = region_covering(simulated, region)
-    clock["first_run"] = time.perf_counter()
-
-    est = estimate_bounds(system, trajectory, disturbance, region, initial.q0, initial.branches,
-                          tolerance=DEFAULT_TOLERANCE, progress=progress)
-    clock["bounds"] = time.perf_counter()
-    bounds = est.bounds
-    y0 = initial_y(system, trajectory, initial)
-    y0_norm = float(np.linalg.norm(y0))
-    choice = choose_mu(bounds, gains, y0_norm)
-    ev = evaluate(bounds, gains, choice.mu, y0_norm)
-    P_check = check_P(est.M_c_samples, gains, ev)
-    selection = gain_selection(bounds, gains, y0_norm)
-    clock["conditions"] = time.perf_counter()
-    if simulated is None and args.simulate:
-        simulated = simulate_case(args, name, duration, progress=progress)
-    sim = None if simulated is None else simulation_check(simulated, region, ev.varpi, args.transient)
-    common = selection["common_scale"]
-    if sim is not None and args.simulate_selected and common["factor"] is not None:
-        scaled = gains.scaled(common["factor"])
-        run2 = simulate_case(args, name, duration, scaled, sc.controllers.get(name), progress=progress)
-        common["simulation"] = simulation_check(run2, region, common["varpi"], args.transient)
-    clock["simulation"] = time.perf_counter()
-
-    out = {
-        "scenario": sc.name,
-        "case": sc.case,
-        "controller": name,
-        "theorem": "Lemma 1, Theorem 1 (linear PID (28))" if name == "pid" else
-                   "Lemma 1 as (72)-(79), Theorem 2 (nonlinear PID (63), (65))",
-        "initial_mode": initial.mode,
-        "duration_s": duration,
-        "bounds": bounds.to_dict(),
-        "bounds_extras": est.extras,
-        "bounds_where": est.where,
-        "sampling": est.sampling,
-        "region": region.to_dict(),
-        "gains": gains.to_dict(),
-        "y0": y0.tolist(),
-        "y0_norm": y0_norm,
-        "mu": ev.mu,
-        "mu_search": {"range": [0.0, MU_MAX], "grid_points": int(mu_grid().size), "feasible": choice.feasible,
-                      "rule": "smallest varpi where every condition holds; otherwise most conditions holding, "
-                              "then largest psi1 / (2 sqrt(psi0 psi2))"},
-    }
-    ev_dict = ev.to_dict()
-    for key in ("s1", "s2", "s3", "s4", "lambda_min_P", "lambda_max_P", "psi0", "psi1", "psi2",
-                "lambda_min_H", "lambda_max_Q1", "lambda_max_Q2", "conditions", "all_hold", "varpi"):
-        out[key] = ev_dict[key]
-    out["P_check"] = P_check
-    out["gain_selection"] = selection
-    out["simulation"] = sim
-    out["measured_sup_y"] = None if sim is None else sim["sup_y"]
-    out["ratio_varpi_to_measured"] = None if sim is None else sim.get("ratio_varpi_to_sup_y")
-    out["readings"] = list(READINGS)
-    out["region_from_run"] = bool(args.region_from_run and args.simulate)
-    out["wall_time_s"] = {"bounds": clock["bounds"] - clock["first_run"],
-                          "conditions": clock["conditions"] - clock["bounds"],
-                          "simulation": clock["simulation"] - clock["conditions"] + clock["first_run"] - clock["start"],
-                          "total": clock["simulation"] - clock["start"]}
-    return out
