@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from cooppin.record.record import Record, load_record
 
@@ -20,7 +21,7 @@ MAIN = ("status", "metrics.ISE", "metrics.IAE", "metrics.ITAE", "metrics_partial
 VOLATILE = ("wall_time_s", "command", "versions.", "scenario_file")
 
 
-def _flat(value, prefix: str, out: dict) -> None:
+def _flat(value: Any, prefix: str, out: dict[str, Any]) -> None:
     if isinstance(value, dict):
         for k, v in value.items():
             _flat(v, f"{prefix}{k}.", out)
@@ -31,8 +32,8 @@ def _flat(value, prefix: str, out: dict) -> None:
         out[prefix[:-1]] = value
 
 
-def _entries(record: Record) -> dict:
-    out: dict = {}
+def _entries(record: Record) -> dict[str, Any]:
+    out: dict[str, Any] = {}
     summary = {k: v for k, v in record.summary.items() if k not in ("system",)}
     if isinstance(summary.get("controller"), dict):  # gains under a short name
         summary["controller"] = {k: v for k, v in summary["controller"].items() if k != "class"}
@@ -40,11 +41,17 @@ def _entries(record: Record) -> dict:
     return out
 
 
-def compare(records: Sequence[Record], names: Sequence[str] | None = None, everything: bool = False) -> dict:
+def compare(records: Sequence[Record], names: Sequence[str] | None = None,
+            everything: bool = False) -> dict[str, Any]:
     """The comparison as ``{"runs": [...], "rows": [{"key", "values", "differs"}]}``.
 
     The main entries (:data:`MAIN`) come first; then, in record order, every
     entry whose value is not the same in all runs (all entries with ``everything``).
+
+    Args:
+        records: The records read back.
+        names: A column name per record (None: their folders).
+        everything: List every entry, not only the main ones and those that differ.
     """
     names = list(names) if names is not None else [str(r.path) for r in records]
     flats = [_entries(r) for r in records]
@@ -62,7 +69,7 @@ def compare(records: Sequence[Record], names: Sequence[str] | None = None, every
 
 
 def compare_records(records: Sequence[Record | str | Path], names: Sequence[str] | None = None,
-                    everything: bool = False) -> list[dict]:
+                    everything: bool = False) -> list[dict[str, Any]]:
     """Run records side by side, one row per entry: ``{"entry", "differs", <run name>: value, ...}``.
 
     ``pandas.DataFrame(compare_records(...)).set_index("entry")`` is the table ``cooppin compare``
@@ -87,7 +94,7 @@ def compare_records(records: Sequence[Record | str | Path], names: Sequence[str]
     return [{"entry": r["key"], "differs": r["differs"], **dict(zip(unique, r["values"]))} for r in table["rows"]]
 
 
-def _cell(value) -> str:
+def _cell(value: Any) -> str:
     if isinstance(value, float):
         return f"{value:.6g}"
     if isinstance(value, list):
@@ -95,7 +102,7 @@ def _cell(value) -> str:
     return "-" if value is None else str(value)
 
 
-def format_comparison(table: dict) -> str:
+def format_comparison(table: dict[str, Any]) -> str:
     """A plain-text table: one column per run, ``*`` before each entry that differs; cells are never cut.
 
     A partial run's metrics (``metrics_partial``: it stopped early) are marked ``(partial)``.
@@ -103,7 +110,7 @@ def format_comparison(table: dict) -> str:
     runs = table["runs"]
     partial = next((r["values"] for r in table["rows"] if r["key"] == "metrics_partial"), [False] * len(runs))
 
-    def cell(key: str, value, i: int) -> str:
+    def cell(key: str, value: Any, i: int) -> str:
         text = _cell(value)
         return f"{text} (partial)" if key.startswith("metrics.") and partial[i] and value is not None else text
 
