@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import sys
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -28,7 +28,7 @@ from cooppin.errors import OptionError
 from cooppin.model.task_space import task_space
 from cooppin.plants import PLANTS, JointSpacePlant, PinocchioPlant, Plant
 from cooppin.record.metrics import performance_indices
-from cooppin.record.provenance import URDF_DIR, is_path, portable, robot_files, versions
+from cooppin.record.provenance import URDF_DIR, ArmRecord, portable, robot_files, versions
 from cooppin.record.record import check_record_target, record_lock, write_record
 from cooppin.scenario import (
     InitialCondition,
@@ -40,7 +40,6 @@ from cooppin.scenario import (
     load_scenario,
 )
 from cooppin.scenario.controller import build_controller, null_space_term, where
-from cooppin.scenario.spec import ArmSpec
 from cooppin.sim import budget
 from cooppin.sim import integrators as _integrators
 from cooppin.sim.budget import MAX_RTOL, MAX_RUN_BYTES, MIN_ATOL, MIN_RTOL, available_memory, check_integrator
@@ -51,6 +50,9 @@ from cooppin.sim.loop import RunResult, Simulation
 from cooppin.sim.trajectories import Trajectory
 from cooppin.suggest import did_you_mean
 from cooppin.system.cooperative import CooperativeSystem
+
+#: What a live viewer's hook sees as samples are logged: ``(t, rows)``.
+OnLogged = Callable[[np.ndarray, dict[str, np.ndarray]], None]
 
 __all__ = ["MAX_RTOL", "MAX_RUN_BYTES", "MIN_ATOL", "MIN_RTOL", "URDF_DIR", "ArmRecord", "PreparedRun", "RunOptions",
            "available_memory", "check_integrator", "check_log_size", "integrator_record", "make_plant",
@@ -139,7 +141,7 @@ class PreparedRun:
                           digital=self.digital)
 
     def replace(self, controller: str | type[Controller] | Controller | None = None,
-                plant: str | type[Plant] | Plant | None = None, **changes) -> PreparedRun:
+                plant: str | type[Plant] | Plant | None = None, **changes: Any) -> PreparedRun:
         """A copy with another controller and/or plant (names, classes or built objects), or other fields.
 
         A controller given by name or class is built on this run's nominal
@@ -159,20 +161,23 @@ class PreparedRun:
                 changes["integrator"] = _integrator(self.scenario, self.options, controller)
         return dataclasses.replace(self, **changes)
 
-    def run(self, progress: bool | None = None, on_logged=None) -> RunResult:
-        """Simulate (see :meth:`~cooppin.sim.loop.Simulation.run`, also for ``on_logged``)."""
+    def run(self, progress: bool | None = None, on_logged: OnLogged | None = None) -> RunResult:
+        """Simulate (see :meth:`~cooppin.sim.loop.Simulation.run`, also for ``progress`` and ``on_logged``)."""
         return self.simulation.run(self.initial, self.duration, self.integrator, self.log_rate, progress=progress,
                                    on_logged=on_logged)
 
-    def summary(self, result: RunResult) -> dict:
-        """The ``summary.json`` of a run of this preparation (see :func:`summary`)."""
+    def summary(self, result: RunResult) -> dict[str, Any]:
+        """The ``summary.json`` of this preparation's run ``result`` (see :func:`summary`)."""
         return summary(self, result)
 
 
 def make_plant(spec: str | type[Plant], system: CooperativeSystem, proximal_mu: float | None = None) -> Plant:
     """The plant ``"pinocchio"``, ``"full"``, ``"reduced"`` (see :data:`~cooppin.plants.PLANTS`) or of a given class.
 
-    ``proximal_mu`` sets the Pinocchio plant's solver damping (None: its default).
+    Args:
+        spec: The plant's name or class.
+        system: The system it simulates (the truth).
+        proximal_mu: The Pinocchio plant's solver damping (None: its default).
     """
     if isinstance(spec, type) and issubclass(spec, Plant):
         cls = spec
@@ -235,10 +240,14 @@ def _scenario(opts: RunOptions) -> Scenario:
     return scenario
 
 
-def prepare(opts: RunOptions = RunOptions(), **options) -> PreparedRun:
-    """Load and build everything for one run (raises cooppin errors on bad input).
+def prepare(opts: RunOptions = RunOptions(), **options: Any) -> PreparedRun:
+    """Load and build everything for one run of ``opts`` (raises cooppin errors on bad input).
 
     ``prepare(controller="pid", duration=2)`` is ``prepare(RunOptions(controller="pid", duration=2))``.
+
+    Args:
+        opts: What the run changes from the scenario.
+        options: Fields of :class:`RunOptions` replaced in ``opts``.
     """
     if options:
         opts = dataclasses.replace(opts, **options)
@@ -285,59 +294,6 @@ def _listed(values: np.ndarray | None) -> list[float] | None:
 def _robots(run: PreparedRun) -> tuple[dict[str, dict[str, Any]], dict[str, Path]]:
     """Per URDF of the run (nominal and plant): its record copy; and the files to copy (``robot_files``)."""
     return robot_files((*run.nominal.arms, *run.system.arms))
-
-
-@dataclass(frozen=True)
-class ArmRecord:
-    """One arm of the plant as ``summary.json`` states it (``system.arms``, in this order).
-
-    Attributes:
-        name, robot, urdf, urdf_sha256, meshes: The arm, its robot as the scenario names it (a
-            path becomes the record's copy), that copy, its hash and its meshes' hashes.
-        ee_frame, dof, base_xyz, base_rpy, grasp_xyz, grasp_rpy, elbow: The built arm's end
-            effector and joint count, and the scenario's placement and IK branch.
-        link_mass_scale, link_inertia_scale, link_com_scale: The scenario's link scales.
-        joints, root, locked: The built arm's joint names, root link and locked joints.
-    """
-
-    name: str
-    robot: str
-    urdf: str
-    urdf_sha256: str
-    meshes: list[dict[str, Any]]
-    ee_frame: str
-    dof: int
-    base_xyz: list[float]
-    base_rpy: list[float]
-    grasp_xyz: list[float]
-    grasp_rpy: list[float]
-    elbow: str | None
-    link_mass_scale: float
-    link_inertia_scale: float
-    link_com_scale: float
-    joints: list[str]
-    root: str
-    locked: dict[str, float]
-
-    @classmethod
-    def of(cls, spec: ArmSpec, arm: Any, robot: Mapping[str, Any]) -> ArmRecord:
-        """The record of a built ``arm`` from its scenario ``spec`` and its URDF's ``robot`` entry.
-
-        Args:
-            spec: The arm in the (plant's) scenario.
-            arm: The built arm (:class:`~cooppin.model.arm.Arm`).
-            robot: Its URDF's record copy, hash and meshes (:func:`~cooppin.record.provenance.robot_files`).
-        """
-        return cls(name=arm.name, robot=robot["file"] if is_path(spec.robot) else spec.robot, urdf=robot["file"],
-                   urdf_sha256=robot["sha256"], meshes=robot["meshes"], ee_frame=arm.ee_frame, dof=arm.dof,
-                   base_xyz=list(spec.base_xyz), base_rpy=list(spec.base_rpy), grasp_xyz=list(spec.grasp_xyz),
-                   grasp_rpy=list(spec.grasp_rpy), elbow=spec.elbow, link_mass_scale=spec.link_mass_scale,
-                   link_inertia_scale=spec.link_inertia_scale, link_com_scale=spec.link_com_scale,
-                   joints=arm.joint_names, root=arm.root, locked=dict(arm.locked))
-
-    def to_dict(self) -> dict[str, Any]:
-        """The entry of ``system.arms`` (the fields, in order; lists and tables as they are)."""
-        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
 
 def _outcome(result: RunResult) -> dict[str, Any]:
@@ -449,7 +405,7 @@ def summary(run: PreparedRun, result: RunResult, robots: dict[str, dict[str, Any
         "command": [Path(sys.argv[0]).name, *sys.argv[1:]] if sys.argv and sys.argv[0] else [],
     }
 
-def integrator_record(run: PreparedRun) -> dict:
+def integrator_record(run: PreparedRun) -> dict[str, Any]:
     """The integrator that ran, for the record: a sampled run's plant is stepped by RK4 between samples.
 
     A sampled run (``[control].rate_hz > 0``) never uses the adaptive integrator: the plant is
@@ -463,18 +419,27 @@ def integrator_record(run: PreparedRun) -> dict:
 
 
 def simulate(opts: RunOptions = RunOptions(), out: str | Path | None = None,
-             progress: bool | None = None, overwrite: bool = False, **options) -> tuple[PreparedRun, RunResult, dict]:
+             progress: bool | None = None, overwrite: bool = False,
+             **options: Any) -> tuple[PreparedRun, RunResult, dict[str, Any]]:
     """Prepare, run and (with ``out``) write the record. Returns (run, result, summary).
 
     ``simulate(controller="pid", out="runs/pid")`` is ``simulate(RunOptions(controller="pid"), out=...)``.
     An existing record in ``out`` is refused unless ``overwrite`` (see :func:`run_prepared`).
+
+    Args:
+        opts: What the run changes from the scenario.
+        out: The record folder (None: no record).
+        progress: Show the run's tqdm bar (None: when stderr is a terminal).
+        overwrite: Replace a record already in ``out``.
+        options: Fields of :class:`RunOptions` replaced in ``opts``.
     """
     run = prepare(opts, **options)
     return run_prepared(run, out=out, progress=progress, overwrite=overwrite)
 
 
 def run_prepared(run: PreparedRun, out: str | Path | None = None, progress: bool | None = None,
-                 overwrite: bool = False, on_logged=None) -> tuple[PreparedRun, RunResult, dict]:
+                 overwrite: bool = False,
+                 on_logged: OnLogged | None = None) -> tuple[PreparedRun, RunResult, dict[str, Any]]:
     """Run a :class:`PreparedRun` and (with ``out``) write its record, URDF copies included.
 
     ``on_logged(t, rows)`` sees the logged samples as they are taken (a live viewer's hook,
@@ -483,6 +448,13 @@ def run_prepared(run: PreparedRun, out: str | Path | None = None, progress: bool
     The record is written atomically (see :func:`~cooppin.record.record.write_record`). ``out``
     is checked and locked before the run starts: a folder that holds a record is refused unless
     ``overwrite`` (which replaces the whole folder), and so is a folder another run is writing.
+
+    Args:
+        run: The prepared run.
+        out: The record folder (None: no record).
+        progress: Show the run's tqdm bar (None: when stderr is a terminal).
+        overwrite: Replace a record already in ``out``.
+        on_logged: The hook that sees the logged samples, or None.
     """
     if out is None:
         result = run.run(progress=progress, on_logged=on_logged)

@@ -6,9 +6,11 @@ SHA-256) and the hash of each mesh the URDF names, so that it checks and replays
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import platform
 from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -104,3 +106,56 @@ def portable(scenario_dict: dict[str, Any], robots: Mapping[str, Mapping[str, An
         if is_path(entry["robot"]):
             entry["robot"] = robots[str(Path(arm.source.urdf).resolve())]["file"]
     return scenario_dict
+
+
+@dataclass(frozen=True)
+class ArmRecord:
+    """One arm of the plant as ``summary.json`` states it (``system.arms``, in this order).
+
+    Attributes:
+        name, robot, urdf, urdf_sha256, meshes: The arm, its robot as the scenario names it (a
+            path becomes the record's copy), that copy, its hash and its meshes' hashes.
+        ee_frame, dof, base_xyz, base_rpy, grasp_xyz, grasp_rpy, elbow: The built arm's end
+            effector and joint count, and the scenario's placement and IK branch.
+        link_mass_scale, link_inertia_scale, link_com_scale: The scenario's link scales.
+        joints, root, locked: The built arm's joint names, root link and locked joints.
+    """
+
+    name: str
+    robot: str
+    urdf: str
+    urdf_sha256: str
+    meshes: list[dict[str, Any]]
+    ee_frame: str
+    dof: int
+    base_xyz: list[float]
+    base_rpy: list[float]
+    grasp_xyz: list[float]
+    grasp_rpy: list[float]
+    elbow: str | None
+    link_mass_scale: float
+    link_inertia_scale: float
+    link_com_scale: float
+    joints: list[str]
+    root: str
+    locked: dict[str, float]
+
+    @classmethod
+    def of(cls, spec: Any, arm: Any, robot: Mapping[str, Any]) -> ArmRecord:
+        """The record of a built ``arm`` from its scenario ``spec`` and its URDF's ``robot`` entry.
+
+        Args:
+            spec: The arm in the (plant's) scenario (:class:`~cooppin.scenario.ArmSpec`).
+            arm: The built arm (:class:`~cooppin.model.arm.Arm`).
+            robot: Its URDF's record copy, hash and meshes (:func:`robot_files`).
+        """
+        return cls(name=arm.name, robot=robot["file"] if is_path(spec.robot) else spec.robot, urdf=robot["file"],
+                   urdf_sha256=robot["sha256"], meshes=robot["meshes"], ee_frame=arm.ee_frame, dof=arm.dof,
+                   base_xyz=list(spec.base_xyz), base_rpy=list(spec.base_rpy), grasp_xyz=list(spec.grasp_xyz),
+                   grasp_rpy=list(spec.grasp_rpy), elbow=spec.elbow, link_mass_scale=spec.link_mass_scale,
+                   link_inertia_scale=spec.link_inertia_scale, link_com_scale=spec.link_com_scale,
+                   joints=arm.joint_names, root=arm.root, locked=dict(arm.locked))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The entry of ``system.arms`` (the fields, in order; lists and tables as they are)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}

@@ -20,13 +20,14 @@ Initial state (the paper's arms start at rest):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from cooppin.errors import CoopPinError, KinematicsError, RobotNotFound, ScenarioError
 from cooppin.model.arm import Arm, placement
 from cooppin.model.robots import ERD_ROBOTS
-from cooppin.model.task_space import task_space
+from cooppin.model.task_space import Pose, task_space
 from cooppin.resources import shipped_urdfs
 from cooppin.scenario.spec import Scenario
 from cooppin.sim.trajectories import Trajectory, trajectory_from_dict
@@ -53,11 +54,11 @@ class InitialCondition:
     """
 
     q0: tuple[np.ndarray, ...]
-    pose0: object
+    pose0: Pose
     velocity0: np.ndarray
     mode: str
     given_q0: np.ndarray | None
-    branches: tuple
+    branches: tuple[int | None, ...]
 
     @property
     def q0_stacked(self) -> np.ndarray:
@@ -154,6 +155,10 @@ MAX_MASS_RATIO = 1e4
 def check_mass_ratio(scenario: Scenario, arms: tuple[Arm, ...]) -> None:
     """Refuse a payload mass [kg] against the arms' links (their ``link_mass_scale`` applied) beyond 1e4 either way.
 
+    Args:
+        scenario: The scenario (its payload mass and file).
+        arms: The built arms.
+
     Raises:
         ScenarioError: One line with both masses, the ratio, and the keys that set them.
     """
@@ -175,7 +180,11 @@ def _trajectory_key(scenario: Scenario) -> str:
 
 
 def build_trajectory(scenario: Scenario) -> Trajectory:
-    """The desired payload trajectory x_od(t)."""
+    """The desired payload trajectory x_od(t).
+
+    Args:
+        scenario: The scenario (its ``[trajectory]`` table and task).
+    """
     try:
         trajectory = trajectory_from_dict(scenario.trajectory)
     except CoopPinError as exc:
@@ -186,7 +195,7 @@ def build_trajectory(scenario: Scenario) -> Trajectory:
     return trajectory
 
 
-def _outward_branch(arm: Arm, target, centre: np.ndarray, want: str) -> int:
+def _outward_branch(arm: Arm, target: Any, centre: np.ndarray, want: str) -> int:
     """The elbow branch whose elbow lies farther from (outward) or nearer to the payload centre."""
     scores = {}
     for branch in (1, -1):
@@ -196,8 +205,14 @@ def _outward_branch(arm: Arm, target, centre: np.ndarray, want: str) -> int:
     return max(scores, key=scores.__getitem__)
 
 
-def resolve_branches(scenario: Scenario, system: CooperativeSystem, pose0) -> tuple:
-    """Per-arm elbow branch at the start (None where IK is numeric)."""
+def resolve_branches(scenario: Scenario, system: CooperativeSystem, pose0: Pose) -> tuple[int | None, ...]:
+    """Per-arm elbow branch at the start (None where IK is numeric).
+
+    Args:
+        scenario: The scenario (each arm's ``elbow``).
+        system: The system built from it.
+        pose0: The payload's starting pose.
+    """
     targets = system.grasps.gripper_poses(pose0)
     centre = system.task.position(pose0)
     out: list[int | None] = []
@@ -211,11 +226,11 @@ def resolve_branches(scenario: Scenario, system: CooperativeSystem, pose0) -> tu
     return tuple(out)
 
 
-def _seeds(scenario: Scenario, system: CooperativeSystem):
+def _seeds(scenario: Scenario, system: CooperativeSystem) -> list[np.ndarray | None] | None:
     """Per-arm numeric-IK seeds from the scenario (None where not given), or None."""
     if all(spec.q_seed is None for spec in scenario.arms):
         return None
-    out = []
+    out: list[np.ndarray | None] = []
     for spec, arm in zip(scenario.arms, system.arms):
         if spec.q_seed is not None and len(spec.q_seed) != arm.dof:
             raise ScenarioError(f"{_file(scenario)}[[arms]] ({spec.name}).q_seed has {len(spec.q_seed)} values; "
@@ -224,7 +239,7 @@ def _seeds(scenario: Scenario, system: CooperativeSystem):
     return out
 
 
-def _rests(scenario: Scenario, system: CooperativeSystem):
+def _rests(scenario: Scenario, system: CooperativeSystem) -> list[np.ndarray | None] | None:
     """Per-arm rest postures a redundant arm's start IK settles toward (None where not given), or None."""
     if all(spec.q_rest is None for spec in scenario.arms):
         return None
@@ -237,6 +252,11 @@ def _rests(scenario: Scenario, system: CooperativeSystem):
 
 def initial_condition(scenario: Scenario, system: CooperativeSystem, trajectory: Trajectory) -> InitialCondition:
     """A consistent initial state (explained at the top of ``cooppin/scenario/build.py``).
+
+    Args:
+        scenario: The scenario (its initial mode and vector, its arms' IK settings).
+        system: The system built from it (the plant's, when the truth differs).
+        trajectory: x_od(t): the start is x_od(0) in mode ``"ik"``.
 
     Raises:
         ScenarioError: If the start is unreachable, or a given q(0) does not

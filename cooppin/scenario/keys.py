@@ -17,8 +17,13 @@ from cooppin.errors import ScenarioError, name_list
 from cooppin.suggest import did_you_mean
 
 
-def flatten(table: Mapping, prefix: str = "") -> dict[str, Any]:
-    """``{"payload": {"mass": 1}}`` -> ``{"payload.mass": 1}`` (TOML's nested and quoted dotted keys alike)."""
+def flatten(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{"payload": {"mass": 1}}`` -> ``{"payload.mass": 1}`` (TOML's nested and quoted dotted keys alike).
+
+    Args:
+        table: A nested table.
+        prefix: Put in front of every key (``"payload."`` below the top).
+    """
     out: dict[str, Any] = {}
     for key, value in table.items():
         name = f"{prefix}{key}"
@@ -51,7 +56,7 @@ def _children(node: Any, part: str, key: str, create: bool) -> list[tuple[Any, A
     raise ScenarioError(f"{key}: {part!r} goes below a value, not a table")
 
 
-def _resolve(raw: dict, key: str, create: bool) -> list[tuple[Any, Any]]:
+def _resolve(raw: dict[str, Any], key: str, create: bool) -> list[tuple[Any, Any]]:
     parts = key.split(".")
     if not key or any(not p for p in parts):
         raise ScenarioError(f"{key!r} is not a dotted key")
@@ -69,16 +74,26 @@ def _resolve(raw: dict, key: str, create: bool) -> list[tuple[Any, Any]]:
     return [pair for node in nodes for pair in _children(node, parts[-1], key, create)]
 
 
-def get_path(raw: dict, key: str) -> list[Any]:
-    """Every value ``key`` addresses in the dictionary form (one, or one per ``*`` match)."""
+def get_path(raw: dict[str, Any], key: str) -> list[Any]:
+    """Every value ``key`` addresses in the dictionary form (one, or one per ``*`` match).
+
+    Args:
+        raw: The dictionary form of a scenario.
+        key: The dotted key.
+    """
     return [container[index] for container, index in _resolve(raw, key, create=False)]
 
 
-def set_path(raw: dict, key: str, value: Any) -> None:
+def set_path(raw: dict[str, Any], key: str, value: Any) -> None:
     """Set what ``key`` addresses (in place).
 
     Missing tables on the way are created, so that the reader can name an unknown key with the
     keys it knows.
+
+    Args:
+        raw: The dictionary form of a scenario (changed in place).
+        key: The dotted key.
+        value: The value to set.
     """
     for container, index in _resolve(raw, key, create=True):
         container[index] = value

@@ -76,18 +76,18 @@ class Scenario:
     payload: PayloadSpec
     arms: tuple[ArmSpec, ...]
     case: str | None
-    trajectory: dict
+    trajectory: dict[str, Any]
     initial: InitialSpec = field(default_factory=InitialSpec)
     paper_q0: tuple[float, ...] | None = None
     simulation: SimulationSpec = field(default_factory=SimulationSpec)
-    integrator: dict = field(default_factory=dict)
-    disturbance: dict = field(default_factory=lambda: {"kind": "paper"})
-    controllers: dict = field(default_factory=dict)
+    integrator: dict[str, Any] = field(default_factory=dict)
+    disturbance: dict[str, Any] = field(default_factory=lambda: {"kind": "paper"})
+    controllers: dict[str, Any] = field(default_factory=dict)
     F_Id: tuple[float, ...] | None = None
-    truth: dict = field(default_factory=dict)
-    control: dict = field(default_factory=dict)
+    truth: dict[str, Any] = field(default_factory=dict)
+    control: dict[str, Any] = field(default_factory=dict)
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """The resolved scenario in the layout of a scenario file.
 
         See :func:`scenario_to_dict`; read back by :func:`scenario_from_dict`.
@@ -115,7 +115,7 @@ class Scenario:
         return controller if isinstance(controller, str) and controller in self.controllers else label
 
 
-def scenario_from_dict(raw: Mapping, source: str | Path | None = None, case: str | int | None = None,
+def scenario_from_dict(raw: Mapping[str, Any], source: str | Path | None = None, case: str | int | None = None,
                        initial: str | None = None) -> Scenario:
     """A validated :class:`Scenario` from the layout of a scenario file.
 
@@ -139,12 +139,16 @@ def scenario_from_dict(raw: Mapping, source: str | Path | None = None, case: str
         raise ScenarioError(f"{path}: {msg}") from None
 
 
-def _drop_none(table: dict) -> dict:
+def _drop_none(table: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in table.items() if v is not None}
 
 
-def scenario_to_dict(scenario: Scenario) -> dict:
-    """The resolved ``scenario`` in the layout of a scenario file (TOML- and JSON-ready)."""
+def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
+    """The resolved ``scenario`` in the layout of a scenario file (TOML- and JSON-ready).
+
+    Args:
+        scenario: The resolved scenario.
+    """
     sc = scenario
     inertia = sc.payload.inertia
     if isinstance(inertia, (tuple, list)) and inertia and isinstance(inertia[0], (tuple, list)):
@@ -184,7 +188,7 @@ def scenario_to_dict(scenario: Scenario) -> dict:
     })
 
 
-def apply_overrides(scenario, overrides: Mapping[str, Any], where: str = "override"):
+def apply_overrides(scenario: Scenario, overrides: Mapping[str, Any], where: str = "override") -> Scenario:
     """A new :class:`~cooppin.scenario.spec.Scenario` with the dotted-key ``overrides`` set.
 
     Args:

@@ -99,7 +99,7 @@ def joint_vector(table: TableReader, where: str, key: str, n: int, m: int) -> tu
         n: The task dimension.
         m: The number of arms.
     """
-    values = table.vector(key, None, required=False, limit=MAX_ANGLE)
+    values: tuple[float, ...] | None = table.vector(key, None, required=False, limit=MAX_ANGLE)
     if values is not None and len(values) < n * m:
         raise ScenarioError(f"{where}.{key} has {len(values)} values; {m} arms in a {n}-D task have at least "
                             f"{n * m} joints in all")
