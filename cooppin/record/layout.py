@@ -58,7 +58,15 @@ def column_names(n: int, dofs: Sequence[int], measured: bool = False) -> list[st
 
 
 def arrange(t: np.ndarray, data: dict[str, np.ndarray], n: int, dofs: Sequence[int], measured: bool) -> np.ndarray:
-    """Arrange logged arrays in column order."""
+    """Arrange logged arrays in column order (:func:`column_names`), T x columns.
+
+    Args:
+        t: Sample times, T [s].
+        data: Logged arrays by name (see :func:`~cooppin.record.record.write_record`).
+        n: Task dimension.
+        dofs: Joints per arm.
+        measured: Also the columns of what a sampled controller saw.
+    """
     cols = [np.asarray(t, dtype=float)]
     for task, joint, grasp in _groups(measured):
         for k in range(n):

@@ -21,7 +21,11 @@ from cooppin.suggest import closest, did_you_mean, suggestions
 
 
 def is_number(value: Any) -> bool:
-    """True for an int or a float (a TOML boolean is not a number)."""
+    """True for an int or a float (a TOML boolean is not a number).
+
+    Args:
+        value: The value read.
+    """
     return not isinstance(value, bool) and isinstance(value, (int, float))
 
 
@@ -91,7 +95,14 @@ class TableReader:
 
     def string(self, key: str, required: bool = True, default: str | None = None,
                choices: Sequence[str] | None = None) -> Any:
-        """A printable string of at most 4096 characters, one of ``choices`` when given."""
+        """A printable string of at most 4096 characters, one of ``choices`` when given.
+
+        Args:
+            key: The key.
+            required: Refuse a table without it.
+            default: The value when it is absent.
+            choices: The values it may take (None: any).
+        """
         value = self.value(key, required, default)
         if value is None:
             return None
@@ -106,7 +117,16 @@ class TableReader:
 
     def number(self, key: str, default: float | None = None, required: bool = False, positive: bool = False,
                lo: float | None = None, hi: float | None = None) -> Any:
-        """A finite number as a float (> 0 with ``positive``, within [``lo``, ``hi``] when given), or ``default``."""
+        """A finite number as a float (> 0 with ``positive``, within [``lo``, ``hi``] when given), or ``default``.
+
+        Args:
+            key: The key.
+            default: The value when it is absent.
+            required: Refuse a table without it.
+            positive: Refuse numbers <= 0.
+            lo: Smallest value accepted (None: no bound).
+            hi: Largest value accepted (None: no bound).
+        """
         value = self.value(key, required, default)
         if value is None:
             return None
@@ -124,6 +144,14 @@ class TableReader:
         """A list of finite numbers as a tuple of floats, of ``size`` (or one of the sizes) when given.
 
         Each number within +-``limit`` when given, and > 0 with ``positive``.
+
+        Args:
+            key: The key.
+            size: Its length, or the lengths it may have (None: any).
+            required: Refuse a table without it.
+            default: The value when it is absent.
+            limit: Largest magnitude of a number (None: any).
+            positive: Refuse numbers <= 0.
         """
         value = self.value(key, required, default)
         if value is None:
@@ -144,7 +172,12 @@ class TableReader:
         return tuple(out)
 
     def table(self, key: str, required: bool = True) -> Any:
-        """The value of ``key``, unchecked (a nested table for the caller to read), or None when absent."""
+        """The value of ``key``, unchecked (a nested table for the caller to read), or None when absent.
+
+        Args:
+            key: The key.
+            required: Refuse a table without it.
+        """
         return self.value(key, required)
 
     def done(self) -> None:

@@ -21,6 +21,7 @@ runs them on a prepared run and its simulations.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -107,16 +108,26 @@ class GainCheckOptions:
     simulate_selected: bool = True
 
 
-def theory_gains(controller) -> Gains:
-    """The gains of a built PID / NPID controller (the types the conditions take)."""
+def theory_gains(controller: Any) -> Gains:
+    """The gains of a built PID / NPID controller (the types the conditions take).
+
+    Args:
+        controller: The built controller (its ``gains``).
+    """
     gains = getattr(controller, "gains", None)
     if isinstance(gains, (LinearGains, NonlinearGains)):
         return gains
     raise OptionError(f"check-gains covers the paper's pid and npid controllers, not {controller.name!r}")
 
 
-def initial_y(system, trajectory, initial) -> np.ndarray:
-    """y(0) of (30): [0, e(0), de(0)], e(0) = x_od(0) - x_o(0), de(0) = dx_od(0) - dx_o(0)."""
+def initial_y(system: Any, trajectory: Any, initial: Any) -> np.ndarray:
+    """y(0) of (30): [0, e(0), de(0)], e(0) = x_od(0) - x_o(0), de(0) = dx_od(0) - dx_o(0).
+
+    Args:
+        system: The system (its task space and n).
+        trajectory: x_od(t).
+        initial: The run's start (pose0, velocity0).
+    """
     x, dx, _ = trajectory.sample(0.0)
     task = system.task
     e0 = task.difference(task.from_vector(x), initial.pose0)
@@ -125,7 +136,14 @@ def initial_y(system, trajectory, initial) -> np.ndarray:
 
 
 def measured_y(t: np.ndarray, e: np.ndarray, dxd: np.ndarray, dxo: np.ndarray) -> np.ndarray:
-    """y(t) = [int_0^t e, e, dx_od - dx_o] of (30) from logged samples (cumulative trapezoid), T x 3n."""
+    """y(t) = [int_0^t e, e, dx_od - dx_o] of (30) from logged samples (cumulative trapezoid), T x 3n.
+
+    Args:
+        t: Sample times [s].
+        e: Tracking error e, T x n.
+        dxd: Desired velocity dx_od, T x n.
+        dxo: Payload velocity dx_o, T x n.
+    """
     t = np.asarray(t, dtype=float)
     e = np.asarray(e, dtype=float)
     integral = np.zeros_like(e)
@@ -134,8 +152,14 @@ def measured_y(t: np.ndarray, e: np.ndarray, dxd: np.ndarray, dxo: np.ndarray) -
     return np.hstack([integral, e, np.asarray(dxd, dtype=float) - np.asarray(dxo, dtype=float)])
 
 
-def check_P(M_samples: np.ndarray, gains: Gains, ev: Evaluation) -> dict:
-    """Eigenvalues of P (37) / (70) at every sampled M_c, beside the Gershgorin bounds (44), (43)."""
+def check_P(M_samples: np.ndarray, gains: Gains, ev: Evaluation) -> dict[str, Any]:
+    """Eigenvalues of P (37) / (70) at every sampled M_c, beside the Gershgorin bounds (44), (43).
+
+    Args:
+        M_samples: The sampled M_c, S x n x n.
+        gains: The controller's gains.
+        ev: The evaluation at the chosen mu (its Gershgorin values).
+    """
     eig = np.linalg.eigvalsh(P_matrix(M_samples, *gains.effective(), ev.mu))
     lo, hi = float(eig[:, 0].min()), float(eig[:, -1].max())
     return {
@@ -150,7 +174,8 @@ def check_P(M_samples: np.ndarray, gains: Gains, ev: Evaluation) -> dict:
     }
 
 
-def _selection(bounds, gains: Gains, y0_norm: float, make, what: str) -> dict:
+def _selection(bounds: Any, gains: Gains, y0_norm: float, make: Callable[[float], Gains],
+               what: str) -> dict[str, Any]:
     """Smallest factor c with make(c) satisfying every condition, its gains, mu and varpi."""
     c = smallest_feasible(make, bounds, y0_norm, SEARCH_LO, SEARCH_HI, SEARCH_PER_DECADE, SEARCH_RTOL)
     out: dict[str, Any] = {"scales": what, "search": {"lo": SEARCH_LO, "hi": SEARCH_HI,
@@ -166,8 +191,14 @@ def _selection(bounds, gains: Gains, y0_norm: float, make, what: str) -> dict:
     return out
 
 
-def gain_selection(bounds, gains: Gains, y0_norm: float) -> dict:
-    """Step 4: the common factor of (kappa_p, kappa_I, kappa_d) (or the kbar's), and kappa_p (kbar_p) alone."""
+def gain_selection(bounds: Any, gains: Gains, y0_norm: float) -> dict[str, Any]:
+    """Step 4: the common factor of (kappa_p, kappa_I, kappa_d) (or the kbar's), and kappa_p (kbar_p) alone.
+
+    Args:
+        bounds: The estimated bounds (:class:`~cooppin.theory.conditions.Bounds`).
+        gains: The controller's gains.
+        y0_norm: ||y(0)|| of (60) / (90).
+    """
     common, alone = (("kappa_p, kappa_I, kappa_d", "kappa_p") if gains.kind == "pid"
                      else ("kbar_p, kbar_I, kbar_d", "kbar_p"))
     growth = psi1_growth(gains, mu_grid())
@@ -183,8 +214,15 @@ def gain_selection(bounds, gains: Gains, y0_norm: float) -> dict:
 REGION_FROM_RUN_FACTOR = 1.1
 
 
-def simulation_check(simulated, region: Region, varpi: float | None, transient: float) -> dict:
-    """Step 5: sup ||y(t)|| for t >= ``transient`` in the run, whether it stayed in ``region``, the ratio."""
+def simulation_check(simulated: Any, region: Region, varpi: float | None, transient: float) -> dict[str, Any]:
+    """Step 5: sup ||y(t)|| for t >= ``transient`` in the run, whether it stayed in ``region``, the ratio.
+
+    Args:
+        simulated: (prepared run, result, summary) of the run (:func:`cooppin.gain_check.simulate_case`).
+        region: The region the bounds hold over.
+        varpi: The ultimate bound of the theorem (None: none).
+        transient: Start of the window [s].
+    """
     run, result, info = simulated
     t = result.t
     out = {"status": info["status"], "plant": run.plant.name, "integrator": run.integrator.to_dict(),
@@ -221,8 +259,14 @@ def simulation_check(simulated, region: Region, varpi: float | None, transient: 
     return out
 
 
-def region_covering(simulated, region: Region, factor: float = REGION_FROM_RUN_FACTOR) -> Region:
-    """``region`` widened so that its pose box holds ``factor`` x the run's largest |e_k|."""
+def region_covering(simulated: Any, region: Region, factor: float = REGION_FROM_RUN_FACTOR) -> Region:
+    """``region`` widened so that its pose box holds ``factor`` x the run's largest |e_k|.
+
+    Args:
+        simulated: (prepared run, result, summary) of the run.
+        region: The region to widen.
+        factor: Margin on the largest |e_k|.
+    """
     from cooppin.theory.bounds import Region
 
     run, result, _ = simulated
