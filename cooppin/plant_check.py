@@ -144,6 +144,12 @@ def consistent_states(run: PreparedRun, count: int, seed: int = 0) -> list[tuple
     :data:`ANGLE_SPREAD`), q by inverse kinematics seeded along the path, a random payload
     velocity about dx_od(t) (:data:`VELOCITY_SCALE`). Poses the arms cannot reach are drawn again.
 
+
+    Args:
+        run: The prepared run (its system and trajectory).
+        count: How many states.
+        seed: Seed of the random draws.
+
     Raises:
         KinematicsError: If fewer than ``count`` reachable states are found in 20 x ``count`` draws.
     """
@@ -172,6 +178,12 @@ def compare_instants(run: PreparedRun, count: int = 50, seed: int = 0,
     """Every plant of ``plants`` (default: all but the reference) against :data:`REFERENCE_PLANT`.
 
     At :func:`consistent_states`, with random torques and the run's disturbance at each t.
+
+    Args:
+        run: The prepared run.
+        count: How many states.
+        seed: Seed of the random states and torques.
+        plants: The plants compared (None: all).
     """
     s = run.system
     names = [p for p in (plants or PLANTS) if p != REFERENCE_PLANT]
@@ -195,7 +207,13 @@ def compare_instants(run: PreparedRun, count: int = 50, seed: int = 0,
 
 def compare_runs(run: PreparedRun, controllers: Sequence[str], plants: Sequence[str] | None = None
                  ) -> tuple[RunComparison, ...]:
-    """Each controller's run of ``run``'s scenario on every plant, against the default plant's run."""
+    """Each controller's run of ``run``'s scenario on every plant, against the default plant's run.
+
+    Args:
+        run: The prepared run.
+        controllers: The controllers run.
+        plants: The plants run (None: all).
+    """
     names = list(plants or PLANTS)
     if DEFAULT_PLANT in names:
         names.remove(DEFAULT_PLANT)

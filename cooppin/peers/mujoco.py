@@ -377,7 +377,14 @@ class Agreement:
 
 
 def agreement(run: PreparedRun, duration: float = 1.0, dt: float = 1e-4, log_rate: float = 200.0) -> Agreement:
-    """Run ``run`` for ``duration`` seconds in cooppin and in MuJoCo at ``dt``, and compare the tracking errors."""
+    """Run ``run`` for ``duration`` seconds in cooppin and in MuJoCo at ``dt``, and compare the tracking errors.
+
+    Args:
+        run: The prepared run.
+        duration: Simulated time [s].
+        dt: MuJoCo's time step [s].
+        log_rate: Samples per second of both runs [Hz].
+    """
     import dataclasses
 
     mine = dataclasses.replace(run, duration=float(duration), log_rate=float(log_rate))

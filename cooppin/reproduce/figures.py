@@ -7,7 +7,12 @@ from cooppin.reproduce.run import CaseResult
 
 
 def draw_figures(result: CaseResult, duration: float) -> None:
-    """The case's eight figures from the records that exist (sets ``figures`` and ``figure_status``)."""
+    """The case's eight figures from the records that exist (sets ``figures`` and ``figure_status``).
+
+    Args:
+        result: The case's runs (changed in place).
+        duration: Simulated time of the runs [s].
+    """
     from cooppin.viz.figures import paper_figures
 
     records = {r.controller: r.record for r in result.runs if r.record is not None and r.record.t.size}

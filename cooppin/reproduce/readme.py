@@ -21,7 +21,12 @@ def _integrator_text(summary: Mapping) -> str:
 
 
 def readme_text(rep: Reproduction, command: str | None = None) -> str:
-    """The ``README.md`` of a reproduction: what ran, how, and the tables."""
+    """The ``README.md`` of a reproduction: what ran, how, and the tables.
+
+    Args:
+        rep: The reproduction.
+        command: The command line that made it (None: not stated).
+    """
     o = rep.options
     lines = [
         "# Reproduction of Izadbakhsh, Nasiri, Menhaj (2023), Section 5",

@@ -64,7 +64,13 @@ def _check_choices(what: str, values: Sequence[str], allowed: Sequence[str]) -> 
 
 
 def parse_choices(text: str, allowed: Sequence[str], what: str) -> tuple[str, ...]:
-    """``"pid,npid"`` -> ``("pid", "npid")``, each checked against ``allowed`` (OptionError if not)."""
+    """``"pid,npid"`` -> ``("pid", "npid")``, each checked against ``allowed`` (OptionError if not).
+
+    Args:
+        text: The comma-separated list.
+        allowed: The values allowed.
+        what: What they are (named in errors).
+    """
     values = tuple(part.strip() for part in str(text).split(",") if part.strip())
     _check_choices(what, values, allowed)
     return values
@@ -167,6 +173,11 @@ def run_one(opts: ReproduceOptions, case: str, controller: str) -> RunOutcome:
 
     Any failure is caught and returned as a ``failed: ...`` outcome (with the traceback in
     ``error.txt`` when it is not a cooppin error), so that the other runs go on.
+
+    Args:
+        opts: The reproduction's options.
+        case: The case.
+        controller: The controller.
     """
     folder = opts.out / f"case{case}" / controller
     start = time.perf_counter()
@@ -189,7 +200,13 @@ def run_one(opts: ReproduceOptions, case: str, controller: str) -> RunOutcome:
 
 
 def count_parameters(opts: ReproduceOptions, case: str, controller: str) -> ParameterCount:
-    """Table 1 row: build the controller exactly as the run does and count ``parameters()``."""
+    """Table 1 row: build the controller exactly as the run does and count ``parameters()``.
+
+    Args:
+        opts: The reproduction's options.
+        case: The case.
+        controller: The controller.
+    """
     try:
         ctrl = prepare(_run_options(opts, case, controller)).controller
         shapes = {name: tuple(int(s) for s in np.shape(v)) for name, v in ctrl.parameters().items()}

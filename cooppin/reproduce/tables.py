@@ -42,7 +42,11 @@ def _shape(shape: tuple[int, ...]) -> str:
 
 
 def table1_rows(result: CaseResult) -> list[dict]:
-    """Table 1 as rows (one per controller): the paper's parameters beside ours."""
+    """Table 1 as rows (one per controller): the paper's parameters beside ours.
+
+    Args:
+        result: The case's runs.
+    """
     rows = []
     for pc in result.parameters:
         paper = PAPER_TABLE1.get(pc.controller, ())
@@ -67,7 +71,11 @@ def table1_rows(result: CaseResult) -> list[dict]:
 
 
 def table2_rows(result: CaseResult) -> list[dict]:
-    """Table 2 as rows: our ISE, IAE, ITAE, the paper's (Case 2 only) and the ratios ours/paper."""
+    """Table 2 as rows: our ISE, IAE, ITAE, the paper's (Case 2 only) and the ratios ours/paper.
+
+    Args:
+        result: The case's runs.
+    """
     rows = []
     with_paper = result.case == PAPER_TABLE2_CASE
     for run in result.runs:
@@ -97,7 +105,11 @@ def _write_csv(path: Path, rows: list[dict]) -> None:
 
 
 def table1_markdown(result: CaseResult) -> str:
-    """Table 1 for one case, as markdown."""
+    """Table 1 for one case, as markdown.
+
+    Args:
+        result: The case's runs.
+    """
     header = ["Controller", "Paper's adjustable parameters", "Paper's scalar count", "Ours (name [shape])",
               "Our scalar count", "of which the paper's names", "Paper's not in ours", "Ours not in paper's"]
     body = []
@@ -117,7 +129,11 @@ def table1_markdown(result: CaseResult) -> str:
 
 
 def table2_markdown(result: CaseResult) -> str:
-    """Table 2 for one case, as markdown (paper's values and ratios only for Case 2)."""
+    """Table 2 for one case, as markdown (paper's values and ratios only for Case 2).
+
+    Args:
+        result: The case's runs.
+    """
     with_paper = result.case == PAPER_TABLE2_CASE
     header = ["Controller", "Status"] + [f"{k}" for k in METRICS]
     if with_paper:
@@ -147,7 +163,11 @@ def table2_markdown(result: CaseResult) -> str:
 
 
 def write_tables(result: CaseResult) -> list[Path]:
-    """Write ``table1`` and ``table2`` (.md and .csv) into the case folder."""
+    """Write ``table1`` and ``table2`` (.md and .csv) into the case folder.
+
+    Args:
+        result: The case's runs.
+    """
     folder = result.folder
     folder.mkdir(parents=True, exist_ok=True)
     paths = [folder / "table1.md", folder / "table1.csv", folder / "table2.md", folder / "table2.csv"]
