@@ -29,6 +29,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -107,7 +108,7 @@ class PlantAgreement:
     runs: tuple[RunComparison, ...]
     left_out: dict[str, str] = field(default_factory=dict)
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dictionary."""
         return dataclasses.asdict(self)
 
@@ -137,7 +138,8 @@ def _relative(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(np.asarray(a) - np.asarray(b)))) / max(scale, 1e-12)
 
 
-def consistent_states(run: PreparedRun, count: int, seed: int = 0) -> list[tuple[float, object, np.ndarray, tuple]]:
+def consistent_states(run: PreparedRun, count: int,
+                      seed: int = 0) -> list[tuple[float, object, np.ndarray, tuple[np.ndarray, ...]]]:
     """``count`` consistent states of a run's system: (t, payload pose, payload velocity, per-arm q).
 
     The payload near x_od(t) for random t in the run (within :data:`POSITION_SPREAD` and
@@ -157,7 +159,7 @@ def consistent_states(run: PreparedRun, count: int, seed: int = 0) -> list[tuple
     rng = np.random.default_rng(seed)
     times = np.sort(rng.uniform(0.0, run.duration, size=20 * count))
     seeds = run.initial.q0
-    out: list[tuple[float, object, np.ndarray, tuple]] = []
+    out: list[tuple[float, object, np.ndarray, tuple[np.ndarray, ...]]] = []
     spread = np.array([POSITION_SPREAD] * task.position_dims + [ANGLE_SPREAD] * task.angle_dims)
     for t in times:
         x, dx, _ = run.trajectory.sample(float(t))

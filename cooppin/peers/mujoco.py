@@ -38,6 +38,7 @@ import math
 import time
 from dataclasses import dataclass
 from types import ModuleType
+from typing import Any, cast
 
 import numpy as np
 import pinocchio as pin
@@ -68,10 +69,10 @@ def import_mujoco() -> ModuleType:
         import mujoco
     except ImportError:
         raise OptionError('the MuJoCo peer needs the optional [bench] extra: pip install "cooppin[bench]"') from None
-    return mujoco
+    return cast(ModuleType, mujoco)
 
 
-def _v(values) -> str:
+def _v(values: Any) -> str:
     return " ".join(f"{float(v):.17g}" for v in np.asarray(values, dtype=float).reshape(-1))
 
 
@@ -97,7 +98,7 @@ def _joint_kind(model: pin.Model, j: int, where: str) -> tuple[str, tuple[float,
     raise OptionError(f"{where}: joint {model.names[j]} is a {kind}; the MuJoCo peer maps one-axis joints only")
 
 
-def _arm_xml(arm, site: str, indent: str) -> tuple[list[str], str, pin.SE3]:
+def _arm_xml(arm: Any, site: str, indent: str) -> tuple[list[str], str, pin.SE3]:
     """The arm's bodies, nested, one per joint of its (placed) Pinocchio model, and its end-effector site.
 
     Returns:

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import Any
 
 from cooppin.reproduce.run import Reproduction
-from cooppin.reproduce.tables import _fmt, _md_table, table1_markdown, table2_markdown
+from cooppin.reproduce.tables import fmt, md_table, table1_markdown, table2_markdown
 
 
-def _integrator_text(summary: Mapping) -> str:
+def _integrator_text(summary: Mapping[str, Any]) -> str:
     integ = summary.get("integrator") or {}
     if not integ:
         return "-"
@@ -53,10 +54,10 @@ def readme_text(rep: Reproduction, command: str | None = None) -> str:
         viol = (s.get("max_constraint_violation") or {}).get("position")
         initial = (s.get("initial") or {}).get("mode", "-")
         body.append([run.case, run.controller, run.status, _integrator_text(s), initial, s.get("samples", "-"),
-                     _fmt(s.get("wall_time_s"), 3), _fmt(viol, 3),
+                     fmt(s.get("wall_time_s"), 3), fmt(viol, 3),
                      f"`{run.directory.relative_to(o.out)}/`" if run.record is not None
                      else f"`{run.directory.relative_to(o.out)}/error.txt`"])
-    lines += [_md_table(header, body), ""]
+    lines += [md_table(header, body), ""]
     for case in rep.cases:
         lines += [f"## Case {case.case}", "", table1_markdown(case), table2_markdown(case),
                   f"Figures ({case.figure_status}):", ""]

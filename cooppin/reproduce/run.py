@@ -8,6 +8,7 @@ import traceback
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -41,7 +42,7 @@ class ReproduceOptions:
     scenario: str | Path = "paper"
     figures: bool = True
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         object.__setattr__(self, "out", Path(self.out))
         object.__setattr__(self, "cases", tuple(str(c) for c in self.cases))
         object.__setattr__(self, "controllers", tuple(self.controllers))
@@ -101,7 +102,7 @@ class RunOutcome:
         return self.status == "ok"
 
     @property
-    def summary(self) -> dict:
+    def summary(self) -> dict[str, Any]:
         """The record's ``summary.json`` (empty if the run failed and left no record)."""
         return {} if self.record is None else self.record.summary
 

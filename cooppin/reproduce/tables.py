@@ -6,6 +6,7 @@ import csv
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -21,7 +22,13 @@ from cooppin.reproduce.paper import (
 from cooppin.reproduce.run import CaseResult
 
 
-def _fmt(value: float | None, digits: int = 4) -> str:
+def fmt(value: float | None, digits: int = 4) -> str:
+    """A number for a table: ``digits`` significant digits, ``-`` when absent or not finite.
+
+    Args:
+        value: The number, or None.
+        digits: Significant digits.
+    """
     if value is None or not math.isfinite(value):
         return "-"
     return f"{value:.{digits}g}"
@@ -31,7 +38,13 @@ def _md_cell(text: object) -> str:
     return str(text).replace("|", "\\|").replace("\n", " ")
 
 
-def _md_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
+def md_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
+    """A markdown table of ``header`` and ``rows`` (each cell escaped for markdown).
+
+    Args:
+        header: The column names.
+        rows: The rows, a cell per column.
+    """
     lines = ["| " + " | ".join(_md_cell(h) for h in header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     lines += ["| " + " | ".join(_md_cell(c) for c in row) + " |" for row in rows]
     return "\n".join(lines)
@@ -41,7 +54,7 @@ def _shape(shape: tuple[int, ...]) -> str:
     return "x".join(map(str, shape)) if shape else "scalar"
 
 
-def table1_rows(result: CaseResult) -> list[dict]:
+def table1_rows(result: CaseResult) -> list[dict[str, Any]]:
     """Table 1 as rows (one per controller): the paper's parameters beside ours.
 
     Args:
@@ -70,7 +83,7 @@ def table1_rows(result: CaseResult) -> list[dict]:
     return rows
 
 
-def table2_rows(result: CaseResult) -> list[dict]:
+def table2_rows(result: CaseResult) -> list[dict[str, Any]]:
     """Table 2 as rows: our ISE, IAE, ITAE, the paper's (Case 2 only) and the ratios ours/paper.
 
     Args:
@@ -79,7 +92,7 @@ def table2_rows(result: CaseResult) -> list[dict]:
     rows = []
     with_paper = result.case == PAPER_TABLE2_CASE
     for run in result.runs:
-        row: dict = {"case": result.case, "controller": run.controller, "status": run.status,
+        row: dict[str, Any] = {"case": result.case, "controller": run.controller, "status": run.status,
                      "duration_s": run.summary.get("duration_s", ""),
                      "logged_until_s": float(run.record.t[-1]) if run.record is not None and run.record.t.size else ""}
         paper = PAPER_TABLE2.get(run.controller, {}) if with_paper else {}
@@ -93,7 +106,7 @@ def table2_rows(result: CaseResult) -> list[dict]:
     return rows
 
 
-def _write_csv(path: Path, rows: list[dict]) -> None:
+def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
     if not rows:
         path.write_text("")
         return
@@ -120,7 +133,7 @@ def table1_markdown(result: CaseResult) -> str:
                      row["our_count_paper_names"] if row["our_count_paper_names"] != "" else "-",
                      row["missing_from_ours"] or "-", row["extra_in_ours"] or "-"])
     return (f"### Table 1 (Case {result.case}): adjustable parameters\n\n"
-            + _md_table(header, body) + "\n\n"
+            + md_table(header, body) + "\n\n"
             "Ours are counted from each controller object's `parameters()`: a shape [k] is k values (a "
             "diagonal gain counts its diagonal entries). The paper's Section 5 writes the integral gains as "
             "kappa_f and K_f; its Table 1 calls them kappa_I and K_I, as we do. In the PID laws K_I is the "
@@ -141,10 +154,10 @@ def table2_markdown(result: CaseResult) -> str:
     body = []
     for row in table2_rows(result):
         line = [LABELS.get(row["controller"], row["controller"]), row["status"]]
-        line += [_fmt(row[k] if row[k] != "" else None) for k in METRICS]
+        line += [fmt(row[k] if row[k] != "" else None) for k in METRICS]
         if with_paper:
-            line += [_fmt(row[f"paper_{k}"] if row[f"paper_{k}"] != "" else None) for k in METRICS]
-            line += [_fmt(row[f"ratio_{k}"] if row[f"ratio_{k}"] != "" else None, 3) for k in METRICS]
+            line += [fmt(row[f"paper_{k}"] if row[f"paper_{k}"] != "" else None) for k in METRICS]
+            line += [fmt(row[f"ratio_{k}"] if row[f"ratio_{k}"] != "" else None, 3) for k in METRICS]
         body.append(line)
     if with_paper:
         note = ("The paper's values are its Table 2, which follows the Case 2 text; it does not state the "
@@ -152,10 +165,10 @@ def table2_markdown(result: CaseResult) -> str:
     else:
         note = ("The paper gives no performance indices for Case 1 (its Table 2 follows Case 2), so there is "
                 "nothing to compare with here. For reference, its Table 2 (Case 2) reads: "
-                + "; ".join(f"{LABELS[c]} ISE {_fmt(v['ISE'])}, IAE {_fmt(v['IAE'])}, ITAE {_fmt(v['ITAE'])}"
+                + "; ".join(f"{LABELS[c]} ISE {fmt(v['ISE'])}, IAE {fmt(v['IAE'])}, ITAE {fmt(v['ITAE'])}"
                             for c, v in PAPER_TABLE2.items()) + ".")
     return (f"### Table 2 (Case {result.case}): performance indices (101)-(103)\n\n"
-            + _md_table(header, body) + "\n\n"
+            + md_table(header, body) + "\n\n"
             "ISE = int ||e_o||^2 dt [m^2 s], IAE = int ||e_o|| dt [m s], ITAE = int t ||e_o|| dt [m s^2] "
             "(the norm mixes metres and radians, as in the paper), recomputed from each record's `e` columns "
             "by trapezoids over the logged samples. A stopped run's indices cover only the part that ran. "
