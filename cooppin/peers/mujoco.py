@@ -150,8 +150,7 @@ def mjcf(run: PreparedRun, dt: float = 1e-4, integrator: str = "Euler", solref: 
     if not (math.isfinite(dt) and dt > 0):
         raise OptionError(f"MuJoCo time step must be > 0 s, got {dt}")
     gravity = system.arms[0].gravity_vector
-    payload = system.payload
-    izz = float(np.asarray(payload.inertia, dtype=float).reshape(-1)[-1])
+    izz = float(np.asarray(system.payload.inertia, dtype=float).reshape(-1)[-1])
     lines = [f'<mujoco model="cooppin_{_name(run.scenario.name)}">',
              '  <compiler angle="radian" autolimits="true"/>',
              f'  <option timestep="{dt:.17g}" gravity="{_v(gravity)}" integrator="{integrator}">',
@@ -163,15 +162,27 @@ def mjcf(run: PreparedRun, dt: float = 1e-4, integrator: str = "Euler", solref: 
         arm_lines, last_body, ee = _arm_xml(arm, f"{_name(arm.name)}_ee", "    ")
         lines += arm_lines
         tips.append((last_body, ee))
-    # The payload: slides along world x, y and a hinge about z, like cooppin's planar payload (its frame
-    # is its centre of mass). Only izz enters the planar motion; ixx = iyy = izz keeps the inertia physical.
+    payload_lines, grasps = _payload_xml(run, izz)
+    lines += payload_lines
+    lines += _welds(tips, grasps, solref, solimp)
+    lines += ["  </equality>", "</mujoco>"]
+    return "\n".join(lines) + "\n"
+
+
+def _payload_xml(run: PreparedRun, izz: float) -> tuple[list[str], list[pin.SE3]]:
+    """The payload's body (two slides and a hinge, like cooppin's planar payload) and its grasp frames.
+
+    Its frame is its centre of mass. Only izz enters the planar motion; ixx = iyy = izz keeps the
+    inertia physical.
+    """
+    system = run.system
     q0 = run.initial.q0
     grasps: list[pin.SE3] = []
-    lines += ['    <body name="payload" pos="0 0 0">',
-              '      <joint name="payload_x" type="slide" axis="1 0 0"/>',
-              '      <joint name="payload_y" type="slide" axis="0 1 0"/>',
-              '      <joint name="payload_theta" type="hinge" axis="0 0 1"/>',
-              f'      <inertial pos="0 0 0" mass="{payload.mass:.17g}" diaginertia="{_v((izz, izz, izz))}"/>']
+    lines = ['    <body name="payload" pos="0 0 0">',
+             '      <joint name="payload_x" type="slide" axis="1 0 0"/>',
+             '      <joint name="payload_y" type="slide" axis="0 1 0"/>',
+             '      <joint name="payload_theta" type="hinge" axis="0 0 1"/>',
+             f'      <inertial pos="0 0 0" mass="{system.payload.mass:.17g}" diaginertia="{_v((izz, izz, izz))}"/>']
     for k, (arm, grasp) in enumerate(zip(system.arms, system.grasps.grasps)):
         offset = np.zeros(3)
         given = np.asarray(grasp.offset, dtype=float).reshape(-1)
@@ -181,8 +192,15 @@ def mjcf(run: PreparedRun, dt: float = 1e-4, integrator: str = "Euler", solref: 
         grasps.append(pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, angle), offset))
         lines.append(f'      <site name="payload_grasp{k + 1}" {_pose_attrs(grasps[-1])}/>')
     lines += ["    </body>", "  </worldbody>", "  <equality>"]
+    return lines, grasps
+
+
+def _welds(tips: list[tuple[str, pin.SE3]], grasps: list[pin.SE3], solref: tuple[float, float] | None,
+           solimp: Any) -> list[str]:
+    """A weld per grasp: each arm's last link held to its grasp frame on the payload."""
     extra = "" if solref is None else f' solref="{_v(solref)}"'
     extra += "" if solimp is None else f' solimp="{_v(solimp)}"'
+    lines = []
     for k, ((last_body, ee), grasp_site) in enumerate(zip(tips, grasps)):
         # The anchor, the end effector in body2's (the arm's last link's) frame, is held at relpose's
         # position in body1's (the payload's) frame, the grasp point; relpose's quaternion is body2's
@@ -192,8 +210,7 @@ def mjcf(run: PreparedRun, dt: float = 1e-4, integrator: str = "Euler", solref: 
         lines.append(f'    <weld name="grasp{k + 1}" body1="payload" body2="{last_body}" '
                      f'anchor="{_v(ee.translation)}" '
                      f'relpose="{_v((*grasp_site.translation, w, x, y, z))}"{extra}/>')
-    lines += ["  </equality>", "</mujoco>"]
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 @dataclass(frozen=True)
