@@ -29,6 +29,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -107,7 +108,7 @@ class PlantAgreement:
     runs: tuple[RunComparison, ...]
     left_out: dict[str, str] = field(default_factory=dict)
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dictionary."""
         return dataclasses.asdict(self)
 
@@ -137,12 +138,19 @@ def _relative(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(np.asarray(a) - np.asarray(b)))) / max(scale, 1e-12)
 
 
-def consistent_states(run: PreparedRun, count: int, seed: int = 0) -> list[tuple[float, object, np.ndarray, tuple]]:
+def consistent_states(run: PreparedRun, count: int,
+                      seed: int = 0) -> list[tuple[float, object, np.ndarray, tuple[np.ndarray, ...]]]:
     """``count`` consistent states of a run's system: (t, payload pose, payload velocity, per-arm q).
 
     The payload near x_od(t) for random t in the run (within :data:`POSITION_SPREAD` and
     :data:`ANGLE_SPREAD`), q by inverse kinematics seeded along the path, a random payload
     velocity about dx_od(t) (:data:`VELOCITY_SCALE`). Poses the arms cannot reach are drawn again.
+
+
+    Args:
+        run: The prepared run (its system and trajectory).
+        count: How many states.
+        seed: Seed of the random draws.
 
     Raises:
         KinematicsError: If fewer than ``count`` reachable states are found in 20 x ``count`` draws.
@@ -151,7 +159,7 @@ def consistent_states(run: PreparedRun, count: int, seed: int = 0) -> list[tuple
     rng = np.random.default_rng(seed)
     times = np.sort(rng.uniform(0.0, run.duration, size=20 * count))
     seeds = run.initial.q0
-    out: list[tuple[float, object, np.ndarray, tuple]] = []
+    out: list[tuple[float, object, np.ndarray, tuple[np.ndarray, ...]]] = []
     spread = np.array([POSITION_SPREAD] * task.position_dims + [ANGLE_SPREAD] * task.angle_dims)
     for t in times:
         x, dx, _ = run.trajectory.sample(float(t))
@@ -172,6 +180,12 @@ def compare_instants(run: PreparedRun, count: int = 50, seed: int = 0,
     """Every plant of ``plants`` (default: all but the reference) against :data:`REFERENCE_PLANT`.
 
     At :func:`consistent_states`, with random torques and the run's disturbance at each t.
+
+    Args:
+        run: The prepared run.
+        count: How many states.
+        seed: Seed of the random states and torques.
+        plants: The plants compared (None: all).
     """
     s = run.system
     names = [p for p in (plants or PLANTS) if p != REFERENCE_PLANT]
@@ -195,7 +209,13 @@ def compare_instants(run: PreparedRun, count: int = 50, seed: int = 0,
 
 def compare_runs(run: PreparedRun, controllers: Sequence[str], plants: Sequence[str] | None = None
                  ) -> tuple[RunComparison, ...]:
-    """Each controller's run of ``run``'s scenario on every plant, against the default plant's run."""
+    """Each controller's run of ``run``'s scenario on every plant, against the default plant's run.
+
+    Args:
+        run: The prepared run.
+        controllers: The controllers run.
+        plants: The plants run (None: all).
+    """
     names = list(plants or PLANTS)
     if DEFAULT_PLANT in names:
         names.remove(DEFAULT_PLANT)

@@ -14,11 +14,14 @@ Steps (each reported by :func:`cooppin.theory.report.format_report`, or as one J
    smallest kappa_p (kbar_p) alone, for which every condition holds.
 5. Simulate the same case with the same gains and compare varpi with the
    measured sup ||y(t)|| after the transient, y = [int e, e, de] of (30).
+
+This module is the theory of each step, pure (no runner); :func:`cooppin.gain_check.check_gains`
+runs them on a prepared run and its simulations.
 """
 
 from __future__ import annotations
 
-import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -27,7 +30,6 @@ import numpy as np
 
 from cooppin.errors import OptionError
 from cooppin.theory.conditions import (
-    MU_MAX,
     Evaluation,
     Gains,
     LinearGains,
@@ -106,16 +108,26 @@ class GainCheckOptions:
     simulate_selected: bool = True
 
 
-def theory_gains(controller) -> Gains:
-    """The gains of a built PID / NPID controller (the types the conditions take)."""
+def theory_gains(controller: Any) -> Gains:
+    """The gains of a built PID / NPID controller (the types the conditions take).
+
+    Args:
+        controller: The built controller (its ``gains``).
+    """
     gains = getattr(controller, "gains", None)
     if isinstance(gains, (LinearGains, NonlinearGains)):
         return gains
     raise OptionError(f"check-gains covers the paper's pid and npid controllers, not {controller.name!r}")
 
 
-def initial_y(system, trajectory, initial) -> np.ndarray:
-    """y(0) of (30): [0, e(0), de(0)], e(0) = x_od(0) - x_o(0), de(0) = dx_od(0) - dx_o(0)."""
+def initial_y(system: Any, trajectory: Any, initial: Any) -> np.ndarray:
+    """y(0) of (30): [0, e(0), de(0)], e(0) = x_od(0) - x_o(0), de(0) = dx_od(0) - dx_o(0).
+
+    Args:
+        system: The system (its task space and n).
+        trajectory: x_od(t).
+        initial: The run's start (pose0, velocity0).
+    """
     x, dx, _ = trajectory.sample(0.0)
     task = system.task
     e0 = task.difference(task.from_vector(x), initial.pose0)
@@ -124,7 +136,14 @@ def initial_y(system, trajectory, initial) -> np.ndarray:
 
 
 def measured_y(t: np.ndarray, e: np.ndarray, dxd: np.ndarray, dxo: np.ndarray) -> np.ndarray:
-    """y(t) = [int_0^t e, e, dx_od - dx_o] of (30) from logged samples (cumulative trapezoid), T x 3n."""
+    """y(t) = [int_0^t e, e, dx_od - dx_o] of (30) from logged samples (cumulative trapezoid), T x 3n.
+
+    Args:
+        t: Sample times [s].
+        e: Tracking error e, T x n.
+        dxd: Desired velocity dx_od, T x n.
+        dxo: Payload velocity dx_o, T x n.
+    """
     t = np.asarray(t, dtype=float)
     e = np.asarray(e, dtype=float)
     integral = np.zeros_like(e)
@@ -133,8 +152,14 @@ def measured_y(t: np.ndarray, e: np.ndarray, dxd: np.ndarray, dxo: np.ndarray) -
     return np.hstack([integral, e, np.asarray(dxd, dtype=float) - np.asarray(dxo, dtype=float)])
 
 
-def check_P(M_samples: np.ndarray, gains: Gains, ev: Evaluation) -> dict:
-    """Eigenvalues of P (37) / (70) at every sampled M_c, beside the Gershgorin bounds (44), (43)."""
+def check_P(M_samples: np.ndarray, gains: Gains, ev: Evaluation) -> dict[str, Any]:
+    """Eigenvalues of P (37) / (70) at every sampled M_c, beside the Gershgorin bounds (44), (43).
+
+    Args:
+        M_samples: The sampled M_c, S x n x n.
+        gains: The controller's gains.
+        ev: The evaluation at the chosen mu (its Gershgorin values).
+    """
     eig = np.linalg.eigvalsh(P_matrix(M_samples, *gains.effective(), ev.mu))
     lo, hi = float(eig[:, 0].min()), float(eig[:, -1].max())
     return {
@@ -149,7 +174,8 @@ def check_P(M_samples: np.ndarray, gains: Gains, ev: Evaluation) -> dict:
     }
 
 
-def _selection(bounds, gains: Gains, y0_norm: float, make, what: str) -> dict:
+def _selection(bounds: Any, gains: Gains, y0_norm: float, make: Callable[[float], Gains],
+               what: str) -> dict[str, Any]:
     """Smallest factor c with make(c) satisfying every condition, its gains, mu and varpi."""
     c = smallest_feasible(make, bounds, y0_norm, SEARCH_LO, SEARCH_HI, SEARCH_PER_DECADE, SEARCH_RTOL)
     out: dict[str, Any] = {"scales": what, "search": {"lo": SEARCH_LO, "hi": SEARCH_HI,
@@ -165,8 +191,14 @@ def _selection(bounds, gains: Gains, y0_norm: float, make, what: str) -> dict:
     return out
 
 
-def gain_selection(bounds, gains: Gains, y0_norm: float) -> dict:
-    """Step 4: the common factor of (kappa_p, kappa_I, kappa_d) (or the kbar's), and kappa_p (kbar_p) alone."""
+def gain_selection(bounds: Any, gains: Gains, y0_norm: float) -> dict[str, Any]:
+    """Step 4: the common factor of (kappa_p, kappa_I, kappa_d) (or the kbar's), and kappa_p (kbar_p) alone.
+
+    Args:
+        bounds: The estimated bounds (:class:`~cooppin.theory.conditions.Bounds`).
+        gains: The controller's gains.
+        y0_norm: ||y(0)|| of (60) / (90).
+    """
     common, alone = (("kappa_p, kappa_I, kappa_d", "kappa_p") if gains.kind == "pid"
                      else ("kbar_p, kbar_I, kbar_d", "kbar_p"))
     growth = psi1_growth(gains, mu_grid())
@@ -182,42 +214,15 @@ def gain_selection(bounds, gains: Gains, y0_norm: float) -> dict:
 REGION_FROM_RUN_FACTOR = 1.1
 
 
-def simulate_case(args: GainCheckOptions, controller: str, duration: float, gains: Gains | None = None,
-                  table: dict | None = None, progress: bool | None = False):
-    """A run of step 5: the same scenario, case, initial state and controller.
-
-    With ``gains``, the controller's kp, ki, kd are replaced by theirs (the rest of its gain
-    ``table`` kept).
+def simulation_check(simulated: Any, region: Region, varpi: float | None, transient: float) -> dict[str, Any]:
+    """Step 5: sup ||y(t)|| for t >= ``transient`` in the run, whether it stayed in ``region``, the ratio.
 
     Args:
-        args: The check's options (scenario, case, initial state).
-        controller: The controller's name.
-        duration: Simulated time [s].
-        gains: Gains whose kp, ki, kd replace the controller's (None: its own).
-        table: The controller's gain table in the scenario (not read: only kp, ki, kd are
-            overridden, so the rest of the table stays as the scenario has it).
-        progress: Show the run's tqdm bar (None: when stderr is a terminal).
-
-    Returns:
-        (prepared run, result, summary) like :func:`cooppin.runner.simulate`.
+        simulated: (prepared run, result, summary) of the run (:func:`cooppin.gain_check.simulate_case`).
+        region: The region the bounds hold over.
+        varpi: The ultimate bound of the theorem (None: none).
+        transient: Start of the window [s].
     """
-    from cooppin.runner import simulate
-
-    overrides = {}
-    if gains is not None:
-        overrides = {f"controllers.{controller}.{key}": getattr(gains, key).tolist() for key in ("kp", "ki", "kd")}
-    return simulate(_options(args, controller, duration, overrides), progress=progress)
-
-
-def _options(args: GainCheckOptions, controller: str | None, duration: float | None, overrides: dict | None = None):
-    from cooppin.runner import RunOptions
-
-    return RunOptions(scenario=args.scenario, case=args.case, initial=args.initial, controller=controller,
-                      duration=duration, overrides=overrides or {})
-
-
-def simulation_check(simulated, region: Region, varpi: float | None, transient: float) -> dict:
-    """Step 5: sup ||y(t)|| for t >= ``transient`` in the run, whether it stayed in ``region``, the ratio."""
     run, result, info = simulated
     t = result.t
     out = {"status": info["status"], "plant": run.plant.name, "integrator": run.integrator.to_dict(),
@@ -254,8 +259,14 @@ def simulation_check(simulated, region: Region, varpi: float | None, transient: 
     return out
 
 
-def region_covering(simulated, region: Region, factor: float = REGION_FROM_RUN_FACTOR) -> Region:
-    """``region`` widened so that its pose box holds ``factor`` x the run's largest |e_k|."""
+def region_covering(simulated: Any, region: Region, factor: float = REGION_FROM_RUN_FACTOR) -> Region:
+    """``region`` widened so that its pose box holds ``factor`` x the run's largest |e_k|.
+
+    Args:
+        simulated: (prepared run, result, summary) of the run.
+        region: The region to widen.
+        factor: Margin on the largest |e_k|.
+    """
     from cooppin.theory.bounds import Region
 
     run, result, _ = simulated
@@ -268,99 +279,3 @@ def region_covering(simulated, region: Region, factor: float = REGION_FROM_RUN_F
     return Region(horizon=region.horizon, position_margin=max(region.position_margin, factor * pos),
                   angle_margin=max(region.angle_margin, factor * ang),
                   velocity_fraction=region.velocity_fraction, velocity_offset=region.velocity_offset)
-
-
-def check_gains(args: GainCheckOptions, progress: bool | None = False) -> dict:
-    """Everything the command reports, as one JSON-ready dict.
-
-    Args:
-        args: What to check, and how.
-        progress: Show tqdm bars on stderr while the bounds are sampled and the runs
-            simulated (each after 1 s of wall time); None: when stderr is a terminal.
-    """
-    from cooppin.model.urdf_intake import require_square
-    from cooppin.runner import prepare
-    from cooppin.scenario import load_scenario
-    from cooppin.theory.bounds import DEFAULT_TOLERANCE, Region, estimate_bounds
-
-    clock = {"start": time.perf_counter()}
-    sc = load_scenario(args.scenario, case=args.case, initial=args.initial)
-    name = args.controller or sc.simulation.controller
-    if name not in CHECKED_CONTROLLERS:
-        raise OptionError(f"the scenario's controller is {name!r}; check-gains covers pid and npid: give --controller")
-    horizon = sc.simulation.duration if args.duration is None else args.duration
-    if horizon > MAX_HORIZON:
-        raise OptionError(f"horizon {horizon:g} s: check-gains samples the bounds over the whole horizon and takes "
-                          f"horizons up to {MAX_HORIZON:g} s (the paper's paths repeat every 2 pi s); give a shorter "
-                          "--duration")
-    run = prepare(_options(args, name, args.duration))
-    require_square(run.system.arms, "the theorems of check-gains (Lemma 1, Theorems 1-2, on eq. (25))")
-    duration = run.duration
-    system, trajectory, disturbance, initial, controller = (run.system, run.trajectory, run.disturbance, run.initial,
-                                                           run.controller)
-    gains = theory_gains(controller)
-    region = Region(horizon=duration, position_margin=args.position_margin, angle_margin=args.angle_margin)
-    simulated = None
-    if args.region_from_run and args.simulate:
-        simulated = simulate_case(args, name, duration, progress=progress)
-        region = region_covering(simulated, region)
-    clock["first_run"] = time.perf_counter()
-
-    est = estimate_bounds(system, trajectory, disturbance, region, initial.q0, initial.branches,
-                          tolerance=DEFAULT_TOLERANCE, progress=progress)
-    clock["bounds"] = time.perf_counter()
-    bounds = est.bounds
-    y0 = initial_y(system, trajectory, initial)
-    y0_norm = float(np.linalg.norm(y0))
-    choice = choose_mu(bounds, gains, y0_norm)
-    ev = evaluate(bounds, gains, choice.mu, y0_norm)
-    P_check = check_P(est.M_c_samples, gains, ev)
-    selection = gain_selection(bounds, gains, y0_norm)
-    clock["conditions"] = time.perf_counter()
-    if simulated is None and args.simulate:
-        simulated = simulate_case(args, name, duration, progress=progress)
-    sim = None if simulated is None else simulation_check(simulated, region, ev.varpi, args.transient)
-    common = selection["common_scale"]
-    if sim is not None and args.simulate_selected and common["factor"] is not None:
-        scaled = gains.scaled(common["factor"])
-        run2 = simulate_case(args, name, duration, scaled, sc.controllers.get(name), progress=progress)
-        common["simulation"] = simulation_check(run2, region, common["varpi"], args.transient)
-    clock["simulation"] = time.perf_counter()
-
-    out = {
-        "scenario": sc.name,
-        "case": sc.case,
-        "controller": name,
-        "theorem": "Lemma 1, Theorem 1 (linear PID (28))" if name == "pid" else
-                   "Lemma 1 as (72)-(79), Theorem 2 (nonlinear PID (63), (65))",
-        "initial_mode": initial.mode,
-        "duration_s": duration,
-        "bounds": bounds.to_dict(),
-        "bounds_extras": est.extras,
-        "bounds_where": est.where,
-        "sampling": est.sampling,
-        "region": region.to_dict(),
-        "gains": gains.to_dict(),
-        "y0": y0.tolist(),
-        "y0_norm": y0_norm,
-        "mu": ev.mu,
-        "mu_search": {"range": [0.0, MU_MAX], "grid_points": int(mu_grid().size), "feasible": choice.feasible,
-                      "rule": "smallest varpi where every condition holds; otherwise most conditions holding, "
-                              "then largest psi1 / (2 sqrt(psi0 psi2))"},
-    }
-    ev_dict = ev.to_dict()
-    for key in ("s1", "s2", "s3", "s4", "lambda_min_P", "lambda_max_P", "psi0", "psi1", "psi2",
-                "lambda_min_H", "lambda_max_Q1", "lambda_max_Q2", "conditions", "all_hold", "varpi"):
-        out[key] = ev_dict[key]
-    out["P_check"] = P_check
-    out["gain_selection"] = selection
-    out["simulation"] = sim
-    out["measured_sup_y"] = None if sim is None else sim["sup_y"]
-    out["ratio_varpi_to_measured"] = None if sim is None else sim.get("ratio_varpi_to_sup_y")
-    out["readings"] = list(READINGS)
-    out["region_from_run"] = bool(args.region_from_run and args.simulate)
-    out["wall_time_s"] = {"bounds": clock["bounds"] - clock["first_run"],
-                          "conditions": clock["conditions"] - clock["bounds"],
-                          "simulation": clock["simulation"] - clock["conditions"] + clock["first_run"] - clock["start"],
-                          "total": clock["simulation"] - clock["start"]}
-    return out
