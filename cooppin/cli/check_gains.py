@@ -1,7 +1,7 @@
 """``cooppin check-gains``: the paper's stability conditions for a scenario's system and gains.
 
 The options become a :class:`~cooppin.theory.check.GainCheckOptions`;
-:func:`~cooppin.theory.check.check_gains` computes, and
+:func:`~cooppin.gain_check.check_gains` computes, and
 :func:`~cooppin.theory.report.format_report` prints (or ``--json``).
 """
 
@@ -61,7 +61,8 @@ def check_gains_command(args: argparse.Namespace) -> int:
     Returns:
         0: the conditions' verdict is in the report, not in the exit code.
     """
-    from cooppin.theory.check import GainCheckOptions, check_gains
+    from cooppin.gain_check import check_gains
+    from cooppin.theory.check import GainCheckOptions
     from cooppin.theory.report import finite, format_report
 
     opts = GainCheckOptions(

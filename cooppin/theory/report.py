@@ -1,4 +1,4 @@
-"""``check-gains`` printed: the report of :func:`cooppin.theory.check.check_gains` as text."""
+"""``check-gains`` printed: the report of :func:`cooppin.gain_check.check_gains` as text."""
 
 from __future__ import annotations
 
