@@ -394,7 +394,7 @@ def test_reduce_equals_the_exhaustive_reduction(paper_case2):
     from cooppin.theory import bounds as B
 
     system, trajectory, initial, _ = paper_case2
-    tube = B._Tube(system, trajectory, B.Region(horizon=0.3), initial.q0, initial.branches, 4)
+    tube = B.Tube(system, trajectory, B.Region(horizon=0.3), initial.q0, initial.branches, 4)
     samples = tube.level(1)
     values, where = B._reduce(samples)
     for name in B._LINEAR:
