@@ -149,12 +149,12 @@ def test_live_streams_while_the_run_is_simulated(browser):
 
 def test_live_view_is_throttled_to_real_time(tmp_path):
     """A run faster than real time is shown at real time, at most DEFAULT_FPS frames a second."""
-    from cooppin.runner import RunOptions, prepare
+    from cooppin.runner import RunOptions, prepare, run_prepared
     from cooppin.viz import LiveView
     from cooppin.viz.scene import DEFAULT_FPS
 
     run = prepare(RunOptions(duration=1.0))
-    live = LiveView(run, out=open(os.devnull, "w"))
+    live = LiveView(run, out=open(os.devnull, "w"), run_prepared=run_prepared)
     try:
         _, result, _ = live.simulate(out=tmp_path / "rec", progress=False)
         live._thread.join(timeout=BROWSER_TIMEOUT)
@@ -173,14 +173,13 @@ def test_live_view_is_throttled_to_real_time(tmp_path):
 
 def test_streaming_sees_every_logged_sample():
     """The stream is fed by the loop's on_logged hook: every logged row, once, equal to the record's."""
-    from cooppin.runner import RunOptions, prepare
+    from cooppin.runner import RunOptions, prepare, run_prepared
     from cooppin.sim.loop import LOGGED
-    from cooppin.viz.live import run_streaming
 
     run = prepare(RunOptions(duration=0.5))
     got = []
-    _, result, _ = run_streaming(run, lambda t, rows: got.append((t.copy(), {k: v.copy() for k, v in rows.items()})),
-                                 progress=False)
+    _, result, _ = run_prepared(run, progress=False,
+                                on_logged=lambda t, rows: got.append((t.copy(), {k: v.copy() for k, v in rows.items()})))
     assert len(got) > 1
     t = np.concatenate([g[0] for g in got])
     np.testing.assert_array_equal(t, result.t)

@@ -187,13 +187,14 @@ def test_panel_series_and_layout(measured, continuous, system):
 
 def test_live_stream_of_a_sampled_run_sends_the_command(monkeypatch, tmp_path):
     """--meshcat --live of a sampled run: the streamed plots carry taucmd and the error the controller saw."""
-    from cooppin.runner import prepare
+    from cooppin.runner import prepare, run_prepared
     from cooppin.viz import LiveView, live
 
     sent: list[tuple[str, dict]] = []
     real = live.send_panel
     monkeypatch.setattr(live, "send_panel", lambda vis, op, data: (sent.append((op, data)), real(vis, op, data)))
-    view = LiveView(prepare(_options(duration=0.3, overrides=CONTROL)), realtime=False, out=open(os.devnull, "w"))
+    view = LiveView(prepare(_options(duration=0.3, overrides=CONTROL)), realtime=False, out=open(os.devnull, "w"),
+                    run_prepared=run_prepared)
     try:
         view.simulate(out=tmp_path / "rec", progress=False)
         view._thread.join(timeout=BROWSER_TIMEOUT)

@@ -28,11 +28,11 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TextIO
+from typing import Any, TextIO
 
 import numpy as np
 
-from cooppin.errors import CoopPinError
+from cooppin.errors import CoopPinError, OptionError
 from cooppin.record.record import Record
 from cooppin.system.cooperative import CooperativeSystem
 from cooppin.viz.figures import measured_error
@@ -49,6 +49,9 @@ _TRACE_PIECE = 0.2
 _PLOT_EVERY = 0.25  # [s] wall time
 #: Largest rate of plotted samples while streaming [Hz].
 _PLOT_RATE = 50.0
+
+#: A run function, as :func:`cooppin.runner.run_prepared`: ``(run, on_logged=..., **kwargs) -> (run, result, summary)``.
+RunFunction = Callable[..., tuple[Any, Any, dict[str, Any]]]
 
 
 def serve_recording(vis, scene: RunScene, title: str, at_time: float | None = None) -> None:
@@ -127,13 +130,6 @@ class LiveScene(RunScene):
         self._setup(s, overlays, fps, frames, desired, mesh_dirs)
 
 
-def run_streaming(run, on_logged: Callable, **kwargs) -> tuple:
-    """``run_prepared(run, **kwargs)`` with ``on_logged(t, rows)`` called after each flush of logged samples."""
-    from cooppin.runner import run_prepared
-
-    return run_prepared(run, on_logged=on_logged, **kwargs)
-
-
 class LiveView:
     """``--meshcat --live``: serve the scene, stream the run into it as it is simulated, keep the recording.
 
@@ -142,11 +138,16 @@ class LiveView:
         overlays, fps, port, mesh_dirs: As for :func:`show_live`.
         realtime: Show a sample no earlier than its run time after the start (False: as soon as it is logged).
         out: Where to print the URL and messages (default: stdout).
+        run_prepared: What :meth:`simulate` calls, ``run_prepared(run, on_logged=..., **kwargs)`` returning
+            (run, result, summary): :func:`cooppin.runner.run_prepared`, which the caller passes
+            (the viewer sits below the runner and does not import it).
     """
 
-    def __init__(self, run, overlays: Overlays = ALL_OVERLAYS, fps: float = DEFAULT_FPS, port: int | None = None,
-                 mesh_dirs: Sequence[str | Path] = (), realtime: bool = True, out: TextIO | None = None):
+    def __init__(self, run: Any, overlays: Overlays = ALL_OVERLAYS, fps: float = DEFAULT_FPS,
+                 port: int | None = None, mesh_dirs: Sequence[str | Path] = (), realtime: bool = True,
+                 out: TextIO | None = None, run_prepared: RunFunction | None = None):
         self.run, self.fps, self.realtime = run, float(fps), realtime
+        self.run_prepared = run_prepared
         #: A sampled controller's run: the plots also show what it saw and commanded.
         self.measured = bool(run.digital.sampled)
         self.overlays, self.mesh_dirs = overlays, mesh_dirs
@@ -171,11 +172,21 @@ class LiveView:
         """The simulation logged these samples (times t, rows {quantity: len(t) x width})."""
         self._queue.put((np.array(t, dtype=float), {k: np.array(v, dtype=float) for k, v in rows.items()}))
 
-    def simulate(self, **kwargs) -> tuple:
-        """Run the simulation (here, in this thread) while the stream shows it: ``run_prepared(run, **kwargs)``."""
+    def simulate(self, **kwargs: Any) -> tuple[Any, Any, dict[str, Any]]:
+        """Run the simulation (here, in this thread) while the stream shows it: ``run_prepared(run, **kwargs)``.
+
+        Args:
+            **kwargs: Passed on to the run function (``out``, ``progress``, ``overwrite``).
+
+        Raises:
+            OptionError: If the view was made without a ``run_prepared`` function.
+        """
+        if self.run_prepared is None:
+            raise OptionError("LiveView.simulate needs the run function: LiveView(run, ..., "
+                              "run_prepared=cooppin.runner.run_prepared)")
         self._thread.start()
         try:
-            return run_streaming(self.run, self.on_logged, **kwargs)
+            return self.run_prepared(self.run, on_logged=self.on_logged, **kwargs)
         finally:
             self._queue.put(None)
 

@@ -24,6 +24,8 @@ from cooppin.viz.geometry import mc
 
 #: The only address the meshcat server listens on (HTTP, websocket and ZeroMQ).
 LOOPBACK = "127.0.0.1"
+#: The folder that holds the cooppin package (on the bridge's PYTHONPATH, so that it imports this copy).
+_PACKAGE_ROOT = Path(__file__).resolve().parent.parent.parent
 
 
 def check_port(port, what: str = "--port") -> int | None:
@@ -92,9 +94,7 @@ class MeshcatServer:
         self._vis = None
         self._closed = False
         env = dict(os.environ)
-        import cooppin
-
-        roots = (str(Path(cooppin.__file__).resolve().parent.parent),
+        roots = (str(_PACKAGE_ROOT),
                  str(Path(m.meshcat.__file__).resolve().parent.parent), env.get("PYTHONPATH"))
         env["PYTHONPATH"] = os.pathsep.join(dict.fromkeys(p for p in roots if p))
         self.process = subprocess.Popen(
