@@ -178,8 +178,11 @@ def test_streaming_sees_every_logged_sample():
 
     run = prepare(RunOptions(duration=0.5))
     got = []
-    _, result, _ = run_prepared(run, progress=False,
-                                on_logged=lambda t, rows: got.append((t.copy(), {k: v.copy() for k, v in rows.items()})))
+
+    def on_logged(t, rows):
+        got.append((t.copy(), {k: v.copy() for k, v in rows.items()}))
+
+    _, result, _ = run_prepared(run, progress=False, on_logged=on_logged)
     assert len(got) > 1
     t = np.concatenate([g[0] for g in got])
     np.testing.assert_array_equal(t, result.t)

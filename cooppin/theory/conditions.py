@@ -33,14 +33,21 @@ Readings of the printed formulas (the paper is ambiguous or has typos there):
 
 from __future__ import annotations
 
-import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, fields
+from typing import Any, cast
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from cooppin.control.npid import NPIDGains
 from cooppin.control.pid import PIDGains
+from cooppin.theory.matrices import H_matrix as H_matrix
+from cooppin.theory.matrices import P_matrix as P_matrix
+from cooppin.theory.matrices import Q1_matrix as Q1_matrix
+from cooppin.theory.matrices import Q2_matrix as Q2_matrix
+from cooppin.theory.matrices import extreme_eigenvalues
 
 #: mu must lie strictly inside (0, MU_MAX), conditions (39) and (72).
 MU_MAX = 0.5
@@ -120,7 +127,7 @@ class LemmaValues:
     lambda_max_P: np.ndarray
 
 
-def lemma(bounds: Bounds, kp, ki, kd, mu) -> LemmaValues:
+def lemma(bounds: Bounds, kp: ArrayLike, ki: ArrayLike, kd: ArrayLike, mu: ArrayLike) -> LemmaValues:
     """Lemma 1, eqs. (40)-(46) (and (73)-(79) with the Gammas of the nonlinear PID).
 
     The values computed::
@@ -131,6 +138,13 @@ def lemma(bounds: Bounds, kp, ki, kd, mu) -> LemmaValues:
         s4 = lmax(kp) + 2 mu lmax(kd) + lmax(kI) + (1 + 2 mu) mu xi_M         (46)
         lambda_max(P) = max{(1 + 2 mu) xi_M / 2, s3 / 2, s4 / 2}              (43)
         lambda_min(P) = min{(1 - 2 mu) xi_m / 2, s1 / 2, s2 / 2}              (44)
+
+    Args:
+        bounds: The bounds (:class:`Bounds`).
+        kp: The proportional gains (Gamma_p for the nonlinear PID).
+        ki: The integral gains (Gamma_I).
+        kd: The derivative gains (Gamma_d).
+        mu: The mu of Lemma 1, a scalar or an array of values.
     """
     mu = np.asarray(mu, dtype=float)
     kp, ki, kd = (np.asarray(k, dtype=float) for k in (kp, ki, kd))
@@ -145,68 +159,6 @@ def lemma(bounds: Bounds, kp, ki, kd, mu) -> LemmaValues:
     return LemmaValues(s1, s2 * np.ones_like(mu), s3, s4, lmin, lmax)
 
 
-def P_matrix(M_c: np.ndarray, kp, ki, kd, mu: float) -> np.ndarray:
-    """P of eq. (37) (or P-bar of (70) with the Gammas), 3n x 3n; M_c may be stacked (..., n, n).
-
-    The matrix, with M = M_c::
-
-        P = 1/2 [[mu kp + mu kI + mu^2 M, mu kd + kI + mu^2 M, mu M],
-                 [mu kd + kI + mu^2 M,    mu kd + kp + mu^2 M, mu M],
-                 [mu M,                   mu M,                M   ]]
-    """
-    M = np.asarray(M_c, dtype=float)
-    n = M.shape[-1]
-    Kp, Ki, Kd = (np.diag(np.broadcast_to(np.asarray(k, dtype=float), (n,))) for k in (kp, ki, kd))
-    m2 = mu * mu
-    shape = M.shape[:-2] + (3 * n, 3 * n)
-    P = np.empty(shape)
-    b = [slice(0, n), slice(n, 2 * n), slice(2 * n, 3 * n)]
-    P[..., b[0], b[0]] = mu * Kp + mu * Ki + m2 * M
-    P[..., b[0], b[1]] = mu * Kd + Ki + m2 * M
-    P[..., b[1], b[0]] = mu * Kd + Ki + m2 * M
-    P[..., b[1], b[1]] = mu * Kd + Kp + m2 * M
-    P[..., b[0], b[2]] = P[..., b[2], b[0]] = mu * M
-    P[..., b[1], b[2]] = P[..., b[2], b[1]] = mu * M
-    P[..., b[2], b[2]] = M
-    return 0.5 * P
-
-
-# ---------------------------------------------------------- H, Q1, Q2, psi
-def H_matrix(kp, ki, kd, mu) -> np.ndarray:
-    """H of eq. (49) / H-bar of (82): ``blockdiag(mu kI, mu kp - mu kd - kI, kd)``; (..., 3n, 3n)."""
-    mu = np.asarray(mu, dtype=float)[..., None]
-    kp, ki, kd = (np.asarray(k, dtype=float) for k in (kp, ki, kd))
-    diag = np.concatenate([np.broadcast_to(mu * ki, mu.shape[:-1] + ki.shape),
-                           mu * kp - mu * kd - ki,
-                           np.broadcast_to(kd, mu.shape[:-1] + kd.shape)], axis=-1)
-    return diag[..., :, None] * np.eye(diag.shape[-1])
-
-
-def _kron_identity(core: np.ndarray, n: int) -> np.ndarray:
-    """``core (x) I_n`` for a (..., 3, 3) stack of cores: (..., 3n, 3n)."""
-    out = np.einsum("...ij,kl->...ikjl", core, np.eye(n))
-    return out.reshape(core.shape[:-2] + (3 * n, 3 * n))
-
-
-def Q1_matrix(n: int, mu) -> np.ndarray:
-    """Q1 of eq. (50) / (83): ``1/2 [[0, mu^2, mu^2], [mu^2, 2 mu^2, mu^2 + mu], [mu^2, mu^2 + mu, 2 mu]] (x) I_n``."""
-    mu = np.asarray(mu, dtype=float)
-    m2 = mu * mu
-    core = 0.5 * np.stack([np.stack([0.0 * mu, m2, m2], -1),
-                           np.stack([m2, 2.0 * m2, m2 + mu], -1),
-                           np.stack([m2, m2 + mu, 2.0 * mu], -1)], -2)
-    return _kron_identity(core, n)
-
-
-def Q2_matrix(n: int, mu) -> np.ndarray:
-    """Q2 of eq. (52) / (84): ``[[mu^2, mu^2, mu], [mu^2, mu^2, mu], [mu, mu, 1]] (x) I_n``."""
-    mu = np.asarray(mu, dtype=float)
-    m2 = mu * mu
-    core = np.stack([np.stack([m2, m2, mu], -1), np.stack([m2, m2, mu], -1),
-                     np.stack([mu, mu, np.ones_like(mu)], -1)], -2)
-    return _kron_identity(core, n)
-
-
 @dataclass(frozen=True)
 class PsiValues:
     """psi0, psi1, psi2 of (57) / (87) and the eigenvalues they are built from."""
@@ -219,22 +171,7 @@ class PsiValues:
     lambda_max_Q2: np.ndarray
 
 
-@functools.lru_cache(maxsize=8)
-def _q_eigs(n: int, shape: tuple[int, ...], mu_bytes: bytes) -> tuple[np.ndarray, np.ndarray]:
-    """lambda_max(Q1), lambda_max(Q2) at each mu (they depend on mu and n only; cached for gain searches)."""
-    mu = np.frombuffer(mu_bytes, dtype=float).reshape(shape)
-    return np.linalg.eigvalsh(Q1_matrix(n, mu))[..., -1], np.linalg.eigvalsh(Q2_matrix(n, mu))[..., -1]
-
-
-def _eigs(kp, ki, kd, n: int, mu) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """lambda_min(H), lambda_max(Q1), lambda_max(Q2), numerically (eigvalsh) at each mu."""
-    mu = np.asarray(mu, dtype=float)
-    lH = np.linalg.eigvalsh(H_matrix(kp, ki, kd, mu))[..., 0]
-    lQ1, lQ2 = _q_eigs(n, mu.shape, np.ascontiguousarray(mu).tobytes())
-    return lH, lQ1, lQ2
-
-
-def pid_psi(bounds: Bounds, gains: LinearGains, mu) -> PsiValues:
+def pid_psi(bounds: Bounds, gains: LinearGains, mu: ArrayLike) -> PsiValues:
     """psi0, psi1, psi2 of eq. (57), linear PID.
 
     The values computed::
@@ -242,9 +179,14 @@ def pid_psi(bounds: Bounds, gains: LinearGains, mu) -> PsiValues:
         psi2 = lmax(Q2) L0 + mu^-1 lmax(Q2) L0
         psi1 = lmin(H) - lmax(Q1) xi_M - lmax(Q2) L0 V_M - 2 mu^-1 L0 V_M lmax(Q2)
         psi0 = mu^-1 lmax(Q2) beta0
+
+    Args:
+        bounds: The bounds (:class:`Bounds`).
+        gains: The linear PID's gains.
+        mu: The mu of Lemma 1, a scalar or an array of values.
     """
     mu = np.asarray(mu, dtype=float)
-    lH, lQ1, lQ2 = _eigs(*gains.effective(), gains.n, mu)
+    lH, lQ1, lQ2 = extreme_eigenvalues(*gains.effective(), gains.n, mu)
     L0, VM = bounds.L0, bounds.V_M
     psi2 = lQ2 * L0 + lQ2 * L0 / mu
     psi1 = lH - lQ1 * bounds.xi_M - lQ2 * L0 * VM - 2.0 * L0 * VM * lQ2 / mu
@@ -252,7 +194,7 @@ def pid_psi(bounds: Bounds, gains: LinearGains, mu) -> PsiValues:
     return PsiValues(psi0, psi1, psi2, lH, lQ1, lQ2)
 
 
-def npid_psi(bounds: Bounds, gains: NonlinearGains, mu) -> PsiValues:
+def npid_psi(bounds: Bounds, gains: NonlinearGains, mu: ArrayLike) -> PsiValues:
     """psi0, psi1, psi2 of eq. (87), nonlinear PID (J_M read as V_M; kp = lmax(kbar_p), ..., k1 = lmax(k_1)).
 
     The values computed::
@@ -261,9 +203,14 @@ def npid_psi(bounds: Bounds, gains: NonlinearGains, mu) -> PsiValues:
         psi1 = lmin(H) - lmax(Q1) xi_M - lmax(Q2) L0 V_M
                - (2 L0 V_M + kp k1 + kd k1 + kI k1) mu^-1 lmax(Q2)
         psi2 = (L0 (1 + mu) + kd k1) mu^-1 lmax(Q2)
+
+    Args:
+        bounds: The bounds (:class:`Bounds`).
+        gains: The nonlinear PID's gains.
+        mu: The mu of Lemma 1, a scalar or an array of values.
     """
     mu = np.asarray(mu, dtype=float)
-    lH, lQ1, lQ2 = _eigs(*gains.effective(), gains.n, mu)
+    lH, lQ1, lQ2 = extreme_eigenvalues(*gains.effective(), gains.n, mu)
     L0, VM = bounds.L0, bounds.V_M
     k1 = gains.k1.max()
     kp, ki, kd = gains.kp.max(), gains.ki.max(), gains.kd.max()
@@ -273,7 +220,7 @@ def npid_psi(bounds: Bounds, gains: NonlinearGains, mu) -> PsiValues:
     return PsiValues(psi0, psi1, psi2, lH, lQ1, lQ2)
 
 
-def psi1_growth(gains: Gains, mu) -> np.ndarray:
+def psi1_growth(gains: Gains, mu: ArrayLike) -> np.ndarray:
     """``lim_{c -> oo} psi1(c gains) / c`` at each mu: how psi1 grows when the gains are scaled together.
 
     Linear PID (57): ``lambda_min(H)``, positive where ``mu (kp - kd) > kI`` (there,
@@ -281,16 +228,27 @@ def psi1_growth(gains: Gains, mu) -> np.ndarray:
     (87): ``lambda_min(H-bar) - (kp + kd + kI) k1 mu^-1 lambda_max(Q2)``, which is
     negative for every mu when k_1 is large against k_0 (then no common scaling
     of kbar_p, kbar_I, kbar_d satisfies (88)).
+
+    Args:
+        gains: The gains.
+        mu: The mu of Lemma 1, a scalar or an array of values.
     """
     mu = np.asarray(mu, dtype=float)
-    lH, _, lQ2 = _eigs(*gains.effective(), gains.n, mu)
+    lH, _, lQ2 = extreme_eigenvalues(*gains.effective(), gains.n, mu)
     if isinstance(gains, LinearGains):
         return lH
-    return lH - (gains.kp.max() + gains.kd.max() + gains.ki.max()) * gains.k1.max() * lQ2 / mu
+    growth = lH - (gains.kp.max() + gains.kd.max() + gains.ki.max()) * gains.k1.max() * lQ2 / mu
+    return cast(np.ndarray, growth)
 
 
-def psi(bounds: Bounds, gains: Gains, mu) -> PsiValues:
-    """(57) for :class:`LinearGains`, (87) for :class:`NonlinearGains`."""
+def psi(bounds: Bounds, gains: Gains, mu: ArrayLike) -> PsiValues:
+    """(57) for :class:`LinearGains`, (87) for :class:`NonlinearGains`.
+
+    Args:
+        bounds: The bounds (:class:`Bounds`).
+        gains: The gains.
+        mu: The mu of Lemma 1, a scalar or an array of values.
+    """
     return pid_psi(bounds, gains, mu) if isinstance(gains, LinearGains) else npid_psi(bounds, gains, mu)
 
 
@@ -304,7 +262,7 @@ class TheoremValues:
     varpi: np.ndarray
 
 
-def theorem(p: PsiValues, lambda_min_P, lambda_max_P, y0_norm: float) -> TheoremValues:
+def theorem(p: PsiValues, lambda_min_P: ArrayLike, lambda_max_P: ArrayLike, y0_norm: float) -> TheoremValues:
     """Theorem 1 (58)-(61), equally Theorem 2 (88)-(91), with r = sqrt(lambda_max(P) / lambda_min(P)).
 
     Both sides of each condition, and varpi::
@@ -316,6 +274,12 @@ def theorem(p: PsiValues, lambda_min_P, lambda_max_P, y0_norm: float) -> Theorem
 
     A square root of a negative number (psi1^2 < 4 psi0 psi2, or lambda_min(P) <= 0)
     makes the side NaN, and the condition fails.
+
+    Args:
+        p: psi0, psi1, psi2 (:func:`psi`).
+        lambda_min_P: The Lemma's lambda_min(P) (44) / (79).
+        lambda_max_P: The Lemma's lambda_max(P) (43) / (78).
+        y0_norm: ``||y(0)||`` of (60) / (90).
     """
     with np.errstate(invalid="ignore", divide="ignore"):
         lmin = np.asarray(lambda_min_P, dtype=float)
@@ -361,7 +325,7 @@ class Scan:
     @property
     def all_hold(self) -> np.ndarray:
         """len(mu) booleans: every condition of :attr:`holds` at that mu."""
-        return np.all(self.holds, axis=0)
+        return cast(np.ndarray, np.all(self.holds, axis=0))
 
     @property
     def relative_margin(self) -> np.ndarray:
@@ -372,8 +336,15 @@ class Scan:
         return np.where(np.isfinite(rel), rel, -1.0)
 
 
-def scan(bounds: Bounds, gains: Gains, mu, y0_norm: float) -> Scan:
-    """Lemma 1 / Theorem 1 (linear) or their nonlinear versions at each mu."""
+def scan(bounds: Bounds, gains: Gains, mu: ArrayLike, y0_norm: float) -> Scan:
+    """Lemma 1 / Theorem 1 (linear) or their nonlinear versions at each mu.
+
+    Args:
+        bounds: The bounds (:class:`Bounds`).
+        gains: The gains.
+        mu: The mu of Lemma 1, a scalar or an array of values.
+        y0_norm: ``||y(0)||`` of (60) / (90).
+    """
     mu = np.atleast_1d(np.asarray(mu, dtype=float))
     lem = lemma(bounds, *gains.effective(), mu)
     ps = psi(bounds, gains, mu)
@@ -385,7 +356,11 @@ def scan(bounds: Bounds, gains: Gains, mu, y0_norm: float) -> Scan:
 
 
 def mu_grid(points: int = 2000) -> np.ndarray:
-    """Values of mu spread over (0, 1/2): half linear, half logarithmic near 0 (sorted)."""
+    """Values of mu spread over (0, 1/2): half linear, half logarithmic near 0 (sorted).
+
+    Args:
+        points: How many values.
+    """
     lin = np.linspace(0.0, MU_MAX, points // 2 + 2)[1:-1]
     log = np.geomspace(1e-6, 1e-2, points - lin.size)
     return np.unique(np.concatenate([log, lin]))
@@ -424,6 +399,12 @@ def choose_mu(bounds: Bounds, gains: Gains, y0_norm: float, grid: np.ndarray | N
 
     First on ``grid`` (default :func:`mu_grid`), then again on 201 points between the
     best grid point's neighbours.
+
+    Args:
+        bounds: The bounds (:class:`Bounds`).
+        gains: The gains.
+        y0_norm: ``||y(0)||`` of (60) / (90).
+        grid: The values of mu tried (default: :func:`mu_grid`).
     """
     grid = mu_grid() if grid is None else np.asarray(grid, dtype=float)
     i, ok = _pick(scan(bounds, gains, grid, y0_norm))
@@ -438,12 +419,19 @@ def choose_mu(bounds: Bounds, gains: Gains, y0_norm: float, grid: np.ndarray | N
 
 
 def feasible(bounds: Bounds, gains: Gains, y0_norm: float, grid: np.ndarray | None = None) -> bool:
-    """True if some mu of the grid satisfies every condition of the Lemma and the Theorem."""
+    """True if some mu of the grid satisfies every condition of the Lemma and the Theorem.
+
+    Args:
+        bounds: The bounds (:class:`Bounds`).
+        gains: The gains.
+        y0_norm: ``||y(0)||`` of (60) / (90).
+        grid: The values of mu tried (default: :func:`mu_grid`).
+    """
     s = scan(bounds, gains, mu_grid() if grid is None else grid, y0_norm)
     return bool(np.any(s.all_hold & np.isfinite(s.theorem.varpi)))
 
 
-def smallest_feasible(make, bounds: Bounds, y0_norm: float, lo: float = 1e-3, hi: float = 1e6,
+def smallest_feasible(make: Callable[[float], Gains], bounds: Bounds, y0_norm: float, lo: float = 1e-3, hi: float = 1e6,
                       per_decade: int = 8, rtol: float = 1e-3, grid: np.ndarray | None = None
                       ) -> float | None:
     """Smallest c in [lo, hi] for which the gains ``make(c)`` satisfy every condition.
@@ -451,6 +439,16 @@ def smallest_feasible(make, bounds: Bounds, y0_norm: float, lo: float = 1e-3, hi
     A log grid (``per_decade`` points a decade) finds the first feasible c; bisection
     (in log c) between it and the grid point below refines it to ``rtol``. None if no
     grid point up to ``hi`` is feasible; ``lo`` if ``lo`` itself is.
+
+    Args:
+        make: The gains for a factor c.
+        bounds: The bounds (:class:`Bounds`).
+        y0_norm: ``||y(0)||`` of (60) / (90).
+        lo: The smallest factor tried.
+        hi: The largest factor tried.
+        per_decade: Grid points a decade.
+        rtol: Relative tolerance of the bisection.
+        grid: The values of mu tried (default: :func:`mu_grid`).
     """
     grid = mu_grid() if grid is None else grid
     cs = np.geomspace(lo, hi, int(round(per_decade * math.log10(hi / lo))) + 1)
@@ -490,7 +488,7 @@ class Evaluation:
     lambda_min_H: float
     lambda_max_Q1: float
     lambda_max_Q2: float
-    conditions: dict[str, dict]
+    conditions: dict[str, dict[str, Any]]
     varpi: float | None
 
     @property
@@ -498,7 +496,7 @@ class Evaluation:
         """True if every condition holds at this mu."""
         return all(c["holds"] for c in self.conditions.values())
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """The values (not ``kind``), the conditions, varpi and ``all_hold``, JSON-ready."""
         out = {k: getattr(self, k) for k in ("mu", "s1", "s2", "s3", "s4", "lambda_min_P", "lambda_max_P",
                                              "psi0", "psi1", "psi2", "lambda_min_H", "lambda_max_Q1",
@@ -509,7 +507,7 @@ class Evaluation:
         return out
 
 
-def _num(x) -> float | None:
+def _num(x: Any) -> float | None:
     x = float(x)
     return x if math.isfinite(x) else None
 
@@ -519,6 +517,12 @@ def evaluate(bounds: Bounds, gains: Gains, mu: float, y0_norm: float) -> Evaluat
 
     Each condition is ``{"value": lhs - rhs, "lhs", "rhs", "holds": lhs > rhs}``;
     a value is None (JSON null) where a side is undefined (a negative square root).
+
+    Args:
+        bounds: The bounds (:class:`Bounds`).
+        gains: The gains.
+        mu: The mu of Lemma 1.
+        y0_norm: ``||y(0)||`` of (60) / (90).
     """
     s = scan(bounds, gains, [mu], y0_norm)
     conditions = {}

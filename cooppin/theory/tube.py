@@ -66,7 +66,7 @@ class Region:
         Args:
             dx: The desired velocity dx_od(t) at the box's centre.
         """
-        return self.velocity_fraction * np.abs(dx) + self.velocity_offset
+        return np.asarray(self.velocity_fraction * np.abs(dx) + self.velocity_offset)
 
     def to_dict(self) -> dict[str, float]:
         """The region's fields, JSON-ready, under names that carry their units."""

@@ -52,6 +52,8 @@ _PLOT_RATE = 50.0
 
 #: A run function, as :func:`cooppin.runner.run_prepared`: ``(run, on_logged=..., **kwargs) -> (run, result, summary)``.
 RunFunction = Callable[..., tuple[Any, Any, dict[str, Any]]]
+#: One flush of logged samples: their times and rows {quantity: len(t) x width}.
+_Logged = tuple[np.ndarray, dict[str, np.ndarray]]
 
 
 def serve_recording(vis, scene: RunScene, title: str, at_time: float | None = None) -> None:
@@ -163,7 +165,7 @@ class LiveView:
         send_panel(self.vis, "meta", panel_meta(self.scene, self.title, duration=run.duration, live=True,
                                                 measured=self.measured))
         self.scene.draw(self.vis)
-        self._queue: queue.Queue = queue.Queue()
+        self._queue: queue.Queue[_Logged | None] = queue.Queue()
         self._thread = threading.Thread(target=self._stream, name="cooppin-live", daemon=True)
         self.shown: list[tuple[float, float]] = []  # (run time, wall time) of each frame streamed
         self.error: BaseException | None = None
@@ -209,19 +211,13 @@ class LiveView:
         hud: list = []
         period = 1.0 / self.fps
         while True:
-            try:
-                item = self._queue.get(timeout=period)
-                while True:
-                    if item is None:
-                        done = True
-                    else:
-                        t_all.append(item[0])
-                        for k, v in item[1].items():
-                            rows_all.setdefault(k, []).append(v)
-                        count += item[0].size
-                    item = self._queue.get_nowait()
-            except queue.Empty:
-                pass
+            items, ended = self._take(period)
+            done = done or ended
+            for times, logged in items:
+                t_all.append(times)
+                for k, v in logged.items():
+                    rows_all.setdefault(k, []).append(v)
+                count += times.size
             if count == 0:
                 if done:
                     return
@@ -260,6 +256,22 @@ class LiveView:
                 self._rescale(rows)
             if done and shown == count - 1:
                 return
+
+    def _take(self, timeout: float) -> tuple[list[_Logged], bool]:
+        """The samples logged since the last call (waiting ``timeout`` s for the first), and whether the run ended."""
+        items: list[_Logged] = []
+        done = False
+        try:
+            item = self._queue.get(timeout=timeout)
+            while True:
+                if item is None:
+                    done = True
+                else:
+                    items.append(item)
+                item = self._queue.get_nowait()
+        except queue.Empty:
+            pass
+        return items, done
 
     def _forces(self, wrenches: np.ndarray) -> np.ndarray:
         s = self.run.system

@@ -23,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from cooppin.errors import InputError
+from cooppin.model.robots import erd_share_dir
 from cooppin.viz.geometry import color, mc
 
 _VISUALS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -79,8 +80,6 @@ def mesh_roots(arm) -> list[Path]:
     (:func:`cooppin.model.robots.package_dirs`) and is an ancestor folder of the URDF
     (the URDF lies in its package) or lies in example-robot-data's ``share`` folder.
     """
-    from cooppin.model.robots import erd_share_dir
-
     urdf = Path(arm.source.urdf).resolve()
     share = erd_share_dir()
     share = None if share is None else share.resolve()

@@ -7,12 +7,18 @@ import hashlib
 from pathlib import Path
 
 from cooppin.errors import CoopPinError, InputError
+from cooppin.model.robots import resolve_robot
 from cooppin.record.record import Record, load_record
+from cooppin.scenario import build_system, scenario_from_dict
 from cooppin.system.cooperative import CooperativeSystem
 
 
 def as_record(source: Record | str | Path) -> Record:
-    """A run record, or the record in a folder."""
+    """A run record, or the record in a folder.
+
+    Args:
+        source: A record, or the folder that holds one.
+    """
     return source if isinstance(source, Record) else load_record(source)
 
 
@@ -27,11 +33,12 @@ def system_from_record(record: Record) -> CooperativeSystem:
     is drawn (a mesh it names that cannot be found is one error line, see
     :func:`cooppin.viz.meshes.check_meshes`).
 
+    Args:
+        record: The run's record (its ``summary.json`` and URDF copies).
+
     Raises:
         InputError: If the summary lacks the resolved scenario.
     """
-    from cooppin.scenario import build_system, scenario_from_dict
-
     sc = record.summary.get("scenario")
     if not isinstance(sc, dict) or not sc.get("arms") or "payload" not in sc or record.path is None:
         raise InputError("the run record's summary.json holds no resolved scenario (scenario.arms, scenario.payload)")
@@ -48,8 +55,6 @@ def system_from_record(record: Record) -> CooperativeSystem:
 
 def _same_urdf(robot: str, sha256: str | None) -> bool:
     """True when ``robot`` resolves here to the URDF file with this content hash."""
-    from cooppin.model.robots import resolve_robot
-
     try:
         path = resolve_robot(robot).urdf
         return sha256 is not None and path.is_file() and hashlib.sha256(path.read_bytes()).hexdigest() == sha256
