@@ -35,77 +35,29 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from cooppin.control.npid import NPIDGains
-from cooppin.control.pid import PIDGains
+from cooppin.theory.inputs import Bounds as Bounds
+from cooppin.theory.inputs import Gains as Gains
+from cooppin.theory.inputs import LinearGains as LinearGains
+from cooppin.theory.inputs import NonlinearGains as NonlinearGains
 from cooppin.theory.matrices import H_matrix as H_matrix
 from cooppin.theory.matrices import P_matrix as P_matrix
 from cooppin.theory.matrices import Q1_matrix as Q1_matrix
 from cooppin.theory.matrices import Q2_matrix as Q2_matrix
-from cooppin.theory.matrices import extreme_eigenvalues
+from cooppin.theory.psi import PsiValues as PsiValues
+from cooppin.theory.psi import npid_psi as npid_psi
+from cooppin.theory.psi import pid_psi as pid_psi
+from cooppin.theory.psi import psi as psi
+from cooppin.theory.psi import psi1_growth as psi1_growth
 
 #: mu must lie strictly inside (0, MU_MAX), conditions (39) and (72).
 MU_MAX = 0.5
 
-
-@dataclass(frozen=True)
-class Bounds:
-    """The scalar bounds the Lemma and Theorems use (Section 2, Appendix II).
-
-    Attributes:
-        xi_m, xi_M: Property 1, ``xi_m I <= M_c(x_o) <= xi_M I``.
-        sigma_min_Jo, sigma_max_Jo: Extreme singular values of J_o (18).
-        xi_Je_min: Smallest singular value of every J_ei (7).
-        xi_D: Largest eigenvalue of every D_i (4).
-        xi_C: ``||C(q, dq)|| <= xi_C ||dq||`` (5).
-        xi_G: ``||G(q)|| <= xi_G`` (6).
-        xi_tau: ``||tau_d(t)|| <= xi_tau`` (8).
-        xi_Do, xi_Co, xi_Go: The payload's (15)-(17).
-        L0: ``||C_c(x_o, dx_o)|| <= L0 ||dx_o||`` (B3).
-        V_M, A_M: ``sup ||dx_od||``, ``sup ||ddx_od||`` (27).
-    """
-
-    xi_m: float
-    xi_M: float
-    sigma_min_Jo: float
-    sigma_max_Jo: float
-    xi_Je_min: float
-    xi_D: float
-    xi_C: float
-    xi_G: float
-    xi_tau: float
-    xi_Do: float
-    xi_Co: float
-    xi_Go: float
-    L0: float
-    V_M: float
-    A_M: float
-
-    @property
-    def beta0(self) -> float:
-        """beta0 of eq. (B5), with J_M read as V_M.
-
-        ``beta0 = xi_M A_M + sigma_max(J_o)/xi_Je_min (xi_G + xi_tau) + xi_Go + L0 V_M^2``.
-        """
-        return (self.xi_M * self.A_M + self.sigma_max_Jo / self.xi_Je_min * (self.xi_G + self.xi_tau)
-                + self.xi_Go + self.L0 * self.V_M**2)
-
-    def to_dict(self) -> dict[str, float]:
-        """Every bound and beta0, JSON-ready."""
-        out = {f.name: float(getattr(self, f.name)) for f in fields(self)}
-        out["beta0"] = float(self.beta0)
-        return out
-
-
-#: The gains the conditions take are the controllers' own (one definition of each gain set).
-LinearGains = PIDGains
-NonlinearGains = NPIDGains
-Gains = LinearGains | NonlinearGains
 
 #: Equation numbers of (mu range, s1 > 0, s2 > 0, theorem's three conditions) per controller.
 EQUATIONS = {
@@ -157,99 +109,6 @@ def lemma(bounds: Bounds, kp: ArrayLike, ki: ArrayLike, kd: ArrayLike, mu: Array
     lmax = np.maximum(np.maximum((1.0 + 2.0 * mu) / 2.0 * xM, s3 / 2.0), s4 / 2.0)
     lmin = np.minimum(np.minimum((1.0 - 2.0 * mu) / 2.0 * xm, s1 / 2.0), s2 / 2.0)
     return LemmaValues(s1, s2 * np.ones_like(mu), s3, s4, lmin, lmax)
-
-
-@dataclass(frozen=True)
-class PsiValues:
-    """psi0, psi1, psi2 of (57) / (87) and the eigenvalues they are built from."""
-
-    psi0: np.ndarray
-    psi1: np.ndarray
-    psi2: np.ndarray
-    lambda_min_H: np.ndarray
-    lambda_max_Q1: np.ndarray
-    lambda_max_Q2: np.ndarray
-
-
-def pid_psi(bounds: Bounds, gains: LinearGains, mu: ArrayLike) -> PsiValues:
-    """psi0, psi1, psi2 of eq. (57), linear PID.
-
-    The values computed::
-
-        psi2 = lmax(Q2) L0 + mu^-1 lmax(Q2) L0
-        psi1 = lmin(H) - lmax(Q1) xi_M - lmax(Q2) L0 V_M - 2 mu^-1 L0 V_M lmax(Q2)
-        psi0 = mu^-1 lmax(Q2) beta0
-
-    Args:
-        bounds: The bounds (:class:`Bounds`).
-        gains: The linear PID's gains.
-        mu: The mu of Lemma 1, a scalar or an array of values.
-    """
-    mu = np.asarray(mu, dtype=float)
-    lH, lQ1, lQ2 = extreme_eigenvalues(*gains.effective(), gains.n, mu)
-    L0, VM = bounds.L0, bounds.V_M
-    psi2 = lQ2 * L0 + lQ2 * L0 / mu
-    psi1 = lH - lQ1 * bounds.xi_M - lQ2 * L0 * VM - 2.0 * L0 * VM * lQ2 / mu
-    psi0 = lQ2 * bounds.beta0 / mu
-    return PsiValues(psi0, psi1, psi2, lH, lQ1, lQ2)
-
-
-def npid_psi(bounds: Bounds, gains: NonlinearGains, mu: ArrayLike) -> PsiValues:
-    """psi0, psi1, psi2 of eq. (87), nonlinear PID (J_M read as V_M; kp = lmax(kbar_p), ..., k1 = lmax(k_1)).
-
-    The values computed::
-
-        psi0 = mu^-1 lmax(Q2) beta0
-        psi1 = lmin(H) - lmax(Q1) xi_M - lmax(Q2) L0 V_M
-               - (2 L0 V_M + kp k1 + kd k1 + kI k1) mu^-1 lmax(Q2)
-        psi2 = (L0 (1 + mu) + kd k1) mu^-1 lmax(Q2)
-
-    Args:
-        bounds: The bounds (:class:`Bounds`).
-        gains: The nonlinear PID's gains.
-        mu: The mu of Lemma 1, a scalar or an array of values.
-    """
-    mu = np.asarray(mu, dtype=float)
-    lH, lQ1, lQ2 = extreme_eigenvalues(*gains.effective(), gains.n, mu)
-    L0, VM = bounds.L0, bounds.V_M
-    k1 = gains.k1.max()
-    kp, ki, kd = gains.kp.max(), gains.ki.max(), gains.kd.max()
-    psi0 = lQ2 * bounds.beta0 / mu
-    psi1 = lH - lQ1 * bounds.xi_M - lQ2 * L0 * VM - (2.0 * L0 * VM + kp * k1 + kd * k1 + ki * k1) * lQ2 / mu
-    psi2 = (L0 * (1.0 + mu) + kd * k1) * lQ2 / mu
-    return PsiValues(psi0, psi1, psi2, lH, lQ1, lQ2)
-
-
-def psi1_growth(gains: Gains, mu: ArrayLike) -> np.ndarray:
-    """``lim_{c -> oo} psi1(c gains) / c`` at each mu: how psi1 grows when the gains are scaled together.
-
-    Linear PID (57): ``lambda_min(H)``, positive where ``mu (kp - kd) > kI`` (there,
-    scaling up always wins). Nonlinear PID
-    (87): ``lambda_min(H-bar) - (kp + kd + kI) k1 mu^-1 lambda_max(Q2)``, which is
-    negative for every mu when k_1 is large against k_0 (then no common scaling
-    of kbar_p, kbar_I, kbar_d satisfies (88)).
-
-    Args:
-        gains: The gains.
-        mu: The mu of Lemma 1, a scalar or an array of values.
-    """
-    mu = np.asarray(mu, dtype=float)
-    lH, _, lQ2 = extreme_eigenvalues(*gains.effective(), gains.n, mu)
-    if isinstance(gains, LinearGains):
-        return lH
-    growth = lH - (gains.kp.max() + gains.kd.max() + gains.ki.max()) * gains.k1.max() * lQ2 / mu
-    return cast(np.ndarray, growth)
-
-
-def psi(bounds: Bounds, gains: Gains, mu: ArrayLike) -> PsiValues:
-    """(57) for :class:`LinearGains`, (87) for :class:`NonlinearGains`.
-
-    Args:
-        bounds: The bounds (:class:`Bounds`).
-        gains: The gains.
-        mu: The mu of Lemma 1, a scalar or an array of values.
-    """
-    return pid_psi(bounds, gains, mu) if isinstance(gains, LinearGains) else npid_psi(bounds, gains, mu)
 
 
 # ----------------------------------------------------------------- Theorem
