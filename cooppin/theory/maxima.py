@@ -117,19 +117,9 @@ def sampled_maxima(parts: Sequence[np.ndarray], dirs: np.ndarray, keep: int) -> 
     stacks = [np.asarray(B, dtype=float) for B in parts]
     P = stacks[0].shape[0]
     dirs = np.asarray(dirs, dtype=float)
-    k = dirs.shape[1]
-    outer = (dirs[:, :, None] * dirs[:, None, :]).reshape(len(dirs), k * k)
-    best = np.zeros(P)
     if P == 0:
-        return best
-    frob = []
-    for B in stacks:
-        flat = B.reshape(P, k, -1)
-        phi = (flat @ flat.transpose(0, 2, 1)).reshape(P, k * k)  # <B_k, B_l>_F
-        F = np.sqrt(np.maximum(phi @ outer.T, 0.0))  # (P, d): ||X(p, u)||_F >= sigma_max
-        frob.append(F)
-        u = np.argmax(F, axis=1)
-        best = np.maximum(best, _sigma_max(dirs[u], B))
+        return np.zeros(P)
+    frob, best = _frobenius_norms(stacks, dirs)
 
     def threshold() -> float:
         return -np.inf if P <= keep else float(np.partition(best, P - keep)[P - keep])
@@ -153,6 +143,26 @@ def sampled_maxima(parts: Sequence[np.ndarray], dirs: np.ndarray, keep: int) -> 
             if sel.any():
                 np.maximum.at(best, pi[sel], np.linalg.svd(X[sel], compute_uv=False)[:, 0])
     return best
+
+
+def _frobenius_norms(stacks: list[np.ndarray], dirs: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
+    """Per stack, ``||X(p, u)||_F`` at every (pose, direction) pair, and per pose a first value it attains.
+
+    The Frobenius norm bounds sigma_max from above; the value is the largest sigma_max
+    over the stacks at each one's direction of largest Frobenius norm (a lower bound).
+    """
+    P, k = stacks[0].shape[0], dirs.shape[1]
+    outer = (dirs[:, :, None] * dirs[:, None, :]).reshape(len(dirs), k * k)
+    best = np.zeros(P)
+    frob = []
+    for B in stacks:
+        flat = B.reshape(P, k, -1)
+        phi = (flat @ flat.transpose(0, 2, 1)).reshape(P, k * k)  # <B_k, B_l>_F
+        F = np.sqrt(np.maximum(phi @ outer.T, 0.0))  # (P, d): ||X(p, u)||_F >= sigma_max
+        frob.append(F)
+        u = np.argmax(F, axis=1)
+        best = np.maximum(best, _sigma_max(dirs[u], B))
+    return frob, best
 
 
 def _sigma_max(u: np.ndarray, B: np.ndarray) -> np.ndarray:
