@@ -15,11 +15,12 @@ import contextlib
 import re
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any, NoReturn
 
 from cooppin.errors import CoopPinError, InputError
 from cooppin.record.record import Record
 from cooppin.system.cooperative import CooperativeSystem
-from cooppin.viz.geometry import mc
+from cooppin.viz.geometry import Visualizer, mc
 from cooppin.viz.overlays import ALL_OVERLAYS, Overlays
 from cooppin.viz.page import static_page
 
@@ -61,9 +62,12 @@ class OfflineWindow:
     which hands each command to the viewer when a ``fetch`` of its ``data:``
     URL resolves (in no fixed order), the page decodes and applies them one
     after the other.
+
+    Args:
+        title: The page's title.
     """
 
-    def __init__(self, title: str = "cooppin"):
+    def __init__(self, title: str = "cooppin") -> None:
         from meshcat.servers.tree import SceneTree
 
         self.tree = SceneTree()
@@ -73,7 +77,7 @@ class OfflineWindow:
         self.web_url = None
         self.title = title
 
-    def send(self, command) -> None:
+    def send(self, command: Any) -> None:
         """Apply a meshcat command to the scene tree in memory, as meshcat's server does.
 
         Of cooppin's panel commands, the last ``meta`` and ``series`` are kept.
@@ -134,13 +138,17 @@ class OfflineWindow:
         commands = [base64.b64encode(b).decode("ascii") for b in self.commands()]
         return static_page(self.title, viewer_js.read_text(encoding="utf-8"), commands)
 
-    def get_image(self):  # pragma: no cover - guard
+    def get_image(self) -> NoReturn:  # pragma: no cover - guard
         """Raise :class:`~cooppin.errors.CoopPinError`: an offline window has no browser to take an image from."""
         raise CoopPinError("an offline meshcat window has no browser to take an image from")
 
 
-def offline_visualizer(title: str = "cooppin"):
-    """A meshcat ``Visualizer`` that needs no server; its ``static_html()`` is the scene's page."""
+def offline_visualizer(title: str = "cooppin") -> Visualizer:
+    """A meshcat ``Visualizer`` that needs no server; its ``static_html()`` is the scene's page.
+
+    Args:
+        title: The page's title.
+    """
     return mc().meshcat.Visualizer(window=OfflineWindow(title))
 
 
@@ -172,7 +180,7 @@ def static_html(source: Record | str | Path, system: CooperativeSystem | None = 
     if at_time is not None:
         scene.apply(vis, scene.frame_at(at_time), since=0)
     send_scene_panel(vis, scene, title, at_time)
-    page = vis.static_html()
+    page: str = vis.static_html()
     remote = remote_references(page)
     if remote:
         raise CoopPinError(f"the exported page would load from other hosts: {', '.join(remote[:5])}")
@@ -185,8 +193,16 @@ def export_html(source: Record | str | Path, path: str | Path, system: Cooperati
     """Write the animated scene of a run to one self-contained HTML file.
 
     The file opens from disk with no server and no network and plays the run
-    at real time, looped; its controls pause and scrub it. Arguments as for
-    :func:`static_html`.
+    at real time, looped; its controls pause and scrub it.
+
+    Args:
+        source: A run record or its folder.
+        path: The HTML file to write.
+        system: The run's cooperative system (rebuilt from the record when omitted).
+        overlays: Which overlays show at first.
+        fps: Animation frames per second [Hz] (default :data:`~cooppin.viz.scene.DEFAULT_FPS`).
+        at_time: Open paused at this run time [s] (None: play from the start, at real time, looped).
+        mesh_dirs: More folders meshes may come from (``--allow-mesh-dir``).
 
     Returns:
         The path written.

@@ -12,8 +12,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from cooppin.record.record import Record
+from cooppin.system.cooperative import CooperativeSystem
 from cooppin.viz.geometry import to_se3
 
 
@@ -22,9 +25,9 @@ class Frames:
     """Everything that moves, sampled at the animation frames (F of them, m arms)."""
 
     time: np.ndarray  # F, run time [s]
-    q: list  # per frame, per arm joint angles
-    payload: list  # per frame, payload placement (pin.SE3)
-    desired: list  # per frame, desired placement (pin.SE3)
+    q: list[list[np.ndarray]]  # per frame, per arm joint angles
+    payload: list[pin.SE3]  # per frame, payload placement
+    desired: list[pin.SE3]  # per frame, desired placement
     grippers: np.ndarray  # F x m x 3, gripper positions [m]
     Fe: np.ndarray  # F x m x 3 [N]
     FI: np.ndarray  # F x m x 3 [N]
@@ -37,44 +40,59 @@ class Frames:
     @property
     def internal_deviation(self) -> np.ndarray:
         """F: the largest |f_I - f_Id| over the arms [N] (force parts)."""
-        return np.max(np.linalg.norm(self.FI - self.FId, axis=2), axis=1)
+        deviation: np.ndarray = np.max(np.linalg.norm(self.FI - self.FId, axis=2), axis=1)
+        return deviation
 
 
 def frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
-    """The samples nearest each frame time 1/fps apart (frames never fall between samples), last included."""
+    """The samples nearest each frame time 1/fps apart (frames never fall between samples), last included.
+
+    Args:
+        t: The sample times [s], increasing.
+        fps: Frames per second [Hz].
+    """
     wanted = np.arange(t[0], t[-1] + 0.5 / fps, 1.0 / fps)
     nearest = np.rint(np.interp(wanted, t, np.arange(t.size))).astype(int)
     return np.unique(np.append(np.clip(nearest, 0, t.size - 1), t.size - 1))
 
 
-def frames_of_record(record: Record, system, fps: float) -> Frames:
-    """The frames of a whole run record."""
+def frames_of_record(record: Record, system: CooperativeSystem, fps: float) -> Frames:
+    """The frames of a whole run record.
+
+    Args:
+        record: The run's record.
+        system: The run's cooperative system.
+        fps: Frames per second [Hz].
+    """
     index = frame_indices(record.t, fps)
     return frames_from_arrays(system, record.t[index], record.task("xo")[index], record.task("xd")[index],
                               record.task("e")[index], record.joints("q")[index], record.grasp("Fe")[index],
                               record.grasp("FI")[index], record.grasp("FId")[index])
 
 
-def frames_from_arrays(system, t, xo, xd, e, q, Fe, FI, FId, z_plane: float | None = None) -> Frames:
-    """Frames from logged arrays: t (F), xo, xd, e (F x n), q (F x N), Fe, FI, FId (F x mn).
+def frames_from_arrays(system: CooperativeSystem, t: ArrayLike, xo: ArrayLike, xd: ArrayLike, e: ArrayLike,
+                       q: ArrayLike, Fe: ArrayLike, FI: ArrayLike, FId: ArrayLike,
+                       z_plane: float | None = None) -> Frames:
+    """Frames from logged arrays of the run of ``system``: t (F), xo, xd, e (F x n), q (F x N), Fe, FI, FId (F x mn).
 
     ``z_plane`` (planar runs): the plane's height; None takes the grippers' mean height at the first frame.
     """
     s = system
-    q = np.atleast_2d(np.asarray(q, dtype=float))
+    q_rows = np.atleast_2d(np.asarray(q, dtype=float))
     splits = np.cumsum(s.dofs)[:-1]
-    qs = [[part.copy() for part in np.split(row, splits)] for row in q]
+    qs = [[part.copy() for part in np.split(row, splits)] for row in q_rows]
     grippers = np.array([[arm.placement_of_ee(qi[i]).translation for i, arm in enumerate(s.arms)] for qi in qs])
     if z_plane is None:
         z_plane = float(np.mean(grippers[0, :, 2])) if s.task.in_plane else 0.0
 
-    def pose(vector):
+    def pose(vector: np.ndarray) -> pin.SE3:
         return to_se3(s.task.from_vector(vector), z_plane)
 
-    def forces(w):
-        return s.task.force_vector(np.asarray(w, dtype=float).reshape(len(qs), s.m, s.n))
+    def forces(w: ArrayLike) -> np.ndarray:
+        result: np.ndarray = s.task.force_vector(np.asarray(w, dtype=float).reshape(len(qs), s.m, s.n))
+        return result
 
-    e = np.atleast_2d(np.asarray(e, dtype=float))
+    errors = np.atleast_2d(np.asarray(e, dtype=float))
     linear = s.task.position_dims
     return Frames(
         time=np.asarray(t, dtype=float).copy(),
@@ -85,15 +103,22 @@ def frames_from_arrays(system, t, xo, xd, e, q, Fe, FI, FId, z_plane: float | No
         Fe=forces(Fe),
         FI=forces(FI),
         FId=forces(FId),
-        error=np.linalg.norm(e, axis=1),
-        error_position=np.linalg.norm(e[:, :linear], axis=1),
-        error_angle=np.linalg.norm(e[:, linear:], axis=1),
+        error=np.linalg.norm(errors, axis=1),
+        error_position=np.linalg.norm(errors[:, :linear], axis=1),
+        error_angle=np.linalg.norm(errors[:, linear:], axis=1),
         z_plane=float(z_plane),
     )
 
 
-def bounding_box(system, frames: Frames, path_points: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Lowest and highest corner [m] of the bases, joints, grippers, payload and paths over the frames."""
+def bounding_box(system: CooperativeSystem, frames: Frames,
+                 path_points: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Lowest and highest corner [m] of the bases, joints, grippers, payload and paths over the frames.
+
+    Args:
+        system: The run's cooperative system.
+        frames: The run's frames.
+        path_points: More points to hold (the desired path), k x 3 [m].
+    """
     points = [arm.base.translation for arm in system.arms]
     for q in frames.q:
         for arm, qi in zip(system.arms, q):
@@ -109,17 +134,22 @@ def bounding_box(system, frames: Frames, path_points: np.ndarray | None = None) 
     return pts.min(axis=0), pts.max(axis=0)
 
 
-def camera_direction(system, bbox) -> np.ndarray:
+def camera_direction(system: CooperativeSystem, bbox: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
     """Unit vector from the scene's centre to the camera (world frame, z up).
 
     Planar runs: straight down on their plane (+y up on screen; a hair of tilt
     keeps the orbit controls' up direction defined). Spatial runs: from across
     their wider horizontal extent, on the side where the payload works (the
     grippers' side of the bases), turned 15 degrees and 32 degrees above.
+
+    Args:
+        system: The run's cooperative system.
+        bbox: The scene's lowest and highest corner (:func:`bounding_box`).
     """
     if system.task.in_plane:
         d = np.array([0.0, -0.01, 1.0])
-        return d / np.linalg.norm(d)
+        unit: np.ndarray = d / np.linalg.norm(d)
+        return unit
     lo, hi = bbox
     extent = hi - lo
     axis = 0 if extent[0] < extent[1] else 1
@@ -135,4 +165,5 @@ def camera_direction(system, bbox) -> np.ndarray:
     b[other] = -side if axis == 0 else side
     yaw, elevation = np.radians(15.0), np.radians(32.0)
     d = np.cos(elevation) * (np.cos(yaw) * a + np.sin(yaw) * b) + np.sin(elevation) * np.array([0.0, 0.0, 1.0])
-    return d / np.linalg.norm(d)
+    direction: np.ndarray = d / np.linalg.norm(d)
+    return direction

@@ -15,7 +15,9 @@ from __future__ import annotations
 import functools
 import math
 import warnings
+from collections.abc import Sequence
 from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -43,19 +45,24 @@ def mc() -> SimpleNamespace:
             "meshcat (a dependency of cooppin) is missing: reinstall it with pip install cooppin"
         ) from None
 
-    class MeshWithNormals(g.TriangularMeshGeometry):
+    class MeshWithNormals(g.TriangularMeshGeometry):  # type: ignore[misc]  # meshcat has no types
         """A triangle mesh that also sends its vertex normals (smooth shading)."""
 
-        def __init__(self, vertices, normals, faces):
+        def __init__(self, vertices: np.ndarray, normals: np.ndarray, faces: np.ndarray) -> None:
             super().__init__(vertices, faces)
             self.normals = np.asarray(normals, dtype=np.float32)
 
-        def lower(self, object_data):
-            data = super().lower(object_data)
+        def lower(self, object_data: Any) -> dict[str, Any]:
+            data: dict[str, Any] = super().lower(object_data)
             data["data"]["attributes"]["normal"] = g.pack_numpy_array(self.normals.T)
             return data
 
     return SimpleNamespace(meshcat=meshcat, g=g, tf=tf, animation=meshcat.animation, MeshWithNormals=MeshWithNormals)
+
+
+#: A meshcat ``Visualizer``, one of its nodes, an offline page's or an :class:`AnimationSink`
+#: (meshcat has no type information).
+Visualizer = Any
 
 
 class PanelCommand:
@@ -66,35 +73,53 @@ class PanelCommand:
     (what the run is: names, scales, camera, duration), ``"series"`` (every
     sample to plot, replacing what the page had), ``"append"`` (samples to
     add, while a run streams) or ``"now"`` (the time a streamed scene shows).
+
+    Args:
+        op: The command.
+        data: What it carries (JSON-ready).
     """
 
     __slots__ = ("op", "data")
 
-    def __init__(self, op: str, data: dict):
+    def __init__(self, op: str, data: dict[str, Any]) -> None:
         self.op, self.data = op, data
 
-    def lower(self) -> dict:
+    def lower(self) -> dict[str, Any]:
         """The command as meshcat sends it (a ``cooppin_panel`` message carrying ``op`` and ``data``)."""
         return {"type": "cooppin_panel", "path": "", "op": self.op, "data": self.data}
 
 
-def send_panel(vis, op: str, data: dict) -> None:
-    """Send a :class:`PanelCommand` to a visualizer's window (live server or offline page)."""
+def send_panel(vis: Visualizer, op: str, data: dict[str, Any]) -> None:
+    """Send a :class:`PanelCommand` to a visualizer's window (live server or offline page).
+
+    Args:
+        vis: The visualizer.
+        op: The command (see :class:`PanelCommand`).
+        data: What it carries.
+    """
     vis.window.send(PanelCommand(op, data))
 
 
-def color(rgb) -> int:
-    """An RGB triple in [0, 1] as the integer meshcat takes."""
+def color(rgb: Sequence[float] | np.ndarray) -> int:
+    """An RGB triple in [0, 1] as the integer meshcat takes.
+
+    Args:
+        rgb: Red, green, blue in [0, 1] (more entries are ignored).
+    """
     r, g, b = (int(round(255 * float(c))) for c in rgb[:3])
     return (r << 16) | (g << 8) | b
 
 
-def css(rgb) -> str:
-    """An RGB triple in [0, 1] as a CSS colour."""
+def css(rgb: Sequence[float] | np.ndarray) -> str:
+    """An RGB triple in [0, 1] as a CSS colour.
+
+    Args:
+        rgb: Red, green, blue in [0, 1].
+    """
     return f"#{color(rgb):06x}"
 
 
-def to_se3(pose, z: float = 0.0) -> pin.SE3:
+def to_se3(pose: Any, z: float = 0.0) -> pin.SE3:
     """A pose of any task space as a placement in the world (planar poses at height z)."""
     if isinstance(pose, pin.SE3):
         return pose
@@ -140,10 +165,12 @@ def rotation_taking_y_to(direction: np.ndarray) -> np.ndarray:
     s, c = np.linalg.norm(axis), float(np.dot(y, d))
     if s < 1e-12:
         return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
-    return pin.exp3(axis / s * math.atan2(s, c))
+    rotation: np.ndarray = pin.exp3(axis / s * math.atan2(s, c))
+    return rotation
 
 
-def matrix(rotation=None, translation=None, scale=None) -> np.ndarray:
+def matrix(rotation: np.ndarray | None = None, translation: np.ndarray | None = None,
+           scale: float | np.ndarray | None = None) -> np.ndarray:
     """A 4 x 4 transform from a rotation, a translation and a (per-axis) scale."""
     T = np.eye(4)
     if rotation is not None:
@@ -160,6 +187,10 @@ class AnimationSink:
 
     It records keyframes of one animation frame instead of sending commands.
 
+    Args:
+        frame_visualizer: The animation frame's visualizer (meshcat's ``AnimationFrameVisualizer``).
+        switch_visualizer: Where visibility switches are keyed (default: ``frame_visualizer``).
+
     Unlike meshcat's own ``AnimationFrameVisualizer``, a transform that carries a
     scale (arrows, scaled meshes) is split into position, quaternion and scale
     tracks, so the scale is kept and the rotation stays a rotation. Visibility
@@ -167,12 +198,12 @@ class AnimationSink:
     :meth:`cooppin.viz.scene.RunScene.animation`).
     """
 
-    def __init__(self, frame_visualizer, switch_visualizer=None):
+    def __init__(self, frame_visualizer: Visualizer, switch_visualizer: Visualizer | None = None) -> None:
         self._frame = frame_visualizer
         self._switch = frame_visualizer if switch_visualizer is None else switch_visualizer
 
     @property
-    def path(self):
+    def path(self) -> Any:
         """The meshcat path of the node (that of the frame visualizer)."""
         return self._frame.path
 
@@ -195,20 +226,35 @@ class AnimationSink:
             self._frame.set_property("scale", "vector3", [float(s) for s in scale])
 
     def set_visible(self, visible: bool) -> None:
-        """Key the node's visibility (on the switch visualizer)."""
+        """Key the node's visibility (on the switch visualizer).
+
+        Args:
+            visible: Shown or not.
+        """
         self._switch.set_property("visible", "boolean", bool(visible))
 
 
-def place(node, transform: np.ndarray, scaled: bool = False) -> None:
-    """Set a node's transform on a live visualizer or on an animation frame."""
+def place(node: Visualizer, transform: np.ndarray, scaled: bool = False) -> None:
+    """Set a node's transform on a live visualizer or on an animation frame.
+
+    Args:
+        node: The node (a visualizer or an :class:`AnimationSink`).
+        transform: Its 4 x 4 transform.
+        scaled: On an animation frame, key the scale even when it is 1.
+    """
     if isinstance(node, AnimationSink):
         node.set_transform(transform, always_scale=scaled)
     else:
         node.set_transform(transform)
 
 
-def set_visible(node, visible: bool) -> None:
-    """Show or hide a node on a live visualizer or on an animation frame."""
+def set_visible(node: Visualizer, visible: bool) -> None:
+    """Show or hide a node on a live visualizer or on an animation frame.
+
+    Args:
+        node: The node (a visualizer or an :class:`AnimationSink`).
+        visible: Shown or not.
+    """
     if isinstance(node, AnimationSink):
         node.set_visible(visible)
     else:

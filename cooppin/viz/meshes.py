@@ -18,22 +18,30 @@ import functools
 import weakref
 from collections.abc import Iterable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from cooppin.errors import InputError
+from cooppin.model.arm import Arm
 from cooppin.model.robots import erd_share_dir
-from cooppin.viz.geometry import color, mc
+from cooppin.system.cooperative import CooperativeSystem
+from cooppin.viz.geometry import Visualizer, color, mc
 
-_VISUALS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_VISUALS: weakref.WeakKeyDictionary[Arm, dict[tuple[bool, tuple[str, ...]], pin.GeometryModel]] = \
+    weakref.WeakKeyDictionary()
 
 
-def shared_robot(arm, system) -> tuple[bool, tuple[str, ...]]:
+def shared_robot(arm: Arm, system: CooperativeSystem | None) -> tuple[bool, tuple[str, ...]]:
     """How ``arm`` is drawn beside the other arms of one robot (arms of one URDF at one base).
 
     The first such arm draws the robot's locked rest (torso, head) once; each arm hides
     the bodies its siblings move, which they draw themselves.
+
+    Args:
+        arm: The arm.
+        system: The cooperative system it belongs to (None: the arm alone).
 
     Returns:
         (static: whether the arm draws the locked rest, hide: URDF joint names of its siblings' chains).
@@ -49,11 +57,15 @@ def shared_robot(arm, system) -> tuple[bool, tuple[str, ...]]:
     return group[0] is arm, hide
 
 
-def visual_model(arm, system=None) -> pin.GeometryModel:
+def visual_model(arm: Arm, system: CooperativeSystem | None = None) -> pin.GeometryModel:
     """The arm's visual geometry (built once per arm; Pinocchio reads the meshes).
 
     With the ``system``, an arm that shares its robot with others draws only its own part
     (:func:`shared_robot`).
+
+    Args:
+        arm: The arm.
+        system: The cooperative system it belongs to (None: the arm alone).
 
     Raises:
         InputError: If a mesh the URDF names cannot be found (one line).
@@ -73,12 +85,15 @@ def visual_model(arm, system=None) -> pin.GeometryModel:
     return model
 
 
-def mesh_roots(arm) -> list[Path]:
+def mesh_roots(arm: Arm) -> list[Path]:
     """Folders the arm's meshes may come from: the URDF's folder, and each ROS package it names.
 
     A package ``package://NAME/...`` counts when it is found where Pinocchio looks
     (:func:`cooppin.model.robots.package_dirs`) and is an ancestor folder of the URDF
     (the URDF lies in its package) or lies in example-robot-data's ``share`` folder.
+
+    Args:
+        arm: The arm.
     """
     urdf = Path(arm.source.urdf).resolve()
     share = erd_share_dir()
@@ -103,7 +118,7 @@ def _inside(path: Path, roots: Iterable[Path]) -> bool:
     return any(path == root or path.is_relative_to(root) for root in roots)
 
 
-def check_meshes(system, allow_dirs: Sequence[str | Path] = ()) -> list[Path]:
+def check_meshes(system: CooperativeSystem, allow_dirs: Sequence[str | Path] = ()) -> list[Path]:
     """Check every visual mesh of the system's arms before it is embedded in a page.
 
     Args:
@@ -159,7 +174,7 @@ def _check_loads(arm: str, path: Path) -> None:
 
 
 @functools.lru_cache(maxsize=64)
-def collada_parts(path: str) -> tuple:
+def collada_parts(path: str) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray, tuple[float, ...] | None], ...]:
     """The triangle meshes of a COLLADA file, one per material, with their colours.
 
     Returns:
@@ -185,7 +200,7 @@ def collada_parts(path: str) -> tuple:
     return tuple(parts)
 
 
-def redraw_collada_meshes(vis, viz) -> None:
+def redraw_collada_meshes(vis: Visualizer, viz: Any) -> None:
     """Replace the COLLADA (.dae) meshes Pinocchio's MeshcatVisualizer loaded.
 
     meshcat 0.3.2's viewer merges a COLLADA file into one geometry and loses
@@ -193,6 +208,10 @@ def redraw_collada_meshes(vis, viz) -> None:
     UR arms) show only some of their parts. Each material's triangles are
     sent here as their own mesh (position, normal, index) with its colour,
     under the node Pinocchio places; a URDF colour, when given, wins.
+
+    Args:
+        vis: The meshcat visualizer the arm is drawn in.
+        viz: Pinocchio's ``MeshcatVisualizer`` of the arm (its visual model and node names).
     """
     m = mc()
     for obj in viz.visual_model.geometryObjects:

@@ -57,7 +57,7 @@ class Overlays:
     force_scale: float | None = None
     internal_force_scale: float | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name in ("force_scale", "internal_force_scale"):
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value > 0):
@@ -70,6 +70,9 @@ class Overlays:
 
     def without(self, names: Iterable[str]) -> Overlays:
         """A copy with the named overlays hidden at first.
+
+        Args:
+            names: The overlays to hide (field names of :class:`Overlays`).
 
         Raises:
             OptionError: For a name that is not an overlay (the message lists them).
@@ -114,7 +117,13 @@ class ArrowScale:
 
     @staticmethod
     def of(forces: np.ndarray, scene_size: float, given: float | None = None) -> ArrowScale:
-        """The scale for these forces (any shape ... x 3 [N]) in a scene of this size [m]."""
+        """The scale for these forces (any shape ... x 3 [N]) in a scene of this size [m].
+
+        Args:
+            forces: The forces [N], ... x 3.
+            scene_size: The scene's size [m].
+            given: A scale given by the user [m/N] (wins when not None).
+        """
         clip = ARROW_CLIP * scene_size
         mags = np.linalg.norm(np.asarray(forces, dtype=float).reshape(-1, 3), axis=1)
         mags = mags[np.isfinite(mags) & (mags > 0)]

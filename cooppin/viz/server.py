@@ -18,9 +18,10 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from cooppin.errors import CoopPinError, OptionError
-from cooppin.viz.geometry import mc
+from cooppin.viz.geometry import Visualizer, mc
 
 #: The only address the meshcat server listens on (HTTP, websocket and ZeroMQ).
 LOOPBACK = "127.0.0.1"
@@ -28,8 +29,12 @@ LOOPBACK = "127.0.0.1"
 _PACKAGE_ROOT = Path(__file__).resolve().parent.parent.parent
 
 
-def check_port(port, what: str = "--port") -> int | None:
+def check_port(port: Any, what: str = "--port") -> int | None:
     """``port`` as an int in 1-65535 (None stays None).
+
+    Args:
+        port: The port given (an int, or a value int() takes exactly), or None.
+        what: How the messages name it.
 
     Raises:
         OptionError: For anything else.
@@ -37,7 +42,7 @@ def check_port(port, what: str = "--port") -> int | None:
     if port is None:
         return None
     try:
-        value = int(port)
+        value: int | None = int(port)
     except (TypeError, ValueError):
         value = None
     if value is None or isinstance(port, bool) or (isinstance(port, float) and port != value) \
@@ -51,6 +56,11 @@ def check_port_free(port: int, host: str = "127.0.0.1", what: str = "--port") ->
 
     The probe binds as the server would (``SO_REUSEADDR``, so a closed connection's TIME_WAIT is no
     obstacle) and lets go at once.
+
+    Args:
+        port: The port.
+        host: The address it would listen on.
+        what: How the message names it.
 
     Raises:
         OptionError: The port is taken (one line).
@@ -144,7 +154,7 @@ class MeshcatServer:
         """Process id of the server process."""
         return self.process.pid
 
-    def visualizer(self):
+    def visualizer(self) -> Visualizer:
         """The meshcat ``Visualizer`` connected to this server (one, reused)."""
         if self._closed:
             raise CoopPinError("the meshcat server is closed")
@@ -166,7 +176,12 @@ class MeshcatServer:
         return int(socket.recv())
 
     def wait_for_browser(self, timeout: float | None = None, poll: float = 0.2) -> bool:
-        """Wait until a browser tab is connected (None: no time limit). True if one is."""
+        """Wait until a browser tab is connected. True if one is.
+
+        Args:
+            timeout: The longest wait [s] (None: no time limit).
+            poll: Seconds between two asks.
+        """
         deadline = None if timeout is None else time.monotonic() + timeout
         while True:
             if self.browsers() > 0:
@@ -200,5 +215,5 @@ class MeshcatServer:
     def __enter__(self) -> MeshcatServer:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
