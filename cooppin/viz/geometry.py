@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from cooppin.errors import MissingOptionalDependency
 
@@ -169,8 +170,8 @@ def rotation_taking_y_to(direction: np.ndarray) -> np.ndarray:
     return rotation
 
 
-def matrix(rotation: np.ndarray | None = None, translation: np.ndarray | None = None,
-           scale: float | np.ndarray | None = None) -> np.ndarray:
+def matrix(rotation: ArrayLike | None = None, translation: ArrayLike | None = None,
+           scale: ArrayLike | None = None) -> np.ndarray:
     """A 4 x 4 transform from a rotation, a translation and a (per-axis) scale."""
     T = np.eye(4)
     if rotation is not None:

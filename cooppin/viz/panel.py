@@ -13,12 +13,16 @@ draws them.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from cooppin.record.record import Record
+from cooppin.system.cooperative import CooperativeSystem
 from cooppin.viz.figures import measured_error
 from cooppin.viz.frames import Frames
-from cooppin.viz.geometry import ROOT, css, decimate
+from cooppin.viz.geometry import ROOT, Visualizer, css, decimate, send_panel
 from cooppin.viz.scene import (
     ARROWS,
     DESIRED_PATH_RGB,
@@ -36,12 +40,12 @@ JOINT_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b
 AXIS_COLOURS = ("#d62728", "#2ca02c", "#1f77b4")
 
 
-def _numbers(values) -> list:
+def _numbers(values: ArrayLike) -> list[float | None]:
     """Floats for the page, 5 significant digits; non-finite ones as None (a gap)."""
     return [float(f"{v:.5g}") if math.isfinite(v) else None for v in np.asarray(values, dtype=float).ravel()]
 
 
-def title_of(summary: dict | None) -> str:
+def title_of(summary: dict[str, Any] | None) -> str:
     """"scenario case N controller" from a run summary (what is known of it)."""
     summary = summary if isinstance(summary, dict) else {}
     sc = (summary.get("scenario") or {}).get("scenario") or {}
@@ -51,7 +55,7 @@ def title_of(summary: dict | None) -> str:
 
 
 def panel_meta(scene: RunScene, title: str, duration: float | None = None, at_time: float | None = None,
-               live: bool = False, measured: bool | None = None) -> dict:
+               live: bool = False, measured: bool | None = None) -> dict[str, Any]:
     """The page's description of a scene.
 
     Args:
@@ -104,18 +108,20 @@ def panel_meta(scene: RunScene, title: str, duration: float | None = None, at_ti
     return meta
 
 
-def plot_layout(system, measured: bool = False) -> list[dict]:
+def plot_layout(system: CooperativeSystem, measured: bool = False) -> list[dict[str, Any]]:
     """The plots of the pane: the error norm (log scale), then per arm its torques and F_I's force.
 
-    ``measured`` (a sampled controller's run): the error plot also draws, dashed, the error the
-    controller saw (series key ``em``), each torque plot the commanded torques (``taucmd``); the
-    page's note above the plots says so (``meta["measured"]``).
+    Args:
+        system: The run's cooperative system.
+        measured: A sampled controller's run: the error plot also draws, dashed, the error the
+            controller saw (series key ``em``), each torque plot the commanded torques (``taucmd``);
+            the page's note above the plots says so (``meta["measured"]``).
     """
     axes = "xyz"[: system.task.position_dims]
     error: list[dict[str, object]] = [{"key": ["e"], "label": "|e_o|", "colour": "#222"}]
     if measured:
         error.append({"key": ["em"], "label": "|x_od - x_om|", "colour": "#222", "dashed": True})
-    plots: list[dict] = [{"title": "error norm |e_o|", "unit": "m, rad", "log": True, "lines": error}]
+    plots: list[dict[str, Any]] = [{"title": "error norm |e_o|", "unit": "m, rad", "log": True, "lines": error}]
     for i, arm in enumerate(system.arms):
         torques: list[dict[str, object]] = [
             {"key": ["tau", i, j], "label": f"τ{j + 1}", "colour": JOINT_COLOURS[j % len(JOINT_COLOURS)]}
@@ -134,40 +140,58 @@ def plot_layout(system, measured: bool = False) -> list[dict]:
     return plots
 
 
-def hud_series(frames: Frames, start: int = 0) -> dict:
-    """The head-up display's numbers at each animation frame (from frame ``start`` on)."""
+def hud_series(frames: Frames, start: int = 0) -> dict[str, list[float | None]]:
+    """The head-up display's numbers at each animation frame (from frame ``start`` on).
+
+    Args:
+        frames: The frames.
+        start: The first frame.
+    """
     sl = slice(start, None)
     return {"t": _numbers(frames.time[sl]), "e": _numbers(frames.error[sl]),
             "ep": _numbers(frames.error_position[sl]), "ea": _numbers(frames.error_angle[sl]),
             "fi": _numbers(frames.internal_deviation[sl])}
 
 
-def plot_series(system, t, e, tau, FI, FId, limit: int = MAX_PLOT_POINTS, taucmd=None, em=None) -> dict:
+def plot_series(system: CooperativeSystem, t: ArrayLike, e: ArrayLike, tau: ArrayLike, FI: ArrayLike,
+                FId: ArrayLike, limit: int = MAX_PLOT_POINTS, taucmd: ArrayLike | None = None,
+                em: ArrayLike | None = None) -> dict[str, Any]:
     """The plotted samples from logged arrays: t (T), e (T x n), tau (T x N), FI, FId (T x mn).
 
     A sampled controller's run also gives ``taucmd`` (T x N, its command before delay and
     limits) and ``em`` (T x n, the error it saw, x_od - x_om), plotted under the keys
     ``taucmd`` and ``em`` (its norm); without them the series has neither key.
+
+    Args:
+        system: The run's cooperative system.
+        t: The sample times [s].
+        e: The tracking errors.
+        tau: The joint torques.
+        FI: The internal forces.
+        FId: The desired internal forces.
+        limit: The most samples kept (spread over the run).
+        taucmd: The commanded torques (a sampled controller's run), or None.
+        em: The error the controller saw, or None.
     """
-    t = np.asarray(t, dtype=float)
-    keep = decimate(t.size, limit)
-    e = np.atleast_2d(np.asarray(e, dtype=float))[keep]
-    tau = np.atleast_2d(np.asarray(tau, dtype=float))[keep]
+    times = np.asarray(t, dtype=float)
+    keep = decimate(times.size, limit)
+    errors = np.atleast_2d(np.asarray(e, dtype=float))[keep]
+    torques = np.atleast_2d(np.asarray(tau, dtype=float))[keep]
     n, m = system.n, system.m
     forces = system.task.position_dims
-    FI = np.atleast_2d(np.asarray(FI, dtype=float))[keep].reshape(-1, m, n)[:, :, :forces]
-    FId = np.atleast_2d(np.asarray(FId, dtype=float))[keep].reshape(-1, m, n)[:, :, :forces]
+    f_I = np.atleast_2d(np.asarray(FI, dtype=float))[keep].reshape(-1, m, n)[:, :, :forces]
+    f_Id = np.atleast_2d(np.asarray(FId, dtype=float))[keep].reshape(-1, m, n)[:, :, :forces]
     splits = np.cumsum(system.dofs)[:-1]
 
-    def joints(values: np.ndarray) -> list:
+    def joints(values: np.ndarray) -> list[list[list[float | None]]]:
         return [[_numbers(col) for col in part.T] for part in np.split(values, splits, axis=1)]
 
-    series = {
-        "t": _numbers(t[keep]),
-        "e": _numbers(np.linalg.norm(e, axis=1)),
-        "tau": joints(tau),
-        "fI": [[_numbers(FI[:, i, a]) for a in range(forces)] for i in range(m)],
-        "fId": [[_numbers(FId[:, i, a]) for a in range(forces)] for i in range(m)],
+    series: dict[str, Any] = {
+        "t": _numbers(times[keep]),
+        "e": _numbers(np.linalg.norm(errors, axis=1)),
+        "tau": joints(torques),
+        "fI": [[_numbers(f_I[:, i, a]) for a in range(forces)] for i in range(m)],
+        "fId": [[_numbers(f_Id[:, i, a]) for a in range(forces)] for i in range(m)],
     }
     if taucmd is not None:
         series["taucmd"] = joints(np.atleast_2d(np.asarray(taucmd, dtype=float))[keep])
@@ -176,20 +200,30 @@ def plot_series(system, t, e, tau, FI, FId, limit: int = MAX_PLOT_POINTS, taucmd
     return series
 
 
-def record_plot_series(record, system) -> dict:
-    """:func:`plot_series` of a whole run record (with what the controller saw, for a measured record)."""
-    seen = {}
+def record_plot_series(record: Record, system: CooperativeSystem) -> dict[str, Any]:
+    """:func:`plot_series` of a whole run record (with what the controller saw, for a measured record).
+
+    Args:
+        record: The run's record.
+        system: The run's cooperative system.
+    """
+    taucmd = em = None
     if record.measured:
-        seen = {"taucmd": record.joints("taucmd"), "em": measured_error(system.task, record.task("xd"),
-                                                                       record.task("xom"))}
+        taucmd, em = record.joints("taucmd"), measured_error(system.task, record.task("xd"), record.task("xom"))
     return plot_series(system, record.t, record.task("e"), record.joints("tau"), record.grasp("FI"),
-                       record.grasp("FId"), **seen)
+                       record.grasp("FId"), taucmd=taucmd, em=em)
 
 
-def send_scene_panel(vis, scene: RunScene, title: str, at_time: float | None = None) -> None:
-    """Send a recorded scene's panel (description, then every series) to a visualizer."""
-    from cooppin.viz.geometry import send_panel
+def send_scene_panel(vis: Visualizer, scene: RunScene, title: str, at_time: float | None = None) -> None:
+    """Send a recorded scene's panel (description, then every series) to a visualizer.
 
+    Args:
+        vis: The visualizer.
+        scene: The recorded scene.
+        title: The run's title (:func:`title_of`).
+        at_time: The run time the page opens paused at [s] (None: it plays).
+    """
+    assert scene.record is not None  # a recorded scene
     send_panel(vis, "meta", panel_meta(scene, title, at_time=at_time))
     send_panel(vis, "series", {"hud": hud_series(scene.frames),
                                "plots": record_plot_series(scene.record, scene.system)})

@@ -34,8 +34,10 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from cooppin.errors import InputError, OptionError
 from cooppin.record.record import Record
@@ -44,6 +46,7 @@ from cooppin.viz.frames import Frames, bounding_box, camera_direction, frames_of
 from cooppin.viz.geometry import (
     ROOT,
     AnimationSink,
+    Visualizer,
     color,
     decimate,
     matrix,
@@ -141,13 +144,13 @@ class RunScene:
         self._setup(system, overlays, fps, frames, desired, mesh_dirs)
         self.trace = self._trace_segments()
 
-    def _setup(self, system, overlays: Overlays, fps: float, frames: Frames, desired_points: np.ndarray,
-               mesh_dirs: Sequence[str | Path] = ()) -> None:
+    def _setup(self, system: CooperativeSystem, overlays: Overlays, fps: float, frames: Frames,
+               desired_points: np.ndarray, mesh_dirs: Sequence[str | Path] = ()) -> None:
         """Everything but the trace: bounding box, size, arrow scales (shared with the live scene)."""
         self.system, self.overlays, self.fps, self.frames = system, overlays, float(fps), frames
         self.mesh_files = check_meshes(system, mesh_dirs)
         self.desired_points = desired_points
-        self._visualizers: list = []
+        self._visualizers: list[Any] = []  # Pinocchio's MeshcatVisualizer, one per arm
         self._bbox = bounding_box(system, frames, desired_points)
         self.size = float(max(np.max(self._bbox[1] - self._bbox[0]), 0.5))
         self.centre = 0.5 * (self._bbox[0] + self._bbox[1])
@@ -192,7 +195,7 @@ class RunScene:
         cuts = np.unique(np.linspace(0, points.shape[0] - 1, count + 1).round().astype(int))
         return [(float(times[b]), points[a:b + 1]) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
 
-    def camera(self, aspect: float = _ASSUMED_ASPECT) -> dict:
+    def camera(self, aspect: float = _ASSUMED_ASPECT) -> dict[str, Any]:
         """Where the camera looks from.
 
         Args:
@@ -219,8 +222,12 @@ class RunScene:
                 "distance": float(1.06 * distance), "fov": _CAMERA_FOV}
 
     # ------------------------------------------------------------- drawing
-    def draw(self, vis) -> None:
-        """Draw the scene into a meshcat ``Visualizer`` (objects, camera, first frame)."""
+    def draw(self, vis: Visualizer) -> None:
+        """Draw the scene into a meshcat ``Visualizer`` (objects, camera, first frame).
+
+        Args:
+            vis: The visualizer.
+        """
         m = mc()
         from pinocchio.visualize import MeshcatVisualizer
 
@@ -266,8 +273,14 @@ class RunScene:
                 root[name].set_property("visible", False)
         self.apply(vis, 0)
 
-    def draw_trace_segment(self, root, j: int, points: np.ndarray) -> None:
-        """One piece of the payload's trace (a line through ``points`` [m])."""
+    def draw_trace_segment(self, root: Visualizer, j: int, points: np.ndarray) -> None:
+        """One piece of the payload's trace (a line through ``points`` [m]).
+
+        Args:
+            root: The scene's root node.
+            j: The piece's number.
+            points: Its points, k x 3 [m].
+        """
         g = mc().g
         root["trace"][f"{j:03d}"].set_object(g.Line(g.PointsGeometry(np.asarray(points, dtype=np.float32).T),
                                                     g.LineBasicMaterial(color=color(TRACE_RGB), linewidth=2)))
@@ -278,7 +291,7 @@ class RunScene:
             return self.frames.z_plane - 0.03 * self.size
         return min(float(a.base.translation[2]) for a in self.system.arms)
 
-    def _draw_base(self, node, base) -> None:
+    def _draw_base(self, node: Visualizer, base: pin.SE3) -> None:
         """A plate whose top face lies just under the base placement (in the base's frame)."""
         g = mc().g
         side = _BASE_PLATE[self.system.task.name] * self.size
@@ -287,7 +300,7 @@ class RunScene:
         node.set_object(g.Box([side, side, thick]), g.MeshLambertMaterial(color=color(BASE_RGB)))
         node.set_transform(matrix(base.rotation, base.act(np.array([0.0, 0.0, -drop - 0.5 * thick]))))
 
-    def _draw_grid(self, root) -> None:
+    def _draw_grid(self, root: Visualizer) -> None:
         g = mc().g
         lo, hi = self._bbox
         step = nice_scale(self.size / 8.0)
@@ -308,7 +321,7 @@ class RunScene:
         """Number of trace segments complete at run time t."""
         return sum(1 for end, _ in self.trace if end <= t + 1e-12)
 
-    def apply(self, vis, k: int, since: int | None = None) -> None:
+    def apply(self, vis: Visualizer, k: int, since: int | None = None) -> None:
         """Put the scene in the state of frame k.
 
         Args:
@@ -328,7 +341,9 @@ class RunScene:
             if before is None or (j < now) != (j < before):
                 set_visible(root["trace"][f"{j:03d}"], j < now)
 
-    def apply_state(self, vis, q, payload, desired, grippers, forces: dict, previous: dict | None = None) -> None:
+    def apply_state(self, vis: Visualizer, q: Sequence[np.ndarray], payload: pin.SE3, desired: pin.SE3,
+                    grippers: np.ndarray, forces: dict[str, np.ndarray],
+                    previous: dict[str, np.ndarray] | None = None) -> None:
         """Place the arms, the payload and desired boxes, and the force arrows.
 
         Args:
@@ -360,7 +375,7 @@ class RunScene:
                 if was is None or was != cut:
                     set_visible(node["cut"], cut)
 
-    def _place_arrow(self, node, start: np.ndarray, force: np.ndarray, scale: ArrowScale) -> bool:
+    def _place_arrow(self, node: Visualizer, start: np.ndarray, force: np.ndarray, scale: ArrowScale) -> bool:
         """An arrow from ``start`` along ``force``, as long as the scale says; True if it is cut."""
         length, cut = scale.length(force)
         head = _ARROW_HEAD * self.size
@@ -377,7 +392,7 @@ class RunScene:
         place(node["cut"], matrix(None, [0.0, max(shaft - 0.5 * head, 0.0), 0.0]))
         return cut
 
-    def animation(self, vis):
+    def animation(self, vis: Visualizer) -> Any:
         """The whole run as a meshcat ``Animation`` (one key per frame, at run time).
 
         meshcat keys are frame numbers; fractional ones keep the run's own
@@ -388,6 +403,9 @@ class RunScene:
         past the end that holds the last frame, so every clip has the same
         length, and the page's clock (which never passes the run's end) reads
         the last frame's own keys there.
+
+        Args:
+            vis: The visualizer the animation is for.
         """
         m = mc()
         anim = m.animation.Animation(default_framerate=self.fps)
@@ -403,7 +421,7 @@ class RunScene:
         return anim
 
 
-def build_scene(vis, source: Record | str | Path, system: CooperativeSystem | None = None,
+def build_scene(vis: Visualizer, source: Record | str | Path, system: CooperativeSystem | None = None,
                 overlays: Overlays = ALL_OVERLAYS, fps: float = DEFAULT_FPS, animate: bool = True,
                 mesh_dirs: Sequence[str | Path] = ()) -> RunScene:
     """Draw a run into a meshcat ``Visualizer`` and (with ``animate``) attach its animation.
