@@ -38,13 +38,17 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from cooppin.errors import InputError, MissingOptionalDependency
 from cooppin.model.task_space import TASK_SPACES, TaskSpace, task_space
 from cooppin.record.record import Record
+
+if TYPE_CHECKING:  # matplotlib is imported on first use
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
 #: Line colours of the paper's three controllers (others cycle through the rest).
 COLOURS = {"pid": "tab:blue", "npid": "tab:orange", "cnn": "tab:green"}
@@ -65,7 +69,7 @@ def require_matplotlib() -> None:
     _matplotlib()
 
 
-def _matplotlib():
+def _matplotlib() -> tuple[type[Figure], type[FigureCanvasAgg]]:
     """(Figure, FigureCanvasAgg), imported on first use."""
     try:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -76,7 +80,7 @@ def _matplotlib():
     return Figure, FigureCanvasAgg
 
 
-def _new_figure(rows: int, cols: int = 1, height: float | None = None):
+def _new_figure(rows: int, cols: int = 1, height: float | None = None) -> tuple[Figure, np.ndarray]:
     """A constrained-layout figure on an Agg canvas and its axes, shape (rows, cols)."""
     Figure, FigureCanvasAgg = _matplotlib()
     width = _WIDTH if cols == 1 else _WIDTH * 1.45
@@ -87,8 +91,13 @@ def _new_figure(rows: int, cols: int = 1, height: float | None = None):
     return fig, axes
 
 
-def save_figure(fig, path: str | Path) -> Path:
-    """Write ``fig`` as PNG to ``path`` (folders created)."""
+def save_figure(fig: Figure, path: str | Path) -> Path:
+    """Write ``fig`` as PNG to ``path`` (folders created).
+
+    Args:
+        fig: The figure.
+        path: The PNG file.
+    """
     path = Path(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -116,12 +125,12 @@ def _colour(key: str, index: int) -> str:
     return COLOURS.get(key, _SPARE[index % len(_SPARE)])
 
 
-def _style(key: str, index: int, names: Mapping[str, str] | None) -> dict:
+def _style(key: str, index: int, names: Mapping[str, str] | None) -> dict[str, Any]:
     """Plot keywords of run ``key`` (the ``index``-th): colour, line style, width, legend label."""
     return {"color": _colour(key, index), "ls": LINESTYLES.get(key, "-"), "lw": 1.2, "label": _label(key, names)}
 
 
-def _seen_style(style: dict, what: str) -> dict:
+def _seen_style(style: dict[str, Any], what: str) -> dict[str, Any]:
     """The style of what a sampled controller saw of a signal drawn in ``style``: thin, dotted, same colour."""
     return {**style, "ls": ":", "lw": 0.9, "label": f"{style['label']}, {what}"}
 
@@ -130,6 +139,11 @@ def measured_error(task: TaskSpace, xd: np.ndarray, xom: np.ndarray) -> np.ndarr
     """The tracking error a sampled controller saw, x_od - x_om, T x n, from task vectors (T x n each).
 
     The task space's difference of the two poses, as ``e`` is of x_od and x_o.
+
+    Args:
+        task: The run's task space.
+        xd: The desired poses x_od as task vectors, T x n.
+        xom: The measured poses x_om as task vectors, T x n.
     """
     xd, xom = np.atleast_2d(np.asarray(xd, dtype=float)), np.atleast_2d(np.asarray(xom, dtype=float))
     if not len(xd):
@@ -159,7 +173,7 @@ def _label(key: str, names: Mapping[str, str] | None) -> str:
     return (names or {}).get(key, key)
 
 
-def _finish(fig, axes, title: str) -> None:
+def _finish(fig: Figure, axes: np.ndarray, title: str) -> None:
     """Title, grids, time labels on the bottom row, one legend under the plots."""
     fig.suptitle(title, fontsize=11)
     for ax in axes.flat:
@@ -173,11 +187,16 @@ def _finish(fig, axes, title: str) -> None:
 
 
 def zoom_start(t_end: float) -> float:
-    """Where the right-hand zoom of torque and force figures starts [s]: past the initial transient."""
+    """Where the right-hand zoom of torque and force figures starts [s]: past the initial transient.
+
+    Args:
+        t_end: The run's last time [s].
+    """
     return min(ZOOM_FROM, ZOOM_FRACTION * t_end)
 
 
-def _panels(axes, t_series, labels: Sequence[str], zoom: bool) -> None:
+def _panels(axes: np.ndarray, t_series: Sequence[tuple[np.ndarray, np.ndarray, dict[str, Any]]],
+            labels: Sequence[str], zoom: bool) -> None:
     """Plot ``t_series`` = [(t, values T x rows, plot kwargs)], one row per panel.
 
     With ``zoom``, a second column shows t >= :func:`zoom_start` with the y range of that window only.
@@ -205,8 +224,14 @@ def _panels(axes, t_series, labels: Sequence[str], zoom: bool) -> None:
     axes[0, 1].set_title(f"zoom: t >= {t0:g} s (after the initial transient)", fontsize=9)
 
 
-def xy_path_figure(records: Mapping[str, Record], title: str, names: Mapping[str, str] | None = None):
-    """Payload centre path x_o (each run) under the desired x_od in the x-y plane (Figs. 4, 12)."""
+def xy_path_figure(records: Mapping[str, Record], title: str, names: Mapping[str, str] | None = None) -> Figure:
+    """Payload centre path x_o (each run) under the desired x_od in the x-y plane (Figs. 4, 12).
+
+    Args:
+        records: The runs' records by run name (the desired path is the first's).
+        title: The figure's title.
+        names: Legend labels by run name (default: the run names).
+    """
     first = _check(records)
     fig, axes = _new_figure(1, height=6.5)
     ax = axes[0, 0]
@@ -228,10 +253,15 @@ def xy_path_figure(records: Mapping[str, Record], title: str, names: Mapping[str
     return fig
 
 
-def tracking_error_figure(records: Mapping[str, Record], title: str, names: Mapping[str, str] | None = None):
+def tracking_error_figure(records: Mapping[str, Record], title: str, names: Mapping[str, str] | None = None) -> Figure:
     """Errors e_o = x_od - x_o per coordinate, and ||e_o|| on a log scale (Figs. 5, 13).
 
     A measured record's run also gets the error its controller saw, x_od - x_om, dotted.
+
+    Args:
+        records: The runs' records by run name (the desired path is the first's).
+        title: The figure's title.
+        names: Legend labels by run name (default: the run names).
     """
     first = _check(records)
     labels = _task_space(first).coordinate_labels
@@ -253,12 +283,19 @@ def tracking_error_figure(records: Mapping[str, Record], title: str, names: Mapp
 
 
 def joint_figure(records: Mapping[str, Record], quantity: str, arm: int, title: str,
-                 names: Mapping[str, str] | None = None):
+                 names: Mapping[str, str] | None = None) -> Figure:
     """Joint angles (``quantity="q"``, Figs. 6-7, 14-15) or torques (``"tau"``, Figs. 8-9, 16-17) of one arm.
 
     Torques get a second column zoomed past the initial transient (see :func:`zoom_start`).
     A measured record's run also gets, dotted, the joint angles its controller read (``qm``)
     or the torques it commanded before delay and limits (``taucmd``).
+
+    Args:
+        records: The runs' records by run name (the desired path is the first's).
+        quantity: ``"q"`` (joint angles) or ``"tau"`` (torques).
+        arm: The arm, from 1.
+        title: The figure's title.
+        names: Legend labels by run name (default: the run names).
     """
     first = _check(records)
     if not 1 <= arm <= first.m:
@@ -282,8 +319,15 @@ def joint_figure(records: Mapping[str, Record], quantity: str, arm: int, title: 
 
 
 def internal_force_figure(records: Mapping[str, Record], arm: int, title: str,
-                          names: Mapping[str, str] | None = None):
-    """Internal wrench F_I of one grasp, the desired F_Id dashed (Figs. 10-11, 18-19), with a zoom column."""
+                          names: Mapping[str, str] | None = None) -> Figure:
+    """Internal wrench F_I of one grasp, the desired F_Id dashed (Figs. 10-11, 18-19), with a zoom column.
+
+    Args:
+        records: The runs' records by run name (the desired path is the first's).
+        arm: The arm, from 1.
+        title: The figure's title.
+        names: Legend labels by run name (default: the run names).
+    """
     first = _check(records)
     if not 1 <= arm <= first.m:
         raise InputError(f"arm {arm} does not exist; the records have {first.m} arm(s)")
@@ -298,10 +342,17 @@ def internal_force_figure(records: Mapping[str, Record], arm: int, title: str,
     return fig
 
 
-def wrench_figure(records: Mapping[str, Record], arm: int, title: str, names: Mapping[str, str] | None = None):
+def wrench_figure(records: Mapping[str, Record], arm: int, title: str,
+                  names: Mapping[str, str] | None = None) -> Figure:
     """Grasp wrench F_e of one arm, and dotted the wrist reading F_em its sampled controller used, with a zoom column.
 
     Records that are not measured show F_e alone.
+
+    Args:
+        records: The runs' records by run name (the desired path is the first's).
+        arm: The arm, from 1.
+        title: The figure's title.
+        names: Legend labels by run name (default: the run names).
     """
     first = _check(records)
     if not 1 <= arm <= first.m:
@@ -320,8 +371,15 @@ def wrench_figure(records: Mapping[str, Record], arm: int, title: str, names: Ma
     return fig
 
 
-def path_projections_figure(records: Mapping[str, Record], title: str, names: Mapping[str, str] | None = None):
-    """Payload centre path x_o (each run) and the desired x_od in the x-y, x-z and y-z planes (6-D records)."""
+def path_projections_figure(records: Mapping[str, Record], title: str,
+                            names: Mapping[str, str] | None = None) -> Figure:
+    """Payload centre path x_o (each run) and the desired x_od in the x-y, x-z and y-z planes (6-D records).
+
+    Args:
+        records: The runs' records by run name (the desired path is the first's).
+        title: The figure's title.
+        names: Legend labels by run name (default: the run names).
+    """
     first = _check(records)
     if _task_space(first).in_plane:
         raise InputError(f"path projections need spatial (6-D) records; these have n = {first.n}")
@@ -346,8 +404,15 @@ def path_projections_figure(records: Mapping[str, Record], title: str, names: Ma
     return fig
 
 
-def orientation_error_figure(records: Mapping[str, Record], title: str, names: Mapping[str, str] | None = None):
-    """The orientation error e_phi (rotation vector, per axis) and its norm against time (6-D records)."""
+def orientation_error_figure(records: Mapping[str, Record], title: str,
+                             names: Mapping[str, str] | None = None) -> Figure:
+    """The orientation error e_phi (rotation vector, per axis) and its norm against time (6-D records).
+
+    Args:
+        records: The runs' records by run name (the desired path is the first's).
+        title: The figure's title.
+        names: Legend labels by run name (default: the run names).
+    """
     first = _check(records)
     if _task_space(first).in_plane:
         raise InputError(f"the orientation error figure needs spatial (6-D) records; these have n = {first.n}")
@@ -363,7 +428,7 @@ def orientation_error_figure(records: Mapping[str, Record], title: str, names: M
 
 
 #: (slug, caption, drawer(records, title, names)) in the paper's order.
-PAPER_FIGURES: tuple[tuple[str, str, Callable], ...] = (
+PAPER_FIGURES: tuple[tuple[str, str, Callable[..., Figure]], ...] = (
     ("xy_path", "payload path in the x-y plane", xy_path_figure),
     ("tracking_errors", "position/orientation tracking errors $e_o = x_{od} - x_o$", tracking_error_figure),
     ("joint_angles_arm1", "joint angles of arm 1", lambda r, t, n: joint_figure(r, "q", 1, t, n)),
