@@ -43,8 +43,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from cooppin.errors import InputError, MissingOptionalDependency
-from cooppin.model.task_space import TASK_SPACES, TaskSpace, task_space
 from cooppin.record.record import Record
+from cooppin.viz.measured import measured_error as measured_error
+from cooppin.viz.measured import record_measured_error as record_measured_error
+from cooppin.viz.measured import record_task_space
 
 if TYPE_CHECKING:  # matplotlib is imported on first use
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -107,20 +109,6 @@ def save_figure(fig: Figure, path: str | Path) -> Path:
     return path
 
 
-def _task_space(record: Record) -> TaskSpace:
-    """The task space of a record's run, by its summary's ``system.task``.
-
-    A record made in code without that key gets the task space of its dimension n.
-    """
-    name = (record.summary.get("system") or {}).get("task")
-    if name is not None:
-        return task_space(name)
-    for space in TASK_SPACES.values():
-        if space.dim == record.n:
-            return space
-    raise InputError(f"no task space has n = {record.n} coordinates; the record names none (system.task)")
-
-
 def _colour(key: str, index: int) -> str:
     return COLOURS.get(key, _SPARE[index % len(_SPARE)])
 
@@ -133,29 +121,6 @@ def _style(key: str, index: int, names: Mapping[str, str] | None) -> dict[str, A
 def _seen_style(style: dict[str, Any], what: str) -> dict[str, Any]:
     """The style of what a sampled controller saw of a signal drawn in ``style``: thin, dotted, same colour."""
     return {**style, "ls": ":", "lw": 0.9, "label": f"{style['label']}, {what}"}
-
-
-def measured_error(task: TaskSpace, xd: np.ndarray, xom: np.ndarray) -> np.ndarray:
-    """The tracking error a sampled controller saw, x_od - x_om, T x n, from task vectors (T x n each).
-
-    The task space's difference of the two poses, as ``e`` is of x_od and x_o.
-
-    Args:
-        task: The run's task space.
-        xd: The desired poses x_od as task vectors, T x n.
-        xom: The measured poses x_om as task vectors, T x n.
-    """
-    xd, xom = np.atleast_2d(np.asarray(xd, dtype=float)), np.atleast_2d(np.asarray(xom, dtype=float))
-    if not len(xd):
-        return np.zeros((0, task.dim))
-    if task.batchable:
-        return np.atleast_2d(task.difference(task.from_vector(xd), task.from_vector(xom)))
-    return np.array([task.difference(task.from_vector(a), task.from_vector(b)) for a, b in zip(xd, xom)])
-
-
-def record_measured_error(record: Record) -> np.ndarray:
-    """x_od - x_om of a measured record, T x n (see :func:`measured_error`)."""
-    return measured_error(_task_space(record), record.task("xd"), record.task("xom"))
 
 
 def _check(records: Mapping[str, Record]) -> Record:
@@ -264,7 +229,7 @@ def tracking_error_figure(records: Mapping[str, Record], title: str, names: Mapp
         names: Legend labels by run name (default: the run names).
     """
     first = _check(records)
-    labels = _task_space(first).coordinate_labels
+    labels = record_task_space(first).coordinate_labels
     fig, axes = _new_figure(first.n + 1)
     series = []
     for k, (key, rec) in enumerate(records.items()):
@@ -331,7 +296,7 @@ def internal_force_figure(records: Mapping[str, Record], arm: int, title: str,
     first = _check(records)
     if not 1 <= arm <= first.m:
         raise InputError(f"arm {arm} does not exist; the records have {first.m} arm(s)")
-    labels = _task_space(first).coordinate_labels
+    labels = record_task_space(first).coordinate_labels
     fig, axes = _new_figure(first.n, 2)
     series = [(rec.t, rec.grasp("FI", arm=arm), _style(key, k, names))
               for k, (key, rec) in enumerate(records.items())]
@@ -357,7 +322,7 @@ def wrench_figure(records: Mapping[str, Record], arm: int, title: str,
     first = _check(records)
     if not 1 <= arm <= first.m:
         raise InputError(f"arm {arm} does not exist; the records have {first.m} arm(s)")
-    labels = _task_space(first).coordinate_labels
+    labels = record_task_space(first).coordinate_labels
     fig, axes = _new_figure(first.n, 2)
     series = []
     for k, (key, rec) in enumerate(records.items()):
@@ -381,7 +346,7 @@ def path_projections_figure(records: Mapping[str, Record], title: str,
         names: Legend labels by run name (default: the run names).
     """
     first = _check(records)
-    if _task_space(first).in_plane:
+    if record_task_space(first).in_plane:
         raise InputError(f"path projections need spatial (6-D) records; these have n = {first.n}")
     fig, axes = _new_figure(1, 3, height=4.2)
     xd = first.task("xd")
@@ -414,7 +379,7 @@ def orientation_error_figure(records: Mapping[str, Record], title: str,
         names: Legend labels by run name (default: the run names).
     """
     first = _check(records)
-    if _task_space(first).in_plane:
+    if record_task_space(first).in_plane:
         raise InputError(f"the orientation error figure needs spatial (6-D) records; these have n = {first.n}")
     fig, axes = _new_figure(4)
     series = [(rec.t, rec.task("e")[:, 3:], _style(key, k, names)) for k, (key, rec) in enumerate(records.items())]
@@ -493,7 +458,7 @@ def record_figures(records: Mapping[str, Record], folder: str | Path, context: s
     plan: list[tuple[str, str, Callable[..., Any]]] = [
         ("xy_path", f"payload path in the x-y plane{where}", xy_path_figure),
         ("tracking_errors", f"tracking errors $e_o = x_{{od}} - x_o${where}", tracking_error_figure)]
-    if not _task_space(first).in_plane:
+    if not record_task_space(first).in_plane:
         plan += [("path_projections", f"payload path in the x-y, x-z and y-z planes{where}", path_projections_figure),
                  ("orientation_error", f"orientation error $e_{{\\phi}}${where}", orientation_error_figure)]
     for i in range(1, first.m + 1):

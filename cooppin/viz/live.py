@@ -35,9 +35,9 @@ import numpy as np
 from cooppin.errors import CoopPinError, OptionError
 from cooppin.record.record import Record
 from cooppin.system.cooperative import CooperativeSystem
-from cooppin.viz.figures import measured_error
 from cooppin.viz.frames import frames_from_arrays
-from cooppin.viz.geometry import ROOT, send_panel, to_se3
+from cooppin.viz.geometry import ROOT, Visualizer, send_panel, to_se3
+from cooppin.viz.measured import measured_error
 from cooppin.viz.overlays import ALL_OVERLAYS, ArrowScale, Overlays
 from cooppin.viz.panel import hud_series, panel_meta, plot_series, send_scene_panel, title_of
 from cooppin.viz.record_system import as_record
@@ -56,8 +56,15 @@ RunFunction = Callable[..., tuple[Any, Any, dict[str, Any]]]
 _Logged = tuple[np.ndarray, dict[str, np.ndarray]]
 
 
-def serve_recording(vis, scene: RunScene, title: str, at_time: float | None = None) -> None:
-    """Hand a visualizer a recorded scene: the panel first, then the scene and its animation."""
+def serve_recording(vis: Visualizer, scene: RunScene, title: str, at_time: float | None = None) -> None:
+    """Hand a visualizer a recorded scene: the panel first, then the scene and its animation.
+
+    Args:
+        vis: The visualizer.
+        scene: The recorded scene.
+        title: The run's title.
+        at_time: The run time the page opens paused at [s] (None: it plays).
+    """
     send_scene_panel(vis, scene, title, at_time)
     scene.draw(vis)
     scene.apply(vis, 0 if at_time is None else scene.frame_at(at_time))
@@ -114,9 +121,15 @@ class LiveScene(RunScene):
     """The scene of a run that has not happened yet, its frames streamed in later.
 
     It is drawn from the prepared run: the arms at their initial joint angles, the whole desired path.
+
+    Args:
+        run: The prepared run (:func:`cooppin.runner.prepare`).
+        overlays: Which overlays show at first.
+        fps: Frames per second of the animation [Hz].
+        mesh_dirs: More folders meshes may come from.
     """
 
-    def __init__(self, run, overlays: Overlays = ALL_OVERLAYS, fps: float = DEFAULT_FPS,
+    def __init__(self, run: Any, overlays: Overlays = ALL_OVERLAYS, fps: float = DEFAULT_FPS,
                  mesh_dirs: Sequence[str | Path] = ()):
         s = run.system
         task = s.task
@@ -170,7 +183,7 @@ class LiveView:
         self.shown: list[tuple[float, float]] = []  # (run time, wall time) of each frame streamed
         self.error: BaseException | None = None
 
-    def on_logged(self, t: np.ndarray, rows: dict) -> None:
+    def on_logged(self, t: np.ndarray, rows: dict[str, np.ndarray]) -> None:
         """The simulation logged these samples (times t, rows {quantity: len(t) x width})."""
         self._queue.put((np.array(t, dtype=float), {k: np.array(v, dtype=float) for k, v in rows.items()}))
 
@@ -208,15 +221,15 @@ class LiveView:
         start = None
         trace_from, trace_points, pieces = 0.0, [], 0
         plotted, last_plot = 0, 0.0
-        hud: list = []
+        hud: list[dict[str, list[float | None]]] = []
         period = 1.0 / self.fps
         while True:
             items, ended = self._take(period)
             done = done or ended
             for times, logged in items:
                 t_all.append(times)
-                for k, v in logged.items():
-                    rows_all.setdefault(k, []).append(v)
+                for key, value in logged.items():
+                    rows_all.setdefault(key, []).append(value)
                 count += times.size
             if count == 0:
                 if done:
@@ -275,9 +288,11 @@ class LiveView:
 
     def _forces(self, wrenches: np.ndarray) -> np.ndarray:
         s = self.run.system
-        return s.task.force_vector(np.asarray(wrenches).reshape(s.m, s.n))
+        forces: np.ndarray = s.task.force_vector(np.asarray(wrenches).reshape(s.m, s.n))
+        return forces
 
-    def _send_plots(self, t, rows, start: int, end: int, hud: list) -> None:
+    def _send_plots(self, t: np.ndarray, rows: dict[str, np.ndarray], start: int, end: int,
+                    hud: list[dict[str, list[float | None]]]) -> None:
         """Send the samples start..end (at most :data:`_PLOT_RATE` a second) and the frames shown since."""
         if end < start:
             return
@@ -299,7 +314,7 @@ class LiveView:
         if data:
             send_panel(self.vis, "append", data)
 
-    def _rescale(self, rows) -> None:
+    def _rescale(self, rows: dict[str, np.ndarray]) -> None:
         """The arrows' scale from the samples so far (a percentile, as for a recording); the legend follows."""
         changed = False
         for kind in ("Fe", "FI"):
@@ -314,13 +329,19 @@ class LiveView:
 
     def _forces_all(self, wrenches: np.ndarray) -> np.ndarray:
         s = self.run.system
-        return s.task.force_vector(np.asarray(wrenches).reshape(-1, s.m, s.n))
+        forces: np.ndarray = s.task.force_vector(np.asarray(wrenches).reshape(-1, s.m, s.n))
+        return forces
 
     # ------------------------------------------------------------- after
-    def finish(self, record_dir, at_time: float | None = None, stay: bool = True, interrupted: bool = False) -> None:
+    def finish(self, record_dir: Record | str | Path, at_time: float | None = None, stay: bool = True,
+               interrupted: bool = False) -> None:
         """Let the stream catch up, hand the tab the recording, and serve it until Ctrl-C.
 
-        ``interrupted``: the run was stopped with Ctrl-C; close at once (the record keeps the samples).
+        Args:
+            record_dir: The run's record or its folder.
+            at_time: The run time the page opens paused at [s] (None: it plays).
+            stay: Serve until Ctrl-C (False: return once the recording is handed over).
+            interrupted: The run was stopped with Ctrl-C; close at once (the record keeps the samples).
         """
         try:
             if interrupted:

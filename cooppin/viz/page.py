@@ -141,13 +141,23 @@ try {
 
 
 def static_page(title: str, viewer_js: str, commands: list[str]) -> str:
-    """The exported page: meshcat's viewer script inline, and the commands (base64 msgpack) embedded."""
+    """The exported page: meshcat's viewer script inline, and the commands (base64 msgpack) embedded.
+
+    Args:
+        title: The page's title.
+        viewer_js: meshcat's viewer script (its ``main.min.js``).
+        commands: The commands, base64-encoded msgpack.
+    """
     return _PAGE.format(title=html.escape(title), css=PAGE_CSS, panel=PANEL_HTML,
                         viewer_script=f"<script>\n{viewer_js}\n</script>", page_js=PAGE_JS,
                         boot=_STATIC_BOOT.format(commands=",\n".join(f'"{c}"' for c in commands)))
 
 
 def live_page(title: str = "cooppin (live)") -> str:
-    """The live page the loopback server serves; the viewer script is the server's own ``main.min.js``."""
+    """The live page the loopback server serves; the viewer script is the server's own ``main.min.js``.
+
+    Args:
+        title: The page's title.
+    """
     return _PAGE.format(title=html.escape(title), css=PAGE_CSS, panel=PANEL_HTML,
                         viewer_script='<script src="main.min.js"></script>', page_js=PAGE_JS, boot=_LIVE_BOOT)

@@ -20,9 +20,9 @@ from numpy.typing import ArrayLike
 
 from cooppin.record.record import Record
 from cooppin.system.cooperative import CooperativeSystem
-from cooppin.viz.figures import measured_error
 from cooppin.viz.frames import Frames
 from cooppin.viz.geometry import ROOT, Visualizer, css, decimate, send_panel
+from cooppin.viz.measured import measured_error
 from cooppin.viz.scene import (
     ARROWS,
     DESIRED_PATH_RGB,
