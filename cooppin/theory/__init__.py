@@ -1,9 +1,12 @@
 """The paper's stability theory, checked numerically.
 
 - :mod:`.conditions`: Lemma 1 and Theorems 1-2 (Sections 3.2, 4.2) as pure
-  functions of bounds and gains (numpy only).
+  functions of bounds and gains (numpy only), over :mod:`.inputs` (the bounds
+  and gains they take), :mod:`.matrices` (P, H, Q1, Q2) and :mod:`.psi`.
 - :mod:`.bounds`: the bounds of Section 2 and Appendix II estimated for a real
-  system over the region a run visits (loaded on first use: it needs Pinocchio).
+  system over the region a run visits (loaded on first use: it needs Pinocchio),
+  over :mod:`.tube` (the sampled poses, eq. (25) from the closed chain) and
+  :mod:`.maxima` (the maxima over unit velocities).
 - :mod:`.check`: ``check-gains`` computed (:func:`~cooppin.theory.check.check_gains`);
   :mod:`.report`: its report as text. The command is :mod:`cooppin.cli.check_gains`.
 - :mod:`.sampled`: stability of the sampled (digital) internal-force and motion
