@@ -236,7 +236,8 @@ class _Viewing:
             return run_prepared(run, **kwargs)
         from cooppin.viz.live import LiveView
 
-        self.live = LiveView(run, self.overlays, port=self.args.port, mesh_dirs=self.args.allow_mesh_dir)
+        self.live = LiveView(run, self.overlays, port=self.args.port, mesh_dirs=self.args.allow_mesh_dir,
+                             run_prepared=run_prepared)
         return self.live.simulate(**kwargs)
 
     def show(self, record_dir: Any, system: CooperativeSystem | None = None, interrupted: bool = False) -> None:

@@ -28,16 +28,16 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TextIO
+from typing import Any, TextIO
 
 import numpy as np
 
-from cooppin.errors import CoopPinError
+from cooppin.errors import CoopPinError, OptionError
 from cooppin.record.record import Record
 from cooppin.system.cooperative import CooperativeSystem
-from cooppin.viz.figures import measured_error
 from cooppin.viz.frames import frames_from_arrays
-from cooppin.viz.geometry import ROOT, send_panel, to_se3
+from cooppin.viz.geometry import ROOT, Visualizer, send_panel, to_se3
+from cooppin.viz.measured import measured_error
 from cooppin.viz.overlays import ALL_OVERLAYS, ArrowScale, Overlays
 from cooppin.viz.panel import hud_series, panel_meta, plot_series, send_scene_panel, title_of
 from cooppin.viz.record_system import as_record
@@ -50,9 +50,21 @@ _PLOT_EVERY = 0.25  # [s] wall time
 #: Largest rate of plotted samples while streaming [Hz].
 _PLOT_RATE = 50.0
 
+#: A run function, as :func:`cooppin.runner.run_prepared`: ``(run, on_logged=..., **kwargs) -> (run, result, summary)``.
+RunFunction = Callable[..., tuple[Any, Any, dict[str, Any]]]
+#: One flush of logged samples: their times and rows {quantity: len(t) x width}.
+_Logged = tuple[np.ndarray, dict[str, np.ndarray]]
 
-def serve_recording(vis, scene: RunScene, title: str, at_time: float | None = None) -> None:
-    """Hand a visualizer a recorded scene: the panel first, then the scene and its animation."""
+
+def serve_recording(vis: Visualizer, scene: RunScene, title: str, at_time: float | None = None) -> None:
+    """Hand a visualizer a recorded scene: the panel first, then the scene and its animation.
+
+    Args:
+        vis: The visualizer.
+        scene: The recorded scene.
+        title: The run's title.
+        at_time: The run time the page opens paused at [s] (None: it plays).
+    """
     send_scene_panel(vis, scene, title, at_time)
     scene.draw(vis)
     scene.apply(vis, 0 if at_time is None else scene.frame_at(at_time))
@@ -109,9 +121,15 @@ class LiveScene(RunScene):
     """The scene of a run that has not happened yet, its frames streamed in later.
 
     It is drawn from the prepared run: the arms at their initial joint angles, the whole desired path.
+
+    Args:
+        run: The prepared run (:func:`cooppin.runner.prepare`).
+        overlays: Which overlays show at first.
+        fps: Frames per second of the animation [Hz].
+        mesh_dirs: More folders meshes may come from.
     """
 
-    def __init__(self, run, overlays: Overlays = ALL_OVERLAYS, fps: float = DEFAULT_FPS,
+    def __init__(self, run: Any, overlays: Overlays = ALL_OVERLAYS, fps: float = DEFAULT_FPS,
                  mesh_dirs: Sequence[str | Path] = ()):
         s = run.system
         task = s.task
@@ -127,13 +145,6 @@ class LiveScene(RunScene):
         self._setup(s, overlays, fps, frames, desired, mesh_dirs)
 
 
-def run_streaming(run, on_logged: Callable, **kwargs) -> tuple:
-    """``run_prepared(run, **kwargs)`` with ``on_logged(t, rows)`` called after each flush of logged samples."""
-    from cooppin.runner import run_prepared
-
-    return run_prepared(run, on_logged=on_logged, **kwargs)
-
-
 class LiveView:
     """``--meshcat --live``: serve the scene, stream the run into it as it is simulated, keep the recording.
 
@@ -142,11 +153,16 @@ class LiveView:
         overlays, fps, port, mesh_dirs: As for :func:`show_live`.
         realtime: Show a sample no earlier than its run time after the start (False: as soon as it is logged).
         out: Where to print the URL and messages (default: stdout).
+        run_prepared: What :meth:`simulate` calls, ``run_prepared(run, on_logged=..., **kwargs)`` returning
+            (run, result, summary): :func:`cooppin.runner.run_prepared`, which the caller passes
+            (the viewer sits below the runner and does not import it).
     """
 
-    def __init__(self, run, overlays: Overlays = ALL_OVERLAYS, fps: float = DEFAULT_FPS, port: int | None = None,
-                 mesh_dirs: Sequence[str | Path] = (), realtime: bool = True, out: TextIO | None = None):
+    def __init__(self, run: Any, overlays: Overlays = ALL_OVERLAYS, fps: float = DEFAULT_FPS,
+                 port: int | None = None, mesh_dirs: Sequence[str | Path] = (), realtime: bool = True,
+                 out: TextIO | None = None, run_prepared: RunFunction | None = None):
         self.run, self.fps, self.realtime = run, float(fps), realtime
+        self.run_prepared = run_prepared
         #: A sampled controller's run: the plots also show what it saw and commanded.
         self.measured = bool(run.digital.sampled)
         self.overlays, self.mesh_dirs = overlays, mesh_dirs
@@ -162,20 +178,30 @@ class LiveView:
         send_panel(self.vis, "meta", panel_meta(self.scene, self.title, duration=run.duration, live=True,
                                                 measured=self.measured))
         self.scene.draw(self.vis)
-        self._queue: queue.Queue = queue.Queue()
+        self._queue: queue.Queue[_Logged | None] = queue.Queue()
         self._thread = threading.Thread(target=self._stream, name="cooppin-live", daemon=True)
         self.shown: list[tuple[float, float]] = []  # (run time, wall time) of each frame streamed
         self.error: BaseException | None = None
 
-    def on_logged(self, t: np.ndarray, rows: dict) -> None:
+    def on_logged(self, t: np.ndarray, rows: dict[str, np.ndarray]) -> None:
         """The simulation logged these samples (times t, rows {quantity: len(t) x width})."""
         self._queue.put((np.array(t, dtype=float), {k: np.array(v, dtype=float) for k, v in rows.items()}))
 
-    def simulate(self, **kwargs) -> tuple:
-        """Run the simulation (here, in this thread) while the stream shows it: ``run_prepared(run, **kwargs)``."""
+    def simulate(self, **kwargs: Any) -> tuple[Any, Any, dict[str, Any]]:
+        """Run the simulation (here, in this thread) while the stream shows it: ``run_prepared(run, **kwargs)``.
+
+        Args:
+            **kwargs: Passed on to the run function (``out``, ``progress``, ``overwrite``).
+
+        Raises:
+            OptionError: If the view was made without a ``run_prepared`` function.
+        """
+        if self.run_prepared is None:
+            raise OptionError("LiveView.simulate needs the run function: LiveView(run, ..., "
+                              "run_prepared=cooppin.runner.run_prepared)")
         self._thread.start()
         try:
-            return run_streaming(self.run, self.on_logged, **kwargs)
+            return self.run_prepared(self.run, on_logged=self.on_logged, **kwargs)
         finally:
             self._queue.put(None)
 
@@ -195,22 +221,16 @@ class LiveView:
         start = None
         trace_from, trace_points, pieces = 0.0, [], 0
         plotted, last_plot = 0, 0.0
-        hud: list = []
+        hud: list[dict[str, list[float | None]]] = []
         period = 1.0 / self.fps
         while True:
-            try:
-                item = self._queue.get(timeout=period)
-                while True:
-                    if item is None:
-                        done = True
-                    else:
-                        t_all.append(item[0])
-                        for k, v in item[1].items():
-                            rows_all.setdefault(k, []).append(v)
-                        count += item[0].size
-                    item = self._queue.get_nowait()
-            except queue.Empty:
-                pass
+            items, ended = self._take(period)
+            done = done or ended
+            for times, logged in items:
+                t_all.append(times)
+                for key, value in logged.items():
+                    rows_all.setdefault(key, []).append(value)
+                count += times.size
             if count == 0:
                 if done:
                     return
@@ -250,11 +270,29 @@ class LiveView:
             if done and shown == count - 1:
                 return
 
+    def _take(self, timeout: float) -> tuple[list[_Logged], bool]:
+        """The samples logged since the last call (waiting ``timeout`` s for the first), and whether the run ended."""
+        items: list[_Logged] = []
+        done = False
+        try:
+            item = self._queue.get(timeout=timeout)
+            while True:
+                if item is None:
+                    done = True
+                else:
+                    items.append(item)
+                item = self._queue.get_nowait()
+        except queue.Empty:
+            pass
+        return items, done
+
     def _forces(self, wrenches: np.ndarray) -> np.ndarray:
         s = self.run.system
-        return s.task.force_vector(np.asarray(wrenches).reshape(s.m, s.n))
+        forces: np.ndarray = s.task.force_vector(np.asarray(wrenches).reshape(s.m, s.n))
+        return forces
 
-    def _send_plots(self, t, rows, start: int, end: int, hud: list) -> None:
+    def _send_plots(self, t: np.ndarray, rows: dict[str, np.ndarray], start: int, end: int,
+                    hud: list[dict[str, list[float | None]]]) -> None:
         """Send the samples start..end (at most :data:`_PLOT_RATE` a second) and the frames shown since."""
         if end < start:
             return
@@ -276,7 +314,7 @@ class LiveView:
         if data:
             send_panel(self.vis, "append", data)
 
-    def _rescale(self, rows) -> None:
+    def _rescale(self, rows: dict[str, np.ndarray]) -> None:
         """The arrows' scale from the samples so far (a percentile, as for a recording); the legend follows."""
         changed = False
         for kind in ("Fe", "FI"):
@@ -291,13 +329,19 @@ class LiveView:
 
     def _forces_all(self, wrenches: np.ndarray) -> np.ndarray:
         s = self.run.system
-        return s.task.force_vector(np.asarray(wrenches).reshape(-1, s.m, s.n))
+        forces: np.ndarray = s.task.force_vector(np.asarray(wrenches).reshape(-1, s.m, s.n))
+        return forces
 
     # ------------------------------------------------------------- after
-    def finish(self, record_dir, at_time: float | None = None, stay: bool = True, interrupted: bool = False) -> None:
+    def finish(self, record_dir: Record | str | Path, at_time: float | None = None, stay: bool = True,
+               interrupted: bool = False) -> None:
         """Let the stream catch up, hand the tab the recording, and serve it until Ctrl-C.
 
-        ``interrupted``: the run was stopped with Ctrl-C; close at once (the record keeps the samples).
+        Args:
+            record_dir: The run's record or its folder.
+            at_time: The run time the page opens paused at [s] (None: it plays).
+            stay: Serve until Ctrl-C (False: return once the recording is handed over).
+            interrupted: The run was stopped with Ctrl-C; close at once (the record keeps the samples).
         """
         try:
             if interrupted:
