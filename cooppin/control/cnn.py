@@ -118,8 +118,10 @@ def _scalar(name: str, value: ArrayLike, allow_zero: bool) -> float:
 
 
 def _order(value: Any) -> int:
-    """A validated basis order: an integer >= 1 (6.0 is accepted as 6, and so is ``[6]``, as
-    :meth:`CNNController.parameters` writes it)."""
+    """A validated basis order: an integer >= 1.
+
+    6.0 is accepted as 6, and so is ``[6]``, as :meth:`CNNController.parameters` writes it.
+    """
     if isinstance(value, (list, tuple)) and len(value) == 1:
         value = value[0]
     integral = isinstance(value, (int, np.integer)) or (isinstance(value, float) and value.is_integer())

@@ -53,9 +53,17 @@ FD_STEP = 1.5e-8
 class Start(Protocol):
     """Where a run starts (a scenario's ``InitialCondition``): joint angles closing the chain, pose, velocity."""
 
-    q0: tuple[np.ndarray, ...]
-    pose0: Any
-    velocity0: np.ndarray
+    @property
+    def q0(self) -> tuple[np.ndarray, ...]:
+        """Per-arm joint angles at t = 0 [rad]."""
+
+    @property
+    def pose0(self) -> Any:
+        """The payload pose x_o(0)."""
+
+    @property
+    def velocity0(self) -> np.ndarray:
+        """The payload velocity dx_o(0)."""
 
 
 class Evaluation(NamedTuple):

@@ -50,8 +50,8 @@ def test_the_bound_is_checked_before_anything_is_allocated(monkeypatch):
 def test_the_bound_follows_the_memory_available(monkeypatch):
     """With little memory available, a run that fits the fixed cap is still refused."""
     from cooppin import runner
-    from cooppin.sim import budget
     from cooppin.errors import OptionError
+    from cooppin.sim import budget
 
     monkeypatch.setattr(budget, "available_memory", lambda: 10 * 1024**2)  # 10 MiB
     with pytest.raises(OptionError, match="the memory available now"):
