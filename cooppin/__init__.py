@@ -36,6 +36,13 @@ from cooppin.version import __version__
 #: (PEP 562 ``__getattr__``), so ``import cooppin`` stays cheap: a run imports the
 #: integrator, scipy.integrate, the study and theory packages only when it uses them.
 _LAZY: dict[str, str] = {
+    "BonitzHsiaController": "cooppin.control",
+    "ComputedTorqueController": "cooppin.control",
+    "ImpedanceController": "cooppin.control",
+    "Extremes": "cooppin.sim.runlog",
+    "check_gains": "cooppin.gain_check",
+    "ForceMatrices": "cooppin.system",
+    "Pose": "cooppin.model.task_space",
     "ControlLaw": "cooppin.control",
     "Controller": "cooppin.control",
     "InternalForceLaw": "cooppin.control",
@@ -105,8 +112,11 @@ _LAZY: dict[str, str] = {
 
 if TYPE_CHECKING:  # what type checkers and the API page see; at run time, __getattr__ below
     from cooppin.control import (
+        BonitzHsiaController,
+        ComputedTorqueController,
         ControlLaw,
         Controller,
+        ImpedanceController,
         InternalForceLaw,
         Kinematics,
         NPIDController,
@@ -120,7 +130,9 @@ if TYPE_CHECKING:  # what type checkers and the API page see; at run time, __get
         controller_names,
         register_controller,
     )
+    from cooppin.gain_check import check_gains
     from cooppin.model import Arm, placement
+    from cooppin.model.task_space import Pose
     from cooppin.plant_check import PlantAgreement, check_plants
     from cooppin.plants import PLANTS, FullOrderPlant, PinocchioPlant, Plant, PlantOutput, ReducedPlant
     from cooppin.record import Record, check_record, compare_records, load_record, performance_indices
@@ -131,6 +143,7 @@ if TYPE_CHECKING:  # what type checkers and the API page see; at run time, __get
     from cooppin.sim.disturbances import Disturbance
     from cooppin.sim.integrators import IntegratorSpec
     from cooppin.sim.loop import Evaluation, RunResult, Simulation
+    from cooppin.sim.runlog import Extremes
     from cooppin.sim.trajectories import Trajectory
     from cooppin.study import (
         OATCurve,
@@ -144,14 +157,16 @@ if TYPE_CHECKING:  # what type checkers and the API page see; at run time, __get
         sensitivity_indices,
         study_table,
     )
-    from cooppin.system import CooperativeSystem, Grasp, GraspMap, Payload
+    from cooppin.system import CooperativeSystem, ForceMatrices, Grasp, GraspMap, Payload
     from cooppin.system.closed_chain import ClosedChainModel
     from cooppin.theory.sampled import force_loop_design, lowest_stable_rate, motion_loop_radius
 
 __all__ = [
     "PLANTS",
     "Arm",
+    "BonitzHsiaController",
     "ClosedChainModel",
+    "ComputedTorqueController",
     "ControlLaw",
     "Controller",
     "ControllerError",
@@ -160,9 +175,12 @@ __all__ = [
     "DigitalControl",
     "Disturbance",
     "Evaluation",
+    "Extremes",
+    "ForceMatrices",
     "FullOrderPlant",
     "Grasp",
     "GraspMap",
+    "ImpedanceController",
     "InputError",
     "IntegratorSpec",
     "InternalForceLaw",
@@ -182,6 +200,7 @@ __all__ = [
     "PlantAgreement",
     "PlantOutput",
     "PluginError",
+    "Pose",
     "PreparedRun",
     "Record",
     "ReducedPlant",
@@ -201,6 +220,7 @@ __all__ = [
     "__version__",
     "apply_overrides",
     "build_controller",
+    "check_gains",
     "check_plants",
     "check_record",
     "compare_records",
