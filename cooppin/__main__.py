@@ -37,6 +37,8 @@ COMMANDS: dict[str, tuple[str, str, str, str]] = {
               "a named study on the sweep machinery: rate (the metrics against the control rate)"),
     "bench": ("cooppin.cli.bench", "add_bench_arguments", "bench_command",
               "speed: medians of interleaved runs, beside the Pinocchio floor"),
+    "benchmark": ("cooppin.cli.benchmark", "add_benchmark_arguments", "benchmark_command",
+                  "controllers ranked on a suite of scenarios and conditions: a leaderboard and figures"),
 }
 
 

@@ -1,0 +1,321 @@
+"""Running a suite: every (scenario, condition) pair as one sweep on one executor, then the table and the board.
+
+:func:`run_benchmark` writes, under ``DIR``:
+
+- ``specs/SCENARIO--CONDITION.toml``: the sweep spec of each pair (:func:`~cooppin.benchmark.suite.spec_text`);
+- ``studies/SCENARIO/CONDITION/``: its study folder (``cooppin sweep``'s), every run record kept under
+  ``runs/<point id>/``; a rerun into ``DIR`` skips the finished runs;
+- ``results.parquet`` (:mod:`cooppin.benchmark.table`), ``leaderboard.md``, ``leaderboard.html``
+  (:mod:`cooppin.benchmark.leaderboard`) and ``figures/*.png`` (:mod:`cooppin.benchmark.figures`).
+
+The built-in baselines (:data:`BASELINES`) run unless user controllers are given and the cached
+table of a shipped suite matches it (the same point ids: the same resolved runs); then only the
+user's controllers run and are ranked against the cached rows.
+"""
+
+from __future__ import annotations
+
+import time
+from concurrent.futures import Executor
+from contextlib import ExitStack
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from cooppin.benchmark.metrics import METRICS, record_metrics
+from cooppin.benchmark.ranking import Standing, rank
+from cooppin.benchmark.suite import SUITES, SUITES_DIR, Condition, Suite, SuiteScenario, load_suite, spec_text
+from cooppin.errors import CoopPinError, OptionError, ScenarioError
+from cooppin.resources import resource_dir
+
+if TYPE_CHECKING:
+    from cooppin.study.spec import StudySpec
+
+#: The built-in controllers every suite runs (the registered names). The baselines of
+#: cooppin/control/baselines (``ct``, ``impedance``, ``bonitz_hsia``) join this list once registered.
+BASELINES: tuple[str, ...] = ("pid", "npid", "cnn")
+#: How the baselines are had: ``cached`` (from the shipped table, with user controllers) or ``run``.
+BASELINE_MODES = ("cached", "run")
+
+
+@dataclass(frozen=True)
+class Pair:
+    """One (scenario, condition) pair of a suite, as a sweep.
+
+    Attributes:
+        scenario: The suite's scenario.
+        condition: The suite's condition.
+        spec: Its sweep spec, loaded.
+        folder: Its study folder, relative to the benchmark's folder.
+    """
+
+    scenario: SuiteScenario
+    condition: Condition
+    spec: StudySpec
+    folder: str
+
+
+@dataclass
+class BenchmarkResult:
+    """What :func:`run_benchmark` did.
+
+    Attributes:
+        folder: The benchmark's folder.
+        suite: The suite run.
+        controllers: Every controller on the board, baselines first.
+        rows: The results table's rows.
+        standings: The leaderboard's order.
+        ran: Controllers run now (the others came from the cached table).
+        cached: The cached table's header when its rows were used, else None.
+        interrupted: True after Ctrl-C or SIGTERM (no table then).
+        terminated: True after SIGTERM.
+        wall_s: Wall time [s].
+        outputs: What was written: ``results``, ``markdown``, ``html`` and the figures.
+    """
+
+    folder: Path
+    suite: Suite
+    controllers: list[str]
+    rows: list[dict[str, Any]] = field(default_factory=list)
+    standings: list[Standing] = field(default_factory=list)
+    ran: list[str] = field(default_factory=list)
+    cached: dict[str, str] | None = None
+    interrupted: bool = False
+    terminated: bool = False
+    wall_s: float = 0.0
+    outputs: dict[str, Path] = field(default_factory=dict)
+
+
+def controller_label(name: str) -> str:
+    """How the leaderboard names a controller: a registered name as is, ``FILE.py:CLASS`` as ``CLASS (FILE.py)``.
+
+    Args:
+        name: The controller's name as the sweep runs it.
+    """
+    if ".py:" in name:
+        file, _, cls = name.rpartition(":")
+        return f"{cls} ({Path(file).name})"
+    return name
+
+
+def resolve_controllers(names: list[str]) -> list[str]:
+    """User controllers checked and named as sweeps run them: ``FILE.py:CLASS`` with an absolute path.
+
+    Args:
+        names: Registered names or ``FILE.py:CLASS`` (relative to the working folder).
+
+    Raises:
+        OptionError: A controller cannot be loaded, or one is named twice (one line).
+    """
+    from cooppin.control.registry import controller_class
+
+    out = []
+    for name in names:
+        resolved = name
+        if ".py:" in name:
+            file, _, cls = name.rpartition(":")
+            resolved = f"{Path(file).expanduser().resolve()}:{cls}"
+        try:
+            controller_class(resolved)
+        except CoopPinError as exc:
+            raise OptionError(f"--controller {name}: {' '.join(str(exc).split())}") from None
+        except Exception as exc:  # noqa: BLE001 - the user's file may raise anything on import
+            raise OptionError(f"--controller {name}: {type(exc).__name__}: {exc}") from None
+        out.append(resolved)
+    if len(set(out)) < len(out):
+        raise OptionError(f"--controller names a controller twice: {names}")
+    return out
+
+
+def plan(suite: Suite, controllers: list[str], folder: Path) -> list[Pair]:
+    """Write and load the sweep spec of every (scenario, condition) pair under ``controllers``.
+
+    Args:
+        suite: The suite.
+        controllers: The controllers to run.
+        folder: The benchmark's folder (the specs go to ``folder/specs/``).
+
+    Raises:
+        ScenarioError, OptionError: A pair the sweep machinery refuses, naming its spec file.
+    """
+    from cooppin.scenario import apply_overrides, flatten, scenario_to_dict
+    from cooppin.study.design import base_scenario
+    from cooppin.study.spec import load_spec
+
+    specs = folder / "specs"
+    specs.mkdir(parents=True, exist_ok=True)
+    pairs = []
+    for sc in suite.scenarios:
+        try:
+            base = apply_overrides(base_scenario(sc.scenario, sc.case), flatten(sc.overrides),
+                                   where=f"{suite.source}: [[scenario]] {sc.name}")
+        except ScenarioError as exc:
+            raise ScenarioError(f"{suite.source}: [[scenario]] {sc.name}: {' '.join(str(exc).split())}") from None
+        raw = scenario_to_dict(base)
+        for cond in suite.conditions:
+            path = specs / f"{sc.name}--{cond.name}.toml"
+            path.write_text(spec_text(suite, sc, cond, controllers, raw))
+            pairs.append(Pair(sc, cond, load_spec(path), f"studies/{sc.name}/{cond.name}"))
+    return pairs
+
+
+def cache_path(suite: Suite) -> Path | None:
+    """The cached baseline table of a shipped suite (None for any other suite, or when none is shipped).
+
+    Args:
+        suite: The suite.
+    """
+    shipped = resource_dir("sweeps") / SUITES_DIR
+    path = shipped / f"baselines-{suite.name}.csv"
+    if suite.name not in SUITES or suite.source.resolve() != (shipped / f"{suite.name}.toml").resolve():
+        return None
+    return path if path.is_file() else None
+
+
+def _expected_ids(pairs: list[Pair]) -> dict[tuple[str, str, str], str]:
+    """(scenario, condition, baseline) -> the point id the baselines' runs have in this suite now."""
+    import dataclasses
+
+    from cooppin.study.design import build_points
+
+    out = {}
+    for pair in pairs:
+        for p in build_points(dataclasses.replace(pair.spec, controllers=BASELINES)):
+            out[(pair.scenario.name, pair.condition.name, p.controller)] = p.point_id
+    return out
+
+
+def cached_rows(suite: Suite, pairs: list[Pair]) -> tuple[dict[str, str], list[dict[str, Any]]] | None:
+    """The cached baselines' header and rows, when the shipped table holds exactly this suite's baseline runs.
+
+    Args:
+        suite: The suite.
+        pairs: Its pairs (:func:`plan`).
+    """
+    from cooppin.benchmark.table import read_cache
+
+    path = cache_path(suite)
+    if path is None:
+        return None
+    header, rows = read_cache(path)
+    got = {(r["scenario"], r["condition"], r["controller"]): r["point_id"] for r in rows}
+    return (header, rows) if got == _expected_ids(pairs) else None
+
+
+def study_rows(pair: Pair, folder: Path, suite: Suite) -> list[dict[str, Any]]:
+    """The benchmark rows of one pair's study: its sweep rows, with the metrics of each run record.
+
+    Args:
+        pair: The pair.
+        folder: The benchmark's folder.
+        suite: The suite.
+    """
+    import math
+
+    from cooppin.study.table import study_table
+
+    out = []
+    for row in study_table(folder / pair.folder).to_pylist():
+        record = None if row["record"] is None else f"{pair.folder}/{row['record']}"
+        metrics = record_metrics(folder / record) if record is not None else dict.fromkeys(METRICS, math.nan)
+        out.append({"suite": suite.name, "scenario": pair.scenario.name, "condition": pair.condition.name,
+                    "controller": row["controller"], "label": controller_label(row["controller"]),
+                    "source": "run", "point_id": row["point_id"], "status": row["status"],
+                    "reason": row["reason"], "t_stop": row["t_stop"], **metrics,
+                    "wall_time_s": row["wall_time_s"], "record": record})
+    return out
+
+
+def _run_pairs(pairs: list[Pair], folder: Path, result: BenchmarkResult, workers: int | None, scheduler: str | None,
+               executor: Executor | None, progress: bool | None) -> None:
+    """Run every pair's sweep on one executor (a local pool, a dask scheduler's, or ``executor``)."""
+    from cooppin.study.execute import dask_executor, default_workers, executor_slots, local_executor, run_study
+
+    with ExitStack() as stack:
+        if executor is not None:
+            ex, slots = executor, executor_slots(executor)
+        elif scheduler is not None:
+            ex, n = stack.enter_context(dask_executor(scheduler))
+            slots = 2 * n
+        else:
+            n = workers or default_workers()
+            first = pairs[0].spec
+            ex = stack.enter_context(local_executor(n, first.scenario, first.case))
+            slots = n + 2
+        for pair in pairs:
+            res = run_study(pair.spec, folder / pair.folder, executor=ex, slots=slots, keep_records=True,
+                            progress=progress, report=False, overwrite=True)
+            if res.interrupted:
+                result.interrupted, result.terminated = True, res.terminated
+                return
+
+
+def run_benchmark(out: str | Path, suite: str | Path = "quick", controllers: list[str] | None = None,
+                  baselines: str = "cached", workers: int | None = None, scheduler: str | None = None,
+                  executor: Executor | None = None, progress: bool | None = None,
+                  figures: bool = True) -> BenchmarkResult:
+    """Run a suite (explained at the top of ``cooppin/benchmark/run.py``) and write its table, board and figures.
+
+    Args:
+        out: The benchmark's folder.
+        suite: A suite file or a shipped suite (``standard``, ``quick``).
+        controllers: User controllers (registered names or ``FILE.py:CLASS``), ranked with the baselines.
+        baselines: ``cached``: with user controllers, the baselines' rows come from the shipped table
+            when it matches the suite (else they run); ``run``: the baselines always run.
+        workers: Local worker processes (default: every core).
+        scheduler: Address of a dask.distributed scheduler to run on instead.
+        executor: Any executor to run on instead.
+        progress: Show progress bars (None: when stderr is a terminal).
+        figures: Draw ``figures/*.png``.
+
+    The local pool spawns fresh processes: a script that calls this needs the
+    ``if __name__ == "__main__":`` guard.
+
+    Raises:
+        OptionError, ScenarioError: A bad suite, controller or option, before anything runs.
+    """
+    from cooppin.benchmark.table import write_results
+
+    start = time.perf_counter()
+    if baselines not in BASELINE_MODES:
+        raise OptionError(f"--baselines {baselines!r}: choose one of {', '.join(BASELINE_MODES)}")
+    the_suite = load_suite(suite)
+    user = [c for c in resolve_controllers(list(controllers or [])) if c not in BASELINES]
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    everyone = [*BASELINES, *user]
+    result = BenchmarkResult(folder, the_suite, everyone)
+    cached = None
+    if user and baselines == "cached":
+        cached = cached_rows(the_suite, plan(the_suite, everyone, folder))
+    result.ran = user if cached is not None else everyone
+    pairs = plan(the_suite, result.ran, folder)
+    _run_pairs(pairs, folder, result, workers, scheduler, executor, progress)
+    if result.interrupted:
+        result.wall_s = time.perf_counter() - start
+        return result
+    rows = [] if cached is None else cached[1]
+    result.cached = None if cached is None else cached[0]
+    for pair in pairs:
+        rows += study_rows(pair, folder, the_suite)
+    order = {(s.name, c.name): k for k, (s, c) in enumerate((s, c) for s in the_suite.scenarios
+                                                          for c in the_suite.conditions)}
+    rows.sort(key=lambda r: (order[(r["scenario"], r["condition"])], everyone.index(r["controller"])))
+    result.rows = rows
+    result.standings = rank(rows, everyone)
+    result.outputs["results"] = write_results(rows, folder / "results.parquet")
+    _write_outputs(result, figures, start)
+    return result
+
+
+def _write_outputs(result: BenchmarkResult, figures: bool, start: float) -> None:
+    """The figures, then the leaderboard (which shows them and the wall time)."""
+    from cooppin.benchmark.leaderboard import write_leaderboard
+
+    if figures:
+        from cooppin.benchmark.figures import write_figures
+
+        result.outputs.update(write_figures(result.rows, result.suite, result.controllers,
+                                            result.folder / "figures"))
+    result.wall_s = time.perf_counter() - start
+    result.outputs.update(write_leaderboard(result))
