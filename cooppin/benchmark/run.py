@@ -25,8 +25,10 @@ from typing import TYPE_CHECKING, Any
 from cooppin.benchmark.metrics import METRICS, record_metrics
 from cooppin.benchmark.ranking import Standing, rank
 from cooppin.benchmark.suite import SUITES, SUITES_DIR, Condition, Suite, SuiteScenario, load_suite, spec_text
+from cooppin.control.registry import controller_class
 from cooppin.errors import CoopPinError, OptionError, ScenarioError
 from cooppin.resources import resource_dir
+from cooppin.scenario import apply_overrides, flatten, scenario_to_dict
 
 if TYPE_CHECKING:
     from cooppin.study.spec import StudySpec
@@ -107,8 +109,6 @@ def resolve_controllers(names: list[str]) -> list[str]:
     Raises:
         OptionError: A controller cannot be loaded, or one is named twice (one line).
     """
-    from cooppin.control.registry import controller_class
-
     out = []
     for name in names:
         resolved = name
@@ -138,7 +138,6 @@ def plan(suite: Suite, controllers: list[str], folder: Path) -> list[Pair]:
     Raises:
         ScenarioError, OptionError: A pair the sweep machinery refuses, naming its spec file.
     """
-    from cooppin.scenario import apply_overrides, flatten, scenario_to_dict
     from cooppin.study.design import base_scenario
     from cooppin.study.spec import load_spec
 

@@ -141,7 +141,7 @@ def _name(reader: TableReader, default: str | None = None) -> str:
         raise ScenarioError(f"{reader.where}.name is required")
     if not name or any(c in name for c in "/\\ |") or name.startswith("."):
         raise ScenarioError(f"{reader.where}.name = {name!r}: a short name without spaces, slashes or '|'")
-    return name
+    return str(name)
 
 
 def _scenario(k: int, table: object, folder: Path) -> SuiteScenario:
