@@ -34,6 +34,7 @@ def _commit() -> str:
 
 
 def _check_records(folder: Path, rows: list[dict]) -> tuple[int, list[str]]:
+    from cooppin.record import load_record
     from cooppin.record.check import check_record, verdict
 
     bad = []
@@ -42,7 +43,11 @@ def _check_records(folder: Path, rows: list[dict]) -> tuple[int, list[str]]:
         if row["record"] is None:
             bad.append(f"{row['scenario']}/{row['condition']}/{row['controller']}: no record ({row['status']})")
             continue
-        passed, line = verdict(check_record(folder / row["record"]), 1e-6)
+        record = load_record(folder / row["record"])
+        if record.t.size == 0:
+            bad.append(f"{row['record']}: no samples ({row['status']}: {row['reason']})")
+            continue
+        passed, line = verdict(check_record(record), 1e-6)
         checked += 1
         if not passed:
             bad.append(f"{row['record']}: {line}")
