@@ -85,7 +85,8 @@ def test_a_failure_ranks_last_even_with_a_perfect_looking_number():
 
     rows = []
     for cond in ("a", "b"):
-        rows += [{"controller": "good", "scenario": "s", "condition": cond, "status": "ok", "ISE": 1e-3, "force_rms": 1.0},
+        rows += [{"controller": "good", "scenario": "s", "condition": cond, "status": "ok", "ISE": 1e-3,
+                  "force_rms": 1.0},
                  {"controller": "better", "scenario": "s", "condition": cond, "status": "ok", "ISE": 1e-4,
                   "force_rms": 2.0},
                  {"controller": "bad", "scenario": "s", "condition": cond, "status": "stopped", "ISE": 0.0,
@@ -110,8 +111,8 @@ def test_cache_table_reads_back_bit_for_bit():
     from cooppin.benchmark.table import COLUMNS, NUMBER_COLUMNS, cache_text, read_cache
 
     row = {c: None for c in COLUMNS}
-    row.update({"suite": "s", "scenario": "a", "condition": "b", "controller": "pid", "label": "pid", "point_id": "0" * 16,
-                "status": "ok", "reason": "", "record": "studies/a/b/runs/x"})
+    row.update({"suite": "s", "scenario": "a", "condition": "b", "controller": "pid", "label": "pid",
+                "point_id": "0" * 16, "status": "ok", "reason": "", "record": "studies/a/b/runs/x"})
     row.update({c: 1.0 / 3.0 + k for k, c in enumerate(NUMBER_COLUMNS)})
     path = Path(os.environ.get("TMPDIR", "/tmp")) / f"cooppin-cache-{os.getpid()}.csv"
     try:

@@ -225,10 +225,49 @@ def study_rows(pair: Pair, folder: Path, suite: Suite) -> list[dict[str, Any]]:
     return out
 
 
+def _sampled_first(pairs: list[Pair]) -> list[Pair]:
+    """The pairs of a sampled (digital) condition first: they cost the most, so the pool's tail is short."""
+    return sorted(pairs, key=lambda p: not p.spec.overrides.get("control.rate_hz"))
+
+
+def _run_concurrently(pairs: list[Pair], folder: Path, ex: Executor, slots: int,
+                      progress: bool) -> tuple[bool, bool]:
+    """Every pair's :func:`~cooppin.study.execute.run_study` at once (a thread each) on the one executor.
+
+    Returns (interrupted, terminated). Ctrl-C or SIGTERM stops a local pool's workers at once (their
+    points are not finished: no rows, a rerun runs them); a dask cluster's running points finish.
+    With ``progress``, a line on stderr per finished pair.
+    """
+    import sys
+    from concurrent.futures import ThreadPoolExecutor, as_completed
+
+    from cooppin.errors import Terminated
+    from cooppin.study.execute import run_study, stop_workers
+
+    with ThreadPoolExecutor(len(pairs), thread_name_prefix="benchmark") as threads:
+        futures = {threads.submit(run_study, p.spec, folder / p.folder, executor=ex, slots=slots,
+                                  keep_records=True, progress=False, report=False, overwrite=True): p
+                   for p in _sampled_first(pairs)}
+        results = []
+        try:
+            for done, fut in enumerate(as_completed(futures), 1):
+                res = fut.result()
+                results.append(res)
+                if progress:
+                    print(f"[{done}/{len(futures)}] {futures[fut].folder}: {res.points} runs ({res.skipped} done "
+                          f"before), {res.failed} failed", file=sys.stderr)
+        except KeyboardInterrupt as exc:
+            stop_workers(ex)
+            for f in futures:
+                f.cancel()
+            return True, isinstance(exc, Terminated)
+    return any(r.interrupted for r in results), any(r.terminated for r in results)
+
+
 def _run_pairs(pairs: list[Pair], folder: Path, result: BenchmarkResult, workers: int | None, scheduler: str | None,
-               executor: Executor | None, progress: bool | None) -> None:
+               executor: Executor | None, progress: bool) -> None:
     """Run every pair's sweep on one executor (a local pool, a dask scheduler's, or ``executor``)."""
-    from cooppin.study.execute import dask_executor, default_workers, executor_slots, local_executor, run_study
+    from cooppin.study.execute import dask_executor, default_workers, executor_slots, local_executor
 
     with ExitStack() as stack:
         if executor is not None:
@@ -241,12 +280,7 @@ def _run_pairs(pairs: list[Pair], folder: Path, result: BenchmarkResult, workers
             first = pairs[0].spec
             ex = stack.enter_context(local_executor(n, first.scenario, first.case))
             slots = n + 2
-        for pair in pairs:
-            res = run_study(pair.spec, folder / pair.folder, executor=ex, slots=slots, keep_records=True,
-                            progress=progress, report=False, overwrite=True)
-            if res.interrupted:
-                result.interrupted, result.terminated = True, res.terminated
-                return
+        result.interrupted, result.terminated = _run_concurrently(pairs, folder, ex, slots, progress)
 
 
 def run_benchmark(out: str | Path, suite: str | Path = "quick", controllers: list[str] | None = None,
@@ -264,7 +298,7 @@ def run_benchmark(out: str | Path, suite: str | Path = "quick", controllers: lis
         workers: Local worker processes (default: every core).
         scheduler: Address of a dask.distributed scheduler to run on instead.
         executor: Any executor to run on instead.
-        progress: Show progress bars (None: when stderr is a terminal).
+        progress: A line on stderr per finished pair (None: when stderr is a terminal).
         figures: Draw ``figures/*.png``.
 
     The local pool spawns fresh processes: a script that calls this needs the
@@ -289,7 +323,10 @@ def run_benchmark(out: str | Path, suite: str | Path = "quick", controllers: lis
         cached = cached_rows(the_suite, plan(the_suite, everyone, folder))
     result.ran = user if cached is not None else everyone
     pairs = plan(the_suite, result.ran, folder)
-    _run_pairs(pairs, folder, result, workers, scheduler, executor, progress)
+    import sys
+
+    shown = sys.stderr.isatty() if progress is None else progress
+    _run_pairs(pairs, folder, result, workers, scheduler, executor, shown)
     if result.interrupted:
         result.wall_s = time.perf_counter() - start
         return result

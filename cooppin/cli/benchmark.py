@@ -29,7 +29,7 @@ def add_benchmark_arguments(p: ArgumentParser) -> None:
                    help="cached (default): with --controller, the baselines come from the shipped table when it "
                         "matches the suite; run: run them too")
     p.add_argument("--no-figures", action="store_true", help="no figures/")
-    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--no-progress", action="store_true", help="no progress lines")
 
 
 def benchmark_command(args: argparse.Namespace) -> int:
@@ -51,8 +51,9 @@ def benchmark_command(args: argparse.Namespace) -> int:
     labels = {r["controller"]: r["label"] for r in result.rows}
     cached = "" if result.cached is None else " (baselines cached)"
     print(f"suite {result.suite.name}: {len(result.rows)} runs{cached}; {result.wall_s:.1f} s")
+    width = max([len(v) for v in labels.values()] + [10])
     for s in result.standings:
-        print(f"{s.place:>3}. {labels.get(s.controller, s.controller):<32} score {s.score:.2f}  "
+        print(f"{s.place:>3}. {labels.get(s.controller, s.controller):<{width}}  score {s.score:.2f}  "
               f"failures {s.failures}")
     for key in ("results", "markdown", "html"):
         print(f"{key}: {result.outputs[key]}")
