@@ -22,6 +22,7 @@ nav:
   - Scenario files: scenarios.md
   - The run record: run-record.md
   - Studies of many runs: studies.md
+  - The benchmark: benchmark.md
   - Stability conditions: stability.md
   - Digital control: digital.md
   - Speed: speed.md

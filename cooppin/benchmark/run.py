@@ -26,7 +26,7 @@ from cooppin.benchmark.metrics import METRICS, record_metrics
 from cooppin.benchmark.ranking import Standing, rank
 from cooppin.benchmark.suite import SUITES, SUITES_DIR, Condition, Suite, SuiteScenario, load_suite, spec_text
 from cooppin.control.registry import controller_class
-from cooppin.errors import CoopPinError, OptionError, ScenarioError
+from cooppin.errors import CoopPinError, OptionError, ScenarioError, Terminated
 from cooppin.resources import resource_dir
 from cooppin.scenario import apply_overrides, flatten, scenario_to_dict
 
@@ -241,7 +241,6 @@ def _run_concurrently(pairs: list[Pair], folder: Path, ex: Executor, slots: int,
     import sys
     from concurrent.futures import ThreadPoolExecutor, as_completed
 
-    from cooppin.errors import Terminated
     from cooppin.study.execute import run_study, stop_workers
 
     with ThreadPoolExecutor(len(pairs), thread_name_prefix="benchmark") as threads:
