@@ -150,6 +150,12 @@ def test_spec_errors_are_one_line(tmp_path, args, needle):
     assert_one_line_error(proc, needle)
 
 
+def test_writing_the_cache_of_a_suite_that_is_not_shipped_is_refused_before_any_run(files, tmp_path):
+    proc = run_cli("benchmark", "--suite", str(files["suite"]), "--baselines", "write", "--out", str(tmp_path / "b"))
+    assert_one_line_error(proc, "not a shipped suite")
+    assert not (tmp_path / "b" / "studies").exists()
+
+
 def test_bad_suite_toml_is_one_line(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("[suite\nname = 1\n")

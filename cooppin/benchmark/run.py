@@ -15,6 +15,7 @@ user's controllers run and are ranked against the cached rows.
 
 from __future__ import annotations
 
+import sys
 import time
 from concurrent.futures import Executor
 from contextlib import ExitStack
@@ -22,12 +23,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from cooppin.benchmark.cache import cache_target, shipped_cache
 from cooppin.benchmark.metrics import METRICS, record_metrics
 from cooppin.benchmark.ranking import Standing, rank
-from cooppin.benchmark.suite import SUITES, SUITES_DIR, Condition, Suite, SuiteScenario, load_suite, spec_text
+from cooppin.benchmark.suite import Condition, Suite, SuiteScenario, load_suite, spec_text
 from cooppin.control.registry import controller_class
 from cooppin.errors import CoopPinError, OptionError, ScenarioError, Terminated
-from cooppin.resources import resource_dir
 from cooppin.scenario import apply_overrides, flatten, scenario_to_dict
 
 if TYPE_CHECKING:
@@ -36,8 +37,9 @@ if TYPE_CHECKING:
 #: The built-in controllers every suite runs (the registered names). The baselines of
 #: cooppin/control/baselines (``ct``, ``impedance``, ``bonitz_hsia``) join this list once registered.
 BASELINES: tuple[str, ...] = ("pid", "npid", "cnn")
-#: How the baselines are had: ``cached`` (from the shipped table, with user controllers) or ``run``.
-BASELINE_MODES = ("cached", "run")
+#: How the baselines are had: ``cached`` (from the shipped table, with user controllers), ``run``, or
+#: ``write`` (run, then write the shipped table: :mod:`cooppin.benchmark.cache`).
+BASELINE_MODES = ("cached", "run", "write")
 
 
 @dataclass(frozen=True)
@@ -164,11 +166,8 @@ def cache_path(suite: Suite) -> Path | None:
     Args:
         suite: The suite.
     """
-    shipped = resource_dir("sweeps") / SUITES_DIR
-    path = shipped / f"baselines-{suite.name}.csv"
-    if suite.name not in SUITES or suite.source.resolve() != (shipped / f"{suite.name}.toml").resolve():
-        return None
-    return path if path.is_file() else None
+    path = shipped_cache(suite)
+    return path if path is not None and path.is_file() else None
 
 
 def _expected_ids(pairs: list[Pair]) -> dict[tuple[str, str, str], str]:
@@ -238,7 +237,6 @@ def _run_concurrently(pairs: list[Pair], folder: Path, ex: Executor, slots: int,
     points are not finished: no rows, a rerun runs them); a dask cluster's running points finish.
     With ``progress``, a line on stderr per finished pair.
     """
-    import sys
     from concurrent.futures import ThreadPoolExecutor, as_completed
 
     from cooppin.study.execute import run_study, stop_workers
@@ -282,6 +280,16 @@ def _run_pairs(pairs: list[Pair], folder: Path, result: BenchmarkResult, workers
         result.interrupted, result.terminated = _run_concurrently(pairs, folder, ex, slots, progress)
 
 
+def _check_baselines(baselines: str, user: list[str], suite: Suite) -> None:
+    """Refuse a ``baselines`` mode that is unknown, or ``write`` with user controllers or of an unshipped suite."""
+    if baselines not in BASELINE_MODES:
+        raise OptionError(f"--baselines {baselines!r}: choose one of {', '.join(BASELINE_MODES)}")
+    if user and baselines == "write":
+        raise OptionError("--baselines write runs the baselines alone: drop --controller")
+    if baselines == "write":
+        cache_target(suite)  # a suite that is not shipped is refused before anything runs
+
+
 def run_benchmark(out: str | Path, suite: str | Path = "quick", controllers: list[str] | None = None,
                   baselines: str = "cached", workers: int | None = None, scheduler: str | None = None,
                   executor: Executor | None = None, progress: bool | None = None,
@@ -293,7 +301,8 @@ def run_benchmark(out: str | Path, suite: str | Path = "quick", controllers: lis
         suite: A suite file or a shipped suite (``standard``, ``quick``).
         controllers: User controllers (registered names or ``FILE.py:CLASS``), ranked with the baselines.
         baselines: ``cached``: with user controllers, the baselines' rows come from the shipped table
-            when it matches the suite (else they run); ``run``: the baselines always run.
+            when it matches the suite (else they run); ``run``: the baselines always run; ``write``:
+            they run alone, and their rows become the shipped table (:func:`~cooppin.benchmark.cache.write_cache`).
         workers: Local worker processes (default: every core).
         scheduler: Address of a dask.distributed scheduler to run on instead.
         executor: Any executor to run on instead.
@@ -309,10 +318,9 @@ def run_benchmark(out: str | Path, suite: str | Path = "quick", controllers: lis
     from cooppin.benchmark.table import write_results
 
     start = time.perf_counter()
-    if baselines not in BASELINE_MODES:
-        raise OptionError(f"--baselines {baselines!r}: choose one of {', '.join(BASELINE_MODES)}")
     the_suite = load_suite(suite)
     user = [c for c in resolve_controllers(list(controllers or [])) if c not in BASELINES]
+    _check_baselines(baselines, user, the_suite)
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
     everyone = [*BASELINES, *user]
@@ -322,25 +330,33 @@ def run_benchmark(out: str | Path, suite: str | Path = "quick", controllers: lis
         cached = cached_rows(the_suite, plan(the_suite, everyone, folder))
     result.ran = user if cached is not None else everyone
     pairs = plan(the_suite, result.ran, folder)
-    import sys
-
-    shown = sys.stderr.isatty() if progress is None else progress
-    _run_pairs(pairs, folder, result, workers, scheduler, executor, shown)
+    _run_pairs(pairs, folder, result, workers, scheduler, executor,
+               sys.stderr.isatty() if progress is None else progress)
     if result.interrupted:
         result.wall_s = time.perf_counter() - start
         return result
-    rows = [] if cached is None else cached[1]
     result.cached = None if cached is None else cached[0]
-    for pair in pairs:
-        rows += study_rows(pair, folder, the_suite)
-    order = {(s.name, c.name): k for k, (s, c) in enumerate((s, c) for s in the_suite.scenarios
-                                                          for c in the_suite.conditions)}
-    rows.sort(key=lambda r: (order[(r["scenario"], r["condition"])], everyone.index(r["controller"])))
-    result.rows = rows
+    result.rows = rows = _collect(pairs, folder, the_suite, [] if cached is None else cached[1], everyone)
     result.standings = rank(rows, everyone)
     result.outputs["results"] = write_results(rows, folder / "results.parquet")
     _write_outputs(result, figures, start)
+    if baselines == "write":
+        from cooppin.benchmark.cache import write_cache
+
+        where = scheduler or f"{workers or 'all'} local workers"
+        result.outputs["cache"] = write_cache(the_suite, folder, rows, f"{result.wall_s:.1f} s on {where}")
     return result
+
+
+def _collect(pairs: list[Pair], folder: Path, suite: Suite, cached: list[dict[str, Any]],
+             everyone: list[str]) -> list[dict[str, Any]]:
+    """The cached rows and those of every pair's study, in suite order (scenario, condition, controller)."""
+    rows = list(cached)
+    for pair in pairs:
+        rows += study_rows(pair, folder, suite)
+    order = {(s.name, c.name): k for k, (s, c) in enumerate((s, c) for s in suite.scenarios for c in suite.conditions)}
+    rows.sort(key=lambda r: (order[(r["scenario"], r["condition"])], everyone.index(r["controller"])))
+    return rows
 
 
 def _write_outputs(result: BenchmarkResult, figures: bool, start: float) -> None:

@@ -25,9 +25,10 @@ def add_benchmark_arguments(p: ArgumentParser) -> None:
                        help="local worker processes (default: every core)")
     where.add_argument("--scheduler", default=None, metavar="ADDRESS",
                        help="run on the workers of a running dask.distributed scheduler")
-    p.add_argument("--baselines", choices=("cached", "run"), default="cached",
+    p.add_argument("--baselines", choices=("cached", "run", "write"), default="cached",
                    help="cached (default): with --controller, the baselines come from the shipped table when it "
-                        "matches the suite; run: run them too")
+                        "matches the suite; run: run them too; write: run them and write the shipped table "
+                        "(scripts/benchmark_baselines.py)")
     p.add_argument("--no-figures", action="store_true", help="no figures/")
     p.add_argument("--no-progress", action="store_true", help="no progress lines")
 
@@ -55,6 +56,8 @@ def benchmark_command(args: argparse.Namespace) -> int:
     for s in result.standings:
         print(f"{s.place:>3}. {labels.get(s.controller, s.controller):<{width}}  score {s.score:.2f}  "
               f"failures {s.failures}")
-    for key in ("results", "markdown", "html"):
+    for key in ("results", "markdown", "html", "cache"):
+        if key not in result.outputs:
+            continue
         print(f"{key}: {result.outputs[key]}")
     return 0
