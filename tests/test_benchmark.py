@@ -245,3 +245,36 @@ def test_the_command_is_listed(tmp_path):
     proc = run_cli("benchmark", "--help")
     assert proc.returncode == 0 and "--controller" in proc.stdout and "--baselines" in proc.stdout
     assert sys.executable
+
+
+# ---------------------------------------------------------------- the shipped cached tables
+@pytest.mark.parametrize("suite", ["quick", "standard"])
+def test_the_shipped_cached_tables_are_this_suite_s_runs(suite, tmp_path):
+    from cooppin.benchmark import BASELINES, load_suite
+    from cooppin.benchmark.run import cache_path, cached_rows, plan
+
+    the_suite = load_suite(suite)
+    path = cache_path(the_suite)
+    if path is None:
+        pytest.skip(f"no cached table of {suite} shipped")
+    cached = cached_rows(the_suite, plan(the_suite, list(BASELINES), tmp_path))
+    assert cached is not None, f"{path} no longer matches the suite: rerun scripts/benchmark_baselines.py"
+    header, rows = cached
+    assert {"commit", "date", "cooppin"} <= set(header) and "pass" in header["record_checks"]
+    assert len(rows) == len(the_suite.scenarios) * len(the_suite.conditions) * len({r["controller"] for r in rows})
+
+
+def test_the_cached_standard_suite_s_nominal_case_2_rows_are_table_2():
+    from cooppin.benchmark.run import cache_path
+    from cooppin.benchmark.suite import load_suite
+    from cooppin.benchmark.table import read_cache
+
+    path = cache_path(load_suite("standard"))
+    if path is None:
+        pytest.skip("no cached table of the standard suite shipped")
+    _, rows = read_cache(path)
+    got = {r["controller"]: r for r in rows if (r["scenario"], r["condition"]) == ("case2", "nominal")}
+    table2 = {"pid": (0.006899, 0.1916, 0.5466), "npid": (1.652e-05, 0.009377, 0.02667)}  # docs/reproduce.md
+    for controller, expected in table2.items():
+        measured = tuple(float(f"{got[controller][k]:.4g}") for k in ("ISE", "IAE", "ITAE"))
+        assert measured == expected, (controller, measured)

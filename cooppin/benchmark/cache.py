@@ -67,30 +67,36 @@ def source_commit(folder: Path) -> str:
     return sha + (" (with uncommitted changes)" if dirty else "")
 
 
-def failed_checks(folder: Path, rows: Sequence[dict[str, Any]]) -> list[str]:
-    """The runs whose record is missing, empty, or fails ``cooppin check-record`` at ``--tol`` 1e-6 (one line each).
+def failed_checks(folder: Path, rows: Sequence[dict[str, Any]]) -> tuple[list[str], list[str]]:
+    """The records that fail ``cooppin check-record`` at ``--tol`` 1e-6: (of ok runs, of failed runs), one line each.
+
+    A failed run (diverged, stopped) may leave a record the checks refuse (a plant thrown far
+    from its closure); it is a failure on the board either way. An ok run's record must pass.
 
     Args:
         folder: The benchmark's folder (the rows' records are relative to it).
         rows: Result rows.
     """
-    bad = []
+    of_ok: list[str] = []
+    of_failed: list[str] = []
     for row in rows:
         where = f"{row['scenario']}/{row['condition']}/{row['controller']}"
+        bad = of_ok if row["status"] == "ok" else of_failed
         if row["record"] is None:
-            bad.append(f"{where}: no record ({row['status']}: {row['reason']})")
+            bad.append(f"{where}: no record ({row['status']})")
             continue
         record = load_record(folder / row["record"])
         if record.t.size == 0:
-            bad.append(f"{where}: no samples ({row['status']}: {row['reason']})")
+            bad.append(f"{where}: no samples ({row['status']})")
             continue
         passed, line = verdict(check_record(record), 1e-6)
         if not passed:
-            bad.append(f"{where}: {line}")
-    return bad
+            bad.append(f"{where} ({row['status']}): {line.removeprefix('check-record: ')}")
+    return of_ok, of_failed
 
 
-def write_cache(suite: Suite, folder: Path, rows: Sequence[dict[str, Any]], wall: str) -> Path:
+def write_cache(suite: Suite, folder: Path, rows: Sequence[dict[str, Any]], wall: str,
+                extra: dict[str, str] | None = None) -> Path:
     """Check every record, then write the cached baseline table of a shipped suite.
 
     Args:
@@ -98,17 +104,22 @@ def write_cache(suite: Suite, folder: Path, rows: Sequence[dict[str, Any]], wall
         folder: The benchmark's folder.
         rows: The baselines' result rows.
         wall: The wall time and where the runs ran, for the header.
+        extra: More header lines (key: value).
 
     Raises:
         OptionError: Not a shipped suite.
-        InputError: A record fails its check (nothing is written).
+        InputError: The record of an ok run fails its check (nothing is written).
     """
     path = cache_target(suite)
-    bad = failed_checks(folder, rows)
-    if bad:
-        raise InputError(f"--baselines write: {len(bad)} record(s) fail, no table written: {'; '.join(bad)}")
+    of_ok, of_failed = failed_checks(folder, rows)
+    if of_ok:
+        raise InputError(f"--baselines write: {len(of_ok)} record(s) of ok runs fail, no table written: "
+                         f"{'; '.join(of_ok)}")
+    checks = f"{len(rows) - len(of_failed)} of {len(rows)} records pass cooppin check-record (--tol 1e-6)"
+    if of_failed:
+        checks += f"; those that do not are failed runs: {'; '.join(of_failed)}"
     header = {"suite": suite.name, "cooppin": __version__, "commit": source_commit(path.parent),
               "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"), "wall_time": wall,
-              "record_checks": f"{len(rows)} of {len(rows)} records pass cooppin check-record (--tol 1e-6)"}
+              **(extra or {}), "record_checks": checks}
     path.write_text(cache_text(rows, header))
     return path

@@ -184,7 +184,11 @@ def _expected_ids(pairs: list[Pair]) -> dict[tuple[str, str, str], str]:
 
 
 def cached_rows(suite: Suite, pairs: list[Pair]) -> tuple[dict[str, str], list[dict[str, Any]]] | None:
-    """The cached baselines' header and rows, when the shipped table holds exactly this suite's baseline runs.
+    """The cached table's header and the rows of each baseline it holds for every pair of this suite as it is now.
+
+    A baseline's rows are used only when the table has its run of every pair with the point id the
+    suite gives it now (the same fully resolved run); a baseline it lacks (one added since) or whose
+    runs changed is left out, and runs. None when no table is shipped or none of it is usable.
 
     Args:
         suite: The suite.
@@ -196,8 +200,11 @@ def cached_rows(suite: Suite, pairs: list[Pair]) -> tuple[dict[str, str], list[d
     if path is None:
         return None
     header, rows = read_cache(path)
+    expected = _expected_ids(pairs)
     got = {(r["scenario"], r["condition"], r["controller"]): r["point_id"] for r in rows}
-    return (header, rows) if got == _expected_ids(pairs) else None
+    usable = [b for b in BASELINES if all(got.get(k) == v for k, v in expected.items() if k[2] == b)]
+    kept = [r for r in rows if r["controller"] in usable]
+    return (header, kept) if kept else None
 
 
 def study_rows(pair: Pair, folder: Path, suite: Suite) -> list[dict[str, Any]]:
@@ -328,7 +335,8 @@ def run_benchmark(out: str | Path, suite: str | Path = "quick", controllers: lis
     cached = None
     if user and baselines == "cached":
         cached = cached_rows(the_suite, plan(the_suite, everyone, folder))
-    result.ran = user if cached is not None else everyone
+    from_cache = set() if cached is None else {r["controller"] for r in cached[1]}
+    result.ran = [c for c in everyone if c not in from_cache]
     pairs = plan(the_suite, result.ran, folder)
     _run_pairs(pairs, folder, result, workers, scheduler, executor,
                sys.stderr.isatty() if progress is None else progress)
