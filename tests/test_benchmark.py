@@ -234,7 +234,7 @@ def test_a_dask_cluster_gives_the_local_pool_s_table(local_run, files, monkeypat
     distributed = pytest.importorskip("distributed")
     monkeypatch.setenv("PYTHONPATH", str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     out = files["folder"] / "dask"
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl:
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cl:
         proc = run_cli("benchmark", "--suite", str(files["suite"]), "--controller", f"{files['bad']}:NaNTorque",
                        "--out", str(out), "--scheduler", cl.scheduler_address, "--no-progress", timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
