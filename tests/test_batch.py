@@ -14,6 +14,7 @@ import pytest
 from scipy.linalg import block_diag
 
 from cooppin.runner import RunOptions, prepare, simulate
+from cooppin.sim.runlog import Extremes
 
 
 @pytest.mark.parametrize("scenario", ["paper", "three_arms", "two_ur5"])
@@ -159,7 +160,7 @@ def test_a_batch_of_one_after_the_same_state_alone(plant, rng):
     y = _perturbed_states(sim, run, rng, 1)[0]
     one = sim.closed_loop(0.1, y)
     np.testing.assert_allclose(sim.closed_loop_batch(0.1, y[None, :])[0], one, rtol=1e-12, atol=1e-9)
-    rows, error = sim._samples([0.1], y[None, :], {"cp": 0.0, "cv": 0.0, "je": 0.0, "jo": 0.0})
+    rows, error, _ = sim.sample_rows([0.1], y[None, :], Extremes())
     assert error is None and rows["q"].shape == (1, sim.system.N)
     np.testing.assert_allclose(sim.closed_loop(0.1, y), one, rtol=0, atol=0)
 
@@ -208,9 +209,9 @@ def test_batched_samples_equal_one_by_one(plant, whole, rng):
     sim = run.simulation
     ys = _perturbed_states(sim, run, rng, 7)
     ts = [0.005 * k for k in range(7)]
-    rows_b, err_b = sim._samples(ts, ys, {"cp": 0.0, "cv": 0.0, "je": 0.0, "jo": 0.0})
+    rows_b, err_b, _ = sim.sample_rows(ts, ys, Extremes())
     _unbatched(run, plant=whole)
-    rows_1, err_1 = sim._samples(ts, ys, {"cp": 0.0, "cv": 0.0, "je": 0.0, "jo": 0.0})
+    rows_1, err_1, _ = sim.sample_rows(ts, ys, Extremes())
     assert err_b is None and err_1 is None
     for name in rows_1:
         np.testing.assert_allclose(rows_b[name], rows_1[name], rtol=1e-10, atol=1e-8, err_msg=name)

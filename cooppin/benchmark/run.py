@@ -36,7 +36,7 @@ if TYPE_CHECKING:
 
 #: The built-in controllers every suite runs (the registered names). The baselines of
 #: cooppin/control/baselines (``ct``, ``impedance``, ``bonitz_hsia``) join this list once registered.
-BASELINES: tuple[str, ...] = ("pid", "npid", "cnn")
+BASELINES: tuple[str, ...] = ("pid", "npid", "cnn", "ct", "impedance", "bonitz_hsia")
 #: How the baselines are had: ``cached`` (from the shipped table, with user controllers), ``run``, or
 #: ``write`` (run, then write the shipped table: :mod:`cooppin.benchmark.cache`).
 BASELINE_MODES = ("cached", "run", "write")
