@@ -107,6 +107,16 @@ def test_ties_go_to_fewer_failures_then_to_the_internal_force():
     assert rank(rows)[-1].controller == "z"  # no finite ISE: a failure
 
 
+def test_round_off_between_equal_laws_ranks_nobody():
+    """ISEs within 0.1 % tie (the board prints four digits); a 1 % gap does not."""
+    from cooppin.benchmark import rank
+
+    rows = [{"controller": n, "scenario": "s", "condition": "a", "status": "ok", "ISE": v, "force_rms": 1.0}
+            for n, v in (("ct", 1.0350e-5), ("impedance", 1.03501e-5), ("bonitz", 1.0352e-5), ("pid", 1.046e-5))]
+    ranks = {s.controller: s.ranks[("s", "a")] for s in rank(rows)}
+    assert ranks == {"ct": 1, "impedance": 1, "bonitz": 1, "pid": 4}
+
+
 def test_cache_table_reads_back_bit_for_bit():
     from cooppin.benchmark.table import COLUMNS, NUMBER_COLUMNS, cache_text, read_cache
 

@@ -22,11 +22,13 @@ from typing import Any
 
 #: The rule, as the leaderboard states it.
 RULE = ("In each (scenario, condition) cell the controllers whose run is ok are ranked by ISE, the smallest "
-        "first; every controller whose run failed (diverged, stopped, error) ranks last in that cell. A "
+        "first (values within 0.1 % of each other tie); every controller whose run failed (diverged, stopped, error) ranks last in that cell. A "
         "controller's score is its mean rank over all cells (smaller is better); ties are broken by fewer "
         "failures, then by the mean rank of the internal-force RMS |F_I - F_Id|, then by name.")
 
 Cell = tuple[str, str]
+#: Relative difference under which two values tie in a cell.
+TIE = 1e-3
 
 
 def failed(row: dict[str, Any]) -> bool:
@@ -70,9 +72,11 @@ def _cell_ranks(rows: Sequence[dict[str, Any]], metric: str, size: int) -> dict[
     """Controller -> rank in one cell by ``metric`` (ok runs by value, failures at ``size``)."""
     good = sorted((_value(r, metric), r["controller"]) for r in rows if not failed(r))
     ranks: dict[str, int] = {}
+    leader, leader_rank = math.nan, 0
     for k, (value, name) in enumerate(good):
-        earlier = [ranks[n] for v, n in good[:k] if v == value]
-        ranks[name] = earlier[0] if earlier else k + 1
+        if not (math.isfinite(value) and value <= leader * (1.0 + TIE)):  # a new group: not a tie with its leader
+            leader, leader_rank = value, k + 1
+        ranks[name] = leader_rank
     for r in rows:
         if failed(r):
             ranks[r["controller"]] = size
