@@ -22,7 +22,8 @@ from typing import Any
 
 #: The rule, as the leaderboard states it.
 RULE = ("In each (scenario, condition) cell the controllers whose run is ok are ranked by ISE, the smallest "
-        "first (values within 0.1 % of each other tie); every controller whose run failed (diverged, stopped, error) ranks last in that cell. A "
+        "first (values within 0.1 % of each other tie); every controller whose run failed (diverged, "
+        "stopped, error) ranks last in that cell. A "
         "controller's score is its mean rank over all cells (smaller is better); ties are broken by fewer "
         "failures, then by the mean rank of the internal-force RMS |F_I - F_Id|, then by name.")
 
