@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -11,6 +12,7 @@ import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
+
 DATA = Path(__file__).resolve().parent / "data"
 PAPER_URDF = REPO / "urdf" / "planar_3r.urdf"
 
@@ -19,6 +21,19 @@ PAPER_LENGTHS = (2.05, 2.05, 0.5)  # [m]
 PAPER_MASSES = (1.0, 1.0, 0.3)  # [kg]
 PAPER_INERTIAS = (0.7, 0.5, 0.3)  # [kg m^2] about each centre of mass (link midpoint)
 G = 9.81  # [m/s^2], along -y
+
+
+@pytest.fixture(autouse=True)
+def _interruptible_children():
+    """Start every test with SIGINT handled, not ignored.
+
+    An ignored signal stays ignored across exec, so commands a test starts from a process that ignores
+    SIGINT (a shell without job control starts background jobs so) would never see the Ctrl-C the test
+    sends them. A handler of our own is not inherited: they get the default disposition.
+    """
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
 
 
 @pytest.fixture
