@@ -241,7 +241,8 @@ def _comparable(out: Path) -> list[dict]:
 
 
 def test_a_dask_cluster_gives_the_local_pool_s_table(local_run, files, monkeypatch):
-    distributed = pytest.importorskip("distributed")
+    import distributed
+
     monkeypatch.setenv("PYTHONPATH", str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     out = files["folder"] / "dask"
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cl:
@@ -265,13 +266,14 @@ def test_the_shipped_cached_tables_are_this_suite_s_runs(suite, tmp_path):
 
     the_suite = load_suite(suite)
     path = cache_path(the_suite)
-    if path is None:
-        pytest.skip(f"no cached table of {suite} shipped")
+    assert path is not None, f"cooppin ships no cached table of the {suite} suite"
     cached = cached_rows(the_suite, plan(the_suite, list(BASELINES), tmp_path))
     assert cached is not None, f"{path} no longer matches the suite: rerun scripts/benchmark_baselines.py"
     header, rows = cached
     assert {"commit", "date", "cooppin"} <= set(header) and "pass" in header["record_checks"]
-    assert len(rows) == len(the_suite.scenarios) * len(the_suite.conditions) * len({r["controller"] for r in rows})
+    assert {r["controller"] for r in rows} == set(BASELINES)  # every built-in controller, none missing
+    cells = {(r["scenario"], r["condition"], r["controller"]) for r in rows}
+    assert len(cells) == len(rows) == len(the_suite.scenarios) * len(the_suite.conditions) * len(BASELINES)
 
 
 def test_the_cached_standard_suite_s_nominal_case_2_rows_are_table_2():
@@ -280,8 +282,7 @@ def test_the_cached_standard_suite_s_nominal_case_2_rows_are_table_2():
     from cooppin.benchmark.table import read_cache
 
     path = cache_path(load_suite("standard"))
-    if path is None:
-        pytest.skip("no cached table of the standard suite shipped")
+    assert path is not None, "cooppin ships no cached table of the standard suite"
     _, rows = read_cache(path)
     got = {r["controller"]: r for r in rows if (r["scenario"], r["condition"]) == ("case2", "nominal")}
     table2 = {"pid": (0.006899, 0.1916, 0.5466), "npid": (1.652e-05, 0.009377, 0.02667)}  # docs/reproduce.md

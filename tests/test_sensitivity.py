@@ -15,8 +15,7 @@ from concurrent.futures import Executor, Future
 
 import numpy as np
 import pytest
-
-pytest.importorskip("SALib")
+import SALib  # noqa: F401  (a dependency of cooppin: missing, the tests fail rather than skip)
 
 KEYS = ("arms.1.link_mass_scale", "arms.2.link_mass_scale", "arms.1.link_inertia_scale", "arms.2.link_inertia_scale")
 LOW, HIGH = 1.0, 2.0  # every factor uniform on [1, 2]

@@ -14,12 +14,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+import matplotlib  # noqa: F401  (the test extras install both: a missing one is a failure, not a skip)
 import numpy as np
+import pyarrow  # noqa: F401
 import pytest
 from conftest import REPO
-
-pytest.importorskip("pyarrow")
-pytest.importorskip("matplotlib")
 
 RATES = (200.0, 2000.0, 5000.0)
 DURATION = 0.3

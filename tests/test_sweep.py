@@ -19,10 +19,9 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 import pytest
 from conftest import REPO
-
-pa = pytest.importorskip("pyarrow")
 
 # Runs ``cooppin ARGS`` as ``python -m cooppin`` does; registers the two study commands first if this
 # checkout's cooppin/__main__.py does not list them yet.
@@ -78,7 +77,8 @@ def smoke_local1(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def dask_cluster(tmp_path_factory):
     """A real dask.distributed scheduler and two single-threaded workers on 127.0.0.1; its address."""
-    pytest.importorskip("distributed")
+    import distributed  # noqa: F401  (the test extras install it)
+
     folder = tmp_path_factory.mktemp("dask")
     sched_file = folder / "scheduler.json"
     procs: list[subprocess.Popen] = []

@@ -63,9 +63,10 @@ def test_sigterm_while_meshcat_serves_removes_the_scratch_record(tmp_path):
     import subprocess
     import sys
 
+    import meshcat  # noqa: F401  (a dependency of cooppin)
+
     from .conftest import REPO
 
-    pytest.importorskip("meshcat")
     tmp = tmp_path / "tmp"
     tmp.mkdir()
     env = dict(os.environ, TMPDIR=str(tmp), PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
