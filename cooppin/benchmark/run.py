@@ -271,19 +271,11 @@ def _run_concurrently(pairs: list[Pair], folder: Path, ex: Executor, slots: int,
 def _run_pairs(pairs: list[Pair], folder: Path, result: BenchmarkResult, workers: int | None, scheduler: str | None,
                executor: Executor | None, progress: bool) -> None:
     """Run every pair's sweep on one executor (a local pool, a dask scheduler's, or ``executor``)."""
-    from cooppin.study.execute import dask_executor, default_workers, executor_slots, local_executor
+    from cooppin.study.execute import open_executor
 
     with ExitStack() as stack:
-        if executor is not None:
-            ex, slots = executor, executor_slots(executor)
-        elif scheduler is not None:
-            ex, n = stack.enter_context(dask_executor(scheduler))
-            slots = 2 * n
-        else:
-            n = workers or default_workers()
-            first = pairs[0].spec
-            ex = stack.enter_context(local_executor(n, first.scenario, first.case))
-            slots = n + 2
+        first = pairs[0].spec
+        ex, slots = open_executor(stack, executor, scheduler, workers, first.scenario, first.case)
         result.interrupted, result.terminated = _run_concurrently(pairs, folder, ex, slots, progress)
 
 

@@ -29,7 +29,7 @@ import time
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, CancelledError, Executor, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from contextlib import contextmanager, suppress
+from contextlib import ExitStack, contextmanager, suppress
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -123,6 +123,27 @@ def executor_slots(executor: Executor) -> int:
     """How many points to keep submitted on ``executor``: its workers plus a few queued."""
     workers = getattr(executor, "_max_workers", None) or default_workers()
     return workers + 2
+
+
+def open_executor(stack: ExitStack, executor: Executor | None, scheduler: str | None, workers: int | None,
+                  scenario: str | None = None, case: str | None = None) -> tuple[Executor, int]:
+    """The executor a study runs on, entered on ``stack``, and how many points to keep submitted on it.
+
+    Args:
+        stack: Where a pool or a dask client is entered (closed with it).
+        executor: An executor of the caller's (used as it is), or None.
+        scheduler: Address of a dask.distributed scheduler (used when ``executor`` is None), or None.
+        workers: Local worker processes otherwise (None: :func:`default_workers`).
+        scenario: The base scenario the local workers load once (None: none).
+        case: Its case.
+    """
+    if executor is not None:
+        return executor, executor_slots(executor)
+    if scheduler is not None:
+        ex, n = stack.enter_context(dask_executor(scheduler))
+        return ex, 2 * n
+    n = workers or default_workers()
+    return stack.enter_context(local_executor(n, scenario, case)), n + 2
 
 
 # ---------------------------------------------------------------- the loop
@@ -396,11 +417,7 @@ def _dispatch(run: Callable[..., Progress], any_pending: bool, spec: StudySpec, 
     """``run(executor, slots)`` on the executor given, a dask scheduler's, or a local pool."""
     if not any_pending:
         return Progress()
-    if executor is not None:
-        return run(executor=executor, slots=slots or executor_slots(executor))
-    if scheduler is not None:
-        with dask_executor(scheduler) as (ex, n):
-            return run(executor=ex, slots=slots or 2 * n)
-    n = workers or default_workers()
-    with local_executor(min(n, pending), spec.scenario, spec.case) as ex:
-        return run(executor=ex, slots=slots or n + 2)
+    with ExitStack() as stack:  # no more local workers than points
+        ex, n = open_executor(stack, executor, scheduler, min(workers or default_workers(), pending), spec.scenario,
+                              spec.case)
+        return run(executor=ex, slots=slots or n)

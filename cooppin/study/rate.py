@@ -52,10 +52,7 @@ from cooppin.sim.digital import DigitalControl
 from cooppin.study.design import base_scenario
 from cooppin.study.execute import (
     StudyResult,
-    dask_executor,
-    default_workers,
-    executor_slots,
-    local_executor,
+    open_executor,
     run_study,
 )
 from cooppin.study.factors import Factor
@@ -372,7 +369,7 @@ def rate_study(out: str | Path = "studies/rate", spec: str | Path | StudySpec = 
     folder.mkdir(parents=True, exist_ok=True)
     result = RateStudyResult(folder)
     with ExitStack() as stack:
-        ex, slots = _executor(stack, executor, scheduler, workers, spec.scenario, case_list[0])
+        ex, slots = open_executor(stack, executor, scheduler, workers, spec.scenario, case_list[0])
         for plan in plans:
             for sub, sub_spec, _ in plan.studies:
                 res = run_study(sub_spec, folder / sub, executor=ex, slots=slots, limit=limit, progress=progress,
@@ -384,18 +381,6 @@ def rate_study(out: str | Path = "studies/rate", spec: str | Path | StudySpec = 
                     return result
     _write(result, spec, plans, case_list, rate_list, noise_list, figure, start)
     return result
-
-
-def _executor(stack: ExitStack, executor: Executor | None, scheduler: str | None, workers: int | None,
-              scenario: str, case: str) -> tuple[Executor, int]:
-    """The executor every sub-study runs on (entered on ``stack``) and how many points to keep submitted."""
-    if executor is not None:
-        return executor, executor_slots(executor)
-    if scheduler is not None:
-        ex, n = stack.enter_context(dask_executor(scheduler))
-        return ex, 2 * n
-    n = workers or default_workers()
-    return stack.enter_context(local_executor(n, scenario, case)), n + 2
 
 
 def _write(result: RateStudyResult, spec: StudySpec, plans: list[_Plan], case_list: list[str],
